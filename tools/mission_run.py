@@ -42,13 +42,33 @@ def _angle(q1, q2) -> float:
 class MissionRecorder:
     """Samples truth and flight telemetry during the run (tools may look at both sides)."""
 
-    def __init__(self, system: PlantSystem, app, tick_s: float) -> None:
+    def __init__(self, system: PlantSystem, app, tick_s: float, telemetry: Path | None = None) -> None:
+        """``telemetry``: CSV file that gets each ADCS-cycle row as it is taken (flushed, so an
+        interrupted run leaves every row up to the interruption)."""
         self.s, self.app, self.tick_s = system, app, tick_s
         self.step_ticks = system.spacecraft.step_ticks
         self.fast: list[tuple] = []       # every dynamics step: t, mode, pointing err, rate err, rate_bo, sunlit, coils
         self.slow: list[dict] = []        # every ADCS cycle
         self.wheel_max_rpm = 0.0
         self._cycle_t = 0.0
+        self._file = open(telemetry, "w", newline="") if telemetry is not None else None
+        self._csv: csv.DictWriter | None = None
+
+    def _write(self, row: dict) -> None:
+        if self._file is None:
+            return
+        if self._csv is None:
+            self._csv = csv.DictWriter(self._file, fieldnames=list(row))
+            self._csv.writeheader()
+        self._csv.writerow(row)
+        self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            if self._csv is None:                    # no cycle ran: a readable, empty table
+                self._file.write("t_s\n")
+            self._file.close()
+            self._file = None
 
     def on_tick(self, tick: int) -> None:
         if tick % self.step_ticks:
@@ -88,6 +108,7 @@ class MissionRecorder:
                    "mtq_counts": list(self.s.torquer.applied), "h_wheels_mnms": tlm.get("H_WHEELS_MNMS"),
                    "sensors": tlm.get("SENSORS_USED")}
             self.slow.append(row)
+            self._write(row)
 
 
 def _window_metrics(rec: MissionRecorder, w: dict) -> dict:
@@ -130,7 +151,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         link = MavlinkLink(app, mavlink[0], mavlink[1])
         nodes.append(link)
     system = PlantSystem(scn, interface, channel, log_path=out / "bus.log", flight_nodes=nodes)
-    rec = MissionRecorder(system, app, scn.tick_s)
+    rec = MissionRecorder(system, app, scn.tick_s, telemetry=out / "telemetry.csv")
     if link is not None:
         link.host = system.fsw
     hook = setup(system, app) if setup is not None else None
@@ -138,6 +159,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
     try:
         system.run(on_tick=on_tick, progress=progress)
     finally:
+        rec.close()
         if link is not None:
             link.close()
     end_s = scn.n_ticks * scn.tick_s
@@ -155,11 +177,6 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
                     if r["mode"] == NOMINAL and r["knowledge_err_arcsec"] is not None]
     sunlit_on = sum(scn.params("spacecraft").step_s for r in rec.fast
                     if MODES[int(r[1])] == NOMINAL and r[5] and r[6])
-    with open(out / "telemetry.csv", "w", newline="") as f:
-        cols = list(rec.slow[0]) if rec.slow else ["t_s"]
-        w = csv.DictWriter(f, fieldnames=cols)
-        w.writeheader()
-        w.writerows(rec.slow)
     plots.mission(out, rec, _mode_timeline(app, end_s))
     return {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": end_s,
