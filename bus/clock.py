@@ -7,9 +7,13 @@ participant that stays silent raises LockstepTimeout naming it.
 Real time (hardware in the loop): SYNC(k) goes out at t0 + k * tick_s / speed; nobody is waited
 for. The lateness of every SYNC is recorded; an overrun is a SYNC later than one whole tick, or a
 participant whose TICK_DONE(k-1) had not arrived when SYNC(k) went out (a rate-group slip).
+Each overrun is an event (``RealtimeReport.events``: tick, lateness, cause; the first
+``MAX_OVERRUN_EVENTS`` are kept, all are counted) and a warning on the ``bus.clock`` logger.
 """
 from __future__ import annotations
 
+import gc
+import logging
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -26,6 +30,8 @@ from bus.transmitter import Transmitter
 Pump = Callable[[], int]
 Wait = Callable[[float], None]
 REMOTE_WAIT_SLICE_S = 0.05      # longest single wait for input from another process
+MAX_OVERRUN_EVENTS = 100        # overrun events kept in a report (the count has them all)
+log = logging.getLogger(__name__)
 
 
 class LockstepTimeout(RuntimeError):
@@ -38,8 +44,15 @@ class RealtimeReport:
     overruns: int = 0
     late_done: int = 0
     lateness_s: list[float] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
 
-    def summary(self) -> dict[str, float | int]:
+    def overrun(self, tick: int, lateness_s: float, cause: str) -> None:
+        self.overruns += 1
+        if len(self.events) < MAX_OVERRUN_EVENTS:
+            self.events.append({"tick": tick, "lateness_ms": round(lateness_s * 1e3, 3), "cause": cause})
+            log.warning("real time: overrun at tick %d (SYNC %.3f ms late): %s", tick, lateness_s * 1e3, cause)
+
+    def summary(self) -> dict:
         lat = sorted(self.lateness_s)
 
         def pct(p: float) -> float:
@@ -47,7 +60,7 @@ class RealtimeReport:
 
         return {"ticks": self.ticks, "overruns": self.overruns, "late_tick_done": self.late_done,
                 "lateness_ms_p50": pct(0.50), "lateness_ms_p99": pct(0.99),
-                "lateness_ms_max": (lat[-1] * 1e3 if lat else 0.0)}
+                "lateness_ms_max": (lat[-1] * 1e3 if lat else 0.0), "overrun_events": self.events}
 
 
 class TimeMaster:
@@ -147,6 +160,16 @@ class TimeMaster:
             raise ValueError(f"speed factor must be > 0, got {speed}")
         period = self.tick_s / speed
         report = RealtimeReport()
+        gc.collect()
+        gc.freeze()              # what exists now (the whole set-up) is left out of later collections
+        try:
+            self._paced(first_tick, n_ticks, period, report, pump, on_tick)
+        finally:
+            gc.unfreeze()
+        return report
+
+    def _paced(self, first_tick: int, n_ticks: int, period: float, report: RealtimeReport,
+               pump: Pump | None, on_tick: Callable[[int], None] | None) -> None:
         t0 = time.perf_counter()
         for i in range(n_ticks):
             tick = first_tick + i
@@ -159,16 +182,17 @@ class TimeMaster:
                 if remaining > 0:
                     time.sleep(min(remaining, 0.0005))
             lateness = now - deadline
-            if i > 0 and not self._all_done(tick - 1):
+            late = [] if i == 0 else [self._names[k] for k, d in self._done.items() if d < tick - 1]
+            if late:
                 report.late_done += 1
             self.send_sync(tick)
             report.lateness_s.append(lateness)
             report.ticks += 1
-            if lateness > period or (i > 0 and not self._all_done(tick - 1)):
-                report.overruns += 1
+            if lateness > period or late:
+                report.overrun(tick, lateness, (f"{', '.join(late)} of tick {tick - 1} not in" if late
+                                                else f"SYNC more than one tick ({period * 1e3:.3f} ms) late"))
             if pump is not None:
                 pump()
             self.collect(0.0)
             if on_tick is not None:
                 on_tick(tick)
-        return report

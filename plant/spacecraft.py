@@ -91,6 +91,9 @@ class SpacecraftNode:
                              q_bi=q_bi, w_bi_sbc=w_bi,
                              wheel_speed_rad_s=[s * rpm for s in params.initial_wheel_speed_rpm])
         for wheel, speed in zip(self.wheels, self.gyro.wheel_speed_rad_s):
+            if wheel.motor.seized and speed != 0:
+                raise ValueError(f"spacecraft.initial_wheel_speed_rpm: wheel {wheel.axis} is seized "
+                                 "(wheel.seized_axes) and cannot start spinning; expected 0")
             wheel.standalone = False
             wheel.motor.speed_rad_s = speed
         self._theta0 = [0.0, 0.0, 0.0]

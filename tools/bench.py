@@ -4,6 +4,12 @@ Not a test: numbers to report. Measured in one run, so ratios are comparable on 
   - the three-wheel loop (SYNC, 3 encoders, PWM, commands, telemetry, heartbeats, tick-done) on the
     ``lockstep`` bus and on python-can's ``virtual`` bus, with and without the bus log;
   - the bare transport: one frame sent and received, python-can ``virtual`` vs ``lockstep``.
+
+``--what realtime`` (not part of ``all``: it runs on the wall clock, ten minutes by default): the
+default mission in one process with SYNC paced by the wall clock, at speed 1 for
+``--realtime-seconds``, then a search for the highest speed factor without an overrun: doubling
+from 2 until a probe overruns, then three bisection steps (``--probe-seconds`` wall seconds per
+probe, each from the mission's start).
 """
 from __future__ import annotations
 
@@ -27,7 +33,11 @@ def register(sub) -> None:
                    help="simulated seconds of the plant-alone run (default: one orbit)")
     p.add_argument("--mission-seconds", type=float, default=600.0,
                    help="simulated seconds of the default mission (from its tumbling start)")
-    p.add_argument("--what", choices=("all", "wheel", "plant", "mission"), default="all",
+    p.add_argument("--realtime-seconds", type=float, default=600.0,
+                   help="wall seconds of the speed-1 real-time run (--what realtime; default 600)")
+    p.add_argument("--probe-seconds", type=float, default=60.0,
+                   help="wall seconds of each speed probe (--what realtime; default 60)")
+    p.add_argument("--what", choices=("all", "wheel", "plant", "mission", "realtime"), default="all",
                    help="which benchmarks to run")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
@@ -95,6 +105,44 @@ def mission_bench(seconds: float) -> dict:
             "plant_host_busy_pct": round(100 * system.plant.busy_s / system.wall_s, 1)}
 
 
+def realtime_run(seconds: float, speed: float) -> dict:
+    """The default mission from its start, SYNC paced by the wall clock at ``speed`` (bus/clock.py)."""
+    from tools import mission_run
+    scn = scenario.load("mission", {"scenario": {"duration_s": seconds}})
+    with tempfile.TemporaryDirectory() as tmp:
+        summary = mission_run.run(scn, Path(tmp), None, None, None, realtime=True, speed=speed)
+    rt = summary["realtime"]
+    causes = sorted({e["cause"] for e in rt.pop("overrun_events")})
+    return {"speed": speed, "simulated_s": seconds, "wall_s": round(summary["wall_s"], 2),
+            **{k: (round(v, 3) if isinstance(v, float) else v) for k, v in rt.items()},
+            "overrun_causes": causes, "adcs_cycle_ms_max": summary["rate_groups"]["adcs_1hz"]["max_run_ms"]}
+
+
+def realtime_bench(wall_seconds: float, probe_wall_s: float) -> dict:
+    """Speed 1 for ``wall_seconds``, then probes of ``probe_wall_s`` wall seconds each: doubling from 2
+    while a probe holds zero overruns, then bisecting between the last good and the first bad."""
+    main = realtime_run(wall_seconds, 1.0)
+    probes = []
+
+    def probe(speed: float) -> bool:
+        probes.append(realtime_run(probe_wall_s * speed, speed))
+        return probes[-1]["overruns"] == 0
+
+    good, bad, speed = None, None, 2.0
+    while bad is None and speed <= 64:
+        good, bad = (speed, None) if probe(speed) else (good, speed)
+        speed *= 2
+    lo = good if good is not None else 1.0
+    for _ in range(3):
+        mid = round((lo + bad) / 2, 3)
+        if probe(mid):
+            good = lo = mid
+        else:
+            bad = mid
+    return {"speed_1": main, "probes": probes, "highest_zero_overrun_speed": good,
+            "lowest_overrun_speed": bad}
+
+
 def run(args: argparse.Namespace) -> int:
     if not args.seconds > 0:
         raise ValueError(f"--seconds must be > 0, got {args.seconds}")
@@ -114,6 +162,8 @@ def run(args: argparse.Namespace) -> int:
         result["plant_alone"] = plant_run(args.plant_seconds)
     if args.what in ("all", "mission"):
         result["mission"] = mission_bench(args.mission_seconds)
+    if args.what == "realtime":
+        result["realtime"] = realtime_bench(args.realtime_seconds, args.probe_seconds)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
@@ -131,4 +181,12 @@ def run(args: argparse.Namespace) -> int:
         m = result["mission"]
         print(f"default mission: {m['simulated_s']} s in {m['wall_s']} s = {m['real_time_factor']}x real time "
               f"(flight host busy {m['flight_host_busy_pct']} %, plant host {m['plant_host_busy_pct']} %)")
+    if "realtime" in result:
+        r = result["realtime"]
+        for p in [r["speed_1"], *r["probes"]]:
+            print(f"real time x{p['speed']:<6} {p['wall_s']:>7} s wall: lateness p50/p99/max "
+                  f"{p['lateness_ms_p50']}/{p['lateness_ms_p99']}/{p['lateness_ms_max']} ms, "
+                  f"{p['overruns']} overruns in {p['ticks']} ticks")
+        print(f"highest speed factor without an overrun: {r['highest_zero_overrun_speed']} "
+              f"(lowest with one: {r['lowest_overrun_speed']})")
     return 0

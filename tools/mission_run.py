@@ -139,8 +139,8 @@ def _mode_timeline(app, end_s: float) -> list[dict]:
 
 
 def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, progress,
-        mavlink: tuple[str, bytes] | None = None, setup=None) -> dict:
-    """``mavlink``: (endpoint, signing key) to expose the ground link (flightsw/tmtc) during the run,
+        mavlink: tuple[str, bytes] | None = None, setup=None, realtime: bool = False, speed: float = 1.0) -> dict:
+    """``realtime``: SYNC paced by the wall clock at ``speed`` (bus/clock.py), else lockstep. ``mavlink``: (endpoint, signing key) to expose the ground link (flightsw/tmtc) during the run,
     as the last node of the flight host. ``setup(system, app)`` may alter the composed run before it
     starts (fault injection) and return a per-tick hook."""
     from bus.catalogue import default_catalogue
@@ -157,7 +157,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
     hook = setup(system, app) if setup is not None else None
     on_tick = rec.on_tick if hook is None else (lambda tick: (rec.on_tick(tick), hook(tick)))
     try:
-        system.run(on_tick=on_tick, progress=progress)
+        system.run(on_tick=on_tick, progress=progress, realtime=realtime, speed=speed)
     finally:
         rec.close()
         if link is not None:
@@ -194,4 +194,5 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         "rate_groups": app.scheduler.report(),
         "real_time_factor": round(end_s / system.wall_s, 1), "wall_s": system.wall_s,
         **({"mavlink": link.report()} if link is not None else {}),
+        **({"realtime": system.realtime} if realtime else {}),
     }

@@ -17,6 +17,7 @@ from bus.clock import TimeMaster
 from bus.host import Node, NodeHost
 from bus.nodes import AXES, CSS, FSS, MAG, STR
 from bus.transport import open_bus, wait_readable
+from plant.devices.sensor_fault import FaultySensor, SensorFaultParams
 from plant.devices.torquer import TorquerNode
 from plant.devices.wheel import WheelNode
 from plant.spacecraft import SpacecraftNode
@@ -25,12 +26,13 @@ from plant.world.environment import World
 from tools.frame_log import FrameLog
 from tools.scenario import Scenario
 
-SENSORS = (  # section, module, node class, node id (seeds the device's own generator)
-    ("magnetometer", "plant.devices.magnetometer", "MagnetometerNode", MAG),
-    ("css", "plant.devices.css", "CssNode", CSS),
-    ("fss", "plant.devices.fss", "FssNode", FSS),
-    ("star_tracker", "plant.devices.star_tracker", "StarTrackerNode", STR),
+SENSORS = (  # section, module, node class, node id (seeds the device's own generator), data frames
+    ("magnetometer", "plant.devices.magnetometer", "MagnetometerNode", MAG, ("MAG_DATA",)),
+    ("css", "plant.devices.css", "CssNode", CSS, ("CSS_DATA",)),
+    ("fss", "plant.devices.fss", "FssNode", FSS, ("FSS_DATA",)),
+    ("star_tracker", "plant.devices.star_tracker", "StarTrackerNode", STR, ("STR_STAR1", "STR_STAR2", "STR_STAR3")),
 )
+SENSOR_FRAMES = {section: list(frames) for section, *_, frames in SENSORS}
 _run_ids = itertools.count()
 SETTLE_QUIET_S = 0.1        # after the last tick: the bus is quiet this long when other processes are done
 
@@ -78,7 +80,7 @@ class PlantSystem:
                                          self.truth, tick_s)
         step_ticks = self.spacecraft.step_ticks
         self.sensors: dict[str, Node] = {}
-        for section, module, cls, node_id in SENSORS:
+        for section, module, cls, node_id, frames in SENSORS:
             if section not in scn.sections or not scn[section]["enabled"]:
                 continue
             period = round(1.0 / (scn[section]["rate_hz"] * tick_s))
@@ -86,8 +88,11 @@ class PlantSystem:
                 raise ValueError(f"[{section}].rate_hz {scn[section]['rate_hz']}: the sample period must be a "
                                  f"whole number of dynamics steps ({scn.params('spacecraft').step_s} s)")
             node_cls = getattr(importlib.import_module(module), cls)
-            self.sensors[section] = node_cls(cat, scn.params(section), self.truth,
-                                             np.random.default_rng([seed, node_id]), period)
+            node = node_cls(cat, scn.params(section), self.truth, np.random.default_rng([seed, node_id]), period)
+            if scn[section]["fault"] != "none":          # the device fails (plant/devices/sensor_fault.py)
+                node = FaultySensor(node, cat, list(frames),
+                                    SensorFaultParams(scn[section]["fault"], scn[section]["fault_at_s"]), tick_s)
+            self.sensors[section] = node
         plant_nodes = [self.torquer, self.spacecraft, *self.wheels.values(), *self.sensors.values()]
         self.plant = NodeHost(self.buses[1], cat, plant_nodes, "TICK_DONE_PLANT", "plant")
         self.hosts = [self.plant]
@@ -102,6 +107,7 @@ class PlantSystem:
         self.recorder = BusRecorder(self.buses[2], tick_s, log_path, bitrate=scn["bus"]["bitrate"])
         self.listeners: list[Callable] = []
         self.wall_s = 0.0
+        self.realtime: dict | None = None      # RealtimeReport.summary() of a real-time run
 
     def pump(self) -> int:
         n = 0
@@ -125,7 +131,8 @@ class PlantSystem:
                 self.wait(quiet_s)
 
     def run(self, n_ticks: int | None = None, on_tick: Callable[[int], None] | None = None,
-            progress=None) -> None:
+            progress=None, realtime: bool = False, speed: float = 1.0) -> None:
+        """Lockstep (default) or, with ``realtime``, SYNC paced by the wall clock at ``speed``."""
         n = self.scn.n_ticks if n_ticks is None else n_ticks
 
         def tick_hook(tick: int) -> None:
@@ -136,7 +143,13 @@ class PlantSystem:
 
         start = time.perf_counter()
         try:
-            if self.remote_participants:
+            if realtime:
+                self.realtime = self.master.run_realtime(0, n, speed, self.pump, tick_hook).summary()
+                if self.remote_participants:
+                    self.settle()
+                else:
+                    self.pump()
+            elif self.remote_participants:
                 self.master.run_lockstep(0, n, self.pump, tick_hook, wait=self.wait)
                 self.settle()
             else:

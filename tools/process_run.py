@@ -190,15 +190,8 @@ def run_plant(args: argparse.Namespace) -> int:
     code, error, realtime = 0, None, None
     start = time.perf_counter()
     try:
-        if args.realtime:
-            try:
-                report = system.master.run_realtime(0, scn.n_ticks, args.speed, pump=system.pump)
-                system.settle()
-                realtime = report.summary()
-            finally:
-                system.close()
-        else:
-            system.run()
+        system.run(realtime=args.realtime, speed=args.speed)
+        realtime = system.realtime
     except LockstepTimeout as exc:
         code, error = EXIT_FAILED, str(exc)
     finally:

@@ -7,7 +7,8 @@ field, what it was and what was expected.
 Sections are either described here (``SCHEMA``) or backed by a device's parameter dataclass
 (``DEVICE_SECTIONS``): then the keys, types and defaults are the dataclass's fields, and its own
 checks give the ranges, so a default lives in one place, next to the model it belongs to.
-Device sections also take ``rate_hz`` (sampling rate on SYNC) and ``enabled``.
+Sensor sections also take ``rate_hz`` (sampling rate on SYNC), ``enabled``, and ``fault`` with
+``fault_at_s`` (a failing device from that time: plant/devices/sensor_fault.py).
 """
 from __future__ import annotations
 
@@ -48,7 +49,8 @@ def _device_sections() -> dict[str, tuple[type, dict[str, tuple]]]:
     from plant.devices.torquer import TorquerParams
     from plant.devices.wheel import WheelParams
     from plant.spacecraft import SpacecraftParams
-    sensor_extra = {"rate_hz": (float, 0.1, 200.0, 10.0), "enabled": (bool, None, None, True)}
+    sensor_extra = {"rate_hz": (float, 0.1, 200.0, 10.0), "enabled": (bool, None, None, True),
+                    "fault": (str, None, None, "none"), "fault_at_s": (float, 0.0, 1e7, 0.0)}
     sections = {"wheel": (WheelParams, {}), "spacecraft": (SpacecraftParams, {}), "torquer": (TorquerParams, {})}
     for name, module, cls in (("magnetometer", "plant.devices.magnetometer", "MagnetometerParams"),
                               ("css", "plant.devices.css", "CssParams"),
@@ -67,6 +69,8 @@ def _device_section(where: str, given: dict[str, Any], cls: type, extra: dict[st
     if unknown:
         raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}; expected {', '.join([*fields, *extra])}")
     out = {k: _check(f"{where}.{k}", given[k], spec) if k in given else spec[3] for k, spec in extra.items()}
+    if out.get("fault", "none") not in SENSOR_FAULTS:
+        raise ValueError(f"{where}.fault: {out['fault']!r}, expected one of {', '.join(SENSOR_FAULTS)}")
     kwargs = {}
     for name, f in fields.items():
         if name not in given:
@@ -96,6 +100,7 @@ WINDOW_SCHEMA = {"mode": (str, None, None, REQUIRED), "start_s": (float, 0.0, 1e
                  "fmc_factor": (float, 1.0, 20.0, 4.0), "roll_deg": (float, -30.0, 30.0, 0.0),
                  "lat_deg": (float, -90.0, 90.0, 0.0), "lon_deg": (float, -180.0, 180.0, 0.0),
                  "alt_m": (float, -500.0, 9000.0, 0.0)}
+SENSOR_FAULTS = ("none", "stuck", "nan")       # plant/devices/sensor_fault.py
 MODE_LIMITS = {"idle": 0.0, "duty": 1.0, "speed": 6000.0, "torque": 0.005}   # |value| limits
 
 

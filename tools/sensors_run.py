@@ -9,11 +9,9 @@ import numpy as np
 
 from bus.receiver import total_rejects
 from tools import plots
-from tools.plant_system import PlantSystem
+from tools.plant_system import SENSOR_FRAMES, PlantSystem
 from tools.scenario import Scenario
 
-SENSOR_FRAMES = {"magnetometer": ["MAG_DATA"], "css": ["CSS_DATA"], "fss": ["FSS_DATA"],
-                 "star_tracker": ["STR_STAR1", "STR_STAR2", "STR_STAR3"]}
 TRUTH_EVERY_S = 0.1
 
 
@@ -22,7 +20,8 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip((a * b).sum(axis=1) / (na * nb), -1.0, 1.0)))
 
 
-def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, progress) -> dict:
+def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, progress,
+        realtime: bool = False, speed: float = 1.0) -> dict:
     frames = [f for s, names in SENSOR_FRAMES.items() if s in scn.sections and scn[s]["enabled"] for f in names]
     system = PlantSystem(scn, interface, channel, log_path=out / "bus.log", frame_log=frames)
     every = round(TRUTH_EVERY_S / scn.tick_s)
@@ -36,7 +35,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
             s = t.dcm_bi @ np.asarray(ws.sun_eci)
             truth_rows.append([t.t_s, *b, *s, ws.sunlit_fraction, *np.degrees(system.spacecraft.rate_orc_sbc())])
 
-    system.run(on_tick=on_tick, progress=progress)
+    system.run(on_tick=on_tick, progress=progress, realtime=realtime, speed=speed)
     truth = np.array(truth_rows)
     with open(out / "truth.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -78,5 +77,6 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
     return {"scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": sim_s,
             "sensors": stats, "bus_load_pct": round(system.recorder.load.load_pct(sim_s), 3),
             "frames": system.recorder.frames, "frames_rejected": total_rejects(system.rejects()),
-            "real_time_factor": round(sim_s / system.wall_s, 1), "wall_s": system.wall_s}
+            "real_time_factor": round(sim_s / system.wall_s, 1), "wall_s": system.wall_s,
+            **({"realtime": system.realtime} if realtime else {})}
 

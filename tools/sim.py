@@ -43,21 +43,20 @@ def run(args: argparse.Namespace) -> int:
         overrides["scenario"]["seed"] = args.seed
     if args.duration is not None:
         overrides["scenario"]["duration_s"] = args.duration
+    if args.realtime and not args.speed > 0:
+        raise ValueError(f"--speed {args.speed}: expected a real-time speed factor > 0")
     scn = scenario.load(args.scenario, overrides)
     out = args.out or Path("out") / f"{scn.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)
     bar = progress.bar(f"sim {scn.name}")
     if scn["scenario"]["kind"] in ("plant", "mission"):
-        if args.realtime:
-            raise ValueError(f"--realtime is not available for scenario kind {scn['scenario']['kind']} in one "
-                             "process yet; run `adcs fsw` and `adcs plant --realtime` (README, separate processes)")
         runner = sensors_run if scn["scenario"]["kind"] == "plant" else mission_run
+        pace = {"realtime": args.realtime, "speed": args.speed}
         if getattr(args, "mavlink", None):
             if runner is not mission_run:
                 raise ValueError(f"--mavlink needs a scenario of kind mission, not {scn['scenario']['kind']}")
-            summary = runner.run(scn, out, args.interface, args.channel, bar, mavlink=_link(args, out))
-        else:
-            summary = runner.run(scn, out, args.interface, args.channel, bar)
+            pace["mavlink"] = _link(args, out)
+        summary = runner.run(scn, out, args.interface, args.channel, bar, **pace)
         wall = summary.pop("wall_s")
         return _finish(out, summary, wall)
     system = WheelSystem(scn, args.interface, args.channel, log_path=out / "bus.log")

@@ -34,6 +34,7 @@ from flightsw.adcs.control.momentum_dump import MomentumDumpParams, dump_dipole
 from flightsw.adcs.estimation.ekf import Ekf, EkfParams, VectorMeasurement
 from flightsw.adcs.estimation.triad import q_method
 from flightsw.adcs.fdir import Fdir
+from flightsw.adcs.wheel_health import WheelFrictionEstimator
 from flightsw.adcs.modes import IMAGING, MODE_IDS, MODES, SAFE, TARGET, ModeInputs, ModeManager, Window
 from flightsw.adcs.onboard.field import OnboardField
 from flightsw.adcs.onboard.orbit import OnboardOrbit
@@ -46,6 +47,8 @@ DEG = math.pi / 180.0
 RPM = 2.0 * math.pi / 60.0
 PERIOD_TICKS = 200            # 1 s magnetic control period of 5 ms ticks
 CYCLE_PHASE = 190             # after the coil-free magnetometer sample of tick 180 has arrived
+SENSOR_DRIVERS = (("mag", "MAG"), ("css", "CSS"), ("fss", "FSS"), ("str", "STR"))
+DUTY_LSB = 1.0 / 1023         # RW_TLM DUTY scale (bus/adcs.dbc)
 WHEEL_IW = 88.1e-6            # rotor inertia, kg m^2 (REFERENCE.md), the OBC's copy
 AXES = ("X", "Y", "Z")
 
@@ -92,6 +95,12 @@ class AdcsApp(Component):
         Param("WHEEL_SAT_RPM", 3800.0, 100.0, 6000.0,
               "wheel speed that asks for momentum dumping (the motor tops out at 4300 rpm, REFERENCE.md)"),
         Param("WHEEL_LIMIT_RPM", 4250.0, 100.0, 6000.0, "wheel speed that forces SAFE"),
+        Param("WHEEL_FRIC_MNM", 1.0, 0.05, 10.0, "wheel friction estimate that is reported "
+              "(flightsw/adcs/wheel_health.py; a healthy wheel is near 0, stall torque 4.97 mN m)"),
+        Param("WHEEL_SEIZE_MNM", 3.0, 0.1, 10.0, "friction estimate of a seized wheel: SAFE until CLEAR_FAULTS"),
+        Param("WHEEL_FRIC_TAU_S", 10.0, 1.0, 600.0, "time constant of the friction estimate's low-pass, s"),
+        Param("FROZEN_SAMPLES", 10, 0, 1000, "valid samples in a row with identical raw fields that make a sensor "
+              "frozen (0: no check)"),
         Param("WHEEL_TORQUE_MODE", 1, 0, 1, "1: command wheel torque (controller ramps the speed) instead of "
               "the ESL speed command"),
         Param("TARGET_LAT_DEG", 0.0, -90.0, 90.0, "ground target latitude"),
@@ -104,16 +113,20 @@ class AdcsApp(Component):
         Channel("WHEEL_CMD_RPM", "rpm"), Channel("MTQ_COUNTS", "10 ms"), Channel("DIPOLE_AM2", "A m^2"),
         Channel("ECLIPSE"), Channel("RATE_BO_DEG_S", "deg/s"), Channel("SENSORS_USED"),
         Channel("GATED"), Channel("EKF_NIS"), Channel("EKF_HEALTH"), Channel("H_WHEELS_MNMS", "mNms"),
+        Channel("WHEEL_FRICTION_MNM", "mN m"),
     )
     EVENTS = (
         EventType("MODE_CHANGE", "INFO", "mode {mode} ({reason})"),
         EventType("EST_INIT", "INFO", "estimator started from {source}"),
         EventType("SENSOR_EXCLUDED", "WARNING", "sensor {sensor} excluded: invalid or stale"),
+        EventType("SENSOR_FROZEN", "WARNING", "sensor {sensor} excluded: output frozen"),
         EventType("SENSOR_RESTORED", "INFO", "sensor {sensor} restored"),
         EventType("NODE_SILENT", "WARNING", "node {node} silent: no heartbeat"),
         EventType("NODE_BACK", "INFO", "node {node} heartbeat back"),
         EventType("WHEEL_SATURATED", "WARNING", "wheel {axis} at {rpm} rpm: momentum dumping requested"),
         EventType("WHEEL_OVER_LIMIT", "ERROR", "wheel {axis} at {rpm} rpm over its limit"),
+        EventType("WHEEL_FRICTION_HIGH", "WARNING", "wheel {axis} friction {mnm} mN m"),
+        EventType("WHEEL_SEIZED", "ERROR", "wheel {axis} seized ({mnm} mN m against it)"),
         EventType("DUMP_DONE", "INFO", "momentum dumped, wheels at {rpm} rpm"),
         EventType("ESTIMATOR_DIVERGED", "ERROR", "estimator diverged: {action}"),
         EventType("FAULTS_CLEARED", "INFO", "faults cleared by command"),
@@ -149,6 +162,7 @@ class AdcsApp(Component):
                                  windows=list(config.windows))
         self.fdir = Fdir(self.emit, self.params["WHEEL_SAT_RPM"], self.params["WHEEL_LIMIT_RPM"],
                          diverge_window_s=300.0)
+        self.friction = {a: WheelFrictionEstimator(tick_s, self.params["WHEEL_FRIC_TAU_S"]) for a in AXES}
         self.scheduler = Scheduler(tick_s)
         self.scheduler.add("adcs_1hz", 1.0, CYCLE_PHASE).tasks.append(self.cycle)
         self._ekf_tick: int | None = None
@@ -243,7 +257,7 @@ class AdcsApp(Component):
     def _sensor_ok(self, tick: int) -> dict[str, bool]:
         stale = round(self.params["STALE_S"] / self.tick_s)
         ok = {}
-        for key, name in (("mag", "MAG"), ("css", "CSS"), ("fss", "FSS"), ("str", "STR")):
+        for key, name in SENSOR_DRIVERS:
             drv = self.d[key]
             # a sun sensor or the tracker may rightly have no solution (eclipse, exclusion): only a
             # silent device (no frame at all) is a fault for them; the magnetometer must be valid
@@ -295,6 +309,9 @@ class AdcsApp(Component):
         m.detumble_rate_rad_s, m.detumble_hold_s = p["DETUMBLE_RATE_DEG_S"] * DEG, p["DETUMBLE_HOLD_S"]
         m.fine_entry_deg, m.fine_exit_deg = p["FINE_ENTRY_DEG"], p["FINE_EXIT_DEG"]
         f.wheel_saturation_rpm, f.wheel_limit_rpm = p["WHEEL_SAT_RPM"], p["WHEEL_LIMIT_RPM"]
+        f.friction_limit_nm, f.seized_nm = p["WHEEL_FRIC_MNM"] * 1e-3, p["WHEEL_SEIZE_MNM"] * 1e-3
+        for est in self.friction.values():
+            est.filter_s = p["WHEEL_FRIC_TAU_S"]
         self.sun.margin_rad = p["ECLIPSE_MARGIN_DEG"] * DEG
         if self.bdot.params.gain_nms != p["BDOT_GAIN"]:
             self.bdot.params = replace(self.bdot.params, gain_nms=p["BDOT_GAIN"])
@@ -316,9 +333,14 @@ class AdcsApp(Component):
         hb = self.d["hb"]
         silent = {n for n in hb.nodes if hb.silent(n, round(p["HB_TIMEOUT_S"] / self.tick_s))}
         self.tlm["EKF_HEALTH"] = self.ekf.health_reason if self.ekf.initialised else "not_initialised"
+        tlm_w = self.d["wheel"].telemetry
+        friction = {a: self.friction[a].update(tlm_w[a].tick, tlm_w[a].speed_rpm, tlm_w[a].duty * DUTY_LSB)
+                    for a in AXES if tlm_w[a].tick >= 0}
+        frozen = {name for key, name in SENSOR_DRIVERS
+                  if p["FROZEN_SAMPLES"] and self.d[key].repeats >= p["FROZEN_SAMPLES"]}
         faults = self.fdir.check(t, self._sensor_ok(tick), silent, rpm,
                                  self.ekf.healthy if self.ekf.initialised else True,
-                                 self.d["mtq"].open_coils)
+                                 self.d["mtq"].open_coils, frozen, friction)
         if faults.reinitialise:
             self.ekf = Ekf(replace(self.ekf.params, rate_random_walk_rad_s_sqrt_s=p["EKF_RATE_NOISE"]))
         q_est = self.ekf.q_bi if self.ekf.initialised else None
@@ -436,3 +458,4 @@ class AdcsApp(Component):
         tlm["RATE_BO_DEG_S"] = None if rate_bo is None else math.degrees(rate_bo)
         tlm["SENSORS_USED"] = "+".join(sorted({m.name for _, m in meas}))
         tlm["H_WHEELS_MNMS"] = float(np.linalg.norm(h_w)) * 1e3
+        tlm["WHEEL_FRICTION_MNM"] = [round(self.friction[a].friction_nm * 1e3, 4) for a in AXES]

@@ -4,11 +4,17 @@
     sensor invalid or stale   no valid sample for STALE_S (the caller's       exclude the sensor from
                               ``sensor_ok``)                                  estimation; restore when
                                                                               valid again
+    sensor frozen             FROZEN_SAMPLES valid samples in a row with      exclude it; restore when its
+                              identical raw fields (drivers' ``repeats``)     output moves again
     node silent               no heartbeat for HB_TIMEOUT_S (the caller's     wheel controller or torquer:
                               ``silent_nodes``)                               SAFE; sensor: exclude it
     wheel saturated           |speed| > wheel_saturation_rpm                  request momentum dumping
                                                                               (executed in eclipse)
     wheel over limit          |speed| > wheel_limit_rpm                       SAFE
+    wheel friction high       |friction estimate| > friction_limit_nm        event (the loop still tracks;
+                              (flightsw/adcs/wheel_health.py)                 ground decides)
+    wheel seized              |friction estimate| > seized_nm                 SAFE, latched until
+                                                                              CLEAR_FAULTS
     estimator diverged        the EKF reports unhealthy                       re-initialise; SAFE if it
                                                                               diverges again within
                                                                               diverge_window_s
@@ -31,15 +37,19 @@ class FaultState:
     safe_reason: str | None = None                         # set: the mode manager goes to SAFE
     reinitialise: bool = False
     open_coils: set[str] = field(default_factory=set)      # torquer coils reported open
+    high_friction: set[str] = field(default_factory=set)   # wheels reported with raised friction
+    seized: set[str] = field(default_factory=set)          # wheels reported seized (latched)
     first_detect_s: dict[str, float] = field(default_factory=dict)   # fault -> first detection time
 
 
 class Fdir:
     def __init__(self, emit, wheel_saturation_rpm: float, wheel_limit_rpm: float,
-                 diverge_window_s: float) -> None:
+                 diverge_window_s: float, friction_limit_nm: float = 1e-3, seized_nm: float = 3e-3) -> None:
         self.emit = emit
         self.wheel_saturation_rpm = wheel_saturation_rpm
         self.wheel_limit_rpm = wheel_limit_rpm
+        self.friction_limit_nm = friction_limit_nm
+        self.seized_nm = seized_nm
         self.diverge_window_s = diverge_window_s
         self.state = FaultState()
         self._last_divergence: float | None = None
@@ -50,17 +60,21 @@ class Fdir:
 
     def check(self, t_s: float, sensor_ok: dict[str, bool], silent_nodes: set[str],
               wheel_rpm: dict[str, float], estimator_healthy: bool,
-              open_coils: tuple[bool, bool, bool] = (False, False, False)) -> FaultState:
+              open_coils: tuple[bool, bool, bool] = (False, False, False), frozen: set[str] = frozenset(),
+              wheel_friction_nm: dict[str, float] | None = None) -> FaultState:
         """Run every detector once (each ADCS cycle). ``safe_reason`` holds while its cause lasts."""
         s = self.state
         s.reinitialise = False
         safe: str | None = None
         for sensor, ok in sensor_ok.items():
-            bad = not ok or sensor in silent_nodes
+            bad = not ok or sensor in silent_nodes or sensor in frozen
             if bad and sensor not in s.excluded:
                 s.excluded.add(sensor)
                 self._detect(t_s, f"sensor_{sensor}")
-                self.emit(t_s, "SENSOR_EXCLUDED", sensor=sensor)
+                if sensor in frozen and ok:
+                    self.emit(t_s, "SENSOR_FROZEN", sensor=sensor)
+                else:
+                    self.emit(t_s, "SENSOR_EXCLUDED", sensor=sensor)
             elif not bad and sensor in s.excluded:
                 s.excluded.discard(sensor)
                 self.emit(t_s, "SENSOR_RESTORED", sensor=sensor)
@@ -79,6 +93,17 @@ class Fdir:
                 self.emit(t_s, "WHEEL_OVER_LIMIT", axis=worst[1], rpm=round(worst[0]))
             self._detect(t_s, "wheel_limit")
             safe = f"wheel {worst[1]} over limit"
+        for axis, tf in sorted((wheel_friction_nm or {}).items()):
+            if abs(tf) > self.friction_limit_nm and axis not in s.high_friction:
+                s.high_friction.add(axis)
+                self._detect(t_s, f"friction_{axis}")
+                self.emit(t_s, "WHEEL_FRICTION_HIGH", axis=axis, mnm=round(tf * 1e3, 2))
+            if abs(tf) > self.seized_nm and axis not in s.seized:
+                s.seized.add(axis)
+                self._detect(t_s, f"seized_{axis}")
+                self.emit(t_s, "WHEEL_SEIZED", axis=axis, mnm=round(tf * 1e3, 2))
+        if s.seized:
+            safe = safe or f"wheel {sorted(s.seized)[0]} seized"
         if worst[0] > self.wheel_saturation_rpm and not s.dump_requested:
             self._detect(t_s, "wheel_saturated")
             s.dump_requested = True

@@ -92,6 +92,7 @@ class CssDriver(Freshness):
         s = CssSample(i, d / norm if ok else None, ok, total, arrival - 1, arrival)
         self.latest = s
         if ok:
+            self.note_sample(tuple(fields[k] for k in self._idx))
             self.sample = s
             self.last_tick = arrival
 

@@ -1,7 +1,11 @@
 """What every OBC sensor driver answers the same way: how fresh its data is.
 
 A driver sets ``tick`` on SYNC, ``last_frame_tick`` when any frame of its device arrives,
-``latest_valid`` for the newest frame and ``sample`` (with ``sample_tick``) for the newest valid one.
+``latest_valid`` for the newest frame and ``sample`` (with ``sample_tick``) for the newest valid one,
+and passes each valid sample's raw measurement fields to ``note_sample``: ``repeats`` counts the
+valid samples in a row identical to the one before. A live sensor's noise (hundreds of LSB on the
+magnetometer, several on the sun sensors and star centroids) makes even two in a row rare, so a run
+of them is a frozen output (FDIR: ``FROZEN_SAMPLES``).
 """
 from __future__ import annotations
 
@@ -12,6 +16,13 @@ class Freshness:
     stale_ticks: int
     latest_valid: bool
     sample: object
+    repeats: int = 0
+    _last_key: tuple | None = None
+
+    def note_sample(self, key: tuple) -> None:
+        """A valid sample's raw measurement fields (for the frozen-output count)."""
+        self.repeats = self.repeats + 1 if key == self._last_key else 0
+        self._last_key = key
 
     def on_sync(self, tick: int, send) -> None:
         self.tick = tick

@@ -103,6 +103,7 @@ class MagnetometerDriver(Freshness):
             self.absurd += 1
             self.latest_valid = False
             return
+        self.note_sample(tuple(fields[i] for i in self._idx))
         sample_tick = arrival - 1
         s = MagSample(b, sample_tick, arrival,
                       in_coil_free_window(sample_tick, self.period_ticks, self.window_start_ticks))

@@ -147,6 +147,7 @@ class StarTrackerDriver(Freshness):
         if len(set(ids)) != 3 or max(ids) >= len(self.stars):
             self.bad_ids += 1
             return
+        self.note_sample(tuple(g[i] for g in group for i in (self._i_id, self._i_x, self._i_y)))
         f = self.focal_length_mm
         v = np.array([[g[self._i_x] * self._sx, g[self._i_y] * self._sy, f] for g in group])
         v /= np.linalg.norm(v, axis=1, keepdims=True)

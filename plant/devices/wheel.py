@@ -15,6 +15,11 @@ Within a step the duty is constant and the linear part is solved exactly:
 Encoder: angle = floor(theta * 4096 / 2 pi) mod 4096, sampled on SYNC and sent as RW_ENC with an
 8-bit sample counter. The motor driver holds the last PWM frame; after ``pwm_timeout_s`` without
 one it coasts (duty 0), as a driver watchdog would.
+
+Fault: a wheel whose axis is in ``seized_axes`` has a jammed bearing from the start: the rotor does
+not turn relative to the body and the motor's torque is reacted inside the bearing, so none reaches
+the body (the rotor must start at rest; its tiny relative drift from the body's own acceleration is
+not cancelled).
 """
 from __future__ import annotations
 
@@ -40,6 +45,7 @@ class WheelParams:
     viscous_friction_nm_s: float = 0.0
     initial_speed_rad_s: float = 0.0
     pwm_timeout_s: float = 0.5
+    seized_axes: str = ""                 # fault: wheels with a jammed bearing, e.g. "Y"
 
     _RANGES = {"rotor_inertia_kg_m2": (1e-7, 1e-2), "no_load_speed_rad_s": (1.0, 2000.0),
                "time_constant_s": (0.01, 1000.0), "coulomb_friction_nm": (0.0, 0.01),
@@ -51,6 +57,8 @@ class WheelParams:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
                 raise ValueError(f"wheel.{name}: {v!r} is out of range, expected {lo} .. {hi}")
+        if not isinstance(self.seized_axes, str) or set(self.seized_axes) - set("XYZ"):
+            raise ValueError(f"wheel.seized_axes: {self.seized_axes!r}, expected letters of XYZ (or empty)")
 
     @property
     def stall_torque_nm(self) -> float:
@@ -64,8 +72,9 @@ class WheelParams:
 class WheelMotor:
     """The rotor and its motor: speed, angle, duty."""
 
-    def __init__(self, params: WheelParams) -> None:
+    def __init__(self, params: WheelParams, seized: bool = False) -> None:
         self.p = params
+        self.seized = seized
         self.speed_rad_s = params.initial_speed_rad_s
         self.angle_rad = 0.0
         self.duty = 0.0
@@ -77,6 +86,8 @@ class WheelMotor:
 
     def torque_nm(self, speed_rad_s: float | None = None) -> float:
         """Net torque on the rotor (motor minus friction) at the present duty, N m."""
+        if self.seized:
+            return 0.0
         w = self.speed_rad_s if speed_rad_s is None else speed_rad_s
         p = self.p
         drive = p.stall_torque_nm * self.duty
@@ -86,6 +97,8 @@ class WheelMotor:
 
     def step(self, dt: float) -> None:
         """Advance the rotor alone (body held, as on a test stand) by ``dt`` seconds, exactly."""
+        if self.seized:
+            return
         p = self.p
         w0 = self.speed_rad_s
         drive = p.stall_torque_nm * self.duty
@@ -114,7 +127,7 @@ class WheelNode:
                  standalone: bool = True, heartbeat_ticks: int = 200) -> None:
         self.axis = axis
         self.name = f"RW_{axis}"
-        self.motor = WheelMotor(params)
+        self.motor = WheelMotor(params, seized=axis in params.seized_axes)
         self.tick_s = tick_s
         self.standalone = standalone         # integrate the rotor here (test stand) or leave it to dynamics
         self._enc = Transmitter(catalogue[f"RW_ENC_{axis}"])

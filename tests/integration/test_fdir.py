@@ -96,3 +96,32 @@ def test_torquer_test_fires_one_coil_through_the_bus_in_safe_only(can_bus_option
     assert (0, -40, 0) in applied                     # the plant's coil driver latched it
     with pytest.raises(CommandRefused, match="not allowed in mode NOMINAL"):
         app.command("TORQUER_TEST", (0, 10), mode="NOMINAL")
+
+
+def test_a_frozen_magnetometer_is_excluded_as_frozen(can_bus_options):
+    ps, app = system(40.0, can_bus_options, magnetometer={"fault": "stuck", "fault_at_s": 20.0})
+    ps.run()
+    frozen = events(app, "SENSOR_FROZEN")
+    assert frozen and "MAG" in frozen[0].text and 20.0 < frozen[0].t_s < 23.0
+    assert not ps.fsw.rejects                                   # the frames themselves are sound
+    assert app.modes.mode == "NOMINAL" and "MAG" not in app.tlm["SENSORS_USED"]
+
+
+def test_a_fine_sun_sensor_sending_nan_is_rejected_and_excluded(can_bus_options):
+    ps, app = system(40.0, can_bus_options, fss={"fault": "nan", "fault_at_s": 20.0})
+    ps.run()
+    assert ps.fsw.rejects["out_of_range"] > 0
+    excluded = [e for e in events(app, "SENSOR_EXCLUDED") if "FSS" in e.text]
+    assert excluded and 20.0 < excluded[0].t_s < 24.0
+
+
+def test_raised_wheel_friction_is_reported_and_a_seized_wheel_sends_the_adcs_to_safe(can_bus_options):
+    ps, app = system(40.0, can_bus_options, wheel={"coulomb_friction_nm": 0.002})
+    ps.run()
+    assert events(app, "WHEEL_FRICTION_HIGH") and not events(app, "WHEEL_SEIZED")
+    assert app.modes.mode == "NOMINAL"
+    ps, app = system(40.0, can_bus_options, wheel={"seized_axes": "Y"})
+    ps.run()
+    seized = events(app, "WHEEL_SEIZED")
+    assert seized and "wheel Y" in seized[0].text
+    assert app.modes.mode == "SAFE" and app.modes.history[-1][2] == "wheel Y seized"

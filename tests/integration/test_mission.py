@@ -75,3 +75,16 @@ def _rows(out):
         r["h_wheels_mnms"] = float(r["h_wheels_mnms"] or 0.0)
         r["mtq_counts"] = json.loads(r["mtq_counts"])
     return rows
+
+
+def test_the_mission_runs_in_real_time_in_one_process(tmp_path):
+    """`adcs sim --realtime`: SYNC paced by the wall clock (here 4x), the lateness summary in summary.json."""
+    import json
+
+    from tools.cli import main
+    assert main(["sim", "--duration", "2", "--realtime", "--speed", "4", "--out", str(tmp_path)]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    rt = s["realtime"]
+    assert rt["ticks"] == 400 and rt["lateness_ms_max"] >= rt["lateness_ms_p99"] >= rt["lateness_ms_p50"] >= 0
+    assert rt["overruns"] == len(rt["overrun_events"]) <= 400
+    assert 0.25 < s["real_time_factor"] <= 4.5                      # paced, not lockstep-fast

@@ -122,4 +122,10 @@ def test_realtime_pacing_counts_overruns(can_bus_options):
     assert rt["ticks"] == 100 and rt["lateness_ms_max"] >= rt["lateness_ms_p99"] >= rt["lateness_ms_p50"] >= 0
     # same run far faster than the code can go: every tick overruns its slot
     data = WheelSystem(scn, can_bus_options["interface"], can_bus_options["channel"]).run(realtime=True, speed=1e5)
-    assert data.realtime["overruns"] > 50
+    rt = data.realtime
+    assert rt["overruns"] > 50
+    assert len(rt["overrun_events"]) == min(rt["overruns"], 100)              # each overrun is an event
+    ticks = [e["tick"] for e in rt["overrun_events"]]
+    assert ticks == sorted(set(ticks))
+    assert all(e["cause"].startswith("SYNC more than one tick") or "TICK_DONE" in e["cause"]
+               for e in rt["overrun_events"])

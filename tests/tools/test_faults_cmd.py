@@ -30,7 +30,7 @@ at_s = 15.0
 def test_a_campaign_runs_and_finds_its_faults(tmp_path, capsys):
     path = tmp_path / "campaign.toml"
     path.write_text(CAMPAIGN)
-    assert main(["faults", "--campaign", str(path), "--out", str(tmp_path / "out"), "--duration", "30"]) == 0
+    assert main(["faults", "--campaign", str(path), "--out", str(tmp_path / "out"), "--duration", "30", "--quick", "--jobs", "2"]) == 0
     rows = list(csv.DictReader(open(tmp_path / "out" / "faults.csv")))
     assert [r["fault"] for r in rows] == ["fault-free", "encoder frames lost", "torquer coil Z open",
                                           "star tracker silent"]
@@ -48,12 +48,16 @@ def test_the_default_campaign_has_at_least_ten_checked_faults():
 @pytest.mark.parametrize("text,match", [
     ('[[fault]]\nname = "x"\nkind = "melt"\n', "kind must be one of"),
     ('[[fault]]\nname = "x"\nkind = "bus"\nfault = "drop"\nframes = ["NOPE"]\nprobability = 0.1\n', "NOPE"),
-    ('[[fault]]\nname = "x"\nkind = "bus"\nfault = "drop"\nframes = []\nprobability = 2.0\n', "probability"),
+    ('[[fault]]\nname = "x"\nkind = "bus"\nfault = "drop"\nframes = ["MAG_DATA"]\nprobability = 2.0\n', "probability"),
+    ('[[fault]]\nname = "x"\nkind = "bus"\nfault = "drop"\nframes = []\nprobability = 0.1\n', "list of frame names"),
+    ('[[fault]]\nname = "x"\nkind = "sensor"\nsensor = "gyro"\nmode = "stuck"\n', "sensor must be one of"),
+    ('[[fault]]\nname = "x"\nkind = "sensor"\nsensor = "fss"\nmode = "melted"\n', "expected one of stuck, nan"),
+    ('[[fault]]\nname = "x"\nkind = "device"\noverrides = { wheel = { seized_axes = "W" } }\n', "seized_axes"),
     ('[[fault]]\nname = "x"\nkind = "silence"\nnode = "STR"\ncolour = 1\n', "unknown key"),
     ('[[fault\n', "not valid TOML"),
 ])
 def test_bad_campaigns_are_refused_naming_the_entry(tmp_path, text, match):
     path = tmp_path / "c.toml"
     path.write_text(text)
-    with pytest.raises((ValueError, KeyError), match=match):
+    with pytest.raises(ValueError, match=match):
         load_campaign(path)

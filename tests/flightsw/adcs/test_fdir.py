@@ -62,3 +62,27 @@ def test_an_open_coil_is_reported_once():
     f.check(1, OK, set(), WHEELS, True, (False, True, False))
     f.check(2, OK, set(), WHEELS, True, (False, True, False))
     assert [e[1] for e in events].count("TORQUER_COIL_OPEN") == 1 and f.state.open_coils == {"Y"}
+
+
+def test_a_frozen_sensor_is_excluded_with_its_own_event_and_restored_when_it_moves():
+    f, events = make()
+    f.check(1, OK, set(), WHEELS, True, frozen={"MAG"})
+    assert f.state.excluded == {"MAG"} and [e[1] for e in events] == ["SENSOR_FROZEN"]
+    f.check(2, OK, set(), WHEELS, True)
+    assert not f.state.excluded and events[-1][1] == "SENSOR_RESTORED"
+
+
+def test_raised_friction_is_reported_once_and_a_seized_wheel_means_safe_until_cleared():
+    f, events = make()
+    f.check(1, OK, set(), WHEELS, True, wheel_friction_nm={"X": 0.5e-3, "Y": 0.0, "Z": 0.0})
+    assert not events
+    for t in (2, 3):
+        f.check(t, OK, set(), WHEELS, True, wheel_friction_nm={"X": -1.5e-3, "Y": 0.0, "Z": 0.0})
+    assert [e[1] for e in events] == ["WHEEL_FRICTION_HIGH"] and f.state.safe_reason is None
+    f.check(4, OK, set(), WHEELS, True, wheel_friction_nm={"X": 0.0, "Y": 4e-3, "Z": 0.0})
+    assert [e[1] for e in events][-2:] == ["WHEEL_FRICTION_HIGH", "WHEEL_SEIZED"]
+    f.check(5, OK, set(), WHEELS, True, wheel_friction_nm={"X": 0.0, "Y": 0.0, "Z": 0.0})
+    assert f.state.safe_reason == "wheel Y seized"            # latched: a held wheel reads no friction
+    f.clear(6)
+    f.check(7, OK, set(), WHEELS, True, wheel_friction_nm={"X": 0.0, "Y": 0.0, "Z": 0.0})
+    assert f.state.safe_reason is None

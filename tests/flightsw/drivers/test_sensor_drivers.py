@@ -62,6 +62,18 @@ def mag_fields(catalogue, bx, by, bz, valid=1, counter=1):
     return spec.unpack(spec.message(bx, by, bz, valid, counter).data)
 
 
+def test_repeated_valid_samples_are_counted_for_the_frozen_check(catalogue):
+    drv = MagnetometerDriver(catalogue)
+    handler = drv.subscriptions()["MAG_DATA"]
+    for counter in range(1, 6):
+        handler(mag_fields(catalogue, 4000, -2000, 6000, counter=counter))
+    assert drv.repeats == 4
+    handler(mag_fields(catalogue, 4000, -2000, 6000, valid=0, counter=6))    # invalid: not a sample
+    assert drv.repeats == 4
+    handler(mag_fields(catalogue, 4001, -2000, 6000, counter=7))
+    assert drv.repeats == 0
+
+
 def test_mag_frame_to_field_and_timing(catalogue):
     drv = MagnetometerDriver(catalogue)
     handler = drv.subscriptions()["MAG_DATA"]
