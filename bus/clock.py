@@ -154,8 +154,13 @@ class TimeMaster:
                 on_tick(tick)
 
     def run_realtime(self, first_tick: int, n_ticks: int, speed: float = 1.0, pump: Pump | None = None,
-                     on_tick: Callable[[int], None] | None = None) -> RealtimeReport:
-        """Pace SYNC by the wall clock (``speed`` simulated seconds per wall second)."""
+                     on_tick: Callable[[int], None] | None = None, busy_wait: bool = False) -> RealtimeReport:
+        """Pace SYNC by the wall clock (``speed`` simulated seconds per wall second).
+
+        Between ticks the master polls and sleeps 0.5 ms at a time; ``busy_wait`` polls without
+        sleeping (one core at 100 %): a sleep can wake up several ms late on a busy or virtual
+        machine, which alone makes SYNCs late (measured here: 34 wake-ups more than 3 ms late in a
+        minute, up to 13.6 ms; none with busy waiting)."""
         if not speed > 0:
             raise ValueError(f"speed factor must be > 0, got {speed}")
         period = self.tick_s / speed
@@ -163,13 +168,13 @@ class TimeMaster:
         gc.collect()
         gc.freeze()              # what exists now (the whole set-up) is left out of later collections
         try:
-            self._paced(first_tick, n_ticks, period, report, pump, on_tick)
+            self._paced(first_tick, n_ticks, period, report, pump, on_tick, busy_wait)
         finally:
             gc.unfreeze()
         return report
 
     def _paced(self, first_tick: int, n_ticks: int, period: float, report: RealtimeReport,
-               pump: Pump | None, on_tick: Callable[[int], None] | None) -> None:
+               pump: Pump | None, on_tick: Callable[[int], None] | None, busy_wait: bool) -> None:
         t0 = time.perf_counter()
         for i in range(n_ticks):
             tick = first_tick + i
@@ -178,9 +183,10 @@ class TimeMaster:
                 if pump is not None:
                     pump()
                 self.collect(0.0)
-                remaining = deadline - time.perf_counter()
-                if remaining > 0:
-                    time.sleep(min(remaining, 0.0005))
+                if not busy_wait:
+                    remaining = deadline - time.perf_counter()
+                    if remaining > 0:
+                        time.sleep(min(remaining, 0.0005))
             lateness = now - deadline
             late = [] if i == 0 else [self._names[k] for k, d in self._done.items() if d < tick - 1]
             if late:

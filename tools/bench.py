@@ -6,8 +6,8 @@ Not a test: numbers to report. Measured in one run, so ratios are comparable on 
   - the bare transport: one frame sent and received, python-can ``virtual`` vs ``lockstep``.
 
 ``--what realtime`` (not part of ``all``: it runs on the wall clock, ten minutes by default): the
-default mission in one process with SYNC paced by the wall clock, at speed 1 for
-``--realtime-seconds``, then a search for the highest speed factor without an overrun: doubling
+default mission in one process with SYNC paced by the wall clock (busy waiting), at speed 1 for
+``--realtime-seconds`` (and one probe sleeping between ticks, for comparison), then a search for the highest speed factor without an overrun: doubling
 from 2 until a probe overruns, then three bisection steps (``--probe-seconds`` wall seconds per
 probe, each from the mission's start).
 """
@@ -105,15 +105,15 @@ def mission_bench(seconds: float) -> dict:
             "plant_host_busy_pct": round(100 * system.plant.busy_s / system.wall_s, 1)}
 
 
-def realtime_run(seconds: float, speed: float) -> dict:
+def realtime_run(seconds: float, speed: float, busy_wait: bool = True) -> dict:
     """The default mission from its start, SYNC paced by the wall clock at ``speed`` (bus/clock.py)."""
     from tools import mission_run
     scn = scenario.load("mission", {"scenario": {"duration_s": seconds}})
     with tempfile.TemporaryDirectory() as tmp:
-        summary = mission_run.run(scn, Path(tmp), None, None, None, realtime=True, speed=speed)
+        summary = mission_run.run(scn, Path(tmp), None, None, None, realtime=True, speed=speed, busy_wait=busy_wait)
     rt = summary["realtime"]
     causes = sorted({e["cause"] for e in rt.pop("overrun_events")})
-    return {"speed": speed, "simulated_s": seconds, "wall_s": round(summary["wall_s"], 2),
+    return {"speed": speed, "busy_wait": busy_wait, "simulated_s": seconds, "wall_s": round(summary["wall_s"], 2),
             **{k: (round(v, 3) if isinstance(v, float) else v) for k, v in rt.items()},
             "overrun_causes": causes, "adcs_cycle_ms_max": summary["rate_groups"]["adcs_1hz"]["max_run_ms"]}
 
@@ -122,7 +122,7 @@ def realtime_bench(wall_seconds: float, probe_wall_s: float) -> dict:
     """Speed 1 for ``wall_seconds``, then probes of ``probe_wall_s`` wall seconds each: doubling from 2
     while a probe holds zero overruns, then bisecting between the last good and the first bad."""
     main = realtime_run(wall_seconds, 1.0)
-    probes = []
+    probes = [realtime_run(probe_wall_s, 1.0, busy_wait=False)]          # the same, sleeping between ticks
 
     def probe(speed: float) -> bool:
         probes.append(realtime_run(probe_wall_s * speed, speed))
@@ -184,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
     if "realtime" in result:
         r = result["realtime"]
         for p in [r["speed_1"], *r["probes"]]:
-            print(f"real time x{p['speed']:<6} {p['wall_s']:>7} s wall: lateness p50/p99/max "
+            print(f"real time x{p['speed']:<6} {'busy' if p['busy_wait'] else 'sleep'} {p['wall_s']:>7} s wall: lateness p50/p99/max "
                   f"{p['lateness_ms_p50']}/{p['lateness_ms_p99']}/{p['lateness_ms_max']} ms, "
                   f"{p['overruns']} overruns in {p['ticks']} ticks")
         print(f"highest speed factor without an overrun: {r['highest_zero_overrun_speed']} "

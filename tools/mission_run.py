@@ -139,7 +139,8 @@ def _mode_timeline(app, end_s: float) -> list[dict]:
 
 
 def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, progress,
-        mavlink: tuple[str, bytes] | None = None, setup=None, realtime: bool = False, speed: float = 1.0) -> dict:
+        mavlink: tuple[str, bytes] | None = None, setup=None, realtime: bool = False, speed: float = 1.0,
+        busy_wait: bool = False) -> dict:
     """``realtime``: SYNC paced by the wall clock at ``speed`` (bus/clock.py), else lockstep. ``mavlink``: (endpoint, signing key) to expose the ground link (flightsw/tmtc) during the run,
     as the last node of the flight host. ``setup(system, app)`` may alter the composed run before it
     starts (fault injection) and return a per-tick hook."""
@@ -157,7 +158,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
     hook = setup(system, app) if setup is not None else None
     on_tick = rec.on_tick if hook is None else (lambda tick: (rec.on_tick(tick), hook(tick)))
     try:
-        system.run(on_tick=on_tick, progress=progress, realtime=realtime, speed=speed)
+        system.run(on_tick=on_tick, progress=progress, realtime=realtime, speed=speed, busy_wait=busy_wait)
     finally:
         rec.close()
         if link is not None:

@@ -131,8 +131,9 @@ class PlantSystem:
                 self.wait(quiet_s)
 
     def run(self, n_ticks: int | None = None, on_tick: Callable[[int], None] | None = None,
-            progress=None, realtime: bool = False, speed: float = 1.0) -> None:
-        """Lockstep (default) or, with ``realtime``, SYNC paced by the wall clock at ``speed``."""
+            progress=None, realtime: bool = False, speed: float = 1.0, busy_wait: bool = False) -> None:
+        """Lockstep (default) or, with ``realtime``, SYNC paced by the wall clock at ``speed``
+        (``busy_wait``: TimeMaster.run_realtime)."""
         n = self.scn.n_ticks if n_ticks is None else n_ticks
 
         def tick_hook(tick: int) -> None:
@@ -144,7 +145,7 @@ class PlantSystem:
         start = time.perf_counter()
         try:
             if realtime:
-                self.realtime = self.master.run_realtime(0, n, speed, self.pump, tick_hook).summary()
+                self.realtime = self.master.run_realtime(0, n, speed, self.pump, tick_hook, busy_wait).summary()
                 if self.remote_participants:
                     self.settle()
                 else:

@@ -77,6 +77,9 @@ def register_plant(sub) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(p)
     p.add_argument("--out", type=Path, default=None, help="folder for bus.log and plant.json (default: none)")
+    p.add_argument("--busy-wait", action="store_true",
+                   help="with --realtime: poll between ticks instead of sleeping (one core at 100 %%; only "
+                        "with a core to spare for the flight side and the hub)")
     p.add_argument("--timeout", type=float, default=10.0,
                    help="lockstep: seconds to wait for a TICK_DONE before naming the silent side (default 10)")
     p.set_defaults(func=run_plant)
@@ -190,7 +193,7 @@ def run_plant(args: argparse.Namespace) -> int:
     code, error, realtime = 0, None, None
     start = time.perf_counter()
     try:
-        system.run(realtime=args.realtime, speed=args.speed)
+        system.run(realtime=args.realtime, speed=args.speed, busy_wait=args.busy_wait)
         realtime = system.realtime
     except LockstepTimeout as exc:
         code, error = EXIT_FAILED, str(exc)

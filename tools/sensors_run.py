@@ -21,7 +21,8 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, progress,
-        realtime: bool = False, speed: float = 1.0) -> dict:
+        realtime: bool = False, speed: float = 1.0,
+        busy_wait: bool = False) -> dict:
     frames = [f for s, names in SENSOR_FRAMES.items() if s in scn.sections and scn[s]["enabled"] for f in names]
     system = PlantSystem(scn, interface, channel, log_path=out / "bus.log", frame_log=frames)
     every = round(TRUTH_EVERY_S / scn.tick_s)
@@ -35,7 +36,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
             s = t.dcm_bi @ np.asarray(ws.sun_eci)
             truth_rows.append([t.t_s, *b, *s, ws.sunlit_fraction, *np.degrees(system.spacecraft.rate_orc_sbc())])
 
-    system.run(on_tick=on_tick, progress=progress, realtime=realtime, speed=speed)
+    system.run(on_tick=on_tick, progress=progress, realtime=realtime, speed=speed, busy_wait=busy_wait)
     truth = np.array(truth_rows)
     with open(out / "truth.csv", "w", newline="") as f:
         w = csv.writer(f)

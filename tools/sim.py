@@ -27,6 +27,9 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, default=None, help="cut the scenario short (simulated s)")
     p.add_argument("--realtime", action="store_true", help="pace SYNC by the wall clock instead of lockstep")
     p.add_argument("--speed", type=float, default=1.0, help="real-time speed factor (with --realtime)")
+    p.add_argument("--busy-wait", action="store_true",
+                   help="with --realtime: poll between ticks instead of sleeping (one core at 100 %%, "
+                        "no late wake-ups)")
     p.add_argument("--interface", default=None, help="python-can interface (default: scenario, then python-can config)")
     p.add_argument("--channel", default=None, help="python-can channel")
     p.add_argument("--mavlink", default=None, metavar="ENDPOINT",
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     bar = progress.bar(f"sim {scn.name}")
     if scn["scenario"]["kind"] in ("plant", "mission"):
         runner = sensors_run if scn["scenario"]["kind"] == "plant" else mission_run
-        pace = {"realtime": args.realtime, "speed": args.speed}
+        pace = {"realtime": args.realtime, "speed": args.speed, "busy_wait": args.busy_wait}
         if getattr(args, "mavlink", None):
             if runner is not mission_run:
                 raise ValueError(f"--mavlink needs a scenario of kind mission, not {scn['scenario']['kind']}")
@@ -60,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         wall = summary.pop("wall_s")
         return _finish(out, summary, wall)
     system = WheelSystem(scn, args.interface, args.channel, log_path=out / "bus.log")
-    data = system.run(realtime=args.realtime, speed=args.speed, progress=bar)
+    data = system.run(realtime=args.realtime, speed=args.speed, progress=bar, busy_wait=args.busy_wait)
     a = scn["analysis"]
     open_loop, closed_loop = analyse(scn.timeline, data.speed_rad_s, scn.tick_s,
                                      a["steady_window_s"], a["settle_band_rpm"])

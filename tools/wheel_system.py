@@ -80,7 +80,7 @@ class WheelSystem:
             d.tlm_rpm[a][tick] = self.driver.telemetry[a].speed_rpm
 
     def run(self, n_ticks: int | None = None, realtime: bool = False, speed: float = 1.0,
-            progress=None) -> WheelRun:
+            progress=None, busy_wait: bool = False) -> WheelRun:
         n = self.scn.n_ticks if n_ticks is None else n_ticks
         sample = self._sample if self.record_truth else None
 
@@ -93,7 +93,7 @@ class WheelSystem:
         start = time.perf_counter()
         try:
             if realtime:
-                report: RealtimeReport = self.master.run_realtime(0, n, speed, self._pump, on_tick)
+                report: RealtimeReport = self.master.run_realtime(0, n, speed, self._pump, on_tick, busy_wait)
                 self.run_data.realtime = report.summary()
             else:
                 self.master.run_lockstep(0, n, self._pump, on_tick)

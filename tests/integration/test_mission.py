@@ -82,7 +82,7 @@ def test_the_mission_runs_in_real_time_in_one_process(tmp_path):
     import json
 
     from tools.cli import main
-    assert main(["sim", "--duration", "2", "--realtime", "--speed", "4", "--out", str(tmp_path)]) == 0
+    assert main(["sim", "--duration", "2", "--realtime", "--speed", "4", "--busy-wait", "--out", str(tmp_path)]) == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     rt = s["realtime"]
     assert rt["ticks"] == 400 and rt["lateness_ms_max"] >= rt["lateness_ms_p99"] >= rt["lateness_ms_p50"] >= 0
