@@ -20,7 +20,7 @@ import copy
 import math
 from collections import Counter
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import can
 import numpy as np
@@ -51,9 +51,13 @@ class FaultRule:
 class FaultInjectorBus(can.BusABC):
     """Wraps ``bus``; faults apply to what is sent through this wrapper, reception is untouched."""
 
-    def __init__(self, bus: can.BusABC, rules: list[FaultRule], seed: int = 0, **kwargs: Any) -> None:
+    def __init__(self, bus: can.BusABC, rules: list[FaultRule], seed: int = 0,
+                 echo: Callable[[can.Message], None] | None = None, **kwargs: Any) -> None:
+        """``echo``: called with every frame that leaves (after the faults): the sender's own host
+        delivers its nodes' frames to its other nodes itself (bus/host.py), so they suffer the same."""
         super().__init__(channel=getattr(bus, "channel_info", "fault injector"), **kwargs)
         self.inner = bus
+        self.echo = echo
         self.rules = list(rules)
         self.rng = np.random.default_rng(seed)
         self.injected: Counter = Counter()
@@ -62,11 +66,16 @@ class FaultInjectorBus(can.BusABC):
         self.channel_info = f"fault injector on {getattr(bus, 'channel_info', bus)}"
 
     def _out(self, msg: can.Message) -> None:
-        self.inner.send(msg)
+        self._pass(msg)
         for entry in self._delayed:
             entry[0] -= 1
         while self._delayed and self._delayed[0][0] <= 0:
-            self.inner.send(self._delayed.pop(0)[1])
+            self._pass(self._delayed.pop(0)[1])
+
+    def _pass(self, msg: can.Message) -> None:
+        self.inner.send(msg)
+        if self.echo is not None:
+            self.echo(msg)
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         held = self._swap.pop(msg.arbitration_id, None)

@@ -56,14 +56,21 @@ class NodeHost:
         self._subscribed = {i: (catalogue.by_id[i], h) for i, h in self._handlers.items()}
         self._tick_done = Transmitter(catalogue[tick_done]) if tick_done else None
         self._local: list[can.Message] = []
+        self.keep_local = True
         self.tick = -1
         self.frames_in = 0
         self.busy_s = 0.0          # wall time spent running nodes, when measure_busy (benchmarks)
         self.measure_busy = False
 
     def send(self, msg: can.Message) -> None:
-        """Put a node's frame on the bus; keep it for local subscribers too."""
+        """Put a node's frame on the bus; keep it for local subscribers too (unless the bus echoes
+        what it sends to ``deliver_locally``: a fault injector, bus/fault_injector.py)."""
         self.bus.send(msg)
+        if self.keep_local and msg.arbitration_id in self._handlers:
+            self._local.append(msg)
+
+    def deliver_locally(self, msg: can.Message) -> None:
+        """Hand a frame this host sent to its own subscribers, at the end of the tick."""
         if msg.arbitration_id in self._handlers:
             self._local.append(msg)
 

@@ -6,7 +6,7 @@ the imaging and target passes), beside one fault-free run; ``--quick`` runs inst
 ``QUICK_AT_S``. Runs are independent and go ``--jobs`` at a time; each is deterministic.
 
     bus      frames of the named ids dropped / corrupted / duplicated / delayed / reordered with a
-             probability (bus/fault_injector.py on the plant's transmissions), from the start
+             probability (bus/fault_injector.py on every host's transmissions), from the start
     babble   a node floods an unknown high-priority identifier, ``per_tick`` frames every 5 ms
     silence  a node stops at ``at_s`` (plant devices: MAG, CSS, FSS, STR, MTQ, RW_X...; flight
              nodes: RWC_X, RWC_Y, RWC_Z)
@@ -203,14 +203,19 @@ def _start_s(fault: dict | None, quick: bool) -> float:
 def _setup(fault: dict | None, start: float, tick_s: float, seen: dict):
     """The run's fault injection and the per-tick watch of the receivers' reject counters."""
     def setup(system, app):
-        if fault is not None and fault["kind"] == "bus":
+        injectors = []
+        if fault is not None and fault["kind"] == "bus":      # on every host: whoever sends the frames
             cat = default_catalogue()
-            ids = frozenset(cat[n].frame_id for n in fault["frames"])
-            injector = FaultInjectorBus(system.plant.bus, [FaultRule(fault["fault"], fault["probability"], ids,
-                                                                     hold=fault.get("hold", 8))], seed=1)
-            system.plant.bus = system.buses[1] = injector
+            rule = FaultRule(fault["fault"], fault["probability"], frozenset(cat[n].frame_id for n in fault["frames"]),
+                             hold=fault.get("hold", 8))
+            for k, host in enumerate(system.hosts):
+                injector = FaultInjectorBus(host.bus, [rule], seed=1 + k, echo=host.deliver_locally)
+                system.buses[system.buses.index(host.bus)] = host.bus = injector
+                host.keep_local = False
+                injectors.append(injector)
         elif fault is not None and fault["kind"] == "babble":
             system.plant.nodes.append(Babbler(fault["id"], fault["per_tick"]))
+        seen["injected"] = lambda: sum(sum(i.injected.values()) for i in injectors)
         seen["drivers"] = lambda: {"star samples incomplete": app.d["str"].incomplete,
                                    "magnetometer samples absurd": app.d["mag"].absurd}
         silence_tick = round(start / tick_s) if fault is not None and fault["kind"] == "silence" else -1
@@ -255,6 +260,7 @@ def run_one(scn_name: str, quick: bool, duration_s: float | None, fault: dict | 
     out.mkdir(parents=True, exist_ok=True)
     seen: dict = {}
     summary = mission_run.run(scn, out, None, None, None, setup=_setup(fault, start, scn.tick_s, seen))
+    (out / "summary.json").write_text(json.dumps({"fault": fault, **summary}, indent=2, default=str) + "\n")
     fdir = [e for e in summary["events"] if e["name"] in FDIR_EVENTS and e["t_s"] >= start]
     times = [e["t_s"] for e in fdir] + ([seen["rejected_s"]] if "rejected_s" in seen else [])
     detected = bool(times)
@@ -265,6 +271,8 @@ def run_one(scn_name: str, quick: bool, duration_s: float | None, fault: dict | 
         response.append(", ".join(f"{k} {v}" for k, v in drivers.items()))
     if summary["frames_rejected"]:
         response.append("rejected " + ", ".join(f"{k} {v}" for k, v in sorted(summary["frames_rejected"].items())))
+    if fault is not None and fault["kind"] == "bus":
+        response.insert(0, f"{seen['injected']()} frames {fault['fault']}")
     final_mode = summary["mode_timeline"][-1]["mode"] if summary["mode_timeline"] else "SAFE"
     return {"fault": fault["name"] if fault else "fault-free", "detected": "yes" if detected else "no",
             "time_to_detect_s": round(min(times) - start, 2) if times else None,

@@ -58,3 +58,16 @@ def test_same_seed_same_faults():
 def test_bad_rules_are_refused(kw, match):
     with pytest.raises(ValueError, match=match):
         FaultRule(**kw)
+
+
+def test_the_echo_sees_what_left_after_the_faults():
+    import can
+    inner = can.Bus(interface="lockstep", channel="echo-test")
+    echoed = []
+    inj = FaultInjectorBus(inner, [FaultRule("drop", 1.0, frozenset({0x121})), FaultRule("duplicate", 1.0,
+                                                                                         frozenset({0x122}))],
+                           echo=echoed.append)
+    for fid in (0x121, 0x122, 0x123):
+        inj.send(can.Message(arbitration_id=fid, data=b"\x00", is_extended_id=False))
+    assert [m.arbitration_id for m in echoed] == [0x122, 0x122, 0x123]
+    inj.shutdown()

@@ -15,6 +15,13 @@ frames = ["RW_ENC_X"]
 probability = 0.05
 
 [[fault]]
+name = "wheel telemetry reordered"
+kind = "bus"
+fault = "reorder"
+frames = ["RW_TLM_X"]
+probability = 0.2
+
+[[fault]]
 name = "torquer coil Z open"
 kind = "device"
 overrides = { torquer = { open_coil = [false, false, true] } }
@@ -32,12 +39,13 @@ def test_a_campaign_runs_and_finds_its_faults(tmp_path, capsys):
     path.write_text(CAMPAIGN)
     assert main(["faults", "--campaign", str(path), "--out", str(tmp_path / "out"), "--duration", "30", "--quick", "--jobs", "2"]) == 0
     rows = list(csv.DictReader(open(tmp_path / "out" / "faults.csv")))
-    assert [r["fault"] for r in rows] == ["fault-free", "encoder frames lost", "torquer coil Z open",
-                                          "star tracker silent"]
+    assert [r["fault"] for r in rows] == ["fault-free", "encoder frames lost", "wheel telemetry reordered",
+                                          "torquer coil Z open", "star tracker silent"]
     assert rows[0]["detected"] == "no"
     assert all(r["detected"] == "yes" for r in rows[1:])
-    assert "counter_skipped" in rows[1]["response"] and "TORQUER_COIL_OPEN" in rows[2]["response"]
-    assert 0 < float(rows[3]["time_to_detect_s"]) < 4                 # heartbeat timeout 2 s
+    assert "counter_skipped" in rows[1]["response"] and "TORQUER_COIL_OPEN" in rows[3]["response"]
+    assert "frames reorder" in rows[2]["response"] and "counter_skipped" in rows[2]["response"]   # flight-side frames
+    assert 0 < float(rows[4]["time_to_detect_s"]) < 4                 # heartbeat timeout 2 s
     assert (tmp_path / "out" / "faults.md").read_text().startswith("| fault | detected")
 
 
