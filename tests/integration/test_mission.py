@@ -86,5 +86,6 @@ def test_the_mission_runs_in_real_time_in_one_process(tmp_path):
     s = json.loads((tmp_path / "summary.json").read_text())
     rt = s["realtime"]
     assert rt["ticks"] == 400 and rt["lateness_ms_max"] >= rt["lateness_ms_p99"] >= rt["lateness_ms_p50"] >= 0
-    assert rt["overruns"] == len(rt["overrun_events"]) <= 400
+    from bus.clock import MAX_OVERRUN_EVENTS
+    assert len(rt["overrun_events"]) == min(rt["overruns"], MAX_OVERRUN_EVENTS)
     assert 0.25 < s["real_time_factor"] <= 4.5                      # paced, not lockstep-fast
