@@ -69,7 +69,12 @@ DEFAULT_CAMPAIGN = [
     {"name": "wheel controller Y silent", "kind": "silence", "node": "RWC_Y", "at_s": AT_S},
     {"name": "torquer driver silent", "kind": "silence", "node": "MTQ", "at_s": AT_S},
     {"name": "magnetometer stuck", "kind": "sensor", "sensor": "magnetometer", "mode": "stuck", "at_s": AT_S},
-    {"name": "star tracker stuck", "kind": "sensor", "sensor": "star_tracker", "mode": "stuck", "at_s": AT_S},
+    {"name": "star tracker stuck (valid solution)", "kind": "sensor", "sensor": "star_tracker", "mode": "stuck",
+     "at_s": 1700.0},
+    {"name": "star tracker stuck (no solution)", "kind": "sensor", "sensor": "star_tracker", "mode": "stuck",
+     "at_s": AT_S, "why_not": "it froze on a frame without a solution (VALID 0): that reads as a tracker that "
+                              "sees no stars, which the fault-free run also is for up to 774 s in NOMINAL, "
+                              "so no timeout shorter than that can call it a fault"},
     {"name": "magnetometer sending NaN", "kind": "sensor", "sensor": "magnetometer", "mode": "nan", "at_s": AT_S},
     {"name": "fine sun sensor sending NaN", "kind": "sensor", "sensor": "fss", "mode": "nan", "at_s": AT_S},
     {"name": "magnetometer biased 15 uT", "kind": "device",
