@@ -54,12 +54,12 @@ def run(args: argparse.Namespace) -> int:
     bar = progress.bar(f"sim {scn.name}")
     if scn["scenario"]["kind"] in ("plant", "mission"):
         runner = sensors_run if scn["scenario"]["kind"] == "plant" else mission_run
-        pace = {"realtime": args.realtime, "speed": args.speed, "busy_wait": args.busy_wait}
+        options = {"realtime": args.realtime, "speed": args.speed, "busy_wait": args.busy_wait}
         if getattr(args, "mavlink", None):
             if runner is not mission_run:
                 raise ValueError(f"--mavlink needs a scenario of kind mission, not {scn['scenario']['kind']}")
-            pace["mavlink"] = _link(args, out)
-        summary = runner.run(scn, out, args.interface, args.channel, bar, **pace)
+            options["mavlink"] = _link(args, out)
+        summary = runner.run(scn, out, args.interface, args.channel, bar, **options)
         wall = summary.pop("wall_s")
         return _finish(out, summary, wall)
     system = WheelSystem(scn, args.interface, args.channel, log_path=out / "bus.log")
