@@ -34,7 +34,7 @@ from flightsw.adcs.control.momentum_dump import MomentumDumpParams, dump_dipole
 from flightsw.adcs.estimation.ekf import Ekf, EkfParams, VectorMeasurement
 from flightsw.adcs.estimation.triad import q_method
 from flightsw.adcs.fdir import Fdir
-from flightsw.adcs.wheel_health import WheelFrictionEstimator
+from flightsw.adcs.wheel_health import ROTOR_INERTIA_KG_M2 as WHEEL_IW, WheelFrictionEstimator
 from flightsw.adcs.modes import IMAGING, MODE_IDS, MODES, SAFE, TARGET, ModeInputs, ModeManager, Window
 from flightsw.adcs.onboard.field import OnboardField
 from flightsw.adcs.onboard.orbit import OnboardOrbit
@@ -48,8 +48,6 @@ RPM = 2.0 * math.pi / 60.0
 PERIOD_TICKS = 200            # 1 s magnetic control period of 5 ms ticks
 CYCLE_PHASE = 190             # after the coil-free magnetometer sample of tick 180 has arrived
 SENSOR_DRIVERS = (("mag", "MAG"), ("css", "CSS"), ("fss", "FSS"), ("str", "STR"))
-DUTY_LSB = 1.0 / 1023         # RW_TLM DUTY scale (bus/adcs.dbc)
-WHEEL_IW = 88.1e-6            # rotor inertia, kg m^2 (REFERENCE.md), the OBC's copy
 AXES = ("X", "Y", "Z")
 
 
@@ -334,7 +332,7 @@ class AdcsApp(Component):
         silent = {n for n in hb.nodes if hb.silent(n, round(p["HB_TIMEOUT_S"] / self.tick_s))}
         self.tlm["EKF_HEALTH"] = self.ekf.health_reason if self.ekf.initialised else "not_initialised"
         tlm_w = self.d["wheel"].telemetry
-        friction = {a: self.friction[a].update(tlm_w[a].tick, tlm_w[a].speed_rpm, tlm_w[a].duty * DUTY_LSB)
+        friction = {a: self.friction[a].update(tlm_w[a].tick, tlm_w[a].speed_rpm, tlm_w[a].duty_fraction)
                     for a in AXES if tlm_w[a].tick >= 0}
         frozen = {name for key, name in SENSOR_DRIVERS
                   if p["FROZEN_SAMPLES"] and self.d[key].repeats >= p["FROZEN_SAMPLES"]}

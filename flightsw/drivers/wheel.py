@@ -30,6 +30,11 @@ class WheelTelemetry:
     def speed_rpm(self) -> float:
         return self.speed_half_rpm / 2
 
+    @property
+    def duty_fraction(self) -> float:
+        """Duty in [-1, 1] (RW_TLM DUTY, 1/1023 LSB)."""
+        return self.duty / 1023
+
 
 def setpoint_raw(mode: str, value: float) -> int:
     """Engineering setpoint to RW_CMD raw units: duty fraction, rpm, or N m."""

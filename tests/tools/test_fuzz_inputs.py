@@ -82,7 +82,11 @@ def mutations(text: str):
 SCENARIO_TEXT = (scenario.SCENARIO_DIR / "mission.toml").read_text()
 
 
-@settings(max_examples=BUDGET, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+FUZZ = settings(max_examples=BUDGET, suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                                            HealthCheck.too_slow])
+
+
+@FUZZ
 @given(text=mutations(SCENARIO_TEXT))
 def test_fuzzed_scenario_files_load_or_are_refused_clearly(tmp_path, text):
     path = tmp_path / "fuzz.toml"
@@ -95,7 +99,7 @@ def test_fuzzed_scenario_files_load_or_are_refused_clearly(tmp_path, text):
     assert scn.n_ticks >= 1 and scn.tick_s > 0
 
 
-@settings(max_examples=BUDGET, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@FUZZ
 @given(text=mutations(CAMPAIGN))
 def test_fuzzed_campaign_files_load_or_are_refused_clearly(tmp_path, text):
     path = tmp_path / "campaign.toml"
