@@ -1,81 +1,180 @@
-"""Bus log in candump format (python-can's CanutilsLogWriter), stamped in simulation time.
+"""Bus log in candump format, stamped in simulation time, written in bulk off the 5 ms path.
 
 Each frame's timestamp is the time of the SYNC that opened its tick plus the worst-case bus time
-of the frames seen since that SYNC, this one included (bits / bit rate). So the log reads like a
-capture on a real 1 Mbit/s bus and is the same bit for bit for the same scenario and seed.
-`cantools decode bus/adcs.dbc < bus.log` and python-can's can.LogReader read it back.
+of the frames seen since that SYNC, this one included (bits / bit rate, ``bus/load.py``). So the
+log reads like a capture on a real 1 Mbit/s bus and is the same bit for bit for the same scenario
+and seed. The text is python-can's ``CanutilsLogWriter`` format (``candump -L``), byte for byte
+(tests/bus/test_buslog.py compares the two); ``can.LogReader``, `adcs bus decode|stats` and
+``cantools decode bus/adcs.dbc`` (through ``zcat`` for the compressed log) read it back.
+
+The recorder only keeps references to the frames it drains; every ``BATCH_FRAMES`` frames the
+batch is turned into columns, its timestamps and load computed at once, and the text formatted
+(``bus/candump.py``) and written by a worker thread. A path ending in ``.gz`` is written as
+gzip, one complete member per batch (so a killed run leaves every finished batch readable;
+python-can and zcat read concatenated members), compressed at level 1 in the worker, where zlib
+runs without the interpreter lock.
 """
 from __future__ import annotations
 
+import zlib
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
+from operator import attrgetter
 from pathlib import Path
 
 import can
+import numpy as np
 
-from bus.load import BusLoad, NOMINAL_BITRATE
+from bus import candump
+from bus.load import FRAME_BITS, NOMINAL_BITRATE, BusLoad
 from bus.nodes import SYNC_ID
+
+BATCH_FRAMES = 16384           # frames per formatted batch (about 12 s of the mission)
+MAX_BATCHES_IN_FLIGHT = 4      # batches queued for the writer before the recorder waits
+GZIP_LEVEL = 1                 # 4.3x smaller than the text, 140 MB/s here (level 6: 5.2x, 34 MB/s)
+_COLUMNS = attrgetter("arbitration_id", "is_extended_id", "is_remote_frame", "is_error_frame",
+                      "dlc", "data")
+_BITS = np.array(FRAME_BITS, np.int64)
+_CAN_ERR_FLAG_BUSERROR = 0x20000000 | 0x00000080     # what python-can writes for an error frame
+
+
+def slow_line(timestamp: float, channel: str, frame_id: int, extended: bool, remote: bool,
+              error: bool, data: bytes) -> str:
+    """One line as python-can's CanutilsLogWriter writes it, for the frames ``candump.lines``
+    does not cover (extended, remote, error frames, odd DLC or id)."""
+    if error:
+        head = f"({timestamp:f}) {channel} {_CAN_ERR_FLAG_BUSERROR:08X}#"
+    else:
+        head = f"({timestamp:f}) {channel} {frame_id:08X}#" if extended else f"({timestamp:f}) {channel} {frame_id:03X}#"
+    eol = "\n" if error else " R\n"
+    return f"{head}R{eol}" if remote else f"{head}{bytes(data).hex().upper()}{eol}"
+
+
+class _Sink:
+    """Writes formatted batches to a file in order, from one worker thread (gzip by suffix)."""
+
+    def __init__(self, path: Path | str, channel: str) -> None:
+        self.path = Path(path)
+        self.channel = channel
+        self.gzip = self.path.suffix == ".gz"
+        self._file = open(self.path, "wb")
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="buslog")
+        self._queued: deque[Future] = deque()
+
+    def submit(self, columns: tuple | None, text: bytes | None) -> None:
+        """Queue a batch: vectorised ``columns`` for candump.lines, or ``text`` already formatted."""
+        self._queued.append(self._pool.submit(self._write, columns, text))
+        while len(self._queued) > MAX_BATCHES_IN_FLIGHT:
+            self._queued.popleft().result()          # back-pressure; raises a writer error (disk full)
+
+    def _write(self, columns: tuple | None, text: bytes | None) -> None:
+        out = candump.lines(*columns, channel=self.channel) if columns is not None else text
+        if self.gzip:
+            z = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, 31)     # wbits 31: a gzip member, mtime 0
+            out = z.compress(out) + z.flush()
+        self._file.write(out)
+        self._file.flush()
+
+    def close(self) -> None:
+        try:
+            while self._queued:
+                self._queued.popleft().result()
+        finally:
+            self._pool.shutdown(wait=True)
+            self._file.close()
 
 
 class BusRecorder:
     """Listens on its own bus connection; logs and accounts every frame it sees."""
 
     def __init__(self, bus: can.BusABC, tick_s: float, path: Path | str | None = None,
-                 channel: str = "can0", bitrate: int = NOMINAL_BITRATE) -> None:
+                 channel: str = "can0", bitrate: int = NOMINAL_BITRATE,
+                 batch_frames: int = BATCH_FRAMES) -> None:
+        """``path``: candump text, gzip-compressed if it ends in ``.gz``; None: account only."""
         self.bus = bus
         self.tick_s = tick_s
+        self.channel = channel
         self.load = BusLoad(bitrate)
-        self._add = self.load.add
-        self._bit_s = 1.0 / bitrate
-        self._tick_time = 0.0
-        self._bits_in_tick = 0
         self.frames = 0
-        self._file = None
-        self._writer = None
-        if path is not None:
-            self._file = open(path, "w", encoding="ascii", newline="\n")
-            self._writer = can.CanutilsLogWriter(self._file, channel=channel)
-
-    def record(self, msg: can.Message) -> None:
-        frame_id = msg.arbitration_id
-        if frame_id == SYNC_ID and not msg.is_extended_id and len(msg.data) >= 4:
-            self._tick_time = int.from_bytes(msg.data[:4], "little") * self.tick_s
-            self._bits_in_tick = 0
-        self._bits_in_tick += self._add(frame_id, msg.dlc if msg.dlc <= 8 else 8)
-        self.frames += 1
-        if self._writer is not None:
-            self._writer.on_message_received(can.Message(
-                timestamp=round(self._tick_time + self._bits_in_tick * self._bit_s, 6),
-                arbitration_id=msg.arbitration_id, data=msg.data, dlc=msg.dlc,
-                is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
-                is_error_frame=msg.is_error_frame, check=False))
+        self._bit_s = 1.0 / bitrate
+        self._batch_frames = batch_frames
+        self._pending: list[can.Message] = []
+        self._tick_time = 0.0          # time of the last SYNC seen, s
+        self._bits_in_tick = 0         # worst-case bits since it
+        self._first_us: int | None = None
+        self._sink = _Sink(path, channel) if path is not None else None
 
     def poll(self) -> int:
-        """Record every frame waiting on the bus; returns how many."""
+        """Take every frame waiting on the bus; returns how many."""
         drain = getattr(self.bus, "drain", None)
         if drain is not None and self.bus._filters is None:       # the lockstep bus: take all at once
             frames = drain()
-            if self._writer is None:                              # accounting only: no timestamps needed
-                add = self._add
-                for msg in frames:
-                    add(msg.arbitration_id, msg.dlc if msg.dlc <= 8 else 8)
-                self.frames += len(frames)
-                return len(frames)
-            record = self.record
-            for msg in frames:
-                record(msg)
-            return len(frames)
-        n = 0
-        recv = self.bus.recv
-        while (msg := recv(0)) is not None:
-            self.record(msg)
-            n += 1
+            self._pending += frames
+            n = len(frames)
+        else:
+            n = 0
+            recv = self.bus.recv
+            pending = self._pending
+            while (msg := recv(0)) is not None:
+                pending.append(msg)
+                n += 1
+        self.frames += n
+        if len(self._pending) >= self._batch_frames:
+            self._process()
         return n
 
-    def flush(self) -> None:
-        if self._file is not None:
-            self._file.flush()
+    def _process(self) -> None:
+        batch, self._pending = self._pending, []
+        n = len(batch)
+        if n == 0:
+            return
+        ids_l, ext_l, rtr_l, err_l, dlc_l, datas = zip(*map(_COLUMNS, batch))
+        ids = np.array(ids_l, np.int64)
+        ext = np.array(ext_l, bool)
+        dlc = np.array(dlc_l, np.int64)
+        lens = np.fromiter(map(len, datas), np.int64, n)
+        dlc8 = np.minimum(dlc, 8)
+        bits = _BITS[dlc8]
+        self.load.add_many(ids, dlc8, bits)
+        if self._sink is None:
+            return
+        # payload bytes, padded to 8 per frame
+        data = np.zeros((n, 8), np.uint8)
+        take = np.minimum(lens, 8)
+        flat = np.frombuffer(b"".join(bytes(d[:8]) for d in datas) if (lens > 8).any()
+                             else b"".join(datas), np.uint8)
+        rows = np.repeat(np.arange(n), take)
+        starts = np.cumsum(take) - take
+        data[rows, np.arange(len(flat)) - np.repeat(starts, take)] = flat
+        # timestamps: the last SYNC's time plus the bits since it, carried across batches
+        is_sync = (ids == SYNC_ID) & ~ext & (lens >= 4)
+        last = np.maximum.accumulate(np.where(is_sync, np.arange(n), -1))
+        cum = np.cumsum(bits)
+        sync_tick = data[:, :4].copy().view("<u4").ravel().astype(np.int64)
+        seg = last >= 0
+        ls = np.where(seg, last, 0)
+        bits_in_tick = np.where(seg, cum - cum[ls] + bits[ls], self._bits_in_tick + cum)
+        tick_time = np.where(seg, sync_tick[ls] * self.tick_s, self._tick_time)
+        t_us = np.rint((tick_time + bits_in_tick * self._bit_s) * 1e6).astype(np.int64)
+        self._tick_time = float(tick_time[-1])
+        self._bits_in_tick = int(bits_in_tick[-1])
+        if self._first_us is None:
+            self._first_us = int(t_us[0])
+        np.maximum(t_us, self._first_us, out=t_us)   # CanutilsLogWriter: never before the first frame
+        odd = ext | np.array(rtr_l, bool) | np.array(err_l, bool) | (dlc != lens) | (ids < 0) | (ids > 0x7FF)
+        if not odd.any():
+            self._sink.submit((t_us, ids, dlc, data), None)
+            return
+        text = "".join(slow_line(t / 1e6, self.channel, m.arbitration_id, m.is_extended_id,
+                                 m.is_remote_frame, m.is_error_frame, m.data)
+                       for t, m in zip(t_us.tolist(), batch))
+        self._sink.submit(None, text.encode("ascii"))
 
     def close(self) -> None:
-        if self._writer is not None:
-            self._writer.stop()
-            self._writer = None
-            self._file = None
+        """Format what is pending, wait for the writer, close the file (twice is harmless)."""
+        try:
+            self._process()
+        finally:
+            if self._sink is not None:
+                sink, self._sink = self._sink, None
+                sink.close()

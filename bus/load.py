@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from collections import Counter
 
+import numpy as np
+
 NOMINAL_BITRATE = 1_000_000
 FRAME_BITS = tuple(47 + 8 * n + (34 + 8 * n - 1) // 4 for n in range(9))
 
@@ -39,6 +41,14 @@ class BusLoad:
         count = self._count
         count[key] = count.get(key, 0) + 1
         return bits
+
+    def add_many(self, frame_ids: np.ndarray, dlcs: np.ndarray, bits: np.ndarray) -> None:
+        """Account a batch at once: ids, DLCs (0..8) and their ``FRAME_BITS``."""
+        self.bits += int(bits.sum())
+        keys, counts = np.unique(frame_ids * 16 + dlcs, return_counts=True)
+        count = self._count
+        for key, n in zip(keys.tolist(), counts.tolist()):
+            count[key] = count.get(key, 0) + n
 
     @property
     def frames(self) -> Counter:
