@@ -32,10 +32,19 @@ from bus.nodes import SYNC_ID
 BATCH_FRAMES = 16384           # frames per formatted batch (about 12 s of the mission)
 MAX_BATCHES_IN_FLIGHT = 4      # batches queued for the writer before the recorder waits
 GZIP_LEVEL = 1                 # 4.3x smaller than the text, 140 MB/s here (level 6: 5.2x, 34 MB/s)
+LOG_FILES = {"gz": "bus.log.gz", "text": "bus.log", "none": None}   # --bus-log choices -> file name
 _COLUMNS = attrgetter("arbitration_id", "is_extended_id", "is_remote_frame", "is_error_frame",
                       "dlc", "data")
 _BITS = np.array(FRAME_BITS, np.int64)
 _CAN_ERR_FLAG_BUSERROR = 0x20000000 | 0x00000080     # what python-can writes for an error frame
+
+
+def log_path(out: Path, kind: str) -> Path | None:
+    """The bus log file of a run folder for ``--bus-log kind`` (gz, text or none)."""
+    if kind not in LOG_FILES:
+        raise ValueError(f"--bus-log {kind!r}: expected one of {', '.join(LOG_FILES)}")
+    name = LOG_FILES[kind]
+    return None if name is None else Path(out) / name
 
 
 def slow_line(timestamp: float, channel: str, frame_id: int, extended: bool, remote: bool,

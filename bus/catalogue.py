@@ -22,6 +22,7 @@ from pathlib import Path
 import can
 import cantools
 
+from bus.frame import Frame
 from bus.integrity import CRC8_TABLE, CRC8_XOR_OUT, crc_seed
 
 DBC_PATH = Path(__file__).with_name("adcs.dbc")
@@ -66,9 +67,9 @@ class FrameSpec:
     def payload_names(self) -> tuple[str, ...]:
         return tuple(s.name for i, s in enumerate(self.signals) if i != self.counter_index)
 
-    def message(self, *fields: int) -> can.Message:
+    def message(self, *fields: int) -> Frame:
         """A frame from all non-CRC fields in DBC order (tools and tests; nodes use Transmitter)."""
-        return can.Message(arbitration_id=self.frame_id, data=self.pack(*fields), is_extended_id=False)
+        return Frame(self.frame_id, self.pack(*fields))
 
 
 def _raw_bounds(sig) -> tuple[int, int]:

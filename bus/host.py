@@ -48,12 +48,13 @@ class NodeHost:
         self.catalogue = catalogue
         self.rejects: Counter = Counter()
         self.receiver = Receiver(catalogue, self.rejects)
-        self._handlers: dict[int, list[Callable[[tuple], None]]] = {}
+        handlers: dict[int, list[Callable[[tuple], None]]] = {SYNC_ID: [self._on_sync_frame]}
         for node in self.nodes:
             for frame_name, handler in node.subscriptions().items():
-                self._handlers.setdefault(catalogue[frame_name].frame_id, []).append(handler)
-        self._sync_spec = catalogue.by_id[SYNC_ID]
-        self._subscribed = {i: (catalogue.by_id[i], h) for i, h in self._handlers.items()}
+                handlers.setdefault(catalogue[frame_name].frame_id, []).append(handler)
+        # frame id -> (spec, handlers): what this host validates and hands to its nodes
+        self._routes = {i: (catalogue.by_id[i], tuple(h)) for i, h in handlers.items()}
+        self._known = frozenset(catalogue.by_id)
         self._tick_done = Transmitter(catalogue[tick_done]) if tick_done else None
         self._local: list[can.Message] = []
         self.keep_local = True
@@ -66,30 +67,28 @@ class NodeHost:
         """Put a node's frame on the bus; keep it for local subscribers too (unless the bus echoes
         what it sends to ``deliver_locally``: a fault injector, bus/fault_injector.py)."""
         self.bus.send(msg)
-        if self.keep_local and msg.arbitration_id in self._handlers:
+        if self.keep_local and msg.arbitration_id in self._routes:
             self._local.append(msg)
 
     def deliver_locally(self, msg: can.Message) -> None:
         """Hand a frame this host sent to its own subscribers, at the end of the tick."""
-        if msg.arbitration_id in self._handlers:
+        if msg.arbitration_id in self._routes:
             self._local.append(msg)
 
     def handle(self, msg: can.Message) -> None:
-        self.frames_in += 1
-        frame_id = msg.arbitration_id
-        if frame_id == SYNC_ID:
-            fields = self.receiver.accept(msg, self._sync_spec)
-            if fields is not None:
-                self.run_tick(fields[0])
+        """Validate one frame and hand its fields to the nodes that subscribed to it."""
+        route = self._routes.get(msg.arbitration_id)
+        if route is None:
+            if msg.arbitration_id not in self._known or msg.is_extended_id:
+                self.receiver.accept(msg)      # counts unknown / non-classic; not ours otherwise
             return
-        sub = self._subscribed.get(frame_id)
-        if sub is not None:
-            fields = self.receiver.accept(msg, sub[0]) if not msg.is_extended_id else self.receiver.accept(msg)
-            if fields is not None:
-                for handler in sub[1]:
-                    handler(fields)
-        elif frame_id not in self.catalogue.by_id or msg.is_extended_id:
-            self.receiver.accept(msg)          # counts unknown / non-classic; not ours otherwise
+        fields = self.receiver.accept(msg, route[0])
+        if fields is not None:
+            for handler in route[1]:
+                handler(fields)
+
+    def _on_sync_frame(self, fields: tuple) -> None:
+        self.run_tick(fields[0])
 
     def run_tick(self, tick: int) -> None:
         start = time.perf_counter() if self.measure_busy else 0.0
@@ -99,6 +98,7 @@ class NodeHost:
             node.on_sync(tick, send)
         if self._local:
             local, self._local = self._local, []
+            self.frames_in += len(local)
             for msg in local:
                 self.handle(msg)
         if self._tick_done is not None:
@@ -114,12 +114,14 @@ class NodeHost:
             handle = self.handle
             for msg in frames:
                 handle(msg)
+            self.frames_in += len(frames)
             return len(frames)
         n = 0
         recv = self.bus.recv
         while (msg := recv(0)) is not None:
             self.handle(msg)
             n += 1
+        self.frames_in += n
         return n
 
     def serve(self, until_tick: int, idle_timeout_s: float = 5.0) -> None:
@@ -132,4 +134,5 @@ class NodeHost:
             if msg is None:
                 raise TimeoutError(f"{self.name}: no frame for {idle_timeout_s} s while waiting for "
                                    f"tick {self.tick + 1} (is the time master running?)")
+            self.frames_in += 1
             self.handle(msg)

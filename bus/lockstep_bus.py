@@ -29,6 +29,7 @@ class LockstepBus(can.BusABC):
 
     def __init__(self, channel: Any = "adcs", receive_own_messages: bool = False, **kwargs: Any) -> None:
         self._accept: frozenset[int] | None = None
+        self._targets: dict[int, tuple] = {}     # frame id -> the peers' queue appends (a cache)
         super().__init__(channel=channel, **kwargs)
         self.channel_info = f"lockstep channel {channel!r}"
         self.channel_id = channel
@@ -37,6 +38,19 @@ class LockstepBus(can.BusABC):
         self._peers = _channels.setdefault(channel, [])
         self._peers.append(self)
         self._open = True
+        self._changed()
+
+    def _changed(self) -> None:
+        """A peer joined, left or changed its filters: every sender recomputes its targets."""
+        for peer in getattr(self, "_peers", ()):
+            peer._targets.clear()
+
+    def _targets_of(self, frame_id: int) -> tuple:
+        targets = tuple(peer._queue.append for peer in self._peers
+                        if (peer is not self or self.receive_own_messages)
+                        and (peer._accept is None or frame_id in peer._accept))
+        self._targets[frame_id] = targets
+        return targets
 
     def _apply_filters(self, filters) -> None:
         """Exact-id filters become a delivery set (and no software filtering is left to do)."""
@@ -45,15 +59,16 @@ class LockstepBus(can.BusABC):
         self._accept = frozenset(f["can_id"] for f in filters) if exact else None
         if exact:
             self._filters = None
+        self._changed()
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         if not self._open:
             raise can.CanOperationError("Cannot operate on a closed bus")
-        frame_id = msg.arbitration_id
-        for peer in self._peers:
-            if (peer is not self or self.receive_own_messages) and \
-                    (peer._accept is None or frame_id in peer._accept):
-                peer._queue.append(msg)
+        targets = self._targets.get(msg.arbitration_id)
+        if targets is None:
+            targets = self._targets_of(msg.arbitration_id)
+        for append in targets:
+            append(msg)
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         if not self._open:
@@ -81,6 +96,7 @@ class LockstepBus(can.BusABC):
             self._open = False
             if self in self._peers:
                 self._peers.remove(self)
+                self._changed()
             if not self._peers:
                 _channels.pop(self.channel_id, None)
         super().shutdown()

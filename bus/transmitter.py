@@ -1,9 +1,8 @@
-"""Sending side of a frame: owns the alive counter, packs raw fields, builds the can.Message."""
+"""Sending side of a frame: owns the alive counter, packs raw fields, builds the frame."""
 from __future__ import annotations
 
-import can
-
 from bus.catalogue import FrameSpec
+from bus.frame import Frame
 
 
 class Transmitter:
@@ -18,13 +17,12 @@ class Transmitter:
         self._id = spec.frame_id
         self._modulo = spec.counter_modulo
 
-    def frame(self, *payload: int) -> can.Message:
+    def frame(self, *payload: int) -> Frame:
         """Next frame with ``payload`` (raw fields in DBC order, counter and CRC excluded)."""
         self.counter = c = (self.counter + 1) % self._modulo
-        return can.Message(arbitration_id=self._id, data=self._pack(c, *payload), is_extended_id=False)
+        return Frame(self._id, self._pack(c, *payload))
 
-    def frame_with_counter(self, counter: int, *payload: int) -> can.Message:
+    def frame_with_counter(self, counter: int, *payload: int) -> Frame:
         """A frame whose counter is given (SYNC and tick-done carry the tick itself)."""
-        self.counter = counter % self._modulo
-        return can.Message(arbitration_id=self._id, data=self._pack(self.counter, *payload),
-                           is_extended_id=False)
+        self.counter = c = counter % self._modulo
+        return Frame(self._id, self._pack(c, *payload))

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bus import buslog
 from bus.receiver import total_rejects
 from flightsw.adcs import quaternion as quat
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
@@ -140,8 +141,8 @@ def _mode_timeline(app, end_s: float) -> list[dict]:
 
 def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, progress,
         mavlink: tuple[str, bytes] | None = None, setup=None, realtime: bool = False, speed: float = 1.0,
-        busy_wait: bool = False) -> dict:
-    """``realtime``: SYNC paced by the wall clock at ``speed`` (bus/clock.py), else lockstep. ``mavlink``: (endpoint, signing key) to expose the ground link (flightsw/tmtc) during the run,
+        busy_wait: bool = False, bus_log: str = "gz") -> dict:
+    """``bus_log``: gz, text or none (bus/buslog.py). ``realtime``: SYNC paced by the wall clock at ``speed`` (bus/clock.py), else lockstep. ``mavlink``: (endpoint, signing key) to expose the ground link (flightsw/tmtc) during the run,
     as the last node of the flight host. ``setup(system, app)`` may alter the composed run before it
     starts (fault injection) and return a per-tick hook."""
     from bus.catalogue import default_catalogue
@@ -151,7 +152,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         from flightsw.tmtc.link import MavlinkLink
         link = MavlinkLink(app, mavlink[0], mavlink[1])
         nodes.append(link)
-    system = PlantSystem(scn, interface, channel, log_path=out / "bus.log", flight_nodes=nodes)
+    system = PlantSystem(scn, interface, channel, log_path=buslog.log_path(out, bus_log), flight_nodes=nodes)
     rec = MissionRecorder(system, app, scn.tick_s, telemetry=out / "telemetry.csv")
     if link is not None:
         link.host = system.fsw

@@ -25,6 +25,7 @@ import sys
 import time
 from pathlib import Path
 
+from bus import buslog
 from bus.catalogue import default_catalogue
 from bus.clock import LockstepTimeout
 from bus.host import NodeHost
@@ -77,6 +78,8 @@ def register_plant(sub) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(p)
     p.add_argument("--out", type=Path, default=None, help="folder for bus.log and plant.json (default: none)")
+    p.add_argument("--bus-log", choices=tuple(buslog.LOG_FILES), default="text",
+                   help="bus log in OUT: text (bus.log, default: readable while the run goes), gz or none")
     p.add_argument("--busy-wait", action="store_true",
                    help="with --realtime: poll between ticks instead of sleeping (one core at 100 %%; only "
                         "with a core to spare for the flight side and the hub)")
@@ -185,7 +188,7 @@ def run_plant(args: argparse.Namespace) -> int:
     log_path = None
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
-        log_path = args.out / "bus.log"
+        log_path = buslog.log_path(args.out, args.bus_log)
     interface, channel, options = _bus(args, scn)
     system = PlantSystem(scn, interface, channel, log_path=log_path,
                          bus_options=options, remote_participants=["TICK_DONE_OBC"])

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bus import buslog
 from bus.receiver import total_rejects
 from tools import plots
 from tools.plant_system import SENSOR_FRAMES, PlantSystem
@@ -22,9 +23,9 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, progress,
         realtime: bool = False, speed: float = 1.0,
-        busy_wait: bool = False) -> dict:
+        busy_wait: bool = False, bus_log: str = "gz") -> dict:
     frames = [f for s, names in SENSOR_FRAMES.items() if s in scn.sections and scn[s]["enabled"] for f in names]
-    system = PlantSystem(scn, interface, channel, log_path=out / "bus.log", frame_log=frames)
+    system = PlantSystem(scn, interface, channel, log_path=buslog.log_path(out, bus_log), frame_log=frames)
     every = round(TRUTH_EVERY_S / scn.tick_s)
     truth_rows: list[list[float]] = []
 

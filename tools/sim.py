@@ -1,6 +1,6 @@
 """`adcs sim`: run a scenario, flight software against the plant, and write its results.
 
-Writes to --out DIR: summary.json, bus.log (candump format, simulation time), and PNG plots.
+Writes to --out DIR: summary.json, bus.log.gz (candump format, simulation time; --bus-log), and PNG plots.
 """
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import json
 import time
 from pathlib import Path
 
+from bus import buslog
 from bus.receiver import total_rejects
 from tools import mission_run, plots, progress, scenario, sensors_run
 from tools.wheel_analysis import analyse
@@ -30,6 +31,8 @@ def register(sub) -> None:
     p.add_argument("--busy-wait", action="store_true",
                    help="with --realtime: poll between ticks instead of sleeping (one core at 100 %%, "
                         "no late wake-ups)")
+    p.add_argument("--bus-log", choices=tuple(buslog.LOG_FILES), default="gz",
+                   help="bus log in OUT: gz (bus.log.gz, default), text (bus.log) or none; candump format")
     p.add_argument("--interface", default=None, help="python-can interface (default: scenario, then python-can config)")
     p.add_argument("--channel", default=None, help="python-can channel")
     p.add_argument("--mavlink", default=None, metavar="ENDPOINT",
@@ -54,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     bar = progress.bar(f"sim {scn.name}")
     if scn["scenario"]["kind"] in ("plant", "mission"):
         runner = sensors_run if scn["scenario"]["kind"] == "plant" else mission_run
-        options = {"realtime": args.realtime, "speed": args.speed, "busy_wait": args.busy_wait}
+        options = {"realtime": args.realtime, "speed": args.speed, "busy_wait": args.busy_wait,
+                   "bus_log": args.bus_log}
         if getattr(args, "mavlink", None):
             if runner is not mission_run:
                 raise ValueError(f"--mavlink needs a scenario of kind mission, not {scn['scenario']['kind']}")
@@ -62,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
         summary = runner.run(scn, out, args.interface, args.channel, bar, **options)
         wall = summary.pop("wall_s")
         return _finish(out, summary, wall)
-    system = WheelSystem(scn, args.interface, args.channel, log_path=out / "bus.log")
+    system = WheelSystem(scn, args.interface, args.channel, log_path=buslog.log_path(out, args.bus_log))
     data = system.run(realtime=args.realtime, speed=args.speed, progress=bar, busy_wait=args.busy_wait)
     a = scn["analysis"]
     open_loop, closed_loop = analyse(scn.timeline, data.speed_rad_s, scn.tick_s,

@@ -32,5 +32,5 @@ def test_seed_determines_the_bus_log(tmp_path):
     for name, seed in (("a", 7), ("b", 7), ("c", 8)):
         assert main(["sim", "--scenario", "sensors", "--duration", "5", "--seed", str(seed),
                      "--out", str(tmp_path / name)]) == 0
-    a, b, c = ((tmp_path / n / "bus.log").read_bytes() for n in "abc")
+    a, b, c = ((tmp_path / n / "bus.log.gz").read_bytes() for n in "abc")   # compressed, byte for byte
     assert a == b and a != c

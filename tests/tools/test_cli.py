@@ -1,4 +1,5 @@
 """The adcs command as a user runs it."""
+import gzip
 import json
 
 import pytest
@@ -25,12 +26,12 @@ def test_sim_writes_summary_log_and_plot(sim_out):
     summary = json.loads((sim_out / "summary.json").read_text())
     assert {"open_loop", "closed_loop", "bus_load_pct", "frames_rejected", "real_time_factor"} <= set(summary)
     assert {"duty", "time_constant_s", "steady_speed_rpm"} <= set(summary["open_loop"][0])
-    assert (sim_out / "bus.log").stat().st_size > 0
+    assert (sim_out / "bus.log.gz").stat().st_size > 0 and not (sim_out / "bus.log").exists()
     assert (sim_out / "wheel_steps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_bus_decode_names_frames_and_signals(sim_out, capsys):
-    assert main(["bus", "decode", str(sim_out / "bus.log"), "--limit", "40", "--json"]) == 0
+    assert main(["bus", "decode", str(sim_out / "bus.log.gz"), "--limit", "40", "--json"]) == 0
     rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert len(rows) == 40
     sync = next(r for r in rows if r["name"] == "SYNC")
@@ -39,7 +40,7 @@ def test_bus_decode_names_frames_and_signals(sim_out, capsys):
 
 
 def test_bus_stats_counts_rates_and_rejects(sim_out, capsys):
-    assert main(["bus", "stats", str(sim_out / "bus.log"), "--json"]) == 0
+    assert main(["bus", "stats", str(sim_out / "bus.log.gz"), "--json"]) == 0
     stats = json.loads(capsys.readouterr().out)
     assert stats["per_frame"]["RW_ENC_X"]["rate_hz"] == pytest.approx(200, rel=0.01)
     assert stats["per_frame"]["RW_TLM_Y"]["rate_hz"] == pytest.approx(10, rel=0.02)
@@ -47,12 +48,22 @@ def test_bus_stats_counts_rates_and_rejects(sim_out, capsys):
 
 
 def test_bus_stats_sees_a_corrupted_log(sim_out, tmp_path, capsys):
-    lines = (sim_out / "bus.log").read_text().splitlines()[:200]
+    lines = gzip.decompress((sim_out / "bus.log.gz").read_bytes()).decode().splitlines()[:200]
     lines[50] = lines[50].replace("#", "#FF", 1)               # a frame with two extra bytes
     bad = tmp_path / "bad.log"
     bad.write_text("\n".join(lines) + "\n")
     assert main(["bus", "stats", str(bad), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["rejected"].get("wrong_length") == 1
+
+
+@pytest.mark.parametrize("kind,name", [("text", "bus.log"), ("none", None)])
+def test_bus_log_kinds(tmp_path, kind, name):
+    out = tmp_path / kind
+    assert main(["sim", "--scenario", "wheel-step", "--duration", "2", "--bus-log", kind, "--out", str(out)]) == 0
+    logs = sorted(p.name for p in out.glob("bus.log*"))
+    assert logs == ([name] if name else [])
+    if name:
+        assert (out / name).read_text().startswith("(0.000105) can0 080#")
 
 
 def test_missing_files_and_bad_scenarios_are_clear_errors(tmp_path, capsys):
