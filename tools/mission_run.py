@@ -52,6 +52,7 @@ class MissionRecorder:
         self.slow: list[dict] = []        # every ADCS cycle
         self.wheel_max_rpm = 0.0
         self._cycle_t = 0.0
+        self._held: tuple | None = None   # a cycle step's truth, until the cycle publishes
         self._file = open(telemetry, "w", newline="") if telemetry is not None else None
         self._csv: csv.DictWriter | None = None
 
@@ -72,44 +73,59 @@ class MissionRecorder:
             self._file = None
 
     def on_tick(self, tick: int) -> None:
+        app = self.app
+        if self._held is not None and app.last_cycle_tick == self._held[0]:
+            self._cycle_rows(*self._held)          # the cycle of that step has published its results
+            self._held = None
         if tick % self.step_ticks:
             return
-        truth, app, sc = self.s.truth, self.app, self.s.spacecraft
-        t = truth.t_s
-        tlm = app.tlm
+        truth, sc = self.s.truth, self.s.spacecraft
         rate_bo = float(np.linalg.norm(sc.rate_orc_sbc()))
+        coils = any(self.s.torquer.applied) and self.s.torquer.coils_on(tick)
+        wheel_rad_s = list(sc.gyro.wheel_speed_rad_s)
+        self.wheel_max_rpm = max(self.wheel_max_rpm, max(abs(w) for w in wheel_rad_s) * 60 / (2 * math.pi))
+        # the step that holds the ADCS 1 Hz cycle's release (it ran on this tick or just before):
+        # its rows wait for the cycle's results (flightsw/scheduler.py spreads the cycle to tick 199)
+        if tick % PERIOD_TICKS == CYCLE_PHASE - CYCLE_PHASE % self.step_ticks:
+            release = tick - tick % PERIOD_TICKS + CYCLE_PHASE
+            self._held = (release, truth.t_s, truth.q_bi, truth.w_bi_sbc, truth.dcm_bi, truth.world,
+                          rate_bo, coils, wheel_rad_s, list(self.s.torquer.applied))
+            return
+        self.fast.append(self._fast_row(truth.t_s, truth.q_bi, truth.w_bi_sbc, truth.world, rate_bo, coils))
+
+    def _fast_row(self, t: float, q_bi, w_bi, world, rate_bo: float, coils: bool) -> tuple:
+        tlm = self.app.tlm
         err = rate_err = float("nan")
-        # the step that holds the ADCS 1 Hz cycle (it ran on this tick or just before)
-        cycle = tick % PERIOD_TICKS == CYCLE_PHASE - CYCLE_PHASE % self.step_ticks
-        if cycle:
-            self._cycle_t = t
         q_t, w_t = tlm.get("Q_TARGET"), tlm.get("W_TARGET")
         if isinstance(q_t, list) and isinstance(w_t, list):
-            dt = t - self._cycle_t
-            q_now = quat.propagate(np.asarray(q_t), np.asarray(w_t), dt)
-            err = _angle(q_now, truth.q_bi)
-            a_bt = quat.to_dcm(quat.error(q_now, truth.q_bi))
-            rate_err = float(np.linalg.norm(truth.w_bi_sbc - a_bt @ np.asarray(w_t)))
-        coils = any(self.s.torquer.applied) and self.s.torquer.coils_on(tick)
-        self.fast.append((t, tlm.get("MODE", 0), err, rate_err, rate_bo, truth.world.sunlit_fraction > 0, coils))
-        wheels = max(abs(w) for w in sc.gyro.wheel_speed_rad_s) * 60 / (2 * math.pi)
-        self.wheel_max_rpm = max(self.wheel_max_rpm, wheels)
-        if cycle:
-            row = {"t_s": t, "mode": MODES[int(tlm.get("MODE", 0))], "submode": tlm.get("SUBMODE"),
-                   "rate_bo_true_deg_s": math.degrees(rate_bo),
-                   "rate_bo_est_deg_s": tlm.get("RATE_BO_DEG_S"),
-                   "knowledge_err_arcsec": (_angle(tlm["Q_EST"], truth.q_bi) * ARCSEC
-                                            if isinstance(tlm.get("Q_EST"), list) else None),
-                   "sigma_att_deg": tlm.get("SIGMA_ATT_DEG"),
-                   "control_err_arcsec": (tlm.get("ATT_ERROR_DEG") or 0.0) * 3600.0,
-                   "pointing_err_arcsec": err * ARCSEC,
-                   "sun_err_deg": math.degrees(math.acos(max(-1.0, min(1.0, -(truth.dcm_bi @ np.asarray(truth.world.sun_eci))[1])))),
-                   "eclipse": not truth.world.sunlit_fraction > 0,
-                   "wheel_rpm": [round(w * 60 / (2 * math.pi), 1) for w in sc.gyro.wheel_speed_rad_s],
-                   "mtq_counts": list(self.s.torquer.applied), "h_wheels_mnms": tlm.get("H_WHEELS_MNMS"),
-                   "sensors": tlm.get("SENSORS_USED")}
-            self.slow.append(row)
-            self._write(row)
+            q_now = quat.propagate(np.asarray(q_t), np.asarray(w_t), t - self._cycle_t)
+            err = _angle(q_now, q_bi)
+            a_bt = quat.to_dcm(quat.error(q_now, q_bi))
+            rate_err = float(np.linalg.norm(w_bi - a_bt @ np.asarray(w_t)))
+        return (t, tlm.get("MODE", 0), err, rate_err, rate_bo, world.sunlit_fraction > 0, coils)
+
+    def _cycle_rows(self, _release: int, t: float, q_bi, w_bi, dcm_bi, world, rate_bo: float, coils: bool,
+                    wheel_rad_s: list[float], mtq: list[int]) -> None:
+        """The rows of a cycle's step, with the truth of that step and the cycle's telemetry."""
+        tlm = self.app.tlm
+        self._cycle_t = t
+        fast = self._fast_row(t, q_bi, w_bi, world, rate_bo, coils)
+        self.fast.append(fast)
+        row = {"t_s": t, "mode": MODES[int(tlm.get("MODE", 0))], "submode": tlm.get("SUBMODE"),
+               "rate_bo_true_deg_s": math.degrees(rate_bo),
+               "rate_bo_est_deg_s": tlm.get("RATE_BO_DEG_S"),
+               "knowledge_err_arcsec": (_angle(tlm["Q_EST"], q_bi) * ARCSEC
+                                        if isinstance(tlm.get("Q_EST"), list) else None),
+               "sigma_att_deg": tlm.get("SIGMA_ATT_DEG"),
+               "control_err_arcsec": (tlm.get("ATT_ERROR_DEG") or 0.0) * 3600.0,
+               "pointing_err_arcsec": fast[2] * ARCSEC,
+               "sun_err_deg": math.degrees(math.acos(max(-1.0, min(1.0, -(dcm_bi @ np.asarray(world.sun_eci))[1])))),
+               "eclipse": not world.sunlit_fraction > 0,
+               "wheel_rpm": [round(w * 60 / (2 * math.pi), 1) for w in wheel_rad_s],
+               "mtq_counts": mtq, "h_wheels_mnms": tlm.get("H_WHEELS_MNMS"),
+               "sensors": tlm.get("SENSORS_USED")}
+        self.slow.append(row)
+        self._write(row)
 
 
 def _window_metrics(rec: MissionRecorder, w: dict) -> dict:

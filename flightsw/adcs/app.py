@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Iterator
 
 import numpy as np
 
@@ -47,6 +48,7 @@ DEG = math.pi / 180.0
 RPM = 2.0 * math.pi / 60.0
 PERIOD_TICKS = 200            # 1 s magnetic control period of 5 ms ticks
 CYCLE_PHASE = 190             # after the coil-free magnetometer sample of tick 180 has arrived
+CYCLE_DEADLINE = 199          # its commands must be set when the drivers send them (tick 199)
 SENSOR_DRIVERS = (("mag", "MAG"), ("css", "CSS"), ("fss", "FSS"), ("str", "STR"))
 AXES = ("X", "Y", "Z")
 
@@ -162,7 +164,7 @@ class AdcsApp(Component):
                          diverge_window_s=300.0)
         self.friction = {a: WheelFrictionEstimator(tick_s, self.params["WHEEL_FRIC_TAU_S"]) for a in AXES}
         self.scheduler = Scheduler(tick_s)
-        self.scheduler.add("adcs_1hz", 1.0, CYCLE_PHASE).tasks.append(self.cycle)
+        self.scheduler.add("adcs_1hz", 1.0, CYCLE_PHASE, CYCLE_DEADLINE - CYCLE_PHASE).tasks.append(self.cycle)
         self._ekf_tick: int | None = None
         self._h_prev: np.ndarray | None = None
         self._h_prev_tick = 0
@@ -175,6 +177,7 @@ class AdcsApp(Component):
         self._last_mode = self.modes.mode
         self.tick = 0
         self.cycles = 0
+        self.last_cycle_tick: int | None = None     # release tick of the last finished cycle
 
     # ------------------------------------------------------------------ node protocol
     def subscriptions(self):
@@ -268,7 +271,9 @@ class AdcsApp(Component):
         rpm = {a: tlm[a].speed_rpm for a in AXES}
         return np.array([rpm[a] * RPM for a in AXES]), rpm
 
-    def _estimate(self, tick: int, meas: list[tuple[int, VectorMeasurement]], h_w: np.ndarray) -> None:
+    def _estimate(self, tick: int, t: float, meas: list[tuple[int, VectorMeasurement]], h_w: np.ndarray,
+                  mag) -> Iterator[None]:
+        """EKF propagated to each sample time and updated there, one step per measurement."""
         ekf = self.ekf
         if not ekf.initialised:
             if len(meas) >= 2:
@@ -279,11 +284,11 @@ class AdcsApp(Component):
                     return
                 ekf.initialise(sol.q_bi, np.zeros(3))
                 self._ekf_tick = meas[-1][0]
-                self.emit(self.t_s, "EST_INIT", source="+".join(sorted({m.name for _, m in meas})))
+                self.emit(t, "EST_INIT", source="+".join(sorted({m.name for _, m in meas})))
             return
         # known torque on the body over the interval: the coils' m x B, and the wheels' reaction taken
         # from their measured momentum change (the speed loop's lag makes the commanded torque wrong)
-        torque = np.cross(self._dipole_eff, self._b_body_est())
+        torque = np.cross(self._dipole_eff, self._b_body_est(mag))
         if self._h_prev is not None and tick > self._h_prev_tick:
             torque = torque - (h_w - self._h_prev) / ((tick - self._h_prev_tick) * self.tick_s)
         gated = 0
@@ -294,11 +299,12 @@ class AdcsApp(Component):
                 self._ekf_tick = sample_tick
             if m is not None:
                 gated += sum(not r.accepted for r in ekf.update([m]))
+                yield
         self.tlm["GATED"] = gated
 
-    def _b_body_est(self) -> np.ndarray:
-        """The field in body axes from the latest coil-free magnetometer sample (T)."""
-        mag = self.d["mag"].clean_sample
+    @staticmethod
+    def _b_body_est(mag) -> np.ndarray:
+        """The field in body axes from the latest coil-free magnetometer sample ``mag`` (T)."""
         return mag.b_sbc_nt * 1e-9 if mag is not None else np.zeros(3)
 
     def _apply_params(self) -> None:
@@ -314,31 +320,44 @@ class AdcsApp(Component):
         if self.bdot.params.gain_nms != p["BDOT_GAIN"]:
             self.bdot.params = replace(self.bdot.params, gain_nms=p["BDOT_GAIN"])
 
-    def cycle(self, tick: int) -> None:
+    def cycle(self, tick: int) -> Iterator[None]:
+        """The 1 Hz cycle as steps: the scheduler runs one per tick from tick 190, the rest at tick
+        199 (flightsw/scheduler.py). The first step takes every input from the drivers; the others
+        work on that snapshot and the app's own state only, so the result is the same whichever
+        ticks they run on (lockstep or real time)."""
         p = self.params
         t = tick * self.tick_s
         self.cycles += 1
         self._apply_params()
+        # --- inputs, all read now ---
         orbit = self.orbit.state(tick)
         w_speed, rpm = self._wheel_state()
         h_w = w_speed * WHEEL_IW
         meas = self._measurements(tick)
-        if self.ekf.initialised:
-            quiet = self.modes.mode in (IMAGING, TARGET)
-            self.ekf.set_rate_noise(p["EKF_RATE_NOISE_POINTING" if quiet else "EKF_RATE_NOISE"])
-        self._estimate(tick, meas, h_w)
-        self._h_prev, self._h_prev_tick = h_w, tick
         hb = self.d["hb"]
         silent = {n for n in hb.nodes if hb.silent(n, round(p["HB_TIMEOUT_S"] / self.tick_s))}
-        self.tlm["EKF_HEALTH"] = self.ekf.health_reason if self.ekf.initialised else "not_initialised"
         tlm_w = self.d["wheel"].telemetry
         friction = {a: self.friction[a].update(tlm_w[a].tick, tlm_w[a].speed_rpm, tlm_w[a].duty_fraction)
                     for a in AXES if tlm_w[a].tick >= 0}
         frozen = {name for key, name in SENSOR_DRIVERS
                   if p["FROZEN_SAMPLES"] and self.d[key].repeats >= p["FROZEN_SAMPLES"]}
-        faults = self.fdir.check(t, self._sensor_ok(tick), silent, rpm,
+        sensor_ok = self._sensor_ok(tick)
+        open_coils = self.d["mtq"].open_coils
+        fss_valid = self.d["fss"].valid
+        mag = self.d["mag"].clean_sample
+        wheels_reporting = all(tlm_w[a].tick >= 0 for a in AXES)
+        yield
+        # --- estimation, one step per measurement ---
+        if self.ekf.initialised:
+            quiet = self.modes.mode in (IMAGING, TARGET)
+            self.ekf.set_rate_noise(p["EKF_RATE_NOISE_POINTING" if quiet else "EKF_RATE_NOISE"])
+        yield from self._estimate(tick, t, meas, h_w, mag)
+        self._h_prev, self._h_prev_tick = h_w, tick
+        # --- FDIR and modes ---
+        self.tlm["EKF_HEALTH"] = self.ekf.health_reason if self.ekf.initialised else "not_initialised"
+        faults = self.fdir.check(t, sensor_ok, silent, rpm,
                                  self.ekf.healthy if self.ekf.initialised else True,
-                                 self.d["mtq"].open_coils, frozen, friction)
+                                 open_coils, frozen, friction)
         if faults.reinitialise:
             self.ekf = Ekf(replace(self.ekf.params, rate_random_walk_rad_s_sqrt_s=p["EKF_RATE_NOISE"]))
         q_est = self.ekf.q_bi if self.ekf.initialised else None
@@ -352,20 +371,21 @@ class AdcsApp(Component):
         sun_err = None
         if q_est is not None:
             sun_err = math.degrees(math.acos(max(-1.0, min(1.0, -(quat.to_dcm(q_est) @ sun_eci)[1]))))
-        mode = self.modes.update(ModeInputs(t, rate_bo, converged, self.d["fss"].valid, sun_err,
-                                            faults.safe_reason))
+        mode = self.modes.update(ModeInputs(t, rate_bo, converged, fss_valid, sun_err, faults.safe_reason))
         if mode != self._last_mode:
             self.emit(t, "MODE_CHANGE", mode=mode, reason=self.modes.history[-1][2])
             if mode == SAFE:
                 self._wheel_hold_rpm = [rpm[a] for a in AXES]
                 self.bdot.reset()
             self._last_mode = mode
+        yield
+        # --- control by mode ---
         dipole = np.zeros(3)
         target = None
         if mode == SAFE or q_est is None:
-            out = self.bdot.update(self._clean_b_tesla(tick))
+            out = self.bdot.update(self._clean_b_tesla(tick, mag))
             dipole = out.dipole_sbc_am2 if out.valid else np.zeros(3)
-            if self._wheel_hold_rpm is None and all(self.d["wheel"].telemetry[a].tick >= 0 for a in AXES):
+            if self._wheel_hold_rpm is None and wheels_reporting:
                 self._wheel_hold_rpm = [rpm[a] for a in AXES]
             for i, a in enumerate(AXES):
                 if self._wheel_hold_rpm is not None:
@@ -379,7 +399,7 @@ class AdcsApp(Component):
                 inertia_sbc_kgm2=tuple(map(tuple, self.inertia))))
             dw = np.zeros(3)
             if self._last_target is not None and self._last_target[0] == mode:
-                dw = (np.asarray(target.w_ti_t) - self._last_target[1]) / 1.0     # 1 s cycle
+                dw = (np.asarray(target.w_ti_t) - self._last_target[1]) / (PERIOD_TICKS * self.tick_s)
             self._last_target = (mode, np.asarray(target.w_ti_t))
             cmd = ctrl.update(q_est, w_est, target.q_ti, target.w_ti_t, wheel_speed_rad_s=w_speed, dw_ti_t=dw)
             for i, a in enumerate(AXES):
@@ -390,7 +410,9 @@ class AdcsApp(Component):
             self._wheel_torque_cmd = np.asarray(cmd.wheel_torque_nm)
             self.tlm["WHEEL_CMD_RPM"] = [round(float(x), 1) for x in cmd.wheel_speed_ref_rpm]
             self.tlm["ATT_ERROR_DEG"] = math.degrees(cmd.error_angle_rad)
-            dipole = self._dump(t, h_w, faults.dump_requested)
+            dipole = self._dump(t, h_w, faults.dump_requested, mag)
+        yield
+        # --- actuation and telemetry ---
         try:
             on = dipole_to_on_times(dipole, self.on_time)
         except ValueError:
@@ -400,15 +422,15 @@ class AdcsApp(Component):
             on = replace(on, counts=counts, effective_dipole_am2=effective_dipole(counts, self.on_time))
         self.d["mtq"].command(on.counts)
         self._dipole_eff = np.asarray(on.effective_dipole_am2)
-        self._publish(mode, q_est, w_est, target, rpm, on, rate_bo, h_w, meas)
+        self._publish(t, mode, q_est, w_est, target, rpm, on, rate_bo, h_w, meas)
+        self.last_cycle_tick = tick
 
-    def _clean_b_tesla(self, tick: int) -> np.ndarray | None:
-        mag = self.d["mag"].clean_sample
+    def _clean_b_tesla(self, tick: int, mag) -> np.ndarray | None:
         if mag is None or "MAG" in self.fdir.state.excluded or mag.sample_tick <= tick - PERIOD_TICKS:
             return None
         return mag.b_sbc_nt * 1e-9
 
-    def _dump(self, t: float, h_w: np.ndarray, requested: bool) -> np.ndarray:
+    def _dump(self, t: float, h_w: np.ndarray, requested: bool, mag) -> np.ndarray:
         """Cross-product dumping, only when the whole next torquer period is predicted in eclipse."""
         p = self.params
         h_mnms = float(np.linalg.norm(h_w)) * 1e3
@@ -418,7 +440,7 @@ class AdcsApp(Component):
             self._dumping = False
         next_start = (math.floor(t) + 1.0)
         dark = self.sun.eclipse(next_start) and self.sun.eclipse(next_start + 1.0)
-        b = self._b_body_est()
+        b = self._b_body_est(mag)
         if not (self._dumping and dark) or not b.any():
             return np.zeros(3)
         return dump_dipole(h_w, b, MomentumDumpParams(gain_per_s=p["DUMP_GAIN"]))
@@ -437,7 +459,7 @@ class AdcsApp(Component):
             return ref.target_tracking(r, v, t, w.lat_deg * DEG, w.lon_deg * DEG, w.alt_m, self.orbit.ecef_to_eci)
         return ref.sun_tracking(r, v, sun_eci, t)
 
-    def _publish(self, mode, q_est, w_est, target, rpm, on, rate_bo, h_w, meas) -> None:
+    def _publish(self, t, mode, q_est, w_est, target, rpm, on, rate_bo, h_w, meas) -> None:
         tlm = self.tlm
         tlm["MODE"] = MODE_IDS[mode]
         tlm["SUBMODE"] = self.modes.submode
@@ -452,7 +474,7 @@ class AdcsApp(Component):
         tlm["WHEEL_RPM"] = [rpm[a] for a in AXES]
         tlm["MTQ_COUNTS"] = list(on.counts)
         tlm["DIPOLE_AM2"] = np.asarray(on.effective_dipole_am2).tolist()
-        tlm["ECLIPSE"] = bool(self.sun.eclipse(self.t_s))
+        tlm["ECLIPSE"] = bool(self.sun.eclipse(t))
         tlm["RATE_BO_DEG_S"] = None if rate_bo is None else math.degrees(rate_bo)
         tlm["SENSORS_USED"] = "+".join(sorted({m.name for _, m in meas}))
         tlm["H_WHEELS_MNMS"] = float(np.linalg.norm(h_w)) * 1e3
