@@ -31,6 +31,8 @@ Pump = Callable[[], int]
 Wait = Callable[[float], None]
 REMOTE_WAIT_SLICE_S = 0.05      # longest single wait for input from another process
 MAX_OVERRUN_EVENTS = 100        # overrun events kept in a report (the count has them all)
+GC_EVERY_TICKS = 200            # real time: a young-generation collection about once a second...
+GC_SLACK_FRACTION = 0.5         # ...run in a tick's slack, when at least this share of the period is left
 log = logging.getLogger(__name__)
 
 
@@ -43,6 +45,7 @@ class RealtimeReport:
     ticks: int = 0
     overruns: int = 0
     late_done: int = 0
+    collections: int = 0       # young-generation collections run in the slack between ticks
     lateness_s: list[float] = field(default_factory=list)
     events: list[dict] = field(default_factory=list)
 
@@ -59,6 +62,7 @@ class RealtimeReport:
             return lat[min(len(lat) - 1, int(p * (len(lat) - 1) + 0.5))] * 1e3 if lat else 0.0
 
         return {"ticks": self.ticks, "overruns": self.overruns, "late_tick_done": self.late_done,
+                "gc_collections": self.collections,
                 "lateness_ms_p50": pct(0.50), "lateness_ms_p99": pct(0.99),
                 "lateness_ms_max": (lat[-1] * 1e3 if lat else 0.0), "overrun_events": self.events}
 
@@ -160,25 +164,43 @@ class TimeMaster:
         Between ticks the master polls and sleeps 0.5 ms at a time; ``busy_wait`` polls without
         sleeping (one core at 100 %): a sleep can wake up several ms late on a busy or virtual
         machine, which alone makes SYNCs late (measured here: 34 wake-ups more than 3 ms late in a
-        minute, up to 13.6 ms; none with busy waiting)."""
+        minute, up to 13.6 ms; none with busy waiting).
+
+        The garbage collector is taken off the clock: what exists at the start is frozen out of
+        collections, automatic collection is off, and the young generations (0 and 1) are
+        collected every ``GC_EVERY_TICKS`` ticks in the slack before a SYNC, when at least
+        ``GC_SLACK_FRACTION`` of the period is left (else at the next tick that has it). The old
+        generation is not collected during the run: the cyclic garbage it could free is small
+        (no cycles are made per tick), while a full collection over a run's growing tables is what
+        stalled the process for tens of ms."""
         if not speed > 0:
             raise ValueError(f"speed factor must be > 0, got {speed}")
         period = self.tick_s / speed
         report = RealtimeReport()
         gc.collect()
         gc.freeze()              # what exists now (the whole set-up) is left out of later collections
+        was_enabled = gc.isenabled()
+        gc.disable()
         try:
             self._paced(first_tick, n_ticks, period, report, pump, on_tick, busy_wait)
         finally:
+            if was_enabled:
+                gc.enable()
             gc.unfreeze()
         return report
 
     def _paced(self, first_tick: int, n_ticks: int, period: float, report: RealtimeReport,
                pump: Pump | None, on_tick: Callable[[int], None] | None, busy_wait: bool) -> None:
         t0 = time.perf_counter()
+        gc_due = GC_EVERY_TICKS
         for i in range(n_ticks):
             tick = first_tick + i
             deadline = t0 + i * period
+            gc_due -= 1
+            if gc_due <= 0 and deadline - time.perf_counter() > GC_SLACK_FRACTION * period:
+                gc.collect(1)
+                report.collections += 1
+                gc_due = GC_EVERY_TICKS
             while (now := time.perf_counter()) < deadline:
                 if pump is not None:
                     pump()

@@ -288,7 +288,7 @@ class AdcsApp(Component):
             return
         # known torque on the body over the interval: the coils' m x B, and the wheels' reaction taken
         # from their measured momentum change (the speed loop's lag makes the commanded torque wrong)
-        torque = np.cross(self._dipole_eff, self._b_body_est(mag))
+        torque = quat.cross3(self._dipole_eff, self._b_body_est(mag))
         if self._h_prev is not None and tick > self._h_prev_tick:
             torque = torque - (h_w - self._h_prev) / ((tick - self._h_prev_tick) * self.tick_s)
         gated = 0

@@ -15,10 +15,18 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def cross3(a, b) -> np.ndarray:
+    """a x b of two 3-vectors: the same products and differences as ``np.cross`` (so the same
+    bits), without its axis handling, which costs 10 us a call."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """p (x) q with A(p (x) q) = A(p) A(q)."""
     pv, pw, qv, qw = p[:3], p[3], q[:3], q[3]
-    v = pw * qv + qw * pv - np.cross(pv, qv)
+    v = pw * qv + qw * pv - cross3(pv, qv)
     return np.array([v[0], v[1], v[2], pw * qw - pv @ qv])
 
 

@@ -179,8 +179,8 @@ def control_torque(q_bi: Sequence[float], w_bi_sbc: Sequence[float], q_ti: Seque
     if limited:
         w_c *= params.max_slew_rate_rad_s / n_c
     j = np.asarray(params.inertia_sbc_kgm2, dtype=float)
-    n = (-params.kd * (j @ (w_e - w_c)) + np.cross(w, j @ w + hw)
-         + j @ (a_bt @ dwt_t - np.cross(w_e, w_t)))
+    n = (-params.kd * (j @ (w_e - w_c)) + quat.cross3(w, j @ w + hw)
+         + j @ (a_bt @ dwt_t - quat.cross3(w_e, w_t)))
     return n, limited, quat.angle_rad(q_e)
 
 

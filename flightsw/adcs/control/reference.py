@@ -206,8 +206,8 @@ def orc_axes(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float]) -> np.ndarray
     """``A_oi``: rows X_o, Y_o, Z_o of the orbit reference frame in ECI."""
     r, v = _state(r_eci_m, v_eci_m_s)
     z = -r / np.linalg.norm(r)
-    y = _unit("r x v", -np.cross(r, v))
-    return np.vstack([np.cross(y, z), y, z])
+    y = _unit("r x v", -quat.cross3(r, v))
+    return np.vstack([quat.cross3(y, z), y, z])
 
 
 def orbit_rate(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float]) -> float:
@@ -233,7 +233,7 @@ def _sun_frame(r: np.ndarray, v: np.ndarray, s: np.ndarray) -> tuple[np.ndarray,
         vh = v / np.linalg.norm(v)
         zp = vh - (vh @ s) * s
     z = zp / np.linalg.norm(zp)
-    return frame_quaternion(np.cross(y, z), y, z), degenerate
+    return frame_quaternion(quat.cross3(y, z), y, z), degenerate
 
 
 def sun_tracking(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float], sun_eci: Sequence[float],
