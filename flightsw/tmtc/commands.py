@@ -1,13 +1,15 @@
 """The link's naming tables: the one place where our names meet MAVLink's numbers.
 
-Commands (COMMAND_LONG.command; user range of MAV_CMD, 31000+; the arguments are param1..):
+Commands (COMMAND_LONG.command) are the dialect's own MAV_CMD entries, ``MAV_CMD_ADCS_<NAME>`` in
+adcs.xml (read from there, so the XML is the one source; 35000-35004, a range no dialect shipped by
+pymavlink uses); the arguments are param1..:
 
     MAV_CMD  name           params
-    31000    SET_MODE       1: mode (0 SAFE, 1 NOMINAL)
-    31001    CLEAR_FAULTS   -
-    31002    SET_TARGET     1: lat_deg, 2: lon_deg
-    31003    WHEEL_TEST     1: axis (0 X, 1 Y, 2 Z), 2: rpm        (allowed in SAFE only)
-    31004    TORQUER_TEST   1: axis (0 X, 1 Y, 2 Z), 2: counts of 10 ms, -80..80 (SAFE only)
+    35000    SET_MODE       1: mode (0 SAFE, 1 NOMINAL)
+    35001    CLEAR_FAULTS   -
+    35002    SET_TARGET     1: lat_deg, 2: lon_deg
+    35003    WHEEL_TEST     1: axis (0 X, 1 Y, 2 Z), 2: rpm        (allowed in SAFE only)
+    35004    TORQUER_TEST   1: axis (0 X, 1 Y, 2 Z), 2: counts of 10 ms, -80..80 (SAFE only)
     511      MAV_CMD_SET_MESSAGE_INTERVAL (standard; handled by the link: 1: message id, 2: interval us,
              0 = default rate, -1 = off)
 
@@ -19,13 +21,21 @@ Event severities map onto MAV_SEVERITY as below.
 """
 from __future__ import annotations
 
-COMMAND_IDS = {
-    "SET_MODE": 31000,
-    "CLEAR_FAULTS": 31001,
-    "SET_TARGET": 31002,
-    "WHEEL_TEST": 31003,
-    "TORQUER_TEST": 31004,
-}
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+COMMAND_PREFIX = "MAV_CMD_ADCS_"
+
+
+def _dialect_commands() -> dict[str, int]:
+    """Our command name -> MAV_CMD value, from the MAV_CMD entries of adcs.xml."""
+    root = ET.parse(Path(__file__).with_name("adcs.xml")).getroot()
+    return {e.get("name")[len(COMMAND_PREFIX):]: int(e.get("value"))
+            for enum in root.iter("enum") if enum.get("name") == "MAV_CMD"
+            for e in enum.iter("entry") if e.get("name", "").startswith(COMMAND_PREFIX)}
+
+
+COMMAND_IDS = _dialect_commands()
 COMMAND_NAMES = {v: k for k, v in COMMAND_IDS.items()}
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 

@@ -1,11 +1,23 @@
 """The ADCS MAVLink dialect: ``adcs.xml`` (which includes common.xml) compiled by pymavlink's mavgen.
 
-Generated once per (adcs.xml, pymavlink version) into a cache directory inside the repository's
-ignored ``out/mavlink/`` (else a temporary directory), never into site-packages (REFERENCE.md:
-generating at run time the pymavlink way writes there). ``python -m flightsw.tmtc.dialect`` builds it
-ahead of time (the Makefile's setup step can call it); otherwise it is built at first use (0.2 s).
-The includes are resolved by mavgen relative to the including file, so pymavlink's own copies of
-common.xml / standard.xml / minimal.xml are placed beside adcs.xml in the build directory.
+Where the generated module goes (never into site-packages behind the user's back):
+
+- a source checkout (``pyproject.toml`` beside ``flightsw/``): its ignored ``out/mavlink/<tag>/``;
+- an installed package (``pip install .``): the user's cache, ``$XDG_CACHE_HOME/adcs-emulator/
+  mavlink/<tag>/`` (default ``~/.cache``), else a per-user temporary directory.
+
+``<tag>`` hashes adcs.xml, the pymavlink version and its mavgen, so an upgrade regenerates. It is
+built at first use (0.2 s) or ahead of time by ``python -m flightsw.tmtc.dialect``.
+
+For the tools of the field (``adcs tlm dialect``):
+
+- ``install()`` writes ``adcs.xml`` and the generated ``adcs.py`` into pymavlink's own
+  ``dialects/v20/``, where ``mavutil.mavlink_connection(dialect="adcs")``, ``MAVLINK_DIALECT=adcs``,
+  mavlogdump ``--dialect adcs`` and MAVProxy ``--dialect adcs`` look (pymavlink's ``set_dialect``
+  imports ``pymavlink.dialects.v20.<name>``); ``uninstall()`` removes exactly those two files.
+- ``export(dir)`` writes ``dir/v1.0/adcs.xml`` with the installed pymavlink's common.xml,
+  standard.xml and minimal.xml beside it: mavgen resolves ``<include>`` relative to the including
+  file, and pymavlink's on-the-fly generation reads ``$MDEF/v1.0/<dialect>.xml``.
 """
 from __future__ import annotations
 
@@ -27,7 +39,8 @@ from pymavlink.generator import mavgen
 XML = Path(__file__).with_name("adcs.xml")
 NAME = "adcs"
 INCLUDES = ("common.xml", "standard.xml", "minimal.xml")
-_REPO_OUT = Path(__file__).resolve().parents[2] / "out" / "mavlink"
+PYMAVLINK_DIALECTS = Path(pymavlink.__file__).parent / "dialects"
+_SOURCE_ROOT = Path(__file__).resolve().parents[2]
 _module: ModuleType | None = None
 
 
@@ -38,10 +51,26 @@ def _version_tag() -> str:
     return h.hexdigest()[:16]
 
 
-def cache_dir() -> Path:
-    """Where the generated module lives: out/mavlink/<tag>/ in the repository, else a tempdir."""
+def _is_source_checkout(root: Path) -> bool:
+    return (root / "pyproject.toml").is_file() and (root / "flightsw" / "tmtc").is_dir()
+
+
+def cache_bases(root: Path | None = None) -> list[Path]:
+    """Candidate parents of the cache, in order: out/mavlink of a source checkout, the user cache,
+    a per-user temporary directory."""
+    root = _SOURCE_ROOT if root is None else root
+    bases = [root / "out" / "mavlink"] if _is_source_checkout(root) else []
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    bases.append(Path(xdg) / "adcs-emulator" / "mavlink")
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    bases.append(Path(tempfile.gettempdir()) / f"adcs-mavlink-{uid}")
+    return bases
+
+
+def cache_dir(root: Path | None = None) -> Path:
+    """Where the generated module lives (see the module docstring)."""
     tag = _version_tag()
-    for base in (_REPO_OUT, Path(tempfile.gettempdir()) / f"adcs-mavlink-{os.getuid()}"):
+    for base in cache_bases(root):
         try:
             base.mkdir(parents=True, exist_ok=True)
             if os.access(base, os.W_OK):
@@ -49,6 +78,17 @@ def cache_dir() -> Path:
         except OSError:
             continue
     raise OSError("no writable directory for the generated MAVLink dialect")
+
+
+def export(directory: Path) -> Path:
+    """Write ``directory/v1.0/adcs.xml`` and the installed pymavlink's includes beside it; returns
+    the path of adcs.xml (what plain mavgen or ``MDEF=directory`` need)."""
+    d = Path(directory) / "v1.0"
+    d.mkdir(parents=True, exist_ok=True)
+    shutil.copy(XML, d / XML.name)
+    for inc in INCLUDES:
+        shutil.copy(PYMAVLINK_DIALECTS / "v20" / inc, d / inc)
+    return d / XML.name
 
 
 def build(target: Path | None = None) -> Path:
@@ -59,25 +99,49 @@ def build(target: Path | None = None) -> Path:
     if out.exists():
         return out
     target.mkdir(parents=True, exist_ok=True)
-    defs = Path(pymavlink.__file__).parent / "dialects" / "v20"
     with tempfile.TemporaryDirectory(dir=target) as scratch:
-        s = Path(scratch)
-        shutil.copy(XML, s / XML.name)
-        for inc in INCLUDES:
-            shutil.copy(defs / inc, s / inc)
-        opts = mavgen.Opts(str(s / NAME), wire_protocol="2.0", language="Python3", validate=False)
+        xml = export(Path(scratch))
+        opts = mavgen.Opts(str(Path(scratch) / NAME), wire_protocol="2.0", language="Python3", validate=False)
         with contextlib.redirect_stdout(io.StringIO()) as log, contextlib.redirect_stderr(log):
-            ok = mavgen.mavgen(opts, [str(s / XML.name)])
-        gen = s / f"{NAME}.py"
+            ok = mavgen.mavgen(opts, [str(xml)])
+        gen = Path(scratch) / f"{NAME}.py"
         if ok is False or not gen.exists():
             raise RuntimeError(f"mavgen failed on {XML}: {log.getvalue()[-2000:]}")
         os.replace(gen, out)
     return out
 
 
+def install(dialects: Path | None = None) -> list[Path]:
+    """Put ``adcs.xml`` and the generated ``adcs.py`` into pymavlink's ``dialects/v20`` (or the
+    given dialects folder); returns the files written. Raises OSError when it is not writable."""
+    v20 = (Path(dialects) if dialects is not None else PYMAVLINK_DIALECTS) / "v20"
+    if not v20.is_dir():
+        raise OSError(f"{v20}: not a pymavlink dialects folder")
+    module = build()
+    written = []
+    for src, name in ((XML, f"{NAME}.xml"), (module, f"{NAME}.py")):
+        tmp = v20 / f".{name}.tmp"
+        shutil.copy(src, tmp)
+        os.replace(tmp, v20 / name)
+        written.append(v20 / name)
+    return written
+
+
+def uninstall(dialects: Path | None = None) -> list[Path]:
+    """Remove what ``install`` wrote; returns the files removed."""
+    v20 = (Path(dialects) if dialects is not None else PYMAVLINK_DIALECTS) / "v20"
+    removed = []
+    for name in (f"{NAME}.xml", f"{NAME}.py"):
+        p = v20 / name
+        if p.exists():
+            p.unlink()
+            removed.append(p)
+    return removed
+
+
 def load() -> ModuleType:
     """The generated dialect module (built on first use), imported under the name
-    ``adcs_mavlink_dialect`` and, for pymavlink's tools, as ``pymavlink.dialects.v20.adcs``."""
+    ``adcs_mavlink_dialect``."""
     global _module
     if _module is None:
         path = build()
@@ -89,13 +153,23 @@ def load() -> ModuleType:
     return _module
 
 
+def mode_names(mod: ModuleType | None = None) -> dict[int, str]:
+    """HEARTBEAT.custom_mode -> mode name, from the dialect's ADCS_MODE enum."""
+    mod = mod or load()
+    return {v: e.name[len("ADCS_MODE_"):] for v, e in mod.enums["ADCS_MODE"].items()
+            if e.name.startswith("ADCS_MODE_") and not e.name.endswith("_ENUM_END")}
+
+
 def register_with_mavutil() -> ModuleType:
-    """Make ``mavutil.mavlink_connection(..., dialect="adcs")`` (and so mavlogdump's
-    ``--dialect adcs``) find the generated module, in this process only."""
+    """In this process: make ``mavutil.mavlink_connection(..., dialect="adcs")`` (and so
+    mavlogdump's ``--dialect adcs``) find the generated module, and let
+    ``mavutil.mode_string_v10`` name our modes for MAV_TYPE_SPACECRAFT_ORBITER."""
     mod = load()
     import pymavlink.dialects.v20 as v20
+    from pymavlink import mavutil
     sys.modules["pymavlink.dialects.v20.adcs"] = mod
     v20.adcs = mod
+    mavutil.AP_MAV_TYPE_MODE_MAP.setdefault(mod.MAV_TYPE_SPACECRAFT_ORBITER, mode_names(mod))
     return mod
 
 

@@ -7,8 +7,9 @@ time on the wall clock.
 
 What it offers (the declarations of the applications, flightsw/component.py, and nothing else):
 
-    HEARTBEAT            custom_mode = ADCS mode id (flightsw/adcs/modes.py: 0 SAFE 1 NOMINAL
-                         2 IMAGING 3 TARGET), base_mode CUSTOM_MODE_ENABLED
+    HEARTBEAT            type MAV_TYPE_SPACECRAFT_ORBITER, autopilot GENERIC, base_mode
+                         CUSTOM_MODE_ENABLED, custom_mode = ADCS mode id (the dialect's ADCS_MODE
+                         enum = flightsw/adcs/modes.py: 0 SAFE 1 NOMINAL 2 IMAGING 3 TARGET)
     ATTITUDE_QUATERNION  the EKF estimate; sent once the estimator is initialised
     ADCS_* (adcs.xml)    wheels, torquers, raw sensor vectors, estimator state and covariance
                          diagonal, bus and link statistics
@@ -23,17 +24,25 @@ Quaternion mapping. Ours is scalar last, Shuster: q_bi = [x, y, z, w], A(q_bi) m
 Hamilton, "body to NED": R(q) maps body components to the reference frame. For the same four
 numbers Hamilton's R(q) equals Shuster's A(q) transposed, so q_bi read as a Hamilton quaternion is
 exactly the body-to-inertial rotation: ATTITUDE_QUATERNION (q1, q2, q3, q4) = (w, x, y, z) of q_bi,
-with the reference frame J2000 instead of NED (a spacecraft has no local NED frame).
+with the reference frame J2000 instead of NED (a spacecraft has no local NED frame): the attitude
+of the body relative to J2000, R(q) maps body components to J2000 ones.
 rollspeed / pitchspeed / yawspeed = w_bi in body axes, rad/s.
 
 Security (MAVLink 2 signing, flightsw/tmtc/signing.py): telemetry and telemetry requests may be
 unsigned; COMMAND_LONG and PARAM_SET must be signed with the link's key and fresh: otherwise they are
 refused (COMMAND_ACK DENIED / PARAM_VALUE with the unchanged value, and a STATUSTEXT) and counted
 in ``refused`` by reason. Telemetry goes out signed. Malformed input is counted in ``malformed``
-by reason and otherwise ignored.
+by reason and otherwise ignored. Telemetry goes to every ground station heard from (at most
+MAX_PEERS); one whose packets were validly signed is never displaced by unsigned ones.
+
+Endpoints: ``udpin:127.0.0.1:PORT`` listens (a port already bound is refused: no SO_REUSEADDR, so a
+second sim cannot take the first one's traffic); ``udpout:127.0.0.1:PORT`` is the vehicle-initiated
+link of PX4 and ArduPilot SITL: the link sends to a ground station listening there (QGroundControl,
+``mavproxy.py --master udpin:127.0.0.1:14550``) from an ephemeral port and answers what comes back.
 """
 from __future__ import annotations
 
+import errno
 import math
 import socket
 import time
@@ -44,7 +53,7 @@ from flightsw.adcs.modes import COARSE, MODE_IDS
 from flightsw.component import CommandRefused, Component, Param
 from flightsw.tmtc import dialect, endpoint as ep
 from flightsw.tmtc.commands import COMMAND_IDS, COMMAND_NAMES, MAV_CMD_SET_MESSAGE_INTERVAL, SEVERITY, param_id
-from flightsw.tmtc.signing import make_parser, reset_parser
+from flightsw.tmtc.signing import make_parser, reset_parser, wall_timestamp
 
 SYSTEM_ID = 1
 COMPONENT_ID = 1                  # MAV_COMP_ID_AUTOPILOT1: the flight computer
@@ -74,6 +83,30 @@ STREAMS = (
 )
 
 
+def _text(raw) -> str:
+    """A char[] field as text (pymavlink gives str or bytes), NULs stripped, non-printables escaped."""
+    t = raw.decode("ascii", "replace") if isinstance(raw, (bytes, bytearray)) else str(raw)
+    t = t.rstrip("\x00")
+    return t if t.isprintable() else repr(t)
+
+
+def bind_socket(end: ep.Endpoint) -> socket.socket:
+    """A non-blocking UDP socket for the link: bound to the endpoint (udpin; a port in use is a
+    ValueError: SO_REUSEADDR is deliberately not set) or to an ephemeral loopback port (udpout)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    addr = end.address if end.kind == "udpin" else (ep.LOOPBACK, 0)
+    try:
+        sock.bind(addr)
+    except OSError as exc:
+        sock.close()
+        if exc.errno == errno.EADDRINUSE:
+            raise ValueError(f"MAVLink endpoint {end}: port {end.port} is already in use (another adcs sim or "
+                             "ground station?); expected a free port") from None
+        raise ValueError(f"MAVLink endpoint {end}: cannot bind ({exc.strerror})") from None
+    sock.setblocking(False)
+    return sock
+
+
 def _vec(v, n: int = 3) -> list[float]:
     if v is None:
         return [NAN] * n
@@ -86,25 +119,43 @@ class LinkParams(Component):
 
 
 class _Peers:
-    """The ground stations heard from (their UDP source addresses); telemetry goes to each."""
+    """The ground stations heard from (their UDP source addresses); telemetry goes to each.
 
-    def __init__(self, sock: socket.socket, stats: Counter) -> None:
-        self.sock, self.stats = sock, stats
-        self.seen: dict[tuple, float] = {}
+    At most MAX_PEERS, least recently heard first out, but a peer that sent a validly signed packet
+    is evicted only for another signed one: unsigned newcomers replace unsigned peers or, when every
+    slot is signed, are not added (counted in ``peers_refused``). ``fixed``: the udpout target,
+    always sent to and never expired."""
 
-    def heard(self, addr: tuple) -> None:
-        self.seen.pop(addr, None)
-        self.seen[addr] = time.monotonic()
-        while len(self.seen) > MAX_PEERS:
-            self.seen.pop(next(iter(self.seen)))
+    def __init__(self, sock: socket.socket, stats: Counter, fixed: tuple | None = None) -> None:
+        self.sock, self.stats, self.fixed = sock, stats, fixed
+        self.seen: dict[tuple, tuple[float, bool]] = {}      # addr -> (last heard, ever signed)
+
+    def heard(self, addr: tuple, signed: bool = False) -> None:
+        if addr == self.fixed:
+            return
+        old = self.seen.pop(addr, None)
+        signed = signed or (old is not None and old[1])
+        if len(self.seen) >= MAX_PEERS:
+            victim = next((a for a, (_, sig) in self.seen.items() if not sig), None)
+            if victim is None:
+                if not signed:
+                    self.stats["peers_refused"] += 1
+                    return
+                victim = next(iter(self.seen))
+            del self.seen[victim]
+        self.seen[addr] = (time.monotonic(), signed)
 
     def expire(self) -> None:
         now = time.monotonic()
-        for addr in [a for a, t in self.seen.items() if now - t > PEER_TIMEOUT_S]:
+        for addr in [a for a, (t, _) in self.seen.items() if now - t > PEER_TIMEOUT_S]:
             del self.seen[addr]
 
+    @property
+    def any(self) -> bool:
+        return bool(self.seen) or self.fixed is not None
+
     def write(self, buf: bytes) -> None:
-        for addr in list(self.seen):
+        for addr in ([self.fixed] if self.fixed is not None else []) + list(self.seen):
             try:
                 self.sock.sendto(buf, addr)
                 self.stats["tx_datagrams"] += 1
@@ -116,15 +167,17 @@ class _Peers:
 
 
 class MavlinkLink:
-    """One MAVLink system on ``udpin:127.0.0.1:PORT`` in front of the ADCS application."""
+    """One MAVLink system on ``udpin:127.0.0.1:PORT`` (or sending to ``udpout:127.0.0.1:PORT``) in
+    front of the ADCS application."""
 
     def __init__(self, app, endpoint: str, key: bytes, host=None, system_id: int = SYSTEM_ID,
                  component_id: int = COMPONENT_ID) -> None:
         if not isinstance(key, (bytes, bytearray)) or len(key) != 32:
             raise ValueError("MavlinkLink: the signing key must be 32 bytes (flightsw/tmtc/keys.py)")
         end = ep.parse(endpoint, "udpin")
-        if end.kind != "udpin":
-            raise ValueError(f"MAVLink endpoint {endpoint!r}: the flight side listens: use udpin:127.0.0.1:PORT")
+        if end.kind == "udpout" and end.port == 0:
+            raise ValueError(f"MAVLink endpoint {endpoint!r}: udpout needs the ground station's port, e.g. "
+                             "udpout:127.0.0.1:14550")
         self.name = "MAVLINK"
         self.app = app
         self.host = host                      # the flight NodeHost, for bus statistics (optional)
@@ -135,15 +188,8 @@ class MavlinkLink:
         self.stats: Counter = Counter()       # rx/tx counts
         self.malformed: Counter = Counter()   # input dropped, by reason
         self.refused: Counter = Counter()     # commands / parameter sets refused for their signature
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            self.sock.bind(end.address)
-        except OSError as exc:
-            self.sock.close()
-            raise ValueError(f"MAVLink endpoint {end}: cannot bind ({exc.strerror})") from None
-        self.sock.setblocking(False)
-        self.peers = _Peers(self.sock, self.stats)
+        self.sock = bind_socket(end)
+        self.peers = _Peers(self.sock, self.stats, end.address if end.kind == "udpout" else None)
         self.mav = make_parser(self.mod, self.peers, system_id, component_id, key, sign_outgoing=True)
         self.system_id, self.component_id = system_id, component_id
         # parameter table: (MAVLink id, our name, owning component), applications first
@@ -200,7 +246,7 @@ class MavlinkLink:
             self.receive(data, addr)
         if tick % round(1.0 / self.tick_s) == 0:
             self.peers.expire()
-        if not self.peers.seen:
+        if not self.peers.any:
             return                  # nobody listens: keep the latest events for the next ground station
         for _ in range(min(PARAMS_PER_TICK, len(self._param_queue))):
             self._send_param(self._param_queue.popleft())
@@ -241,7 +287,7 @@ class MavlinkLink:
             self.malformed["unknown_id"] += 1
             return
         self.stats["rx_packets"] += 1
-        self.peers.heard(addr)
+        self.peers.heard(addr, self.mav.auth == "ok")
         name = m.get_type()
         handler = self._handlers.get(name)
         if handler is None:
@@ -277,7 +323,7 @@ class MavlinkLink:
             return
         i = self._lookup(m)
         if i is None:
-            self.statustext(4, f"unknown parameter {m.param_id!r}")
+            self.statustext(4, f"PARAM_REQUEST_READ refused: unknown parameter {_text(m.param_id)}")
             return
         self._send_param(i)
 
@@ -286,7 +332,7 @@ class MavlinkLink:
             return
         i = self._lookup(m)
         if i is None:
-            self.statustext(4, f"PARAM_SET refused: unknown parameter {m.param_id!r}")
+            self.statustext(4, f"PARAM_SET refused: unknown parameter {_text(m.param_id)}")
             return
         pid, name, comp = self.param_table[i]
         try:
@@ -383,6 +429,8 @@ class MavlinkLink:
 
     # ------------------------------------------------------------------ streams
     def _send(self, msg) -> None:
+        s = self.mav.signing
+        s.timestamp = max(s.timestamp, wall_timestamp())    # stamps follow the wall clock, as receivers expect
         self.mav.send(msg)
         self.stats["tx_packets"] += 1
 
@@ -392,7 +440,7 @@ class MavlinkLink:
 
     def _heartbeat(self):
         mod = self.mod
-        return mod.MAVLink_heartbeat_message(mod.MAV_TYPE_GENERIC, mod.MAV_AUTOPILOT_GENERIC,
+        return mod.MAVLink_heartbeat_message(mod.MAV_TYPE_SPACECRAFT_ORBITER, mod.MAV_AUTOPILOT_GENERIC,
                                              mod.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
                                              MODE_IDS[self.app.modes.mode], mod.MAV_STATE_ACTIVE, 3)
 

@@ -6,10 +6,13 @@ must grow strictly per stream (link id, system, component), so a replayed packet
 seen for the first time is accepted if its timestamp is at most one minute behind ours (the same
 window as pymavlink). Unlike pymavlink's own check, the signature is verified *before* the stream's
 timestamp is advanced, so a forged packet cannot push a stream's timestamp ahead and lock out the
-real sender.
+real sender; and a validly signed packet stamped more than ``MAX_FUTURE_SKEW`` (one minute, the
+window the signing rules use for stale stamps) ahead of this side's own wall clock is refused as
+``future_timestamp``, so one packet from a fast clock (or a key holder's mistake) cannot move the
+stream a day ahead and make every later genuine packet a "replay".
 
 After each decoded packet ``parser.auth`` is one of ``ok``, ``unsigned``, ``bad_signature``,
-``replay``, ``stale_timestamp`` (or ``unchecked`` when the parser has no key). Nothing is
+``replay``, ``stale_timestamp``, ``future_timestamp`` (or ``unchecked`` when the parser has no key). Nothing is
 refused at this level (the accept callback lets every packet through to the link, which decides
 per message type: telemetry requests may be unsigned, commands and parameter sets may not).
 """
@@ -23,6 +26,7 @@ from types import ModuleType
 SIGNATURE_EPOCH_UNIX_S = 1420070400          # 2015-01-01T00:00:00Z
 TIMESTAMP_UNITS_PER_S = 100_000              # 10 us
 NEW_STREAM_WINDOW = 60 * TIMESTAMP_UNITS_PER_S
+MAX_FUTURE_SKEW = 60 * TIMESTAMP_UNITS_PER_S
 SIGNATURE_BLOCK = 13                         # link id (1) + timestamp (6) + signature (6)
 
 
@@ -48,6 +52,9 @@ def make_parser(mod: ModuleType, file, system_id: int, component_id: int, key: b
                 return False
             link = msgbuf[-SIGNATURE_BLOCK]
             stamp = int.from_bytes(bytes(msgbuf[-12:-6]), "little")
+            if stamp > wall_timestamp() + MAX_FUTURE_SKEW:
+                self.auth = "future_timestamp"
+                return False
             stream = (link, src_system, src_component)
             last = self.signing.stream_timestamps.get(stream)
             if last is not None and stamp <= last:

@@ -4,14 +4,48 @@ import stat
 
 import pytest
 
-from flightsw.tmtc.keys import load_key, write_new_key
+from flightsw.tmtc.keys import key_from_passphrase, load_key, load_passphrase_file, resolve_key, write_new_key
+
+
+def private(path, data: bytes):
+    path.write_bytes(data)
+    os.chmod(path, 0o600)
+    return path
 
 
 def test_raw_and_hex_keys_load(tmp_path):
     key = bytes(range(32))
-    (tmp_path / "raw").write_bytes(key)
-    (tmp_path / "hex").write_text(key.hex().upper() + "\n")
+    private(tmp_path / "raw", key)
+    private(tmp_path / "hex", (key.hex().upper() + "\n").encode())
     assert load_key(tmp_path / "raw") == key == load_key(tmp_path / "hex")
+
+
+@pytest.mark.parametrize("mode", [0o644, 0o640, 0o604, 0o620])
+def test_a_key_or_passphrase_file_others_can_reach_is_refused(tmp_path, mode):
+    key = private(tmp_path / "k", bytes(range(32)))
+    words = private(tmp_path / "p", b"correct horse\n")
+    for path, load in ((key, load_key), (words, load_passphrase_file)):
+        os.chmod(path, mode)
+        with pytest.raises(ValueError, match=rf"mode {mode:04o} lets others.*expected mode 0600 \(chmod 600"):
+            load(path)
+
+
+def test_passphrase_key_is_sha256_as_mavproxy_and_ardupilot():
+    # MAVProxy `signing key TEXT` / ArduPilot: secret = SHA-256(passphrase); SHA-256("abc") is the
+    # FIPS 180-2 example digest
+    assert key_from_passphrase("abc").hex() == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+    with pytest.raises(ValueError, match="empty"):
+        key_from_passphrase("")
+
+
+def test_passphrase_file_first_line_and_one_way_only(tmp_path):
+    p = private(tmp_path / "pass", b"abc\r\nsecond line ignored\n")
+    assert load_passphrase_file(p) == key_from_passphrase("abc") == resolve_key(passphrase="abc")
+    assert resolve_key() is None
+    with pytest.raises(ValueError, match="--key and --passphrase: expected at most one"):
+        resolve_key(key_file="k", passphrase="abc")
+    with pytest.raises(ValueError, match="first line is empty"):
+        load_passphrase_file(private(tmp_path / "empty", b"\nabc"))
 
 
 @pytest.mark.parametrize("content", [b"", b"00" * 31, b"zz" * 32, bytes(33), b"\xff" * 64])
