@@ -31,11 +31,21 @@ SUBCOMMANDS = {
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="adcs", description="ADCS flight-software emulator: flight code over CAN against a simulated spacecraft.")
+    parser.add_argument("--version", action="version", version=f"adcs {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name, module in SUBCOMMANDS.items():
         importlib.import_module(module).register(sub)
     return parser
+
+
+def _version() -> str:
+    """The installed distribution's version (pyproject.toml), else the source tree's."""
+    from importlib import metadata
+    try:
+        return metadata.version("adcs-emulator")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
 
 
 def _terminate_as_interrupt(signum, frame) -> None:

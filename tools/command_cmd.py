@@ -1,8 +1,9 @@
 """`adcs cmd NAME [ARGS...]`: send a flight command (COMMAND_LONG, signed) and wait for its
 COMMAND_ACK; the reason of a refusal comes from the flight software's STATUSTEXT.
 
-Commands and their MAV_CMD ids: flightsw/tmtc/commands.py (SET_MODE 0|1, CLEAR_FAULTS,
-SET_TARGET LAT LON, WHEEL_TEST AXIS RPM, TORQUER_TEST AXIS COUNTS; a number sends that MAV_CMD id, e.g. 511 MSG_ID US).
+Commands are the dialect's MAV_CMD_ADCS_* entries (adcs.xml, 35000-35004; flightsw/tmtc/commands.py):
+SET_MODE 0|1, CLEAR_FAULTS, SET_TARGET LAT LON, WHEEL_TEST AXIS RPM, TORQUER_TEST AXIS COUNTS; a
+number 0..65535 sends that MAV_CMD id, e.g. 511 MSG_ID US (SET_MESSAGE_INTERVAL).
 Exit status: 0 accepted, 1 refused, 2 bad input, 3 no answer in time.
 """
 from __future__ import annotations
@@ -21,7 +22,7 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     g = open_link(args, need_key=True)
     try:
         reply = g.command(args.name, tuple(args.args), args.timeout)

@@ -1,17 +1,24 @@
 """The ground station side of the MAVLink link, for the `adcs tlm / param / cmd` tools and tests.
 
-A ``GroundLink`` talks to the flight link (``udpout:127.0.0.1:PORT``) as one ground system
+A ``GroundLink`` talks to the flight link (``udpout:127.0.0.1:PORT`` to a listening flight side,
+or ``udpin:127.0.0.1:PORT`` to wait for a vehicle-initiated one and answer it) as one ground system
 (system 255, component 190, like a GCS), signs what it sends when given the key (timestamps from
 the wall clock, so successive tools form one increasing stream), announces itself with a GCS
 HEARTBEAT about once a second, and hands every received packet to its hooks (the tlog recorder is
 one: pymavlink's ``setup_logfile`` writes nothing on UDP links, REFERENCE.md).
 
-Key discovery for the tools: ``--key FILE``, else ``$ADCS_MAVLINK_KEY``, else the pointer file
+Key discovery for the tools: ``--key FILE``, ``--passphrase TEXT`` or ``--passphrase-file FILE``
+(flightsw/tmtc/keys.py), else ``$ADCS_MAVLINK_KEY`` (a key file), else the pointer file
 ``out/mavlink-link.json`` that ``adcs sim --mavlink`` writes in the current directory.
+
+Exit status of every ground tool: 0 done, 1 refused (the flight side answered no: out of range,
+unknown parameter or command, unsigned), 2 bad input (one line on stderr naming what and what was
+expected), 3 nothing answered within --timeout.
 """
 from __future__ import annotations
 
 import json
+import math
 import os
 import socket
 import struct
@@ -22,8 +29,8 @@ from typing import Callable, Iterator
 
 import flightsw.tmtc  # noqa: F401  (MAVLINK20 before pymavlink)
 from flightsw.tmtc import dialect, endpoint as ep
-from flightsw.tmtc.commands import COMMAND_IDS, SEVERITY_NAMES
-from flightsw.tmtc.keys import load_key
+from flightsw.tmtc.commands import COMMAND_IDS, PARAM_ID_MAX, SEVERITY_NAMES
+from flightsw.tmtc.keys import add_key_args, load_key, resolve_key
 from flightsw.tmtc.signing import make_parser, reset_parser, wall_timestamp
 
 GCS_SYSTEM_ID = 255
@@ -38,10 +45,28 @@ EXIT_OK, EXIT_REFUSED, EXIT_TIMEOUT = 0, 1, 3
 TLOG_STAMP = struct.Struct(">Q")  # tlog record: big-endian microseconds since 1970, then the packet
 
 
-def find_key(path: str | None) -> bytes | None:
-    """The signing key for a tool: the named file, else $ADCS_MAVLINK_KEY, else the last sim's."""
-    if path:
-        return load_key(path)
+def seconds(option: str, value: float, allow_inf: bool = False) -> float:
+    """``value`` if it is a number of seconds > 0 (finite unless ``allow_inf``); else ValueError."""
+    if not (value > 0) or (math.isinf(value) and not allow_inf):
+        kind = "a number of seconds > 0" + ("" if allow_inf else ", finite")
+        raise ValueError(f"{option} {value:g}: expected {kind}")
+    return value
+
+
+def check_param_id(name: str) -> str:
+    """A MAVLink parameter id: 1..16 printable ASCII characters; else ValueError."""
+    if not name or len(name) > PARAM_ID_MAX or not (name.isascii() and name.isprintable()):
+        raise ValueError(f"parameter {name!r}: expected a MAVLink parameter id of 1 to {PARAM_ID_MAX} printable "
+                         "ASCII characters (`adcs param list` shows them)")
+    return name
+
+
+def find_key(path: str | None, passphrase: str | None = None, passphrase_file: str | None = None) -> bytes | None:
+    """The signing key for a tool: --key / --passphrase / --passphrase-file, else $ADCS_MAVLINK_KEY,
+    else the last sim's."""
+    key = resolve_key(path, passphrase, passphrase_file)
+    if key is not None:
+        return key
     if os.environ.get(KEY_ENV):
         return load_key(os.environ[KEY_ENV])
     if POINTER_FILE.exists():
@@ -57,8 +82,9 @@ def find_key(path: str | None) -> bytes | None:
 def default_link() -> str:
     if POINTER_FILE.exists():
         try:
-            return json.loads(POINTER_FILE.read_text())["endpoint"].replace("udpin", "udpout")
-        except (ValueError, OSError, KeyError):
+            flight = ep.parse(json.loads(POINTER_FILE.read_text())["endpoint"], "udpin")
+            return str(ep.Endpoint("udpout" if flight.kind == "udpin" else "udpin", flight.host, flight.port))
+        except (ValueError, OSError, KeyError, TypeError, AttributeError):
             pass
     return f"udpout:{ep.LOOPBACK}:{ep.DEFAULT_PORT}"
 
@@ -71,12 +97,18 @@ class Reply:
 
 
 class _Writer:
-    def __init__(self, sock: socket.socket) -> None:
-        self.sock = sock
+    """Sends to the flight side: the connected socket (udpout), or the last address heard (udpin)."""
+
+    def __init__(self, sock: socket.socket, connected: bool) -> None:
+        self.sock, self.connected = sock, connected
+        self.peer: tuple | None = None
 
     def write(self, buf: bytes) -> None:
         try:
-            self.sock.send(buf)
+            if self.connected:
+                self.sock.send(buf)
+            elif self.peer is not None:
+                self.sock.sendto(buf, self.peer)
         except OSError:
             pass
 
@@ -84,14 +116,24 @@ class _Writer:
 class GroundLink:
     def __init__(self, link: str, key: bytes | None = None) -> None:
         end = ep.parse(link, "udpout")
-        if end.kind != "udpout":
-            raise ValueError(f"--link {link!r}: the ground side sends: use udpout:127.0.0.1:PORT")
+        if end.kind == "udpin" and end.port == 0:
+            raise ValueError(f"--link {link!r}: udpin needs the port the flight side sends to, e.g. udpin:127.0.0.1:14550")
+        self.endpoint = end
         self.mod = dialect.load()
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
-        self.sock.bind((ep.LOOPBACK, 0))
-        self.sock.connect(end.address)
-        self.mav = make_parser(self.mod, _Writer(self.sock), GCS_SYSTEM_ID, GCS_COMPONENT_ID, key,
+        try:
+            if end.kind == "udpin":
+                self.sock.bind(end.address)
+            else:
+                self.sock.bind((ep.LOOPBACK, 0))
+                self.sock.connect(end.address)
+        except OSError as exc:
+            self.sock.close()
+            raise ValueError(f"--link {end}: cannot {'listen' if end.kind == 'udpin' else 'connect'} "
+                             f"({exc.strerror}); expected a free loopback port") from None
+        self._writer = _Writer(self.sock, connected=end.kind == "udpout")
+        self.mav = make_parser(self.mod, self._writer, GCS_SYSTEM_ID, GCS_COMPONENT_ID, key,
                                sign_outgoing=key is not None)
         self.hooks: list[Callable[[object, float], None]] = []
         self.texts: list[tuple[float, str, str]] = []          # (wall time, severity, text)
@@ -128,13 +170,22 @@ class GroundLink:
                 return
             self.sock.settimeout(min(left, HEARTBEAT_PERIOD_S))
             try:
-                data = self.sock.recv(65536)
+                data = self._recv()
             except socket.timeout:
                 continue
             except ConnectionRefusedError:          # nobody listening yet: ICMP port unreachable
                 time.sleep(min(left, 0.05))
                 continue
             yield from self._parse(data)
+
+    def _recv(self) -> bytes:
+        data, addr = self.sock.recvfrom(65536)
+        if not self._writer.connected and self._writer.peer != addr:
+            first = self._writer.peer is None
+            self._writer.peer = addr           # udpin: answer where the flight side sends from
+            if first:
+                self.heartbeat()
+        return data
 
     def _parse(self, data: bytes) -> list:
         """The messages of one datagram; bad or unknown ones are counted and left out."""
@@ -161,7 +212,7 @@ class GroundLink:
         try:
             while True:
                 try:
-                    data = self.sock.recv(65536)
+                    data = self._recv()
                 except (BlockingIOError, InterruptedError, ConnectionRefusedError):
                     break
                 out.extend(self._parse(data))
@@ -225,19 +276,42 @@ class GroundLink:
             return None
         return {name: value for _, (name, value) in sorted(values.items())}
 
-    def param_get(self, name: str, timeout: float) -> float | None:
+    def _param_answer(self, name: str, refusal: str, since: float, timeout: float):
+        """The PARAM_VALUE of ``name``, or the flight side's STATUSTEXT ``refusal`` (a str), or None."""
+        def answer(m) -> bool:
+            if m.get_type() == "PARAM_VALUE":
+                return _pid(m.param_id) == name
+            return m.get_type() == "STATUSTEXT" and any(t >= since and t_ == refusal for t, _s, t_ in self.texts)
+        m = self.wait(answer, timeout)
+        if m is None or m.get_type() == "PARAM_VALUE":
+            return m
+        return refusal
+
+    def param_get(self, name: str, timeout: float) -> Reply | None:
+        """PARAM_REQUEST_READ; a Reply (not ok: the flight side knows no such parameter) or None."""
+        check_param_id(name)
+        since = time.time()
         self.heartbeat()
         self.send(self.mod.MAVLink_param_request_read_message(FLIGHT_SYSTEM_ID, FLIGHT_COMPONENT_ID,
                                                               name.encode("ascii"), -1))
-        m = self.wait(lambda m: m.get_type() == "PARAM_VALUE" and _pid(m.param_id) == name, timeout)
-        return None if m is None else m.param_value
+        m = self._param_answer(name, f"PARAM_REQUEST_READ refused: unknown parameter {name}", since, timeout)
+        if isinstance(m, str):
+            return Reply(False, m, {"name": name})
+        if m is None:
+            return None
+        return Reply(True, f"{name} = {m.param_value:.7g}", {"name": name, "value": m.param_value})
 
     def param_set(self, name: str, value: float, timeout: float) -> Reply | None:
+        check_param_id(name)
+        if not math.isfinite(value):
+            raise ValueError(f"parameter {name} value {value:g}: expected a finite number")
         since = time.time()
         self.heartbeat()
         self.send(self.mod.MAVLink_param_set_message(FLIGHT_SYSTEM_ID, FLIGHT_COMPONENT_ID, name.encode("ascii"),
                                                      float(value), self.mod.MAV_PARAM_TYPE_REAL32))
-        m = self.wait(lambda m: m.get_type() == "PARAM_VALUE" and _pid(m.param_id) == name, timeout)
+        m = self._param_answer(name, f"PARAM_SET refused: unknown parameter {name}", since, timeout)
+        if isinstance(m, str):
+            return Reply(False, m, {"name": name})
         if m is None:
             return None
         ok = struct.pack("<f", m.param_value) == struct.pack("<f", float(value))
@@ -252,6 +326,9 @@ class GroundLink:
         mod = self.mod
         if name.isdigit():
             cmd_id = int(name)
+            if cmd_id > 0xFFFF:
+                raise ValueError(f"command {name}: expected a MAV_CMD id 0..65535 or a name "
+                                 f"({', '.join(sorted(COMMAND_IDS))})")
         elif name in COMMAND_IDS:
             cmd_id = COMMAND_IDS[name]
         else:
@@ -282,7 +359,10 @@ class TlogWriter:
     microseconds since 1970 (receive time) and the packet as received."""
 
     def __init__(self, path: Path) -> None:
-        self.f = open(path, "wb")
+        try:
+            self.f = open(path, "wb")
+        except OSError as exc:
+            raise ValueError(f"tlog {path}: cannot be written ({exc.strerror}); expected a writable file path") from None
         self.count = 0
 
     def __call__(self, msg, wall: float) -> None:
@@ -297,7 +377,12 @@ def read_tlog(path: Path) -> Iterator[tuple[float, object]]:
     """(receive time s, message) of each packet of a tlog, decoded with the ADCS dialect."""
     mod = dialect.load()
     mav = make_parser(mod, None, 0, 0, None, False)
-    data = Path(path).read_bytes()
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: no such tlog") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read as a tlog ({exc.strerror}); expected a .tlog file") from None
     i = 0
     while i + TLOG_STAMP.size < len(data):
         (usec,) = TLOG_STAMP.unpack_from(data, i)
@@ -307,7 +392,8 @@ def read_tlog(path: Path) -> Iterator[tuple[float, object]]:
         elif data[i] == 0xFE and i + 2 <= len(data):
             n = 8 + data[i + 1]
         else:
-            raise ValueError(f"{path}: not a MAVLink tlog (no packet start at byte {i})")
+            raise ValueError(f"{path}: not a MAVLink tlog (no MAVLink packet start at byte {i}; expected "
+                             "8-byte time stamps each followed by a packet)")
         m = mav.parse_char(data[i:i + n])
         i += n
         reset_parser(mav)
@@ -316,20 +402,27 @@ def read_tlog(path: Path) -> Iterator[tuple[float, object]]:
 
 
 # ---------------------------------------------------------------------- CLI helpers
-def add_link_args(p, key: bool = True) -> None:
+def add_link_args(p, json_flag: bool = True) -> None:
     """The flags every ground tool shares."""
     p.add_argument("--link", default=None,
-                   help="flight link endpoint (default: the last `adcs sim --mavlink`, else "
+                   help="flight link endpoint: udpout:127.0.0.1:PORT to a listening flight side, udpin:127.0.0.1:PORT "
+                        "to wait for one that sends (default: the last `adcs sim --mavlink`, else "
                         f"udpout:{ep.LOOPBACK}:{ep.DEFAULT_PORT})")
     p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for an answer (default 5)")
-    if key:
-        p.add_argument("--key", default=None, help="signing key file (32 raw bytes or 64 hex digits; default "
-                                                   f"${KEY_ENV}, else the last sim's)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    add_key_args(p, f"signing key file (32 raw bytes or 64 hex digits, mode 0600; default ${KEY_ENV}, else the "
+                    "last sim's)")
+    if json_flag:
+        p.add_argument("--json", action="store_true", help="machine-readable output")
+
+
+def args_key(args) -> bytes | None:
+    return find_key(getattr(args, "key", None), getattr(args, "passphrase", None),
+                    getattr(args, "passphrase_file", None))
 
 
 def open_link(args, need_key: bool = False) -> GroundLink:
-    key = find_key(getattr(args, "key", None))
+    seconds("--timeout", args.timeout)
+    key = args_key(args)
     if need_key and key is None:
         print("adcs: warning: no signing key (--key FILE): the flight software refuses unsigned commands",
               file=__import__("sys").stderr)

@@ -1,13 +1,14 @@
 """`adcs param list|get|set`: the flight software's parameters over the MAVLink link.
 
-Exit status: 0 done, 1 refused (out of range, unknown, unsigned), 2 bad input, 3 no answer in time.
+Exit status: 0 done, 1 refused (out of range, unknown parameter, unsigned), 2 bad input, 3 no answer
+in time.
 """
 from __future__ import annotations
 
 import argparse
 import json
 
-from tools.ground import EXIT_OK, Reply, add_link_args, open_link, print_reply
+from tools.ground import EXIT_OK, add_link_args, check_param_id, open_link, print_reply
 
 
 def register(sub) -> None:
@@ -16,11 +17,11 @@ def register(sub) -> None:
     ps = p.add_subparsers(dest="param_command", metavar="ACTION")
     ps.required = True
     a = ps.add_parser("list", help="every parameter and its value")
-    add_link_args(a, key=False)
+    add_link_args(a)
     a.set_defaults(func=run_list)
     a = ps.add_parser("get", help="one parameter")
     a.add_argument("name")
-    add_link_args(a, key=False)
+    add_link_args(a)
     a.set_defaults(func=run_get)
     a = ps.add_parser("set", help="set one parameter (signed)")
     a.add_argument("name")
@@ -29,7 +30,7 @@ def register(sub) -> None:
     a.set_defaults(func=run_set)
 
 
-def run_list(args) -> int:
+def run_list(args: argparse.Namespace) -> int:
     g = open_link(args)
     try:
         values = g.param_list(args.timeout)
@@ -45,24 +46,21 @@ def run_list(args) -> int:
     return EXIT_OK
 
 
-def run_get(args) -> int:
+def run_get(args: argparse.Namespace) -> int:
+    check_param_id(args.name)
     g = open_link(args)
     try:
-        value = g.param_get(args.name, args.timeout)
+        reply = g.param_get(args.name, args.timeout)
     finally:
         g.close()
-    if value is None:
-        return print_reply(args, None, f"PARAM_REQUEST_READ {args.name}")
-    return print_reply(args, Reply(True, f"{args.name} = {value:.7g}", {"name": args.name, "value": value}), "")
+    return print_reply(args, reply, f"PARAM_REQUEST_READ {args.name}")
 
 
-def run_set(args) -> int:
+def run_set(args: argparse.Namespace) -> int:
+    check_param_id(args.name)
     g = open_link(args, need_key=True)
     try:
         reply = g.param_set(args.name, args.value, args.timeout)
     finally:
         g.close()
     return print_reply(args, reply, f"PARAM_SET {args.name}")
-
-
-

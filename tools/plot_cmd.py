@@ -1,15 +1,23 @@
 """`adcs plot FILE.tlog FIELD... --out PNG`: telemetry fields of a tlog against simulation time.
 
-A field is MESSAGE.field or MESSAGE.field[i] (e.g. ADCS_WHEELS.speed_rpm[2], HEARTBEAT.custom_mode).
-The time axis is the message's time_boot_ms (simulation time) where it has one, else the receive
-time since the first packet. One panel per message type.
+A field is MESSAGE.field or MESSAGE.field[i] (e.g. ADCS_WHEELS.speed_rpm[2], HEARTBEAT.custom_mode),
+checked against the ADCS dialect before the tlog is read. The time axis is the message's
+time_boot_ms (simulation time) where it has one, else the receive time since the first packet. One
+panel per message type; the y axis carries the units the dialect XML gives the fields.
+
+Exit status: 0 drawn, 1 a field has no samples in the tlog (nothing drawn), 2 bad input (an unknown
+message or field, a missing or malformed tlog).
 """
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 
 from tools.ground import read_tlog
+
+EXIT_NO_DATA = 1
+_FIELD = re.compile(r"^([A-Z0-9_]+)\.([a-z0-9_]+)(?:\[(\d+)\])?$")
 
 
 def register(sub) -> None:
@@ -21,13 +29,36 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def field_unit(field: str) -> str:
+    """The unit the dialect gives ``field`` ('' when none); ValueError when the dialect has no such
+    message, field or element."""
+    from flightsw.tmtc import dialect
+    mod = dialect.load()
+    match = _FIELD.match(field)
+    if match is None:
+        raise ValueError(f"field {field!r}: expected MESSAGE.field or MESSAGE.field[i], e.g. ADCS_WHEELS.speed_rpm[0]")
+    msg, name, index = match.groups()
+    cls = getattr(mod, f"MAVLink_{msg.lower()}_message", None)
+    if cls is None or getattr(cls, "msgname", None) != msg:
+        raise ValueError(f"field {field!r}: no message {msg} in the ADCS dialect (adcs.xml + common.xml)")
+    names = list(cls.fieldnames)
+    if name not in names:
+        raise ValueError(f"field {field!r}: {msg} has no field {name}; expected one of {', '.join(names)}")
+    length = dict(zip(cls.ordered_fieldnames, cls.array_lengths)).get(name, 0)
+    if index is not None and not length:
+        raise ValueError(f"field {field!r}: {msg}.{name} is not an array; drop the [{index}]")
+    if index is not None and int(index) >= length:
+        raise ValueError(f"field {field!r}: {msg}.{name} has {length} elements (index 0..{length - 1})")
+    return getattr(cls, "fieldunits_by_name", {}).get(name, "") or ""
+
+
 def series(path: Path, fields: list[str]) -> dict[str, tuple[list[float], list[float]]]:
+    """(times, values) of each field in the tlog."""
     from tools.gds_api import FlightTestApi
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such tlog")
     for f in fields:
-        if "." not in f:
-            raise ValueError(f"field {f!r}: expected MESSAGE.field or MESSAGE.field[i]")
+        field_unit(f)
     out: dict[str, tuple[list[float], list[float]]] = {f: ([], []) for f in fields}
     t0 = None
     last_boot_s = 0.0
@@ -40,31 +71,47 @@ def series(path: Path, fields: list[str]) -> dict[str, tuple[list[float], list[f
         for f in fields:
             if m.get_type() == f.split(".", 1)[0]:
                 try:
-                    out[f][0].append(x)
                     out[f][1].append(float(FlightTestApi.value(m, f)))
+                    out[f][0].append(x)
                 except (AttributeError, IndexError, TypeError, ValueError):
                     raise ValueError(f"field {f!r}: not in {m.get_type()} ({', '.join(m.get_fieldnames())})") from None
     return out
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    import sys
+
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     data = series(args.file, args.fields)
+    empty = [f for f in args.fields if not data[f][0]]
+    if empty:
+        print(f"adcs plot: error: {args.file} has no samples of {', '.join(empty)}; nothing drawn "
+              "(`adcs tlm export FILE --csv` lists what it holds)", file=sys.stderr)
+        return EXIT_NO_DATA
     groups: dict[str, list[str]] = {}
     for f in args.fields:
         groups.setdefault(f.split(".", 1)[0], []).append(f)
     fig, axes = plt.subplots(len(groups), 1, figsize=(9, 2.6 * len(groups)), sharex=True, squeeze=False)
     for ax, (msg, fs) in zip(axes[:, 0], groups.items()):
+        units = {f: field_unit(f) for f in fs}
         for f in fs:
-            ax.plot(*data[f], label=f.split(".", 1)[1], lw=1)
+            label = f.split(".", 1)[1] + (f" ({units[f]})" if units[f] else "")
+            ax.plot(*data[f], label=label, lw=1)
+        common = set(units.values())
+        if len(common) == 1 and "" not in common:
+            ax.set_ylabel(common.pop())
         ax.set_title(msg, fontsize=9)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("simulation time, s")
     fig.tight_layout()
-    fig.savefig(args.out, dpi=110)
-    plt.close(fig)
+    try:
+        fig.savefig(args.out, dpi=110)
+    except OSError as exc:
+        raise ValueError(f"--out {args.out}: cannot be written ({exc.strerror}); expected a writable .png path") from None
+    finally:
+        plt.close(fig)
     print(f"adcs plot: {sum(len(v[0]) for v in data.values())} points to {args.out}")
     return 0

@@ -30,6 +30,7 @@ from bus.clock import LockstepTimeout
 from bus.host import NodeHost
 from bus.socketcand_hub import DEFAULT_PORT, LOOPBACK
 from bus.transport import open_bus
+from flightsw.tmtc import keys
 from tools import scenario
 from tools.flight_system import build_flight
 from tools.plant_system import PlantSystem
@@ -68,7 +69,7 @@ def register_fsw(sub) -> None:
     f.add_argument("--mavlink", default=None, metavar="ENDPOINT",
                    help="expose the MAVLink ground link, e.g. udpin:127.0.0.1:14560 (with --realtime on the "
                         "plant side its streams run on the wall clock)")
-    f.add_argument("--key", default=None, metavar="FILE", help="MAVLink signing key file (required with --mavlink)")
+    keys.add_key_args(f, "MAVLink signing key file (this, --passphrase or --passphrase-file is required with --mavlink)")
     f.set_defaults(func=run_fsw)
 
 
@@ -140,11 +141,12 @@ def run_fsw(args: argparse.Namespace) -> int:
     nodes, app = build_flight(cat, scn)
     link = None
     if args.mavlink:
-        from flightsw.tmtc import keys
         from flightsw.tmtc.link import MavlinkLink
-        if not args.key:
-            raise ValueError("--mavlink needs --key FILE (32 raw bytes or 64 hex digits): there is no default key")
-        link = MavlinkLink(app, args.mavlink, keys.load_key(Path(args.key)))
+        key = keys.resolve_key(args.key, args.passphrase, args.passphrase_file)
+        if key is None:
+            raise ValueError("--mavlink needs --key FILE (32 raw bytes or 64 hex digits), --passphrase or "
+                             "--passphrase-file: there is no default key")
+        link = MavlinkLink(app, args.mavlink, key)
         nodes.append(link)
     interface, channel, options = _bus(args, scn)
     bus = open_bus(interface, channel, **options)

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from bus.receiver import total_rejects
+from flightsw.tmtc import keys
 from tools import mission_run, plots, progress, scenario, sensors_run
 from tools.wheel_analysis import analyse
 from tools.wheel_system import WheelSystem
@@ -33,10 +34,13 @@ def register(sub) -> None:
     p.add_argument("--interface", default=None, help="python-can interface (default: scenario, then python-can config)")
     p.add_argument("--channel", default=None, help="python-can channel")
     p.add_argument("--mavlink", default=None, metavar="ENDPOINT",
-                   help="expose the flight software's MAVLink link, e.g. udpin:127.0.0.1:14560 (kind mission)")
-    p.add_argument("--key", default=None, metavar="FILE",
-                   help="MAVLink signing key (32 raw bytes or 64 hex digits); default: a fresh key for the "
-                        "run in OUT/mavlink.key (mode 0600)")
+                   help="expose the flight software's MAVLink link (kind mission): udpin:127.0.0.1:14560 listens "
+                        "for the adcs tools, udpout:127.0.0.1:14550 sends to a ground station listening there "
+                        "(QGroundControl, mavproxy.py --master udpin:127.0.0.1:14550). Lockstep runs as fast as "
+                        "it can and rushes simulated time past a person: add --realtime to watch the mission "
+                        "at the pace of the wall clock")
+    keys.add_key_args(p, "MAVLink signing key file (32 raw bytes or 64 hex digits, mode 0600); default: a fresh "
+                         "key for the run in OUT/mavlink.key (mode 0600)")
     p.set_defaults(func=run)
 
 
@@ -81,21 +85,26 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _link(args: argparse.Namespace, out: Path) -> tuple[str, bytes]:
-    """The link's endpoint and key; writes out/mavlink-link.json so the ground tools find both."""
-    from flightsw.tmtc import endpoint, keys
+    """The link's endpoint and key; writes out/mavlink-link.json so the ground tools find both (the
+    key's file; none for a passphrase, which the tools are given again). A port in use is refused
+    before the pointer of the run that holds it is overwritten."""
+    from flightsw.tmtc import endpoint
+    from flightsw.tmtc.link import bind_socket
     end = endpoint.parse(args.mavlink, "udpin")
-    if end.kind != "udpin" or end.port == 0:
-        raise ValueError(f"--mavlink {args.mavlink}: the flight side listens on a named port: udpin:127.0.0.1:PORT")
-    if args.key:
-        key_path = Path(args.key)
-        key = keys.load_key(key_path)
-    else:
+    if end.port == 0:
+        raise ValueError(f"--mavlink {args.mavlink}: expected a named port: udpin:127.0.0.1:PORT (listen) or "
+                         "udpout:127.0.0.1:PORT (send to a ground station)")
+    if end.kind == "udpin":
+        bind_socket(end).close()                 # ValueError naming the port if it is in use
+    key = keys.resolve_key(args.key, args.passphrase, args.passphrase_file)
+    key_path: Path | None = Path(args.key) if args.key else None
+    if key is None:
         key_path = out / "mavlink.key"
         key_path.unlink(missing_ok=True)
         key = keys.write_new_key(key_path)
     pointer = Path("out") / "mavlink-link.json"
     pointer.parent.mkdir(parents=True, exist_ok=True)
-    pointer.write_text(json.dumps({"endpoint": str(end), "key": str(key_path.resolve())}) + "\n")
+    pointer.write_text(json.dumps({"endpoint": str(end), "key": str(key_path.resolve()) if key_path else None}) + "\n")
     return str(end), key
 
 

@@ -1,4 +1,4 @@
-"""`adcs tlm record|export|dump`: MAVLink telemetry of the flight software, as .tlog files.
+"""`adcs tlm record|watch|export|dump|dialect`: MAVLink telemetry of the flight software, as .tlog files.
 
     record FILE.tlog   listen to the link until --duration S has passed or it was silent --timeout S;
                        lost packets are counted from the MAVLink sequence numbers
@@ -6,6 +6,10 @@
     export FILE.tlog   --csv (one row per message: timestamp (receive time, s since 1970), mavpackettype,
                        a column per field, arrays as field_0..) or --json (the same rows)
     dump FILE.tlog     pymavlink's own mavlogdump with the ADCS dialect registered
+    dialect            where the ADCS dialect is; --install puts adcs.xml and the generated adcs.py
+                       into pymavlink's dialects/v20 (then MAVLINK_DIALECT=adcs, mavlogdump.py
+                       --dialect adcs, mavproxy.py --dialect adcs), --uninstall removes them,
+                       --export DIR writes DIR/v1.0/adcs.xml with its includes for plain mavgen / MDEF
 
 Exit status: 0 done, 2 bad input, 3 nothing received within --timeout.
 """
@@ -22,7 +26,8 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from tools.ground import EXIT_OK, EXIT_TIMEOUT, GroundLink, TlogWriter, add_link_args, default_link, find_key, read_tlog
+from tools.ground import (EXIT_OK, EXIT_TIMEOUT, GroundLink, TlogWriter, add_link_args, args_key, default_link,
+                          read_tlog, seconds)
 
 
 def register(sub) -> None:
@@ -39,7 +44,7 @@ def register(sub) -> None:
     a.add_argument("fields", nargs="+", help="e.g. HEARTBEAT.custom_mode ADCS_WHEELS.speed_rpm[2]")
     a.add_argument("--duration", type=float, default=float("inf"), help="stop after S wall seconds")
     a.add_argument("--period", type=float, default=1.0, help="a row every S wall seconds (default 1)")
-    add_link_args(a, key=False)
+    add_link_args(a)
     a.set_defaults(func=run_watch)
     a = ts.add_parser("export", help="a .tlog as CSV or JSON")
     a.add_argument("file", type=Path)
@@ -53,12 +58,23 @@ def register(sub) -> None:
     a.add_argument("file", type=Path)
     a.add_argument("extra", nargs=argparse.REMAINDER, help="further mavlogdump options")
     a.set_defaults(func=run_dump)
+    a = ts.add_parser("dialect", help="install or export the ADCS MAVLink dialect for pymavlink, MAVProxy, mavgen")
+    what = a.add_mutually_exclusive_group()
+    what.add_argument("--install", action="store_true", help="write adcs.xml and adcs.py into pymavlink's dialects/v20")
+    what.add_argument("--uninstall", action="store_true", help="remove what --install wrote")
+    what.add_argument("--export", type=Path, default=None, metavar="DIR",
+                      help="write DIR/v1.0/adcs.xml with common.xml, standard.xml, minimal.xml beside it")
+    a.set_defaults(func=run_dialect)
 
 
 def record(link: str, path: Path, duration_s: float, timeout_s: float, key: bytes | None = None) -> dict:
     """Record until ``duration_s`` has passed or the link was silent ``timeout_s``; returns counts."""
-    g = GroundLink(link, key)
     tlog = TlogWriter(path)
+    try:
+        g = GroundLink(link, key)
+    except BaseException:
+        tlog.close()
+        raise
     g.hooks.append(tlog)
     by_type: Counter = Counter()
     last_seq: dict[tuple[int, int], int] = {}
@@ -91,8 +107,12 @@ def record(link: str, path: Path, duration_s: float, timeout_s: float, key: byte
             "by_type": dict(sorted(by_type.items()))}
 
 
-def run_record(args) -> int:
-    out = record(args.link or default_link(), args.file, args.duration, args.timeout, find_key(args.key))
+def run_record(args: argparse.Namespace) -> int:
+    seconds("--duration", args.duration)
+    seconds("--timeout", args.timeout)
+    if args.file.is_dir():
+        raise ValueError(f"tlog {args.file}: is a directory; expected a file path such as {args.file / 'run.tlog'}")
+    out = record(args.link or default_link(), args.file, args.duration, args.timeout, args_key(args))
     if args.json:
         print(json.dumps(out))
     else:
@@ -120,8 +140,11 @@ def _json_safe(v):
 
 
 def export(path: Path, fmt: str, types: list[str] | None = None) -> str:
+    """The messages of a tlog as CSV or JSON text."""
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such tlog")
+    if path.is_dir():
+        raise ValueError(f"{path}: is a directory; expected a .tlog file")
     rows = [_flat(m, t) for t, m in read_tlog(path) if not types or m.get_type() in types]
     if fmt == "json":
         return json.dumps([{k: _json_safe(v) for k, v in r.items()} for r in rows], indent=0) + "\n"
@@ -135,20 +158,27 @@ def export(path: Path, fmt: str, types: list[str] | None = None) -> str:
     return buf.getvalue()
 
 
-def run_export(args) -> int:
+def run_export(args: argparse.Namespace) -> int:
     text = export(args.file, "json" if args.json else "csv", args.type)
     if args.out:
-        args.out.write_text(text)
+        try:
+            args.out.write_text(text)
+        except OSError as exc:
+            raise ValueError(f"--out {args.out}: cannot be written ({exc.strerror}); expected a writable file path") from None
     else:
         sys.stdout.write(text)
     return EXIT_OK
 
 
-def run_dump(args) -> int:
+def run_dump(args: argparse.Namespace) -> int:
     from flightsw.tmtc import dialect
     dialect.register_with_mavutil()
     if not args.file.exists():
         raise FileNotFoundError(f"{args.file}: no such tlog")
+    if args.file.is_dir():
+        raise ValueError(f"{args.file}: is a directory; expected a .tlog file")
+    for _ in read_tlog(args.file):     # refuse what is not a tlog before mavlogdump sees it
+        pass
     argv = sys.argv
     sys.argv = ["mavlogdump.py", "--dialect", "adcs", *args.extra, str(args.file)]
     try:
@@ -158,11 +188,14 @@ def run_dump(args) -> int:
     return EXIT_OK
 
 
-def run_watch(args) -> int:
+def run_watch(args: argparse.Namespace) -> int:
+    seconds("--duration", args.duration, allow_inf=True)
+    seconds("--period", args.period)
+    seconds("--timeout", args.timeout)
     for f in args.fields:
         if "." not in f:
             raise ValueError(f"field {f!r}: expected MESSAGE.field or MESSAGE.field[i]")
-    g = GroundLink(args.link or default_link(), None)
+    g = GroundLink(args.link or default_link(), args_key(args))
     latest: dict[str, object] = {}
     start = last_row = time.monotonic()
     heard = time.monotonic()
@@ -200,3 +233,27 @@ def _field(latest: dict, field: str):
     except (AttributeError, IndexError, ValueError):
         return None
     return _json_safe(round(v, 6) if isinstance(v, float) else v)
+
+
+def run_dialect(args: argparse.Namespace) -> int:
+    from flightsw.tmtc import dialect
+    try:
+        if args.install:
+            for path in dialect.install():
+                print(f"adcs tlm dialect: wrote {path}")
+            print("adcs tlm dialect: now MAVLINK_DIALECT=adcs, `mavlogdump.py --dialect adcs`, "
+                  "`mavproxy.py --dialect adcs` load it")
+        elif args.uninstall:
+            removed = dialect.uninstall()
+            print("\n".join(f"adcs tlm dialect: removed {p}" for p in removed) or "adcs tlm dialect: nothing installed")
+        elif args.export is not None:
+            xml = dialect.export(args.export)
+            print(f"adcs tlm dialect: wrote {xml} and its includes; e.g. "
+                  f"`mavgen.py --lang Python3 --wire-protocol 2.0 -o adcs {xml}` or MDEF={args.export} MAVLINK_DIALECT=adcs")
+        else:
+            print(f"xml {dialect.XML}\nmodule {dialect.build()}\n"
+                  f"installed {(dialect.PYMAVLINK_DIALECTS / 'v20' / 'adcs.py').exists()}")
+    except OSError as exc:
+        raise ValueError(f"dialect: {exc.filename or ''} cannot be written ({exc.strerror or exc}); expected a writable "
+                         "folder (a virtual environment you own)") from None
+    return EXIT_OK

@@ -63,9 +63,10 @@ PARAMS_PER_TICK = 8               # PARAM_VALUE answers to a list request, paced
 STATUSTEXT_PER_TICK = 8
 STATUSTEXT_QUEUE = 64
 STATUSTEXT_CHUNK = 50             # characters per STATUSTEXT (MAVLink 2 chunks longer texts by id)
-MAX_PEERS = 4
+MAX_PEERS = 8
 PEER_TIMEOUT_S = 5.0              # wall clock: a ground station silent this long is forgotten
                                   # (ground stations send HEARTBEAT at 1 Hz)
+PEER_STALE_S = 2.5                # silent this long (2.5 missed heartbeats): first to make room
 MAX_RATE_HZ = 50.0
 AUTH_REQUIRED = ("COMMAND_LONG", "PARAM_SET")
 SENSOR_BITS = {"MAG": 1, "CSS": 2, "FSS": 4, "STR": 8}
@@ -121,10 +122,11 @@ class LinkParams(Component):
 class _Peers:
     """The ground stations heard from (their UDP source addresses); telemetry goes to each.
 
-    At most MAX_PEERS, least recently heard first out, but a peer that sent a validly signed packet
-    is evicted only for another signed one: unsigned newcomers replace unsigned peers or, when every
-    slot is signed, are not added (counted in ``peers_refused``). ``fixed``: the udpout target,
-    always sent to and never expired."""
+    At most MAX_PEERS. A peer that sent a validly signed packet is displaced only by another signed
+    one: an unsigned newcomer replaces an unsigned peer (a stale one first, else the least recently
+    heard) or, when every slot is signed, is not added (counted in ``peers_refused``); a signed
+    newcomer replaces a stale peer first (a tool that has exited), else an unsigned one, else the
+    least recently heard. ``fixed``: the udpout target, always sent to and never expired."""
 
     def __init__(self, sock: socket.socket, stats: Counter, fixed: tuple | None = None) -> None:
         self.sock, self.stats, self.fixed = sock, stats, fixed
@@ -135,15 +137,17 @@ class _Peers:
             return
         old = self.seen.pop(addr, None)
         signed = signed or (old is not None and old[1])
+        now = time.monotonic()
         if len(self.seen) >= MAX_PEERS:
-            victim = next((a for a, (_, sig) in self.seen.items() if not sig), None)
-            if victim is None:
-                if not signed:
-                    self.stats["peers_refused"] += 1
-                    return
-                victim = next(iter(self.seen))
-            del self.seen[victim]
-        self.seen[addr] = (time.monotonic(), signed)
+            order = list(self.seen.items())                       # least recently heard first
+            stale = [a for a, (t, sig) in order if now - t > PEER_STALE_S and (signed or not sig)]
+            unsigned = [a for a, (_, sig) in order if not sig]
+            victims = stale + unsigned + ([a for a, _ in order] if signed else [])
+            if not victims:
+                self.stats["peers_refused"] += 1
+                return
+            del self.seen[victims[0]]
+        self.seen[addr] = (now, signed)
 
     def expire(self) -> None:
         now = time.monotonic()
