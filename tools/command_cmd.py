@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from tools.ground import add_link_args, open_link, print_reply
+from tools.ground import add_link_args, command_id, open_link, print_reply
 
 
 def register(sub) -> None:
@@ -23,6 +23,7 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    command_id(args.name, tuple(args.args))
     g = open_link(args, need_key=True)
     try:
         reply = g.command(args.name, tuple(args.args), args.timeout)

@@ -61,6 +61,23 @@ def check_param_id(name: str) -> str:
     return name
 
 
+def command_id(name: str, args: tuple[float, ...] = ()) -> int:
+    """The MAV_CMD id of a command name or number; ValueError naming what is expected."""
+    if name.isdigit():
+        if int(name) > 0xFFFF:
+            raise ValueError(f"command {name}: expected a MAV_CMD id 0..65535 or a name "
+                             f"({', '.join(sorted(COMMAND_IDS))})")
+        cmd_id = int(name)
+    elif name in COMMAND_IDS:
+        cmd_id = COMMAND_IDS[name]
+    else:
+        raise ValueError(f"unknown command {name!r}; expected one of {', '.join(sorted(COMMAND_IDS))} or a "
+                         "MAV_CMD id 0..65535")
+    if len(args) > 7:
+        raise ValueError(f"{name}: {len(args)} arguments; expected at most 7 (param1..param7)")
+    return cmd_id
+
+
 def find_key(path: str | None, passphrase: str | None = None, passphrase_file: str | None = None) -> bytes | None:
     """The signing key for a tool: --key / --passphrase / --passphrase-file, else $ADCS_MAVLINK_KEY,
     else the last sim's."""
@@ -324,18 +341,8 @@ class GroundLink:
     def command(self, name: str, args: tuple[float, ...], timeout: float) -> Reply | None:
         """COMMAND_LONG by our command name (or a MAV_CMD number as text); None on timeout."""
         mod = self.mod
-        if name.isdigit():
-            cmd_id = int(name)
-            if cmd_id > 0xFFFF:
-                raise ValueError(f"command {name}: expected a MAV_CMD id 0..65535 or a name "
-                                 f"({', '.join(sorted(COMMAND_IDS))})")
-        elif name in COMMAND_IDS:
-            cmd_id = COMMAND_IDS[name]
-        else:
-            raise ValueError(f"unknown command {name!r}; known: {', '.join(sorted(COMMAND_IDS))}")
+        cmd_id = command_id(name, args)
         p = list(args) + [0.0] * (7 - len(args))
-        if len(p) > 7:
-            raise ValueError(f"{name}: at most 7 arguments")
         since = time.time()
         self.heartbeat()
         self.send(mod.MAVLink_command_long_message(FLIGHT_SYSTEM_ID, FLIGHT_COMPONENT_ID, cmd_id, 0, *p))
@@ -424,7 +431,7 @@ def open_link(args, need_key: bool = False) -> GroundLink:
     seconds("--timeout", args.timeout)
     key = args_key(args)
     if need_key and key is None:
-        print("adcs: warning: no signing key (--key FILE): the flight software refuses unsigned commands",
+        print("adcs: warning: no signing key (--key, --passphrase): the flight software refuses unsigned commands",
               file=__import__("sys").stderr)
     return GroundLink(args.link or default_link(), key)
 

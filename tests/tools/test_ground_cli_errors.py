@@ -1,0 +1,165 @@
+"""Issue 13's reproducers against the ground tools, and issue 14's exit codes: each bad input is one
+line on stderr naming what was wrong and what was expected, with the documented exit code (2 bad
+input, 1 refused by the flight side, 3 no answer), and every call returns within a bound."""
+import contextlib
+import os
+import socket
+import threading
+import time
+
+import pytest
+
+from bus.catalogue import default_catalogue
+from flightsw.tmtc.keys import write_new_key
+from flightsw.tmtc.link import MavlinkLink
+from tools import cli, scenario
+from tools.flight_system import build_flight
+
+RETURN_WITHIN_S = 20.0
+
+
+def free_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def run_cli(capsys, argv):
+    """cli.main in a thread: (exit code, stdout, stderr); fails if it does not return in time."""
+    box = {}
+
+    def target():
+        try:
+            box["code"] = cli.main(argv)
+        except SystemExit as exc:
+            box["code"] = exc.code
+        except BaseException as exc:            # noqa: BLE001  (a traceback reaching the user)
+            box["exc"] = exc
+    th = threading.Thread(target=target, daemon=True)
+    th.start()
+    th.join(RETURN_WITHIN_S)
+    assert not th.is_alive(), f"adcs {' '.join(argv)}: still running after {RETURN_WITHIN_S:g} s"
+    assert "exc" not in box, f"adcs {' '.join(argv)}: {type(box['exc']).__name__}: {box['exc']}"
+    out = capsys.readouterr()
+    return box["code"], out.out, out.err
+
+
+@pytest.fixture
+def files(tmp_path):
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "random.tlog").write_bytes(os.urandom(4096))
+    (tmp_path / "plain").write_text("x")
+    key = tmp_path / "k.key"
+    write_new_key(key)
+    # a tlog with one ADCS_TORQUERS and no HEARTBEAT
+    from flightsw.tmtc import dialect
+    from flightsw.tmtc.signing import make_parser
+    mod = dialect.load()
+    buf = []
+
+    class W:
+        def write(self, b):
+            buf.append(bytes(b))
+    make_parser(mod, W(), 1, 1, None, False).send(mod.MAVLink_adcs_torquers_message(5, [1, 2, 3], [0.1, 0.2, 0.3]))
+    (tmp_path / "t.tlog").write_bytes((1_700_000_000_000_000).to_bytes(8, "big") + buf[0])
+    return tmp_path
+
+
+NOBODY = "udpout:127.0.0.1:{port}"
+CASES = [
+    # (argv, exit code, what stderr must say)
+    (["tlm", "record", "{d}/dir", "--link", NOBODY, "--duration", "1"], 2, "is a directory; expected a file path"),
+    (["tlm", "record", "{d}/plain/x.tlog", "--link", NOBODY, "--duration", "1"], 2, "cannot be written"),
+    (["tlm", "record", "{d}/nodir/x.tlog", "--link", NOBODY, "--duration", "1"], 2, "expected a writable file path"),
+    (["tlm", "export", "{d}/dir", "--json"], 2, "is a directory; expected a .tlog file"),
+    (["tlm", "dump", "{d}/random.tlog"], 2, "not a MAVLink tlog"),
+    (["cmd", "70000", "--link", NOBODY, "--timeout", "1"], 2, "expected a MAV_CMD id 0..65535"),
+    (["param", "list", "--link", NOBODY, "--timeout", "inf"], 2, "--timeout inf: expected a number of seconds > 0, finite"),
+    (["cmd", "SET_MODE", "1", "--link", NOBODY, "--timeout", "inf"], 2, "--timeout inf: expected"),
+    (["param", "get", "CTRL_WN", "--link", NOBODY, "--timeout", "-1"], 2, "--timeout -1: expected"),
+    (["tlm", "record", "{d}/x.tlog", "--link", NOBODY, "--duration", "nan"], 2, "--duration nan: expected"),
+    (["tlm", "watch", "HEARTBEAT.type", "--link", NOBODY, "--period", "0"], 2, "--period 0: expected"),
+    (["param", "get", "A_VERY_LONG_PARAMETER_NAME", "--link", NOBODY], 2, "of 1 to 16 printable ASCII characters"),
+    (["param", "set", "CTRL_WN", "nan", "--link", NOBODY, "--key", "{d}/k.key"], 2, "expected a finite number"),
+    (["param", "list", "--key", "{d}/k.key", "--link", NOBODY, "--timeout", "0.3"], 3, ""),    # --key accepted
+    (["cmd", "SET_MODE", "1", "--link", NOBODY, "--timeout", "0.3", "--key", "{d}/k.key"], 3, ""),
+    (["param", "list", "--link", NOBODY, "--timeout", "0.3", "--key", "{d}/k.key", "--passphrase", "p"], 2,
+     "--key and --passphrase: expected at most one"),
+    (["plot", "{d}/t.tlog", "NOPE.x", "--out", "{d}/p.png"], 2, "no message NOPE in the ADCS dialect"),
+    (["plot", "{d}/t.tlog", "ADCS_TORQUERS.on_time[7]", "--out", "{d}/p.png"], 2, "has 3 elements"),
+    (["plot", "{d}/t.tlog", "HEARTBEAT.custom_mode", "--out", "{d}/p.png"], 1, "no samples of HEARTBEAT.custom_mode"),
+]
+
+
+@pytest.mark.parametrize("argv, code, text", CASES, ids=[" ".join(c[0][:3]) + f" -> {c[1]}" for c in CASES])
+def test_ground_tool_bad_input(files, capsys, argv, code, text):
+    port = free_port()
+    argv = [a.format(d=files, port=port) for a in argv]
+    got, _out, err = run_cli(capsys, argv)
+    assert got == code, err
+    assert text in err
+    if code == 2:
+        assert len(err.strip().splitlines()) == 1, err          # one line, no traceback
+
+
+def test_version(capsys):
+    code, out, _ = run_cli(capsys, ["--version"])
+    assert code == 0 and out.startswith("adcs ") and out.split()[1][0].isdigit()
+
+
+@contextlib.contextmanager
+def serving(key: bytes):
+    """A flight link serviced every 5 ms in a thread (no plant: the parameter protocol needs none);
+    yields (app, ground --link)."""
+    scn = scenario.load("mission")
+    scn.windows.clear()
+    _nodes, app = build_flight(default_catalogue(), scn)
+    link = MavlinkLink(app, "udpin:127.0.0.1:0", key)
+    stop = threading.Event()
+
+    def serve():
+        tick = 0
+        while not stop.is_set():
+            link.service(tick)
+            tick += 1
+            time.sleep(0.005)
+    th = threading.Thread(target=serve, daemon=True)
+    th.start()
+    try:
+        yield app, f"udpout:127.0.0.1:{link.port}"
+    finally:
+        stop.set()
+        th.join(5)
+        link.close()
+
+
+@pytest.fixture
+def flight(tmp_path):
+    key_file = tmp_path / "k.key"
+    with serving(write_new_key(key_file)) as (_app, url):
+        yield url, key_file
+
+
+@pytest.mark.parametrize("argv, text", [
+    (["param", "set", "NOPE", "1"], "PARAM_SET refused: unknown parameter NOPE"),
+    (["param", "get", "NOPE"], "PARAM_REQUEST_READ refused: unknown parameter NOPE"),
+    (["param", "get", "SIXTEEN_CHARS_XX"], "unknown parameter SIXTEEN_CHARS_XX"),
+])
+def test_an_unknown_parameter_is_an_answer_exit_1_not_a_timeout(flight, capsys, argv, text):
+    link, key = flight
+    t0 = time.monotonic()
+    code, out, err = run_cli(capsys, [*argv, "--link", link, "--key", str(key), "--timeout", "5"])
+    assert code == 1 and text in out, (out, err)
+    assert time.monotonic() - t0 < 4.0           # answered, not timed out
+
+
+def test_param_set_with_a_passphrase_keyed_link(capsys):
+    """The flight side keyed by passphrase (SHA-256, MAVProxy's rule); the tools given the same one."""
+    from flightsw.tmtc.keys import key_from_passphrase
+    with serving(key_from_passphrase("open sesame")) as (app, url):
+        code, out, _ = run_cli(capsys, ["param", "set", "CTRL_WN", "0.2", "--link", url, "--passphrase", "open sesame"])
+        assert code == 0 and app.params["CTRL_WN"] == pytest.approx(0.2)
+        code, out, _ = run_cli(capsys, ["param", "set", "CTRL_WN", "0.3", "--link", url, "--passphrase", "wrong"])
+        assert code == 1 and "bad signature" in out and app.params["CTRL_WN"] == pytest.approx(0.2)
