@@ -163,3 +163,36 @@ def test_param_set_with_a_passphrase_keyed_link(capsys):
         assert code == 0 and app.params["CTRL_WN"] == pytest.approx(0.2)
         code, out, _ = run_cli(capsys, ["param", "set", "CTRL_WN", "0.3", "--link", url, "--passphrase", "wrong"])
         assert code == 1 and "bad signature" in out and app.params["CTRL_WN"] == pytest.approx(0.2)
+
+
+def test_a_signed_session_in_mavproxys_convention_end_to_end():
+    """What MAVProxy does for `signing key TEXT`: pymavlink's mavutil connection with
+    setup_signing(SHA-256(TEXT)) and no unsigned callback, so it drops anything not validly signed.
+    Against `adcs sim --passphrase TEXT`'s link: it hears the spacecraft's signed HEARTBEAT with its
+    mode named, sets a parameter and has a dialect command named and acknowledged."""
+    import hashlib
+
+    from pymavlink import mavutil
+
+    from flightsw.tmtc import dialect
+    from flightsw.tmtc.commands import COMMAND_IDS
+    from flightsw.tmtc.keys import key_from_passphrase
+    mod = dialect.register_with_mavutil()
+    assert key_from_passphrase("open sesame") == hashlib.sha256(b"open sesame").digest()
+    with serving(key_from_passphrase("open sesame")) as (app, url):
+        gcs = mavutil.mavlink_connection(url, source_system=255, source_component=190, dialect="adcs")
+        try:
+            gcs.setup_signing(hashlib.sha256(b"open sesame").digest(), sign_outgoing=True)
+            gcs.mav.heartbeat_send(mod.MAV_TYPE_GCS, mod.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            hb = gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
+            assert hb is not None and hb.get_signed() and mavutil.mode_string_v10(hb) == "SAFE"
+            gcs.mav.param_set_send(1, 1, b"CTRL_WN", 0.2, mod.MAV_PARAM_TYPE_REAL32)
+            pv = gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=5)
+            assert pv is not None and pv.param_id == "CTRL_WN" and pv.param_value == pytest.approx(0.2)
+            gcs.mav.command_long_send(1, 1, COMMAND_IDS["CLEAR_FAULTS"], 0, 0, 0, 0, 0, 0, 0, 0)
+            ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
+            assert ack is not None and ack.result == mod.MAV_RESULT_ACCEPTED
+            assert mod.enums["MAV_CMD"][ack.command].name == "MAV_CMD_ADCS_CLEAR_FAULTS"
+            assert app.params["CTRL_WN"] == pytest.approx(0.2)
+        finally:
+            gcs.close()
