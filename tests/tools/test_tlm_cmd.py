@@ -180,3 +180,55 @@ def test_sim_with_mavlink_makes_a_private_key_and_reports_the_link(tmp_path, mon
                      "--key", str(tmp_path / "bad.key")])
     assert code == 2 and "bad.key: malformed" in capsys.readouterr().err
     assert cli.main(["sim", "--duration", "1", "--out", str(tmp_path / "r3"), "--mavlink", "udpin:10.0.0.1:14560"]) == 2
+
+
+def test_sim_refuses_a_mavlink_port_in_use_and_keeps_the_pointer(tmp_path, monkeypatch, capsys):
+    import socket
+    monkeypatch.chdir(tmp_path)
+    held = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    held.bind(("127.0.0.1", 0))                   # the first sim's link, without SO_REUSEADDR
+    port = held.getsockname()[1]
+    pointer = tmp_path / "out" / "mavlink-link.json"
+    pointer.parent.mkdir()
+    pointer.write_text('{"endpoint": "udpin:127.0.0.1:%d", "key": "first.key"}\n' % port)
+    try:
+        code = cli.main(["sim", "--duration", "1", "--out", str(tmp_path / "r"), "--mavlink", f"udpin:127.0.0.1:{port}"])
+    finally:
+        held.close()
+    assert code == 2 and f"port {port} is already in use" in capsys.readouterr().err
+    assert json.loads(pointer.read_text())["key"] == "first.key"
+
+
+def test_sim_with_udpout_sends_to_a_listening_ground_station(tmp_path, monkeypatch):
+    """The vehicle-initiated link: a ground station listens, the sim sends (keyed by passphrase)."""
+    import hashlib
+    import socket
+
+    from flightsw.tmtc import dialect
+    from flightsw.tmtc.signing import make_parser
+    monkeypatch.chdir(tmp_path)
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+    gcs.bind(("127.0.0.1", 0))
+    port = gcs.getsockname()[1]
+    try:
+        code = cli.main(["sim", "--duration", "3", "--out", str(tmp_path / "r"), "--mavlink",
+                         f"udpout:127.0.0.1:{port}", "--passphrase", "abc"])
+        gcs.setblocking(False)
+        mod = dialect.load()
+        rx = make_parser(mod, None, 0, 0, hashlib.sha256(b"abc").digest(), False)
+        beats = []
+        while True:
+            try:
+                data = gcs.recv(65536)
+            except BlockingIOError:
+                break
+            m = rx.parse_char(data)
+            if m is not None and m.get_type() == "HEARTBEAT":
+                beats.append((m, rx.auth))
+    finally:
+        gcs.close()
+    assert code == 0 and len(beats) >= 3
+    assert all(b.type == mod.MAV_TYPE_SPACECRAFT_ORBITER and auth == "ok" for b, auth in beats)
+    assert json.loads((tmp_path / "out" / "mavlink-link.json").read_text()) == {
+        "endpoint": f"udpout:127.0.0.1:{port}", "key": None}
