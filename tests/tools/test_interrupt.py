@@ -1,5 +1,6 @@
 """An interrupted `adcs sim` leaves a complete, readable bus log (SIGINT and SIGTERM alike)."""
 import csv
+import gzip
 import signal
 import subprocess
 import sys
@@ -14,9 +15,9 @@ def test_interrupted_run_leaves_a_complete_bus_log(tmp_path, sig):
     proc = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--scenario", "wheel-step",
                              "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        log = tmp_path / "bus.log"
+        log = tmp_path / "bus.log.gz"
         deadline = time.monotonic() + 60
-        while (not log.exists() or log.stat().st_size < 200_000) and time.monotonic() < deadline:
+        while (not log.exists() or log.stat().st_size < 50_000) and time.monotonic() < deadline:
             time.sleep(0.1)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
@@ -24,7 +25,7 @@ def test_interrupted_run_leaves_a_complete_bus_log(tmp_path, sig):
         proc.kill()
     assert proc.returncode == 130, err
     assert "interrupted" in err
-    text = log.read_text()
+    text = gzip.decompress(log.read_bytes()).decode()          # every gzip member complete
     assert text.endswith("\n")                                  # no torn last line
     frames = list(can.LogReader(str(log)))
     assert len(frames) == len(text.splitlines()) > 1000
@@ -51,6 +52,6 @@ def test_interrupted_mission_leaves_complete_bus_and_telemetry_logs(tmp_path):
     assert len(rows) >= 29 and all(None not in r and None not in r.values() for r in rows)   # no torn row
     times = [float(r["t_s"]) for r in rows]
     assert times == sorted(times) and times[-1] < 600.0
-    frames = list(can.LogReader(str(tmp_path / "bus.log")))
+    frames = list(can.LogReader(str(tmp_path / "bus.log.gz")))
     assert frames[-1].timestamp >= times[-1] - 1.0                 # the bus log reaches as far
     assert not (tmp_path / "summary.json").exists()
