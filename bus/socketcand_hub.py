@@ -15,9 +15,17 @@ Protocol subset (what python-can's client speaks; socketcand's own daemon speaks
     client -> hub   < send ID DLC B0 B1 ... >    ID 3 hex digits (11 bit) or 8 (29 bit)
     hub -> client   < frame ID SECS.USECS DATAHEX >
 
-A client that does not read is not allowed to stall the others: beyond ``MAX_BACKLOG_BYTES``
-of unsent output its frames are dropped and counted (``dropped``), which the receivers' alive
-counters then report as skipped frames. Bound to loopback only.
+Bounds, so that no client can make the hub grow without limit or forward what no bus carries:
+- a ``send`` is forwarded only with a valid identifier (3 hex digits up to 7FF, or 8 up to
+  1FFFFFFF), a DLC 0..8 matching its 1-2 hex digit bytes; anything else is dropped and counted
+  (``bad_frames``) and logged (the first ``LOG_FIRST_BAD`` per client, then a count when it leaves);
+- at most ``max_clients`` connections at a time (default ``DEFAULT_MAX_CLIENTS``): one more is
+  told ``< error too many clients >``, closed, counted (``refused``) and logged;
+- a client that does not read is not allowed to stall the others or fill memory: beyond
+  ``max_backlog_bytes`` (default 1 MiB, about 25,000 frames, 3 s of a full 1 Mbit/s bus) of
+  unsent output its frames are dropped and counted (``dropped``), logged when it starts and
+  stops, and the receivers' alive counters then report them as skipped frames.
+Bound to loopback only.
 """
 from __future__ import annotations
 
@@ -30,7 +38,9 @@ from dataclasses import dataclass, field
 LOOPBACK = "127.0.0.1"
 DEFAULT_PORT = 29536
 HANDSHAKE_PAUSE_S = 0.02        # after the last < ok >, before the first frame (separate TCP segments)
-MAX_BACKLOG_BYTES = 8 << 20     # per client: beyond this, frames to it are dropped and counted
+MAX_BACKLOG_BYTES = 1 << 20     # per client: beyond this, frames to it are dropped and counted
+DEFAULT_MAX_CLIENTS = 32        # connections at a time; worst-case memory: 32 MiB of backlog
+LOG_FIRST_BAD = 5               # invalid frames logged one by one per client, the rest counted
 MAX_COMMAND_BYTES = 256         # a longer command is counted as garbage and skipped
 SHUTDOWN_WAIT_S = 1.0           # stop(): how long client handlers get to finish
 STREAM_LIMIT_BYTES = 4 * MAX_COMMAND_BYTES   # no ">" within this many bytes: the client is disconnected
@@ -45,43 +55,62 @@ class HubStats:
     dropped: int = 0            # frames not written: a client's backlog was full
     to_leaving: int = 0         # frames not written: the client was disconnecting
     bad_commands: int = 0       # unparsable or unknown commands
+    bad_frames: int = 0         # sends with an invalid id, DLC or data: not forwarded
+    refused: int = 0            # connections refused: max_clients already connected
     per_channel: dict[str, int] = field(default_factory=dict)
 
 
 class _Client:
-    __slots__ = ("writer", "channel", "name")
+    __slots__ = ("writer", "channel", "name", "bad_frames", "dropped", "backlogged")
 
     def __init__(self, writer: asyncio.StreamWriter, name: str) -> None:
         self.writer = writer
         self.channel: str | None = None
         self.name = name
+        self.bad_frames = 0             # invalid sends from this client
+        self.dropped = 0                # frames to this client dropped (its backlog full)
+        self.backlogged = False         # dropping now
+
+
+HEX = frozenset("0123456789abcdefABCDEF")
+ID_LIMITS = {3: 0x7FF, 8: 0x1FFFFFFF}   # digits -> largest identifier: 11-bit standard, 29-bit extended
+
+
+def _is_hex(text: str, max_digits: int) -> bool:
+    return 0 < len(text) <= max_digits and all(c in HEX for c in text)
 
 
 def _parse_send(body: list[str]) -> tuple[bytes, bytes] | None:
-    """``send ID DLC B...`` -> the ``ID`` and data hex of the frame line, or None if malformed."""
+    """``send ID DLC B...`` -> the ``ID`` and data hex of the frame line, or None if malformed:
+    the id must be 3 hex digits up to 7FF or 8 up to 1FFFFFFF, the DLC one hex digit 0..8 equal
+    to the number of data bytes, each byte 1 or 2 hex digits (what python-can's client sends)."""
     if len(body) < 3:
         return None
     can_id, dlc_text, data = body[1], body[2], body[3:]
-    try:
-        dlc = int(dlc_text, 16)
-        int(can_id, 16)
-        payload = bytes(int(b, 16) for b in data)
-    except ValueError:
+    if len(can_id) not in ID_LIMITS or not _is_hex(can_id, 8) or int(can_id, 16) > ID_LIMITS[len(can_id)]:
         return None
-    if len(can_id) not in (3, 8) or dlc != len(payload) or dlc > 8:
+    if not _is_hex(dlc_text, 1) or int(dlc_text, 16) != len(data) or len(data) > 8:
         return None
+    if not all(_is_hex(b, 2) for b in data):
+        return None
+    payload = bytes(int(b, 16) for b in data)
     return f"{can_id.upper()} ".encode("ascii"), payload.hex().encode("ascii")
 
 
 class SocketcandHub:
     """The hub; ``start()`` runs it in a background thread (tests), ``run()`` in the caller's."""
 
-    def __init__(self, host: str = LOOPBACK, port: int = 0, verbose: bool = False) -> None:
+    def __init__(self, host: str = LOOPBACK, port: int = 0, verbose: bool = False,
+                 max_clients: int = DEFAULT_MAX_CLIENTS, max_backlog_bytes: int = MAX_BACKLOG_BYTES) -> None:
         if host not in (LOOPBACK, "localhost"):
             raise ValueError(f"the hub binds to loopback only ({LOOPBACK}), not {host!r}")
+        if max_clients < 1 or max_backlog_bytes < 1:
+            raise ValueError(f"max_clients {max_clients} and max_backlog_bytes {max_backlog_bytes}: expected >= 1")
         self.host = LOOPBACK
         self.port = port
         self.verbose = verbose
+        self.max_clients = max_clients
+        self.max_backlog_bytes = max_backlog_bytes
         self.stats = HubStats()
         self._channels: dict[str, list[_Client]] = {}
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -96,13 +125,23 @@ class SocketcandHub:
     # -- lifecycle ---------------------------------------------------------------------------
     def start(self, timeout: float = 5.0) -> int:
         """Serve in a daemon thread; returns the bound port (``port=0`` picks a free one)."""
-        self._thread = threading.Thread(target=self.run, name="socketcand-hub", daemon=True)
+        self._thread = threading.Thread(target=self._run_in_thread, name="socketcand-hub", daemon=True)
         self._thread.start()
         if not self._ready.wait(timeout):
             raise TimeoutError("socketcand hub did not start")
         if self._error is not None:
             raise self._error
         return self.port
+
+    def _run_in_thread(self) -> None:
+        try:
+            self.run()
+        except Exception:            # kept in self._error for start() / running(); no thread traceback
+            pass
+
+    def running(self) -> bool:
+        """True while the hub started by ``start()`` serves."""
+        return self._thread is not None and self._thread.is_alive()
 
     def run(self) -> None:
         """Serve until ``stop()`` (or KeyboardInterrupt in the caller's thread)."""
@@ -168,6 +207,16 @@ class SocketcandHub:
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         peer = writer.get_extra_info("peername")
         client = _Client(writer, f"{peer[0]}:{peer[1]}" if peer else "?")
+        if len(self._writers) >= self.max_clients:
+            self.stats.refused += 1
+            self._log(f"{client.name} refused: {self.max_clients} clients already connected (--max-clients)")
+            try:
+                writer.write(b"< error too many clients >")
+                await asyncio.wait_for(writer.drain(), SHUTDOWN_WAIT_S)
+            except (ConnectionError, OSError, asyncio.TimeoutError):
+                pass
+            writer.close()
+            return
         task = asyncio.current_task()
         self._tasks.add(task)
         self._writers.add(writer)
@@ -219,13 +268,20 @@ class SocketcandHub:
             if raw:
                 self._channels[client.channel].remove(client)
                 self.stats.clients -= 1
-            self._log(f"{client.name} left")
+            counts = [f"{n} {what}" for n, what in ((client.bad_frames, "invalid frames not forwarded"),
+                                                     (client.dropped, "frames to it dropped (not reading)")) if n]
+            self._log(f"{client.name} left" + (f" ({', '.join(counts)})" if counts else ""))
             writer.close()
 
     def _forward(self, sender: _Client, words: list[str]) -> None:
         parsed = _parse_send(words)
         if parsed is None:
-            self.stats.bad_commands += 1
+            self.stats.bad_frames += 1
+            sender.bad_frames += 1
+            if sender.bad_frames <= LOG_FIRST_BAD:
+                self._log(f"{sender.name}: invalid frame not forwarded: < {' '.join(words)[:80]} > (expected "
+                          "< send ID DLC B... >, ID 3 hex digits <= 7FF or 8 <= 1FFFFFFF, DLC 0..8 = bytes)"
+                          + ("; further ones counted only" if sender.bad_frames == LOG_FIRST_BAD else ""))
             return
         can_id, data = parsed
         line = b"< frame " + can_id + f"{time.time():.6f} ".encode("ascii") + data + b" >"
@@ -239,22 +295,39 @@ class SocketcandHub:
             if transport.is_closing():
                 stats.to_leaving += 1
                 continue
-            if transport.get_write_buffer_size() > MAX_BACKLOG_BYTES:
+            if transport.get_write_buffer_size() > self.max_backlog_bytes:
                 stats.dropped += 1
+                client.dropped += 1
+                if not client.backlogged:
+                    client.backlogged = True
+                    self._log(f"{client.name} is not reading: over {self.max_backlog_bytes} bytes waiting, "
+                              "frames to it are dropped")
                 continue
+            if client.backlogged:
+                client.backlogged = False
+                self._log(f"{client.name} reads again ({client.dropped} frames to it dropped so far)")
             stats.frames_out += 1
             transport.write(line)
 
 
-def serve(port: int = DEFAULT_PORT, verbose: bool = True) -> None:
-    """Run a hub in the foreground until interrupted (``adcs bus hub``)."""
-    hub = SocketcandHub(LOOPBACK, port, verbose=verbose)
+def serve(port: int = DEFAULT_PORT, verbose: bool = True, max_clients: int = DEFAULT_MAX_CLIENTS) -> None:
+    """Run a hub until interrupted (``adcs bus hub``); OSError if the port cannot be had.
+
+    The banner is printed once the port is bound, so it never announces a hub that is not there.
+    """
+    hub = SocketcandHub(LOOPBACK, port, verbose=verbose, max_clients=max_clients)
+    port = hub.start()
     print(f"socketcand hub on {LOOPBACK}:{port} (python-can: interface=socketcand, host={LOOPBACK}, "
-          f"port={port}, channel=<any>); Ctrl-C stops it", flush=True)
+          f"port={port}, channel=<any>); at most {max_clients} clients, {hub.max_backlog_bytes} bytes of "
+          "backlog each; Ctrl-C stops it", flush=True)
     try:
-        hub.run()
+        while hub.running():
+            hub._thread.join(0.5)
     except KeyboardInterrupt:
         pass
+    finally:
+        hub.stop()
     s = hub.stats
-    print(f"hub stopped: {s.connections} connections, {s.frames_in} frames in, {s.frames_out} out, "
-          f"{s.dropped} dropped, {s.to_leaving} to leaving clients, {s.bad_commands} bad commands", flush=True)
+    print(f"hub stopped: {s.connections} connections ({s.refused} refused), {s.frames_in} frames in, "
+          f"{s.frames_out} out, {s.dropped} dropped, {s.to_leaving} to leaving clients, {s.bad_frames} invalid "
+          f"frames, {s.bad_commands} bad commands", flush=True)

@@ -17,7 +17,10 @@ import can
 from bus.catalogue import default_catalogue
 from bus.load import BusLoad
 from bus.receiver import Receiver
-from bus.socketcand_hub import DEFAULT_PORT
+from bus.socketcand_hub import DEFAULT_MAX_CLIENTS, DEFAULT_PORT
+from tools.cli import port_number, positive_int
+
+CANDUMP_SUFFIXES = (".log", ".candump")
 
 
 def register(sub) -> None:
@@ -28,23 +31,61 @@ def register(sub) -> None:
     d = bsub.add_parser("decode", help="print frames by name and signal")
     d.add_argument("file", type=Path)
     d.add_argument("--json", action="store_true", help="one JSON object per line")
-    d.add_argument("--limit", type=int, default=None, help="stop after N frames")
+    d.add_argument("--limit", type=positive_int, default=None, help="stop after N frames")
     d.set_defaults(func=decode)
     s = bsub.add_parser("stats", help="counts, rates, load, rejects by reason")
     s.add_argument("file", type=Path)
     s.add_argument("--json", action="store_true")
-    s.add_argument("--bitrate", type=int, default=1_000_000)
+    s.add_argument("--bitrate", type=positive_int, default=1_000_000,
+                   help="nominal bit rate for the load figure, bit/s > 0 (default 1000000)")
     s.set_defaults(func=stats)
     h = bsub.add_parser("hub", help="run a socketcand-protocol hub on 127.0.0.1 until Ctrl-C")
-    h.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT})")
+    h.add_argument("--port", type=port_number, default=DEFAULT_PORT,
+                   help=f"TCP port (default {DEFAULT_PORT}; 0: a free one, printed)")
+    h.add_argument("--max-clients", type=positive_int, default=DEFAULT_MAX_CLIENTS,
+                   help=f"connections served at once; more are refused (default {DEFAULT_MAX_CLIENTS})")
     h.add_argument("--quiet", action="store_true", help="do not log connections")
     h.set_defaults(func=hub)
 
 
 def _reader(path: Path):
+    """The frames of a bus log; a file python-can cannot read is a ValueError naming it (and, for
+    candump text, the line and what a line looks like), never a traceback from the reader."""
     if not path.is_file():
         raise FileNotFoundError(f"bus log not found: {path}")
-    return can.LogReader(str(path))
+    try:
+        reader = can.LogReader(str(path))
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except Exception as exc:          # an unknown suffix, a header python-can cannot parse
+        raise ValueError(_unreadable(path, 0, exc)) from None
+    n = 0
+    try:
+        for msg in reader:
+            yield msg
+            n += 1
+    except Exception as exc:          # the reader of an outside file: whatever it raises is bad input
+        raise ValueError(_unreadable(path, n, exc)) from None
+    finally:
+        reader.stop()
+
+
+def _unreadable(path: Path, frames_read: int, exc: Exception) -> str:
+    reason = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    if path.suffix.lower() in CANDUMP_SUFFIXES:
+        try:
+            with open(path, encoding="utf-8", errors="replace") as f:
+                seen = 0
+                for lineno, line in enumerate(f, 1):
+                    if line.strip():
+                        if seen == frames_read:
+                            return (f"{path}:{lineno}: malformed candump line {line.strip()[:60]!r} ({reason}); "
+                                    "expected '(SECONDS) CHANNEL ID#HEXDATA', e.g. '(0.005000) can0 080#0100000027'")
+                        seen += 1
+        except OSError:
+            pass
+    return (f"{path}: not a readable {path.suffix or 'bus'} log after {frames_read} frames ({reason}); "
+            "expected a bus log python-can reads (.log candump, .asc, .blf, ...)")
 
 
 def decode(args: argparse.Namespace) -> int:
@@ -102,7 +143,9 @@ def stats(args: argparse.Namespace) -> int:
 
 def hub(args: argparse.Namespace) -> int:
     from bus.socketcand_hub import serve
-    if not 0 <= args.port <= 65535:
-        raise ValueError(f"--port {args.port}: expected 0..65535")
-    serve(args.port, verbose=not args.quiet)
+    try:
+        serve(args.port, verbose=not args.quiet, max_clients=args.max_clients)
+    except OSError as exc:
+        raise ValueError(f"--port {args.port}: cannot listen on 127.0.0.1:{args.port} ({exc.strerror or exc}); "
+                         "expected a free port (is another hub running? --port 0 picks a free one)") from None
     return 0

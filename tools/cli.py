@@ -6,7 +6,9 @@ Each subcommand module exports ``register(subparsers)``, which adds its parser a
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
+import math
 import signal
 import sys
 import threading
@@ -26,6 +28,51 @@ SUBCOMMANDS = {
     "cmd": "tools.command_cmd",
     "plot": "tools.plot_cmd",
 }
+
+
+def finite_positive(text: str) -> float:
+    """argparse type: a finite number > 0 (a speed factor, a timeout: every wait is bounded)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number; expected a finite number > 0") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text}: expected a finite number > 0")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer > 0."""
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer; expected an integer > 0") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text}: expected an integer > 0")
+    return value
+
+
+def port_number(text: str) -> int:
+    """argparse type: a TCP port 0..65535 (0: the system picks a free one)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number; expected 0..65535") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{text}: expected a port number 0..65535")
+    return value
+
+
+def _os_error(exc: OSError, args: argparse.Namespace) -> str:
+    """One line for an operating-system error: what failed, where, and what was expected."""
+    where = exc.filename or getattr(args, "out", None)
+    what = exc.strerror or str(exc)
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return (f"{what} while writing {where or 'the outputs'}: the outputs there are incomplete; "
+                "expected free space on that disk (or another --out)")
+    if exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
+        return f"{what}: {where}; expected a writable location"
+    return f"{what}" + (f": {where}" if where else "")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,6 +98,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError, KeyError) as exc:  # bad input: say what, never a traceback
         print(f"adcs {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:     # a full or read-only disk, a device gone: one line, not a traceback
+        print(f"adcs {args.command}: error: {_os_error(exc, args)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"adcs {args.command}: interrupted; the logs written so far are closed and complete",

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import os
 import tomllib
@@ -117,6 +118,21 @@ def _integer(value, lo: int, hi: int) -> bool:
     return isinstance(value, int) and not isinstance(value, bool) and lo <= value <= hi
 
 
+@functools.lru_cache(maxsize=8)
+def node_names(scn_name: str = "mission") -> tuple[str, ...]:
+    """The named nodes a silence fault can stop: the flight host's and the plant's, as built for a run."""
+    from tools.flight_system import build_flight
+    from tools.plant_system import PlantSystem
+    scn = scenario.load(scn_name, {"scenario": {"duration_s": 1.0}})
+    nodes, _app = build_flight(default_catalogue(), scn)
+    plant = PlantSystem(scn)
+    try:
+        names = [getattr(n, "name", "") for n in [*nodes, *plant.plant.nodes]]
+    finally:
+        plant.close()
+    return tuple(n for n in names if n)
+
+
 def check_fault(where: str, f, scn_name: str = "mission") -> None:
     """One campaign entry: refused with a ValueError naming the entry and the field."""
     if not isinstance(f, dict) or not isinstance(f.get("kind"), str) or f["kind"] not in FAULT_KEYS:
@@ -143,8 +159,11 @@ def check_fault(where: str, f, scn_name: str = "mission") -> None:
             raise ValueError(f"{where}: probability must be 0 .. 1 and hold an integer 1 .. 1000")
     elif kind == "babble" and not (_integer(f.get("id"), 0, 0x7FF) and _integer(f.get("per_tick"), 1, 50)):
         raise ValueError(f"{where}: babble needs id 0..0x7FF and per_tick 1..50")
-    elif kind == "silence" and not isinstance(f.get("node"), str):
-        raise ValueError(f"{where}: silence needs a node name")
+    elif kind == "silence":
+        names = node_names(scn_name)
+        if not isinstance(f.get("node"), str) or f["node"] not in names:
+            raise ValueError(f"{where}: node {f.get('node')!r} is not a node of the run; expected one of "
+                             f"{', '.join(names)}")
     elif kind == "sensor":
         if not isinstance(f.get("sensor"), str) or f["sensor"] not in SENSOR_SECTIONS:
             raise ValueError(f"{where}: sensor must be one of {', '.join(SENSOR_SECTIONS)}")

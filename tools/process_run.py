@@ -30,7 +30,8 @@ from bus.clock import LockstepTimeout
 from bus.host import NodeHost
 from bus.socketcand_hub import DEFAULT_PORT, LOOPBACK
 from bus.transport import open_bus
-from tools import scenario
+from tools import outdir, scenario
+from tools.cli import finite_positive, port_number
 from tools.flight_system import build_flight
 from tools.plant_system import PlantSystem
 
@@ -50,20 +51,21 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--interface", default=None, help="python-can interface (default: the scenario's [bus] interface)")
     p.add_argument("--channel", default=None, help="python-can channel (socketcand: the hub's channel name)")
     p.add_argument("--host", default=None, help=f"socketcand server host (default {LOOPBACK})")
-    p.add_argument("--port", type=int, default=None, help=f"socketcand server port (default {DEFAULT_PORT})")
+    p.add_argument("--port", type=port_number, default=None, help=f"socketcand server port (default {DEFAULT_PORT})")
     p.add_argument("--realtime", action="store_true",
                    help="SYNC paced by the wall clock: the plant sends it and waits for nobody; the flight "
                         "side serves it as in lockstep")
-    p.add_argument("--speed", type=float, default=1.0, help="real-time speed factor (with --realtime)")
+    p.add_argument("--speed", type=finite_positive, default=1.0,
+                   help="real-time speed factor (with --realtime), a finite number > 0")
 
 
 def register_fsw(sub) -> None:
     f = sub.add_parser("fsw", help="run the flight software host alone on a bus (separate process)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(f)
-    f.add_argument("--start-timeout", type=float, default=START_TIMEOUT_S,
+    f.add_argument("--start-timeout", type=finite_positive, default=START_TIMEOUT_S,
                    help=f"seconds to wait for the first SYNC (default {START_TIMEOUT_S:g})")
-    f.add_argument("--idle-timeout", type=float, default=IDLE_TIMEOUT_S,
+    f.add_argument("--idle-timeout", type=finite_positive, default=IDLE_TIMEOUT_S,
                    help=f"seconds of bus silence that end the run (default {IDLE_TIMEOUT_S:g})")
     f.add_argument("--mavlink", default=None, metavar="ENDPOINT",
                    help="expose the MAVLink ground link, e.g. udpin:127.0.0.1:14560 (with --realtime on the "
@@ -80,7 +82,7 @@ def register_plant(sub) -> None:
     p.add_argument("--busy-wait", action="store_true",
                    help="with --realtime: poll between ticks instead of sleeping (one core at 100 %%; only "
                         "with a core to spare for the flight side and the hub)")
-    p.add_argument("--timeout", type=float, default=10.0,
+    p.add_argument("--timeout", type=finite_positive, default=10.0,
                    help="lockstep: seconds to wait for a TICK_DONE before naming the silent side (default 10)")
     p.set_defaults(func=run_plant)
 
@@ -182,10 +184,13 @@ def run_plant(args: argparse.Namespace) -> int:
     _quiet_transport()
     _terminate_cleanly()
     scn = _scenario(args)
-    log_path = None
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        log_path = args.out / "bus.log"
+    if args.out is None:
+        return _run_plant(args, scn, None)
+    with outdir.claim(args.out):
+        return _run_plant(args, scn, args.out / "bus.log")
+
+
+def _run_plant(args: argparse.Namespace, scn: scenario.Scenario, log_path: Path | None) -> int:
     interface, channel, options = _bus(args, scn)
     system = PlantSystem(scn, interface, channel, log_path=log_path,
                          bus_options=options, remote_participants=["TICK_DONE_OBC"])

@@ -1,17 +1,116 @@
-"""A plain progress bar on stderr (only when stderr is a terminal)."""
+"""Progress of a long run on stderr: elapsed, simulated time, speed factor, ETA.
+
+On a terminal it is a tqdm bar redrawn in place; otherwise (a log file, CI, a pipe) a plain line
+every ``PLAIN_PERIOD_S`` seconds of wall time, so a log is neither silent nor flooded with
+carriage returns. ``close(complete=True)`` ends both at 100 %; a run that stopped early says where.
+
+A runner calls the object as ``progress(done_ticks, total_ticks)`` whenever it likes (the
+systems do every 2000 ticks); ``tick_s`` turns ticks into simulated seconds.
+"""
 from __future__ import annotations
 
 import sys
+import time
+from typing import Callable, TextIO
+
+PLAIN_PERIOD_S = 10.0            # wall seconds between two plain lines
+BAR_FORMAT = ("{desc} {percentage:5.1f}%|{bar:20}| {n:.0f}/{total:.0f} s simulated "
+              "[elapsed {elapsed}, ETA {remaining}, {postfix}]")
 
 
-def bar(label: str):
-    if not sys.stderr.isatty():
-        return None
+def _clock_text(seconds: float) -> str:
+    seconds = max(0, int(round(seconds)))
+    h, rest = divmod(seconds, 3600)
+    m, s = divmod(rest, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
 
-    def show(done: int, total: int) -> None:
-        frac = done / total if total else 1.0
-        sys.stderr.write(f"\r{label} [{'#' * int(30 * frac):<30}] {100 * frac:5.1f}%")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-    return show
+
+class Progress:
+    """Callable ``(done, total)`` progress display; see the module docstring."""
+
+    def __init__(self, label: str, tick_s: float = 1.0, stream: TextIO | None = None,
+                 tty: bool | None = None, period_s: float = PLAIN_PERIOD_S,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.label = label
+        self.tick_s = tick_s
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = self.stream.isatty() if tty is None else tty
+        self.period_s = period_s
+        self.clock = clock
+        self.start = clock()
+        self.done = 0
+        self.total = 0
+        self._last_line = self.start
+        self._bar = None
+        self._closed = False
+
+    def elapsed_s(self) -> float:
+        return self.clock() - self.start
+
+    def speed_factor(self) -> float | None:
+        """Simulated seconds per wall second so far (None before any time passed)."""
+        wall = self.elapsed_s()
+        return self.done * self.tick_s / wall if wall > 0 and self.done else None
+
+    def eta_s(self) -> float | None:
+        """Wall seconds left at the average speed so far."""
+        if not self.done or not self.total:
+            return None
+        return self.elapsed_s() * (self.total - self.done) / self.done
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._closed:
+            return
+        self.done, self.total = min(done, total), total
+        if self.tty:
+            self._draw()
+        elif self.clock() - self._last_line >= self.period_s:
+            self._last_line = self.clock()
+            self._line()
+
+    def _factor_text(self) -> str:
+        factor = self.speed_factor()
+        return "speed -" if factor is None else f"{factor:.3g}x real time"
+
+    def _draw(self) -> None:
+        if self._bar is None:
+            from tqdm import tqdm
+            self._bar = tqdm(total=self.total * self.tick_s, desc=self.label, file=self.stream,
+                             bar_format=BAR_FORMAT, leave=True, dynamic_ncols=True, mininterval=0.2)
+        self._bar.n = self.done * self.tick_s
+        self._bar.set_postfix_str(self._factor_text(), refresh=True)
+
+    def _line(self) -> None:
+        eta = self.eta_s()
+        pct = 100.0 * self.done / self.total if self.total else 0.0
+        self.stream.write(f"{self.label}: {pct:5.1f} %, {self.done * self.tick_s:.0f} / "
+                          f"{self.total * self.tick_s:.0f} s simulated, elapsed {_clock_text(self.elapsed_s())}, "
+                          f"{self._factor_text()}, ETA {'-' if eta is None else _clock_text(eta)}\n")
+        self.stream.flush()
+
+    def close(self, complete: bool = True) -> None:
+        """End the display: at 100 % when ``complete``, else where the run stopped."""
+        if self._closed:
+            return
+        self._closed = True
+        if complete and self.total:
+            self.done = self.total
+        if self.tty:
+            if self._bar is not None:
+                self._draw()
+                self._bar.close()
+            return
+        if not self.total:
+            return
+        if complete:
+            self.stream.write(f"{self.label}: 100.0 %, {self.total * self.tick_s:.0f} s simulated in "
+                              f"{_clock_text(self.elapsed_s())}, {self._factor_text()}\n")
+        else:
+            self.stream.write(f"{self.label}: stopped at {100.0 * self.done / self.total:.1f} %, "
+                              f"{self.done * self.tick_s:.0f} s simulated\n")
+        self.stream.flush()
+
+
+def bar(label: str, tick_s: float = 1.0) -> Progress:
+    """The progress display for a run on stderr (a bar on a terminal, plain lines elsewhere)."""
+    return Progress(label, tick_s)

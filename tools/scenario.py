@@ -159,6 +159,18 @@ def _section(where: str, given: dict[str, Any], schema: dict[str, tuple]) -> dic
     return out
 
 
+def _check_start_utc(where: str, text: str) -> None:
+    """An ISO 8601 UTC date-time, as both sides parse it (the plant's timescale, the OBC's clock)."""
+    from datetime import datetime
+    from plant.world.timescale import parse_utc
+    try:
+        parse_utc(text, where)
+        datetime.fromisoformat(text)
+    except ValueError:
+        raise ValueError(f"{where}: {text!r} is not an ISO 8601 date-time; expected e.g. "
+                         "\"2014-08-01T03:01:16Z\"") from None
+
+
 def resolve(name_or_path: str) -> Path:
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
@@ -179,6 +191,11 @@ def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) 
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a text file (byte 0x{exc.object[exc.start]:02x} at offset {exc.start} is "
+                         "not UTF-8); expected a TOML scenario") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
     for section, values in (overrides or {}).items():
         raw.setdefault(section, {}).update(values)
     timeline = raw.pop("timeline", [])
@@ -205,6 +222,8 @@ def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) 
     world = sections["world"]
     if (world["tle_line1"] is None) != (world["tle_line2"] is None):
         raise ValueError(f"{path.name} [world]: give both tle_line1 and tle_line2, or neither")
+    if world["start_utc"]:
+        _check_start_utc(f"{path.name} [world].start_utc", world["start_utc"])
     if world["tle_line1"] is not None:
         from plant.world.tle import parse_tle
         try:

@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
 from bus.receiver import total_rejects
-from tools import mission_run, plots, progress, scenario, sensors_run
+from tools import mission_run, outdir, plots, progress, scenario, sensors_run
+from tools.cli import finite_positive
 from tools.wheel_analysis import analyse
 from tools.wheel_system import WheelSystem
 
@@ -26,7 +28,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     p.add_argument("--duration", type=float, default=None, help="cut the scenario short (simulated s)")
     p.add_argument("--realtime", action="store_true", help="pace SYNC by the wall clock instead of lockstep")
-    p.add_argument("--speed", type=float, default=1.0, help="real-time speed factor (with --realtime)")
+    p.add_argument("--speed", type=finite_positive, default=1.0,
+                   help="real-time speed factor (with --realtime), a finite number > 0")
     p.add_argument("--busy-wait", action="store_true",
                    help="with --realtime: poll between ticks instead of sleeping (one core at 100 %%, "
                         "no late wake-ups)")
@@ -46,22 +49,40 @@ def run(args: argparse.Namespace) -> int:
         overrides["scenario"]["seed"] = args.seed
     if args.duration is not None:
         overrides["scenario"]["duration_s"] = args.duration
-    if args.realtime and not args.speed > 0:
-        raise ValueError(f"--speed {args.speed}: expected a real-time speed factor > 0")
+    if not (args.speed > 0 and math.isfinite(args.speed)):
+        raise ValueError(f"--speed {args.speed}: expected a finite real-time speed factor > 0")
     scn = scenario.load(args.scenario, overrides)
+    kind = scn["scenario"]["kind"]
+    if getattr(args, "mavlink", None) and kind != "mission":
+        raise ValueError(f"--mavlink: scenario {scn.name} is of kind {kind}, which has no flight software "
+                         "link; expected a scenario of kind mission")
+    if args.speed != 1.0 and not args.realtime:
+        raise ValueError(f"--speed {args.speed:g}: has no effect without --realtime (lockstep runs as fast "
+                         "as it can); expected --realtime --speed F")
     out = args.out or Path("out") / f"{scn.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    out.mkdir(parents=True, exist_ok=True)
-    bar = progress.bar(f"sim {scn.name}")
+    with outdir.claim(out):
+        return _run(args, scn, out)
+
+
+def _run(args: argparse.Namespace, scn: scenario.Scenario, out: Path) -> int:
+    bar = progress.bar(f"adcs sim {scn.name}", scn.tick_s)
+    try:
+        code = _run_with(args, scn, out, bar)
+    except BaseException:
+        bar.close(complete=False)
+        raise
+    return code
+
+
+def _run_with(args: argparse.Namespace, scn: scenario.Scenario, out: Path, bar) -> int:
     if scn["scenario"]["kind"] in ("plant", "mission"):
         runner = sensors_run if scn["scenario"]["kind"] == "plant" else mission_run
         options = {"realtime": args.realtime, "speed": args.speed, "busy_wait": args.busy_wait}
         if getattr(args, "mavlink", None):
-            if runner is not mission_run:
-                raise ValueError(f"--mavlink needs a scenario of kind mission, not {scn['scenario']['kind']}")
             options["mavlink"] = _link(args, out)
         summary = runner.run(scn, out, args.interface, args.channel, bar, **options)
         wall = summary.pop("wall_s")
-        return _finish(out, summary, wall)
+        return _finish(out, summary, wall, bar)
     system = WheelSystem(scn, args.interface, args.channel, log_path=out / "bus.log")
     data = system.run(realtime=args.realtime, speed=args.speed, progress=bar, busy_wait=args.busy_wait)
     a = scn["analysis"]
@@ -77,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     if data.realtime is not None:
         summary["realtime"] = data.realtime
     plots.wheel_steps(out / "wheel_steps.png", open_loop, closed_loop, data.speed_rad_s, scn.tick_s)
-    return _finish(out, summary, data.wall_s)
+    return _finish(out, summary, data.wall_s, bar)
 
 
 def _link(args: argparse.Namespace, out: Path) -> tuple[str, bytes]:
@@ -99,7 +120,9 @@ def _link(args: argparse.Namespace, out: Path) -> tuple[str, bytes]:
     return str(end), key
 
 
-def _finish(out: Path, summary: dict, wall_s: float) -> int:
+def _finish(out: Path, summary: dict, wall_s: float, bar: progress.Progress | None = None) -> int:
+    if bar is not None:
+        bar.close(complete=True)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(f"adcs sim: {summary['scenario']}: {summary['simulated_s']:g} s simulated in {wall_s:.2f} s "
           f"({summary['real_time_factor']}x real time); results in {out}/")
