@@ -4,8 +4,9 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out/mission
+FUZZ_BUDGET ?= 1000000
 
-.PHONY: setup sim test bench clean
+.PHONY: setup sim test bench fuzz clean
 
 $(STAMP): pyproject.toml
 	@test -n "$(PYTHON)" || { echo "error: no python3.11 or python3 on PATH (set PYTHON=/path/to/python3.11)"; exit 1; }
@@ -25,6 +26,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/adcs bench --json
+
+# every parser of outside input, FUZZ_BUDGET inputs in all (README "Fuzzing"); exit 1 on any crash
+fuzz: $(STAMP)
+	$(BIN)/adcs fuzz --budget $(FUZZ_BUDGET) --out out/fuzz-crashes.json
 
 clean:
 	rm -rf $(VENV) out

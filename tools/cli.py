@@ -27,6 +27,7 @@ SUBCOMMANDS = {
     "param": "tools.param_cmd",
     "cmd": "tools.command_cmd",
     "plot": "tools.plot_cmd",
+    "fuzz": "tools.fuzz_cmd",
 }
 
 

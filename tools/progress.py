@@ -14,8 +14,9 @@ import time
 from typing import Callable, TextIO
 
 PLAIN_PERIOD_S = 10.0            # wall seconds between two plain lines
-BAR_FORMAT = ("{desc} {percentage:5.1f}%|{bar:20}| {n:.0f}/{total:.0f} s simulated "
-              "[elapsed {elapsed}, ETA {remaining}, {postfix}]")
+BAR_FORMAT = ("{desc} {percentage:5.1f}%|{bar:16}| {n:.0f}/{total:.0f} s sim "
+              "[elapsed {elapsed}, ETA {remaining}{postfix}]")      # tqdm puts ", " before the postfix
+MIN_COLUMNS = 100                # width when the terminal reports none (or an unusably narrow one)
 
 
 def _clock_text(seconds: float) -> str:
@@ -74,9 +75,12 @@ class Progress:
 
     def _draw(self) -> None:
         if self._bar is None:
+            import shutil
             from tqdm import tqdm
+            columns, rows = shutil.get_terminal_size((MIN_COLUMNS, 24))
             self._bar = tqdm(total=self.total * self.tick_s, desc=self.label, file=self.stream,
-                             bar_format=BAR_FORMAT, leave=True, dynamic_ncols=True, mininterval=0.2)
+                             bar_format=BAR_FORMAT, leave=True, mininterval=0.2,
+                             ncols=columns if columns >= 40 else MIN_COLUMNS, nrows=max(rows, 2))
         self._bar.n = self.done * self.tick_s
         self._bar.set_postfix_str(self._factor_text(), refresh=True)
 

@@ -1,5 +1,6 @@
 """The wheel firmware and its fixed-point library are integer only: no float literal, no true
-division, no float() or math module, read from their syntax trees."""
+division (``/``, ``operator.truediv``, ``__truediv__``), no power that can be negative (``2 ** -1``,
+``pow()``), no float(), no math, statistics or numpy module, read from their syntax trees."""
 import ast
 from pathlib import Path
 
@@ -7,6 +8,14 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2] / "flightsw"
 FIRMWARE = sorted((ROOT / "wheel").glob("*.py")) + [ROOT / "fixedpoint.py"]
+
+
+FLOAT_MODULES = ("math", "numpy", "cmath", "decimal", "fractions", "statistics", "random")
+TRUE_DIVISION = ("truediv", "itruediv", "__truediv__", "__itruediv__", "__rtruediv__")
+
+
+def _non_negative_int(node: ast.AST) -> bool:
+    return isinstance(node, ast.Constant) and type(node.value) is int and node.value >= 0
 
 
 def offences(path: Path) -> list[str]:
@@ -17,11 +26,19 @@ def offences(path: Path) -> list[str]:
             found.append(f"{where} float literal {node.value!r}")
         elif isinstance(node, (ast.BinOp, ast.AugAssign)) and isinstance(node.op, ast.Div):
             found.append(f"{where} true division '/'")
-        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("float", "complex", "round"):
+        elif (isinstance(node, (ast.BinOp, ast.AugAssign)) and isinstance(node.op, ast.Pow)
+              and not _non_negative_int(node.right if isinstance(node, ast.BinOp) else node.value)):
+            found.append(f"{where} power '**' with an exponent that is not a non-negative integer literal")
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("float", "complex",
+                                                                                                  "round", "pow"):
             found.append(f"{where} call to {node.func.id}()")
+        elif (isinstance(node, ast.Attribute) and node.attr in TRUE_DIVISION) or (
+                isinstance(node, ast.Name) and node.id in TRUE_DIVISION) or (
+                isinstance(node, ast.Constant) and node.value in TRUE_DIVISION):
+            found.append(f"{where} true division {getattr(node, 'attr', None) or getattr(node, 'id', None) or node.value}")
         elif isinstance(node, (ast.Import, ast.ImportFrom)):
             names = [a.name for a in node.names] + ([node.module] if isinstance(node, ast.ImportFrom) else [])
-            bad = [n for n in names if n and n.split(".")[0] in ("math", "numpy", "cmath", "decimal", "fractions")]
+            bad = [n for n in names if n and (n.split(".")[0] in FLOAT_MODULES or n in TRUE_DIVISION)]
             if bad:
                 found.append(f"{where} imports {', '.join(bad)}")
     return found
@@ -36,7 +53,19 @@ def test_no_floats(path):
     assert offences(path) == []
 
 
-def test_the_checker_catches_floats(tmp_path):
+@pytest.mark.parametrize("source", [
+    "import math", "x = 0.5", "y = 3 / 2", "y /= 2", "z = float(1)", "x = 2 ** -1", "x = 2 ** n", "x **= -1",
+    "x = pow(2, -1)", "x = pow(2, 3)", "import operator\nx = operator.truediv(1, 2)",
+    "from operator import truediv", "x = (3).__truediv__(2)", "import statistics",
+    "from statistics import mean", "x = getattr(operator, 'truediv')"])
+def test_the_checker_catches_floats(tmp_path, source):
     bad = tmp_path / "bad.py"
-    bad.write_text("import math\nx = 0.5\ny = 3 / 2\nz = float(1)\n")
-    assert len(offences(bad)) == 4
+    bad.write_text(source + "\n")
+    assert offences(bad), source
+
+
+def test_the_checker_allows_integer_arithmetic(tmp_path):
+    good = tmp_path / "good.py"
+    good.write_text("import operator\nx = 2 ** 16\ny = 7 // 2\nz = operator.floordiv(7, 2)\nw = x >> 3\n"
+                    '"""a docstring with 0.5 and 2**-17"""\n')
+    assert offences(good) == []

@@ -79,7 +79,10 @@ def test_biased_magnetometer_makes_the_estimator_diverge_then_safe(can_bus_optio
     ps.run()
     div = events(app, "ESTIMATOR_DIVERGED")
     assert div, [e.text for e in app.events]
-    assert any(h[2] == "estimator diverged twice" for h in app.modes.history) or "re-initialise" in div[0].text
+    assert "re-initialise" in div[0].text                  # the first: re-initialised, mission continues
+    assert len(div) >= 2 and "safe mode" in div[1].text and div[1].t_s - div[0].t_s < 300.0
+    to_safe = [h for h in app.modes.history if h[2] == "estimator diverged twice"]
+    assert to_safe and to_safe[0][1] == "SAFE" and to_safe[0][0] >= div[1].t_s - 0.1    # then SAFE, by that rule
 
 
 def test_torquer_test_fires_one_coil_through_the_bus_in_safe_only(can_bus_options):

@@ -88,4 +88,6 @@ def test_the_mission_runs_in_real_time_in_one_process(tmp_path):
     assert rt["ticks"] == 400 and rt["lateness_ms_max"] >= rt["lateness_ms_p99"] >= rt["lateness_ms_p50"] >= 0
     from bus.clock import MAX_OVERRUN_EVENTS
     assert len(rt["overrun_events"]) == min(rt["overruns"], MAX_OVERRUN_EVENTS)
-    assert 0.25 < s["real_time_factor"] <= 4.5                      # paced, not lockstep-fast
+    # paced, not lockstep-fast: SYNC(399) cannot leave before 399 ticks / 4 of wall time, however loaded
+    # the machine (which only lowers the factor)
+    assert s["real_time_factor"] <= 4 * 400 / 399 + 0.05

@@ -195,8 +195,14 @@ def test_realtime_pair_keeps_every_frame_and_reports_lateness(tmp_path):
     assert fsw["rejects"] == {} and plant["rejects"] == {"plant": {}, "time_master": {}}
     assert contiguous_syncs(tmp_path / "bus.log") == list(range(plant["ticks"]))
     rt = plant["realtime"]
-    assert rt["ticks"] == plant["ticks"] and rt["overruns"] >= 0 and rt["lateness_ms_p50"] >= 0
-    assert 0.5 < plant["real_time_factor"] < 1.1          # paced by the wall clock, not lockstep
+    assert rt["ticks"] == plant["ticks"]
+    assert rt["lateness_ms_max"] >= rt["lateness_ms_p99"] >= rt["lateness_ms_p50"] >= 0
+    from bus.clock import MAX_OVERRUN_EVENTS
+    assert len(rt["overrun_events"]) == min(rt["overruns"], MAX_OVERRUN_EVENTS)
+    # paced by the wall clock: SYNC(n-1) cannot leave before (n-1) ticks of wall time, whatever the load
+    # (a lockstep run would be tens of times faster); a slow machine only lowers the factor
+    n = plant["ticks"]
+    assert plant["real_time_factor"] <= n / (n - 1) + 0.005
 
 
 def test_a_crashed_flight_side_stops_the_plant_with_a_complete_log(tmp_path):

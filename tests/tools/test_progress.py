@@ -1,0 +1,52 @@
+"""The progress display: plain periodic lines off a terminal, a bar on one, both ending at 100 %."""
+import io
+
+from tools.progress import Progress
+
+
+class Clock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_plain_lines_every_period_with_simulated_time_speed_and_eta():
+    out, clock = io.StringIO(), Clock()
+    p = Progress("adcs sim mission", tick_s=0.005, stream=out, tty=False, period_s=10.0, clock=clock)
+    p(0, 1000)
+    clock.t += 5.0
+    p(200, 1000)                                   # within the period: nothing yet
+    assert out.getvalue() == ""
+    clock.t += 5.0
+    p(400, 1000)                                   # 2 s simulated in 10 s: 0.2x, 15 s to go
+    line = out.getvalue().strip()
+    assert line == ("adcs sim mission:  40.0 %, 2 / 5 s simulated, elapsed 0:10, 0.2x real time, ETA 0:15")
+    clock.t += 20.0
+    p.close(complete=True)
+    last = out.getvalue().strip().splitlines()[-1]
+    assert last == "adcs sim mission: 100.0 %, 5 s simulated in 0:30, 0.167x real time"
+
+
+def test_a_run_that_stops_early_says_where_not_100():
+    out, clock = io.StringIO(), Clock()
+    p = Progress("run", tick_s=1.0, stream=out, tty=False, clock=clock)
+    p(30, 100)
+    p.close(complete=False)
+    assert out.getvalue().strip() == "run: stopped at 30.0 %, 30 s simulated"
+    p(50, 100)                                     # closed: no more output
+    assert out.getvalue().count("\n") == 1
+
+
+def test_the_terminal_bar_ends_at_100_percent_with_eta_and_speed():
+    out, clock = io.StringIO(), Clock()
+    p = Progress("sim", tick_s=0.005, stream=out, tty=True, clock=clock)
+    p(0, 2000)
+    clock.t += 1.0
+    p(1000, 2000)
+    assert "ETA" in out.getvalue() and "5x real time" in out.getvalue()
+    clock.t += 1.0
+    p.close()
+    final = out.getvalue().replace("\r", "\n").strip().splitlines()[-1]
+    assert "100.0%" in final and "10/10 s sim " in final and final.endswith("]")
