@@ -467,6 +467,7 @@ def fuzz(budget: int, seed: int = 1, only: list[str] | None = None) -> dict:
 def run(args: argparse.Namespace) -> int:
     report = fuzz(args.budget, args.seed, args.only)
     if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(report["crash_inputs"], indent=2) + "\n")
     if args.json:
         print(json.dumps(report, indent=2))
