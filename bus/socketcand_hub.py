@@ -259,7 +259,8 @@ class SocketcandHub:
                     self._log(f"{client.name} on channel {client.channel} ({self.stats.clients} clients)")
                 else:
                     self.stats.bad_commands += 1
-                    writer.write(b"< error unknown command >")
+                    if not writer.transport.is_closing():     # a client gone: no reply (asyncio would warn)
+                        writer.write(b"< error unknown command >")
         except (ConnectionError, OSError, asyncio.CancelledError):
             pass                                    # a client that vanished, or the hub stopping
         finally:
