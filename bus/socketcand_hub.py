@@ -40,6 +40,7 @@ DEFAULT_PORT = 29536
 HANDSHAKE_PAUSE_S = 0.02        # after the last < ok >, before the first frame (separate TCP segments)
 MAX_BACKLOG_BYTES = 1 << 20     # per client: beyond this, frames to it are dropped and counted
 DEFAULT_MAX_CLIENTS = 32        # connections at a time; worst-case memory: 32 MiB of backlog
+FULL_GRACE_S, FULL_GRACE_STEPS = 0.5, 10   # at the limit: wait this long for a leaving client first
 LOG_FIRST_BAD = 5               # invalid frames logged one by one per client, the rest counted
 MAX_COMMAND_BYTES = 256         # a longer command is counted as garbage and skipped
 SHUTDOWN_WAIT_S = 1.0           # stop(): how long client handlers get to finish
@@ -207,6 +208,10 @@ class SocketcandHub:
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         peer = writer.get_extra_info("peername")
         client = _Client(writer, f"{peer[0]}:{peer[1]}" if peer else "?")
+        for _ in range(FULL_GRACE_STEPS):     # a client that just hung up (a connection probe) may not be
+            if len(self._writers) < self.max_clients:      # processed yet: give it a moment to leave
+                break
+            await asyncio.sleep(FULL_GRACE_S / FULL_GRACE_STEPS)
         if len(self._writers) >= self.max_clients:
             self.stats.refused += 1
             self._log(f"{client.name} refused: {self.max_clients} clients already connected (--max-clients)")
