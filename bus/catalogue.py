@@ -1,12 +1,15 @@
 """The frame catalogue: `bus/adcs.dbc` read by cantools, with hot-path codecs compiled from it.
 
 cantools is the reference reader of the DBC (it is what viewers and C generators use). For the
-5 ms hot path, each message gets a generated pair of functions working on *raw* integers (the
-firmware is integer-only, so scaling stays with the tools):
+5 ms hot path, each message gets generated functions working on *raw* integers (the firmware is
+integer-only, so scaling stays with the tools), with its id, layout, CRC seed and limits written
+in as constants:
 
     pack_c(counter, *payload) -> bytes   # counter inserted, CRC byte appended
     unpack(data) -> tuple                # every signal but CRC, in DBC order
     decode(data) -> tuple | int          # length and CRC checked, then unpack; int = reject reason
+    make_frame(tx)(*payload) -> Frame    # a transmitter's next frame, in one call (bus/transmitter.py)
+    make_check(rx)(msg) -> tuple | None  # every reception check, in one call (bus/receiver.py)
 
 Layout rules checked at load (a clear error if the DBC breaks them): Intel byte order,
 classic frames (DLC <= 8), a ``CRC`` signal when present is the 8-bit last byte, the alive
@@ -23,6 +26,7 @@ import can
 import cantools
 
 from bus.frame import Frame
+from bus.nodes import SYNC_ID
 from bus.integrity import CRC8_TABLE, CRC8_XOR_OUT, crc_seed
 
 DBC_PATH = Path(__file__).with_name("adcs.dbc")
@@ -58,6 +62,9 @@ class FrameSpec:
     pack_c: object                     # pack_c(counter, *payload) -> bytes
     unpack: object                     # unpack(data) -> tuple of raw ints
     decode: object                     # decode(data) -> tuple, or WRONG_LENGTH / BAD_CRC (ints)
+    make_frame: object                 # make_frame(transmitter) -> frame(*payload): counter + 1, packed
+    make_frame_with_counter: object    # ... -> frame(counter, *payload) (SYNC, tick-done: the tick)
+    make_check: object                 # make_check(receiver) -> check(msg) -> fields or None (counted)
 
     @property
     def field_names(self) -> tuple[str, ...]:
@@ -131,12 +138,47 @@ def _compile(msg) -> FrameSpec:
     if has_crc:
         src += [f"    if {crc_expr('data', payload_len)} ^ {CRC8_XOR_OUT} != data[{payload_len}]: return BAD_CRC"]
     src += unpack
-    namespace = {"T": CRC8_TABLE, "BYTE": [bytes((i,)) for i in range(256)],
+    # the sending side, one call a frame: the transmitter's alive counter, the payload, the frame
+    cname = names[counter_index]
+    mod = f"& {modulo - 1}" if modulo & (modulo - 1) == 0 else f"% {modulo}"
+    packed = [f"    {line}" for line in body[:-1]]
+    last = body[-1].replace("    return ", "")
+    for maker, args, first in (("make_frame", payload_names, f"        {cname} = tx.counter = (tx.counter + 1) {mod}"),
+                               ("make_frame_with_counter", [cname] + payload_names,
+                                f"        {cname} = tx.counter = {cname} {mod}")):
+        src += [f"def {maker}(tx):", f"    def frame({', '.join(args)}):", first, *packed,
+                f"        return Frame({msg.frame_id}, {last})", "    return frame", ""]
+    # the receiving side, one call a frame: every check of bus/receiver.py in its order, the
+    # listener's counters and alive-counter state bound in (make_check(receiver) -> check(msg))
+    src += ["def make_check(rx):", "    rejects = rx.rejects", "    last_counter = rx._last_counter",
+            "    def check(msg):",
+            "        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame or msg.is_fd:",
+            "            rejects['not_classic'] += 1", "            return None",
+            "        data = msg.data",
+            f"        if len(data) != {msg.length}:", "            rejects['wrong_length'] += 1", "            return None"]
+    if has_crc:
+        src += [f"        if {crc_expr('data', payload_len)} ^ {CRC8_XOR_OUT} != data[{payload_len}]:",
+                "            rejects['bad_crc'] += 1", "            return None"]
+    src += [f"        if msg.dlc != {msg.length}:", "            rejects['wrong_length'] += 1", "            return None"]
+    src += ["    " + line for line in unpack[:-1]]
+    src += [f"        last = last_counter.get({msg.frame_id})",
+            f"        if last is not None and ({cname} - last) {mod} != 1:",
+            f"            if {cname} == last:", "                rejects['counter_repeated'] += 1", "                return None",
+            "            rejects['counter_skipped'] += 1"]
+    src += [f"            last_counter[{msg.frame_id}] = {cname}", "            return None"] if msg.frame_id != SYNC_ID \
+        else ["            # SYNC: a skipped tick is counted, time is not refused"]
+    src += [f"        last_counter[{msg.frame_id}] = {cname}     # intact and in sequence, even if its content is bad"]
+    for index, lo, hi in range_checks:
+        src += [f"        if not {lo} <= {names[index]} <= {hi}:", "            rejects['out_of_range'] += 1",
+                "            return None"]
+    src += ["        rx.accepted += 1", f"        return ({', '.join(names)},)", "    return check", ""]
+    namespace = {"T": CRC8_TABLE, "BYTE": [bytes((i,)) for i in range(256)], "Frame": Frame,
                  "WRONG_LENGTH": WRONG_LENGTH, "BAD_CRC": BAD_CRC}
     exec(compile("\n".join(src), f"<codec {msg.name}>", "exec"), namespace)  # generated from the DBC above
     return FrameSpec(msg.name, msg.frame_id, msg.length, tuple(sigs), has_crc, counter_index, modulo,
                      range_checks, namespace["pack"], namespace["pack_c"], namespace["unpack"],
-                     namespace["decode"])
+                     namespace["decode"], namespace["make_frame"], namespace["make_frame_with_counter"],
+                     namespace["make_check"])
 
 
 class Catalogue:

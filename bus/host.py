@@ -52,8 +52,8 @@ class NodeHost:
         for node in self.nodes:
             for frame_name, handler in node.subscriptions().items():
                 handlers.setdefault(catalogue[frame_name].frame_id, []).append(handler)
-        # frame id -> (spec, handlers): what this host validates and hands to its nodes
-        self._routes = {i: (catalogue.by_id[i], tuple(h)) for i, h in handlers.items()}
+        # frame id -> (check, handlers): what this host validates and hands to its nodes
+        self._routes = {i: (self.receiver.checker(catalogue.by_id[i]), tuple(h)) for i, h in handlers.items()}
         self._known = frozenset(catalogue.by_id)
         self._tick_done = Transmitter(catalogue[tick_done]) if tick_done else None
         self._local: list[can.Message] = []
@@ -82,7 +82,7 @@ class NodeHost:
             if msg.arbitration_id not in self._known or msg.is_extended_id:
                 self.receiver.accept(msg)      # counts unknown / non-classic; not ours otherwise
             return
-        fields = self.receiver.accept(msg, route[0])
+        fields = route[0](msg)
         if fields is not None:
             for handler in route[1]:
                 handler(fields)

@@ -15,11 +15,11 @@ Checks, in order, each with its reason key:
 from __future__ import annotations
 
 from collections import Counter
+from typing import Callable
 
 import can
 
-from bus.catalogue import BAD_CRC, Catalogue, FrameSpec
-from bus.nodes import SYNC_ID
+from bus.catalogue import Catalogue, FrameSpec
 
 REASONS = ("not_classic", "unknown_id", "wrong_length", "bad_crc",
            "counter_repeated", "counter_skipped", "out_of_range")
@@ -41,41 +41,28 @@ class Receiver:
         self.rejects: Counter = rejects if rejects is not None else Counter()
         self.accepted = 0
         self._last_counter: dict[int, int] = {}
+        self._checks: dict[int, Callable[[can.Message], tuple | None]] = {}
 
     def reset_counter(self, frame_id: int) -> None:
         """Forget the last counter of ``frame_id`` (the sender restarted)."""
         self._last_counter.pop(frame_id, None)
 
+    def checker(self, spec: FrameSpec) -> Callable[[can.Message], tuple | None]:
+        """The check of ``spec``'s frames for this listener: every check above, generated from the
+        DBC with the frame's constants (bus/catalogue.py ``make_check``); fields or None."""
+        check = self._checks.get(spec.frame_id)
+        if check is None:
+            check = self._checks[spec.frame_id] = spec.make_check(self)
+        return check
+
     def accept(self, msg: can.Message, spec: FrameSpec | None = None) -> tuple | None:
         """The frame's raw fields if it passes every check, else None with the reason counted."""
-        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame or msg.is_fd:
-            self.rejects["not_classic"] += 1
-            return None
         if spec is None:
+            if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame or msg.is_fd:
+                self.rejects["not_classic"] += 1
+                return None
             spec = self.catalogue.by_id.get(msg.arbitration_id)
             if spec is None:
                 self.rejects["unknown_id"] += 1
                 return None
-        fields = spec.decode(msg.data)
-        if fields.__class__ is int or msg.dlc != spec.length:
-            self.rejects["bad_crc" if fields == BAD_CRC else "wrong_length"] += 1
-            return None
-        counter = fields[spec.counter_index]
-        frame_id = spec.frame_id
-        last = self._last_counter.get(frame_id)
-        if last is not None and (counter - last) % spec.counter_modulo != 1:
-            if counter == last:
-                self.rejects["counter_repeated"] += 1
-                return None
-            self.rejects["counter_skipped"] += 1
-            self._last_counter[frame_id] = counter
-            if frame_id != SYNC_ID:
-                return None
-        self._last_counter[frame_id] = counter     # intact and in sequence, even if its content is bad
-        if spec.range_checks:
-            for index, lo, hi in spec.range_checks:
-                if not lo <= fields[index] <= hi:
-                    self.rejects["out_of_range"] += 1
-                    return None
-        self.accepted += 1
-        return fields
+        return self.checker(spec)(msg)
