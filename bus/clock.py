@@ -80,6 +80,7 @@ class TimeMaster:
         self._sync = Transmitter(catalogue.by_id[SYNC_ID])
         self._done: dict[int, int] = {catalogue[name].frame_id: -1 for name in participants}
         self._names = {catalogue[name].frame_id: name for name in participants}
+        self._checks = {i: self._receiver.checker(catalogue.by_id[i]) for i in self._done}
         if isinstance(bus, LockstepBus):   # delivery-time acceptance filter; elsewhere recv(0) could
             bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in self._done])
         self.tick = -1
@@ -91,13 +92,15 @@ class TimeMaster:
     def collect(self, timeout: float = 0.0) -> int:
         """Read frames (waiting up to ``timeout`` for the first); returns how many."""
         n = 0
+        checks, done = self._checks, self._done
         msg = self.bus.recv(timeout)
         while msg is not None:
             n += 1
-            if msg.arbitration_id in self._done:
-                fields = self._receiver.accept(msg)
+            check = checks.get(msg.arbitration_id)
+            if check is not None:
+                fields = check(msg)
                 if fields is not None:
-                    self._done[msg.arbitration_id] = fields[0]
+                    done[msg.arbitration_id] = fields[0]
             msg = self.bus.recv(0)
         return n
 

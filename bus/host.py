@@ -77,15 +77,21 @@ class NodeHost:
 
     def handle(self, msg: can.Message) -> None:
         """Validate one frame and hand its fields to the nodes that subscribed to it."""
-        route = self._routes.get(msg.arbitration_id)
-        if route is None:
-            if msg.arbitration_id not in self._known or msg.is_extended_id:
-                self.receiver.accept(msg)      # counts unknown / non-classic; not ours otherwise
-            return
-        fields = route[0](msg)
-        if fields is not None:
-            for handler in route[1]:
-                handler(fields)
+        self.handle_all((msg,))
+
+    def handle_all(self, frames: Iterable[can.Message]) -> None:
+        """``handle`` for each frame in turn (the 5 ms path: one loop, no call per frame)."""
+        routes = self._routes
+        for msg in frames:
+            route = routes.get(msg.arbitration_id)
+            if route is None:
+                if msg.arbitration_id not in self._known or msg.is_extended_id:
+                    self.receiver.accept(msg)      # counts unknown / non-classic; not ours otherwise
+                continue
+            fields = route[0](msg)
+            if fields is not None:
+                for handler in route[1]:
+                    handler(fields)
 
     def _on_sync_frame(self, fields: tuple) -> None:
         self.run_tick(fields[0])
@@ -99,8 +105,7 @@ class NodeHost:
         if self._local:
             local, self._local = self._local, []
             self.frames_in += len(local)
-            for msg in local:
-                self.handle(msg)
+            self.handle_all(local)
         if self._tick_done is not None:
             self.bus.send(self._tick_done.frame_with_counter(tick))
         if self.measure_busy:
@@ -111,9 +116,7 @@ class NodeHost:
         drain = getattr(self.bus, "drain", None)
         if drain is not None and self.bus._filters is None:       # the lockstep bus: all at once
             frames = drain()
-            handle = self.handle
-            for msg in frames:
-                handle(msg)
+            self.handle_all(frames)
             self.frames_in += len(frames)
             return len(frames)
         n = 0

@@ -5,6 +5,16 @@ Not a test: numbers to report. Measured in one run, so ratios are comparable on 
     ``lockstep`` bus and on python-can's ``virtual`` bus, with and without the bus log;
   - the bare transport: one frame sent and received, python-can ``virtual`` vs ``lockstep``.
 
+``all`` also runs the default mission as a user runs it (``adcs sim``, compressed bus log and
+telemetry) besides the mission without a log, and gives every figure with its cost per frame as
+a multiple of one bare python-can ``virtual`` send + receive measured in the same run (the
+machine-independent figure).
+
+``--what link``: the ground-link figures (300 s of the mission by default): no link, the link with
+nobody listening, one ``adcs tlm record`` client in another process at the default streams, and
+every stream at 50 Hz; messages sent, received and lost. ``--what two-process``: ``adcs fsw`` and
+``adcs plant`` as separate processes in lockstep over the socketcand hub on 127.0.0.1.
+
 ``--what realtime`` (not part of ``all``: it runs on the wall clock, ten minutes by default): the
 default mission in one process with SYNC paced by the wall clock (busy waiting), at speed 1 for
 ``--realtime-seconds`` (and one probe sleeping between ticks, for comparison), then a search for the highest speed factor without an overrun: doubling
@@ -15,6 +25,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import socket
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -37,7 +50,11 @@ def register(sub) -> None:
                    help="wall seconds of the speed-1 real-time run (--what realtime; default 600)")
     p.add_argument("--probe-seconds", type=float, default=60.0,
                    help="wall seconds of each speed probe (--what realtime; default 60)")
-    p.add_argument("--what", choices=("all", "wheel", "plant", "mission", "realtime"), default="all",
+    p.add_argument("--link-seconds", type=float, default=300.0, help="simulated seconds of each link run")
+    p.add_argument("--two-process-seconds", type=float, default=60.0,
+                   help="simulated seconds of the two-process run (--what two-process)")
+    p.add_argument("--what", choices=("all", "wheel", "plant", "mission", "realtime", "link", "two-process"),
+                   default="all",
                    help="which benchmarks to run")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
@@ -105,6 +122,116 @@ def mission_bench(seconds: float) -> dict:
             "plant_host_busy_pct": round(100 * system.plant.busy_s / system.wall_s, 1)}
 
 
+def user_mission_bench(seconds: float) -> dict:
+    """The default mission as ``adcs sim`` runs it: bus.log.gz, telemetry.csv, plots, summary."""
+    from tools import mission_run
+    scn = scenario.load("mission", {"scenario": {"duration_s": seconds}})
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        summary = mission_run.run(scn, Path(tmp), None, None, None)
+        wall = time.perf_counter() - start
+        log_mb = (Path(tmp) / "bus.log.gz").stat().st_size / 1e6
+    return {"simulated_s": seconds, "wall_s": round(wall, 3), "run_wall_s": round(summary["wall_s"], 3),
+            "real_time_factor": round(seconds / wall, 1), "frames": summary["frames"],
+            "bus_log_gz_mb": round(log_mb, 2)}
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _bound(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return True
+    return False
+
+
+def link_run(seconds: float, case: str, tmp: Path) -> dict:
+    """One mission run with the ground link in ``case``: none, idle (nobody listens), default
+    (one recorder in another process, default stream rates) or all50 (every stream at 50 Hz)."""
+    from bus.catalogue import default_catalogue
+    from flightsw.tmtc import keys
+    from flightsw.tmtc.link import STREAMS, MavlinkLink
+    from tools.flight_system import build_flight
+    from tools.plant_system import PlantSystem
+    scn = scenario.load("mission", {"scenario": {"duration_s": seconds}})
+    nodes, app = build_flight(default_catalogue(), scn)
+    link = recorder = None
+    result: dict = {"case": case, "simulated_s": seconds}
+    if case != "none":
+        key_file = tmp / f"{case}.key"
+        key = keys.write_new_key(key_file)
+        port = _free_udp_port()
+        if case != "idle":                            # the ground station listens; the vehicle sends to it
+            recorder = subprocess.Popen(
+                [sys.executable, "-m", "tools.cli", "tlm", "record", str(tmp / f"{case}.tlog"), "--json",
+                 "--link", f"udpin:127.0.0.1:{port}", "--key", str(key_file), "--duration", "3600",
+                 "--timeout", "5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            deadline = time.monotonic() + 30
+            while not _bound(port):
+                if time.monotonic() > deadline or recorder.poll() is not None:
+                    recorder.kill()
+                    raise RuntimeError(f"link bench: the recorder did not start: {recorder.communicate()[1][-500:]}")
+                time.sleep(0.05)
+        link = MavlinkLink(app, f"udpout:127.0.0.1:{port}", key)
+        if case == "all50":
+            for name, *_ in STREAMS:
+                link.link_params.set_param(name, 50.0)
+        nodes.append(link)
+    system = PlantSystem(scn, flight_nodes=nodes)
+    if link is not None:
+        link.host = system.fsw
+    try:
+        system.run()
+    finally:
+        if link is not None:
+            result["sent"] = link.report().get("tx_packets", 0)
+            link.close()
+    result.update(wall_s=round(system.wall_s, 3), real_time_factor=round(seconds / system.wall_s, 1))
+    if recorder is not None:
+        out, err = recorder.communicate(timeout=60)
+        rec = json.loads(out.strip().splitlines()[-1]) if out.strip() else {"messages": 0, "lost": None}
+        result.update(received=rec["messages"], lost=rec["lost"],
+                      received_per_wall_s=round(rec["messages"] / system.wall_s))
+    return result
+
+
+def link_bench(seconds: float) -> list[dict]:
+    with tempfile.TemporaryDirectory() as tmp:
+        return [link_run(seconds, case, Path(tmp)) for case in ("none", "idle", "default", "all50")]
+
+
+def two_process_bench(seconds: float) -> dict:
+    """``adcs fsw`` and ``adcs plant`` in lockstep as two processes over the hub on 127.0.0.1."""
+    from bus.socketcand_hub import LOOPBACK, SocketcandHub
+    hub = SocketcandHub()
+    port = hub.start()
+    common = ["--scenario", "mission", "--duration", str(seconds), "--interface", "socketcand",
+              "--channel", "can0", "--host", LOOPBACK, "--port", str(port)]
+    procs: list[subprocess.Popen] = []
+    try:
+        procs.append(subprocess.Popen([sys.executable, "-m", "tools.cli", "fsw", *common],
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+        if not hub.wait_clients(1, 30.0):
+            raise RuntimeError("two-process bench: adcs fsw did not connect to the hub")
+        procs.append(subprocess.Popen([sys.executable, "-m", "tools.cli", "plant", *common],
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+        outs = [p.communicate(timeout=max(120.0, seconds * 2)) for p in reversed(procs)]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        hub.stop()
+    plant = json.loads(outs[0][0].strip().splitlines()[-1])
+    return {"simulated_s": seconds, "wall_s": plant["wall_s"], "real_time_factor": plant["real_time_factor"],
+            "frames": plant["frames"], "hub_frames_in": hub.stats.frames_in, "error": plant["error"]}
+
+
 def realtime_run(seconds: float, speed: float, busy_wait: bool = True) -> dict:
     """The default mission from its start, SYNC paced by the wall clock at ``speed`` (bus/clock.py)."""
     from tools import mission_run
@@ -143,44 +270,71 @@ def realtime_bench(wall_seconds: float, probe_wall_s: float) -> dict:
             "lowest_overrun_speed": bad}
 
 
+def _vs_bare(run: dict, bare_us: float) -> dict:
+    """A figure with its wall time per frame as a multiple of one bare ``virtual`` send + receive."""
+    return {**run, "us_per_frame": round(run["wall_s"] / run["frames"] * 1e6, 3),
+            "per_frame_vs_bare_virtual": round(run["wall_s"] / run["frames"] * 1e6 / bare_us, 3)}
+
+
 def run(args: argparse.Namespace) -> int:
     if not args.seconds > 0:
         raise ValueError(f"--seconds must be > 0, got {args.seconds}")
     result: dict = {}
+    bare = None
+    if args.what in ("all", "wheel", "plant", "mission"):
+        bare = {"virtual_us_per_frame": round(bare_transport_us("virtual"), 3),
+                "lockstep_us_per_frame": round(bare_transport_us("lockstep"), 3)}
+        result["bare_transport"] = bare
     if args.what in ("all", "wheel"):
         loop_run(2.0, "lockstep", False)                       # warm-up: imports, caches
         runs = [loop_run(args.seconds, "lockstep", False), loop_run(args.seconds, "lockstep", True),
                 loop_run(min(args.seconds, 20.0), "virtual", False)]
-        bare = {"virtual_us_per_frame": round(bare_transport_us("virtual"), 3),
-                "lockstep_us_per_frame": round(bare_transport_us("lockstep"), 3)}
         main = runs[0]
         result.update({"real_time_factor": main["real_time_factor"], "frames_per_s": main["frames_per_s"],
-                       "wall_us_per_frame": main["wall_us_per_frame"], "bare_transport": bare,
-                       "loop_cost_vs_bare_virtual": round(main["wall_us_per_frame"] / bare["virtual_us_per_frame"], 2),
-                       "runs": runs})
+                       "wall_us_per_frame": main["wall_us_per_frame"],
+                       "loop_cost_vs_bare_virtual": round(main["wall_us_per_frame"] / bare["virtual_us_per_frame"], 3),
+                       "runs": [_vs_bare(r, bare["virtual_us_per_frame"]) for r in runs]})
     if args.what in ("all", "plant"):
-        result["plant_alone"] = plant_run(args.plant_seconds)
+        result["plant_alone"] = _vs_bare(plant_run(args.plant_seconds), bare["virtual_us_per_frame"])
     if args.what in ("all", "mission"):
-        result["mission"] = mission_bench(args.mission_seconds)
+        result["mission"] = _vs_bare(mission_bench(args.mission_seconds), bare["virtual_us_per_frame"])
+        result["mission_as_user_runs_it"] = _vs_bare(user_mission_bench(args.mission_seconds),
+                                                     bare["virtual_us_per_frame"])
+    if args.what == "link":
+        result["link"] = link_bench(args.link_seconds)
+    if args.what == "two-process":
+        result["two_process"] = two_process_bench(args.two_process_seconds)
     if args.what == "realtime":
         result["realtime"] = realtime_bench(args.realtime_seconds, args.probe_seconds)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    for r in result.get("runs", []):
-        print(f"wheel loop {r['interface']:>9} log={str(r['bus_log']):<5} {r['real_time_factor']:>7}x real time, "
-              f"{r['frames_per_s']:>8} frames/s, {r['wall_us_per_frame']} us/frame")
+    _print(result)
+    return 0
+
+
+def _print(result: dict) -> None:
     if "bare_transport" in result:
         bare = result["bare_transport"]
         print(f"bare transport: virtual {bare['virtual_us_per_frame']} us/frame, "
               f"lockstep {bare['lockstep_us_per_frame']} us/frame")
-    if "plant_alone" in result:
-        p = result["plant_alone"]
-        print(f"plant alone, all sensors: {p['simulated_s']} s in {p['wall_s']} s = {p['real_time_factor']}x real time")
-    if "mission" in result:
-        m = result["mission"]
-        print(f"default mission: {m['simulated_s']} s in {m['wall_s']} s = {m['real_time_factor']}x real time "
-              f"(flight host busy {m['flight_host_busy_pct']} %, plant host {m['plant_host_busy_pct']} %)")
+    for r in result.get("runs", []):
+        print(f"wheel loop {r['interface']:>9} log={str(r['bus_log']):<5} {r['real_time_factor']:>7}x real time, "
+              f"{r['us_per_frame']} us/frame = {r['per_frame_vs_bare_virtual']} x bare virtual")
+    for key, label in (("plant_alone", "plant alone, all sensors"), ("mission", "default mission, no log"),
+                       ("mission_as_user_runs_it", "default mission as adcs sim runs it")):
+        if key in result:
+            m = result[key]
+            print(f"{label}: {m['simulated_s']} s in {m['wall_s']} s = {m['real_time_factor']}x real time, "
+                  f"{m['us_per_frame']} us/frame = {m['per_frame_vs_bare_virtual']} x bare virtual")
+    for r in result.get("link", []):
+        extra = (f", {r['received']} of {r['sent']} received ({r['received_per_wall_s']}/s), {r['lost']} lost"
+                 if "received" in r else "")
+        print(f"ground link {r['case']:>7}: {r['real_time_factor']}x real time{extra}")
+    if "two_process" in result:
+        t = result["two_process"]
+        print(f"two processes over the hub: {t['simulated_s']} s in {t['wall_s']} s = {t['real_time_factor']}x "
+              f"real time{'' if t['error'] is None else ', error: ' + t['error']}")
     if "realtime" in result:
         r = result["realtime"]
         for p in [r["speed_1"], *r["probes"]]:
@@ -189,4 +343,3 @@ def run(args: argparse.Namespace) -> int:
                   f"{p['overruns']} overruns in {p['ticks']} ticks")
         print(f"highest speed factor without an overrun: {r['highest_zero_overrun_speed']} "
               f"(lowest with one: {r['lowest_overrun_speed']})")
-    return 0
