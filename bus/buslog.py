@@ -1,7 +1,9 @@
 """Bus log in candump format, stamped in simulation time, written in bulk off the 5 ms path.
 
 Each frame's timestamp is the time of the SYNC that opened its tick plus the worst-case bus time
-of the frames seen since that SYNC, this one included (bits / bit rate, ``bus/load.py``). So the
+of the frames seen since that SYNC, this one included; only a SYNC that passes the receiver's
+checks (length, CRC, the next tick: bus/receiver.py) moves the clock, so a malformed, stale or
+forged SYNC is logged where it came but cannot make the log jump (bits / bit rate, ``bus/load.py``). So the
 log reads like a capture on a real 1 Mbit/s bus and is the same bit for bit for the same scenario
 and seed. The text is python-can's ``CanutilsLogWriter`` format (``candump -L``), byte for byte
 (tests/bus/test_buslog.py compares the two); ``can.LogReader``, `adcs bus decode|stats` and
@@ -17,7 +19,7 @@ runs without the interpreter lock.
 from __future__ import annotations
 
 import zlib
-from collections import deque
+from collections import Counter, deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from operator import attrgetter
 from pathlib import Path
@@ -26,8 +28,10 @@ import can
 import numpy as np
 
 from bus import candump
+from bus.catalogue import default_catalogue
 from bus.load import FRAME_BITS, NOMINAL_BITRATE, BusLoad
 from bus.nodes import SYNC_ID
+from bus.receiver import Receiver
 
 BATCH_FRAMES = 16384           # frames per formatted batch (about 12 s of the mission)
 MAX_BATCHES_IN_FLIGHT = 4      # batches queued for the writer before the recorder waits
@@ -105,12 +109,14 @@ class BusRecorder:
         self.channel = channel
         self.load = BusLoad(bitrate)
         self.frames = 0
+        self.sync_rejects: Counter = Counter()   # SYNCs that did not move the log's clock, by reason
         self._bit_s = 1.0 / bitrate
         self._batch_frames = batch_frames
         self._pending: list[can.Message] = []
         self._tick_time = 0.0          # time of the last SYNC seen, s
         self._bits_in_tick = 0         # worst-case bits since it
         self._first_us: int | None = None
+        self._sync_check = Receiver(default_catalogue(), self.sync_rejects).checker(default_catalogue().by_id[SYNC_ID])
         self._sink = _Sink(path, channel) if path is not None else None
 
     def poll(self) -> int:
@@ -156,7 +162,9 @@ class BusRecorder:
         starts = np.cumsum(take) - take
         data[rows, np.arange(len(flat)) - np.repeat(starts, take)] = flat
         # timestamps: the last SYNC's time plus the bits since it, carried across batches
-        is_sync = (ids == SYNC_ID) & ~ext & (lens >= 4)
+        is_sync = np.zeros(n, bool)                  # the SYNCs that pass every check move the clock
+        for i in np.flatnonzero(ids == SYNC_ID).tolist():
+            is_sync[i] = self._sync_check(batch[i]) is not None
         last = np.maximum.accumulate(np.where(is_sync, np.arange(n), -1))
         cum = np.cumsum(bits)
         sync_tick = data[:, :4].copy().view("<u4").ravel().astype(np.int64)

@@ -26,7 +26,6 @@ import can
 import cantools
 
 from bus.frame import Frame
-from bus.nodes import SYNC_ID
 from bus.integrity import CRC8_TABLE, CRC8_XOR_OUT, crc_seed
 
 DBC_PATH = Path(__file__).with_name("adcs.dbc")
@@ -151,6 +150,7 @@ def _compile(msg) -> FrameSpec:
     # the receiving side, one call a frame: every check of bus/receiver.py in its order, the
     # listener's counters and alive-counter state bound in (make_check(receiver) -> check(msg))
     src += ["def make_check(rx):", "    rejects = rx.rejects", "    last_counter = rx._last_counter",
+            "    pending_tick = rx._pending_tick",
             "    def check(msg):",
             "        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame or msg.is_fd:",
             "            rejects['not_classic'] += 1", "            return None",
@@ -163,10 +163,15 @@ def _compile(msg) -> FrameSpec:
     src += ["    " + line for line in unpack[:-1]]
     src += [f"        last = last_counter.get({msg.frame_id})",
             f"        if last is not None and ({cname} - last) {mod} != 1:",
-            f"            if {cname} == last:", "                rejects['counter_repeated'] += 1", "                return None",
-            "            rejects['counter_skipped'] += 1"]
-    src += [f"            last_counter[{msg.frame_id}] = {cname}", "            return None"] if msg.frame_id != SYNC_ID \
-        else ["            # SYNC: a skipped tick is counted, time is not refused"]
+            f"            if {cname} == last:", "                rejects['counter_repeated'] += 1", "                return None"]
+    if sigs[counter_index].name == "TICK":           # a time frame: bus/integrity.py
+        src += [f"            if ({cname} - pending_tick.get({msg.frame_id}, {cname})) {mod} != 1:",
+                f"                pending_tick[{msg.frame_id}] = {cname}",
+                "                rejects['tick_out_of_window'] += 1", "                return None",
+                f"            del pending_tick[{msg.frame_id}]      # two in a row: re-synchronised"]
+    else:
+        src += ["            rejects['counter_skipped'] += 1", f"            last_counter[{msg.frame_id}] = {cname}",
+                "            return None"]
     src += [f"        last_counter[{msg.frame_id}] = {cname}     # intact and in sequence, even if its content is bad"]
     for index, lo, hi in range_checks:
         src += [f"        if not {lo} <= {names[index]} <= {hi}:", "            rejects['out_of_range'] += 1",

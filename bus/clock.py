@@ -81,6 +81,7 @@ class TimeMaster:
         self._done: dict[int, int] = {catalogue[name].frame_id: -1 for name in participants}
         self._names = {catalogue[name].frame_id: name for name in participants}
         self._checks = {i: self._receiver.checker(catalogue.by_id[i]) for i in self._done}
+        self._by_id = catalogue.by_id
         if isinstance(bus, LockstepBus):   # delivery-time acceptance filter; elsewhere recv(0) could
             bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in self._done])
         self.tick = -1
@@ -98,9 +99,13 @@ class TimeMaster:
             n += 1
             check = checks.get(msg.arbitration_id)
             if check is not None:
-                fields = check(msg)
-                if fields is not None:
-                    done[msg.arbitration_id] = fields[0]
+                ahead = self._by_id[msg.arbitration_id].decode(msg.data)
+                if ahead.__class__ is tuple and ahead[0] > self.tick:   # done before its SYNC went out: forged
+                    self.rejects["tick_out_of_window"] += 1
+                else:
+                    fields = check(msg)
+                    if fields is not None:
+                        done[msg.arbitration_id] = fields[0]
             msg = self.bus.recv(0)
         return n
 

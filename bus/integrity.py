@@ -5,6 +5,12 @@ polynomial 0x1D, initial value 0xFF, final XOR 0xFF, no reflection; check value 
 string "123456789" is 0x4B. Like E2E profile 1, the frame's data id (here the 11-bit CAN id,
 two bytes little endian) is fed in before the payload, so a frame that arrives under the wrong
 id fails its CRC.
+
+Time frames (SYNC, TICK_DONE: the counter is the 32-bit tick itself) must carry the next tick;
+any other tick (a lost frame's successor, a stale, replayed or forged one) is rejected, unless it
+is the successor of the previous rejected one: two in a row that follow each other re-synchronise
+(a time master that restarted, a receiver that missed a stretch). So one bad frame never moves a
+clock, and a lost SYNC costs its receiver one more tick.
 """
 from __future__ import annotations
 

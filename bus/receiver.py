@@ -8,8 +8,10 @@ Checks, in order, each with its reason key:
     bad_crc           CRC-8 over data id and payload does not match
     counter_repeated  alive counter equal to the last accepted one (a repeated frame)
     counter_skipped   alive counter jumped (frames lost); the frame is dropped and the counter
-                      re-synchronised, so the next frame is accepted (E2E "WRONGSEQUENCE").
-                      SYNC is the exception: a skipped tick is counted but time is not refused.
+                      re-synchronised, so the next frame is accepted (E2E "WRONGSEQUENCE")
+    tick_out_of_window  a time frame (SYNC, TICK_DONE) whose tick is not the next one: stale,
+                      replayed, forged or after a loss; dropped; two in a row that follow each
+                      other re-synchronise (bus/integrity.py)
     out_of_range      a field outside its DBC [min|max]
 """
 from __future__ import annotations
@@ -22,7 +24,7 @@ import can
 from bus.catalogue import Catalogue, FrameSpec
 
 REASONS = ("not_classic", "unknown_id", "wrong_length", "bad_crc",
-           "counter_repeated", "counter_skipped", "out_of_range")
+           "counter_repeated", "counter_skipped", "tick_out_of_window", "out_of_range")
 
 
 def total_rejects(per_listener: dict[str, dict[str, int]]) -> dict[str, int]:
@@ -41,11 +43,13 @@ class Receiver:
         self.rejects: Counter = rejects if rejects is not None else Counter()
         self.accepted = 0
         self._last_counter: dict[int, int] = {}
+        self._pending_tick: dict[int, int] = {}       # time frames: the last tick rejected as out of window
         self._checks: dict[int, Callable[[can.Message], tuple | None]] = {}
 
     def reset_counter(self, frame_id: int) -> None:
         """Forget the last counter of ``frame_id`` (the sender restarted)."""
         self._last_counter.pop(frame_id, None)
+        self._pending_tick.pop(frame_id, None)
 
     def checker(self, spec: FrameSpec) -> Callable[[can.Message], tuple | None]:
         """The check of ``spec``'s frames for this listener: every check above, generated from the

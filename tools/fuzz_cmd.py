@@ -195,7 +195,6 @@ class Fuzzer:
             else:
                 msg = _random_frame(rng, self.ids)
             before = accepted + sum(rejects.values())
-            skipped_before = rejects["counter_skipped"]
             out: list = []
 
             def accept(msg=msg, out=out):
@@ -209,11 +208,8 @@ class Fuzzer:
                 bad = len(out[0]) != len(spec.signals) or any(not lo <= out[0][i] <= hi for i, lo, hi in spec.range_checks)
                 if bad:
                     self.crash("receiver", Crash(f"accepted out of range: {out[0]}"), msg)
-            # each frame is accepted or counted under one reason; a SYNC after a gap is both (used, and
-            # the gap counted: bus/receiver.py)
-            extra = int(out[0] is not None and msg.arbitration_id == SYNC_ID
-                        and rejects["counter_skipped"] == skipped_before + 1)
-            if accepted + sum(rejects.values()) != before + 1 + extra:
+            # each frame is accepted or counted under exactly one reason (bus/receiver.py)
+            if accepted + sum(rejects.values()) != before + 1:
                 self.crash("receiver", Crash("a frame was neither accepted nor counted once"), msg)
 
     # hosts ----------------------------------------------------------------------------------------

@@ -72,11 +72,23 @@ def test_skipped_counter_drops_then_resynchronises(rx, catalogue):
     assert rx.accept(f[3]) is not None      # re-synchronised on f[2]
 
 
-def test_skipped_sync_is_counted_but_time_goes_on(rx, catalogue):
+def test_a_sync_out_of_sequence_is_rejected_until_two_in_a_row_agree(rx, catalogue):
     tx = Transmitter(catalogue["SYNC"])
     assert rx.accept(tx.frame_with_counter(10)) == (10,)
-    assert rx.accept(tx.frame_with_counter(12)) == (12,)
-    assert rx.rejects == {"counter_skipped": 1}
+    assert rx.accept(tx.frame_with_counter(11999)) is None        # forged far future
+    assert rx.accept(tx.frame_with_counter(3)) is None            # replayed
+    assert rx.accept(tx.frame_with_counter(11)) == (11,)          # time goes on from 10
+    assert rx.accept(tx.frame_with_counter(13)) is None           # 12 lost: 13 not the next...
+    assert rx.accept(tx.frame_with_counter(14)) == (14,)          # ...14 follows 13: re-synchronised
+    assert rx.accept(tx.frame_with_counter(14)) is None
+    assert rx.rejects == {"tick_out_of_window": 3, "counter_repeated": 1}
+
+
+def test_tick_done_frames_follow_the_same_rule(rx, catalogue):
+    tx = Transmitter(catalogue["TICK_DONE_OBC"])
+    assert rx.accept(tx.frame_with_counter(5)) == (5,)
+    assert rx.accept(tx.frame_with_counter(0xFFFFFFF0)) is None
+    assert rx.accept(tx.frame_with_counter(6)) == (6,)
 
 
 def test_out_of_range_field(rx, catalogue):
@@ -89,4 +101,4 @@ def test_out_of_range_field(rx, catalogue):
 
 def test_reasons_are_the_documented_set(rx, catalogue):
     assert set(REASONS) == {"not_classic", "unknown_id", "wrong_length", "bad_crc",
-                            "counter_repeated", "counter_skipped", "out_of_range"}
+                            "counter_repeated", "counter_skipped", "tick_out_of_window", "out_of_range"}
