@@ -64,9 +64,10 @@ def test_ids_follow_function_code_plus_node(catalogue):
         assert catalogue[f"RW_CMD_{a}"].frame_id == n.FC_WHEEL_CMD + n.RWC_NODES[a]
         assert catalogue[f"RW_TLM_{a}"].frame_id == n.FC_WHEEL_TLM + n.RWC_NODES[a]
         assert catalogue[f"HB_RWC_{a}"].frame_id == n.FC_HEARTBEAT + n.RWC_NODES[a]
-    for name, node in (("MAG", n.MAG), ("CSS", n.CSS), ("FSS", n.FSS), ("STR", n.STR), ("MTQ", n.MTQ),
-                       ("OBC", n.OBC), ("PLANT", n.PLANT)):
+    for name, node in (("MAG", n.MAG), ("CSS", n.CSS), ("FSS", n.FSS), ("STR", n.STR), ("MTQ", n.MTQ)):
         assert catalogue[f"HB_{name}"].frame_id == n.FC_HEARTBEAT + node
+    # no heartbeat for the OBC (its liveness is its commands) nor the plant host (SYNC)
+    assert "HB_OBC" not in catalogue.by_name and "HB_PLANT" not in catalogue.by_name
     assert catalogue["MAG_DATA"].frame_id == n.FC_SENSOR_1 + n.MAG
     assert catalogue["STR_STAR2"].frame_id == n.FC_SENSOR_2 + n.STR
     assert catalogue["STR_STAR3"].frame_id == n.FC_SENSOR_3 + n.STR
