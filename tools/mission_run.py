@@ -195,12 +195,13 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
                     if r["mode"] == NOMINAL and r["knowledge_err_arcsec"] is not None]
     sunlit_on = sum(scn.params("spacecraft").step_s for r in rec.fast
                     if MODES[int(r[1])] == NOMINAL and r[5] and r[6])
-    plots.mission(out, rec, _mode_timeline(app, end_s))
+    windows = [_window_metrics(rec, w) for w in scn.windows]
+    plots.mission(out, rec, _mode_timeline(app, end_s), windows)
     return {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": end_s,
         "mode_timeline": _mode_timeline(app, end_s),
         "detumble_time_s": detumble,
-        "windows": [_window_metrics(rec, w) for w in scn.windows],
+        "windows": windows,
         "sun_tracking_error_deg_p95": round(float(np.percentile(nominal_fine, 95)), 3) if nominal_fine else None,
         "knowledge_error_arcsec_p95_nominal": (round(float(np.percentile(nominal_know, 95)), 1)
                                                if nominal_know else None),

@@ -76,8 +76,19 @@ def sensors(path: Path, log, truth: np.ndarray, frames: list[str]) -> None:
     plt.close(fig)
 
 
-def mission(out: Path, rec, timeline: list[dict]) -> None:
-    """rates.png, attitude_error.png, wheels.png, torquers.png, modes.png for a mission run."""
+MODE_COLOURS = {"SAFE": "tab:red", "NOMINAL": "tab:green", "IMAGING": "tab:blue", "TARGET": "tab:purple"}
+POINTING_REQ_ARCSEC, STABILITY_REQ_ARCSEC_S = 70.0, 7.0      # the thesis' imaging figures (REFERENCE.md)
+
+
+def _mode_bands(ax, timeline: list[dict]) -> None:
+    """Shade the time axis by flight mode, one colour per mode."""
+    for seg in timeline:
+        ax.axvspan(seg["start_s"], seg["end_s"], color=MODE_COLOURS.get(seg["mode"], "grey"), alpha=0.08, lw=0)
+
+
+def mission(out: Path, rec, timeline: list[dict], windows: list[dict] = ()) -> None:
+    """rates.png, attitude_error.png (the whole run, then each pass window: pointing and knowledge
+    against 70 arcsec, stability against 7 arcsec/s), wheels.png, torquers.png, modes.png."""
     slow = rec.slow
     if not slow:
         return
@@ -94,18 +105,39 @@ def mission(out: Path, rec, timeline: list[dict]) -> None:
     est = [r["rate_bo_est_deg_s"] if r["rate_bo_est_deg_s"] is not None else np.nan for r in slow]
     ax.semilogy(t, est, ".", ms=2, label="|w_BO| estimated")
     ax.axhline(0.5, color="k", ls="--", lw=0.8, label="0.5 deg/s")
-    ax.set(xlabel="Time (s)", ylabel="Body rate relative to ORC (deg/s)", title="Rates")
+    _mode_bands(ax, timeline)
+    ax.set(xlabel="Time (s)", ylabel="Body rate relative to ORC (deg/s)", title="Rates (shaded by mode)")
     ax.grid(True, which="both"), ax.legend()
     save(fig, "rates.png")
 
-    fig, ax = plt.subplots(figsize=(10, 4))
-    err = np.array([r[2] for r in rec.fast]) * 180 / np.pi * 3600
-    know = [r["knowledge_err_arcsec"] if r["knowledge_err_arcsec"] is not None else np.nan for r in slow]
+    arcsec = 180 / np.pi * 3600
+    err = np.array([r[2] for r in rec.fast]) * arcsec
+    rate_err = np.array([r[3] for r in rec.fast]) * arcsec
+    know = np.array([r["knowledge_err_arcsec"] if r["knowledge_err_arcsec"] is not None else np.nan for r in slow])
+    passes = [w for w in windows if w.get("samples")]
+    fig, axes = plt.subplots(1 + 2 * len(passes), 1, figsize=(10, 4 + 5 * len(passes)), squeeze=False)
+    ax = axes[0, 0]
     ax.semilogy(fast_t, err, lw=0.6, label="pointing error (truth vs target)")
     ax.semilogy(t, know, ".", ms=2, label="knowledge error (EKF vs truth)")
-    ax.axhline(70, color="k", ls="--", lw=0.8, label="70 arcsec")
-    ax.set(xlabel="Time (s)", ylabel="arcsec", title="Attitude error")
-    ax.grid(True, which="both"), ax.legend()
+    ax.axhline(POINTING_REQ_ARCSEC, color="k", ls="--", lw=0.8, label=f"{POINTING_REQ_ARCSEC:g} arcsec")
+    _mode_bands(ax, timeline)
+    ax.set(xlabel="Time (s)", ylabel="arcsec", title="Attitude error, whole run (shaded by mode)")
+    ax.grid(True, which="both"), ax.legend(fontsize=8)
+    for k, w in enumerate(passes):
+        f = (fast_t >= w["start_s"]) & (fast_t < w["end_s"])
+        s_ = (t >= w["start_s"]) & (t < w["end_s"])
+        ax = axes[1 + 2 * k, 0]
+        ax.plot(fast_t[f], err[f], lw=0.7, label=f"pointing (p95 {w['pointing_error_arcsec_p95']:g})")
+        ax.plot(t[s_], know[s_], ".", ms=3, label=f"knowledge (p95 {w['knowledge_error_arcsec_p95']:g})")
+        ax.axhline(POINTING_REQ_ARCSEC, color="k", ls="--", lw=0.8, label=f"{POINTING_REQ_ARCSEC:g} arcsec")
+        ax.set(ylabel="arcsec", title=f"{w['mode']} pass {w['start_s']:g}-{w['end_s']:g} s: pointing and knowledge")
+        ax.grid(True), ax.legend(fontsize=8)
+        ax = axes[2 + 2 * k, 0]
+        ax.plot(fast_t[f], rate_err[f], lw=0.7, color="tab:orange",
+                label=f"stability |w - w_target| (p95 {w['stability_arcsec_s_p95']:g})")
+        ax.axhline(STABILITY_REQ_ARCSEC_S, color="k", ls="--", lw=0.8, label=f"{STABILITY_REQ_ARCSEC_S:g} arcsec/s")
+        ax.set(xlabel="Time (s)", ylabel="arcsec/s", title=f"{w['mode']} pass: stability")
+        ax.grid(True), ax.legend(fontsize=8)
     save(fig, "attitude_error.png")
 
     fig, ax = plt.subplots(figsize=(10, 4))
@@ -127,10 +159,10 @@ def mission(out: Path, rec, timeline: list[dict]) -> None:
     save(fig, "torquers.png")
 
     fig, ax = plt.subplots(figsize=(10, 2.5))
-    names = ["SAFE", "NOMINAL", "IMAGING", "TARGET"]
+    names = list(MODE_COLOURS)
     for seg in timeline:
         y = names.index(seg["mode"])
-        ax.plot([seg["start_s"], seg["end_s"]], [y, y], lw=8, solid_capstyle="butt")
+        ax.plot([seg["start_s"], seg["end_s"]], [y, y], lw=8, solid_capstyle="butt", color=MODE_COLOURS[seg["mode"]])
     ax.set(yticks=range(4), yticklabels=names, xlabel="Time (s)", title="Mode timeline")
     ax.grid(True, axis="x")
     save(fig, "modes.png")
