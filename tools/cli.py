@@ -28,6 +28,7 @@ SUBCOMMANDS = {
     "cmd": "tools.command_cmd",
     "plot": "tools.plot_cmd",
     "fuzz": "tools.fuzz_cmd",
+    "montecarlo": "tools.montecarlo_cmd",
 }
 
 

@@ -27,8 +27,8 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
     windows = tuple(Window(**w) for w in scn.windows)
     start = datetime.fromisoformat(world["start_utc"]) if world["start_utc"] else None
     config = AdcsConfig(world["tle_line1"] or REFERENCE_TLE_LINE1, world["tle_line2"] or REFERENCE_TLE_LINE2,
-                        start, tuple(scn.params("spacecraft").inertia_kg_m2),
-                        scn.params("torquer").max_dipole_am2, windows)
+                        start, tuple(scn.flight_model.get("inertia_kg_m2", scn.params("spacecraft").inertia_kg_m2)),
+                        scn.flight_model.get("max_dipole_am2", scn.params("torquer").max_dipole_am2), windows)
     drivers = {"wheel": WheelDriver(catalogue), "mag": MagnetometerDriver(catalogue), "css": CssDriver(catalogue),
                "fss": FssDriver(catalogue), "str": StarTrackerDriver(catalogue), "mtq": TorquerDriver(catalogue),
                "hb": HeartbeatMonitor(catalogue, MONITORED)}

@@ -110,6 +110,9 @@ class Scenario:
     sections: dict[str, dict[str, Any]]
     timeline: list[dict[str, Any]] = field(default_factory=list)
     windows: list[dict[str, Any]] = field(default_factory=list)
+    # what the flight software assumes where it differs from the plant's truth: "inertia_kg_m2",
+    # "max_dipole_am2" (a Monte Carlo run keeps the nominal model while the plant is dispersed)
+    flight_model: dict[str, Any] = field(default_factory=dict)
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.sections[section]

@@ -1,0 +1,236 @@
+"""Campaign files, the default campaign, and each run's seed and dispersed values.
+
+A campaign file (TOML)::
+
+    [campaign]
+    scenario = "mission"          # a name in tools/scenarios or a .toml path
+    seed = 2024                   # the campaign seed
+    runs = 50                     # default for --runs
+    duration_s = 7800.0           # optional: cut each run short (default: the scenario's)
+
+    [dispersions]                 # parameter path = distribution (tools/montecarlo/distributions.py)
+    "spacecraft.inertia_kg_m2" = { dist = "normal", sigma = [0.013, 0.015, 0.010] }
+    "world.start_utc" = { dist = "uniform", low = 0.0, high = 86400.0 }   # seconds after the base start
+
+    [requirements]                # metric = limit (tools/montecarlo/metrics.py); default: DEFAULT_REQUIREMENTS
+    "imaging.stability_arcsec_s_p95" = { max = 72.8, source = "seed" }
+
+Run k's seeds are ``SeedSequence(seed).spawn(n)[k]`` for any n > k: its two children give the
+dispersion draws and the scenario seed, so run k is the same wherever, whenever and in however
+large a campaign it runs. Every key and distribution is checked (and each distribution's extremes
+loaded through the scenario schema) before anything runs; all problems are named in one error.
+"""
+from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tools import scenario as scenario_mod
+from tools.montecarlo import distributions, metrics, params
+
+CAMPAIGN_KEYS = {"scenario", "seed", "runs", "duration_s", "description"}
+DEFAULT_RUNS = 50
+DEFAULT_SEED = 2024
+
+# The default mission dispersed as an engineer would (each with its reason).
+DEFAULT_DISPERSIONS: dict[str, dict[str, Any]] = {
+    # mass properties: 3 sigma = 10 % of each principal moment; the flight keeps the nominal model
+    "spacecraft.inertia_kg_m2": {"dist": "normal", "sigma": [0.0133, 0.015, 0.010]},
+    # residual dipole of a 20 kg satellite, 3 sigma 0.015 A m^2 per axis
+    "spacecraft.residual_dipole_am2": {"dist": "normal", "mean": 0.0, "sigma": 0.005},
+    # centre of pressure against centre of mass, 3 sigma 15 mm per axis about the assumed 10 mm
+    "spacecraft.cp_offset_m": {"dist": "normal", "sigma": 0.005},
+    # deployment: any attitude, up to 2.5 deg/s per axis relative to the orbit frame
+    "spacecraft.initial_attitude": {"dist": "fixed", "value": "quaternion"},
+    "spacecraft.initial_q_bi": {"dist": "rotation"},
+    "spacecraft.initial_rate_orc_deg_s": {"dist": "uniform", "low": -2.5, "high": 2.5},
+    # magnetometer: residual bias after calibration (3 sigma 300 nT), noise 0.8 .. 1.25 of nominal
+    "magnetometer.bias_sbc_nt": {"dist": "normal", "mean": 0.0, "sigma": 100.0},
+    "magnetometer.noise_sigma_nt": {"dist": "uniform", "low": 0.8, "high": 1.25, "scale": True},
+    "css.noise_sigma": {"dist": "uniform", "low": 0.8, "high": 1.25, "scale": True},
+    # star tracker: noise 0.8 .. 1.25 of nominal; mounting misalignment 3 sigma ~0.05 deg per axis
+    "star_tracker.across_sigma_deg": {"dist": "uniform", "low": 0.8, "high": 1.25, "scale": True},
+    "star_tracker.roll_sigma_deg": {"dist": "uniform", "low": 0.8, "high": 1.25, "scale": True},
+    "star_tracker.boresight_sbc": {"dist": "normal", "sigma": 0.0003},
+    # wheel bearings: healthy friction up to 0.02 mN m Coulomb, 1e-8 N m s viscous
+    "wheel.coulomb_friction_nm": {"dist": "uniform", "low": 0.0, "high": 2e-5},
+    "wheel.viscous_friction_nm_s": {"dist": "uniform", "low": 0.0, "high": 1e-8},
+    # start time: +-30 s (the pass windows are fixed in scenario time; a whole day moves the target
+    # out of reach: give it in a campaign file for a scenario built for it)
+    "world.start_utc": {"dist": "uniform", "low": -30.0, "high": 30.0},
+}
+
+
+@dataclass
+class Campaign:
+    """A checked campaign: base scenario, dispersions, requirements, seed."""
+    scenario: str
+    seed: int
+    runs: int
+    duration_s: float | None
+    dispersions: list[distributions.Dispersion]
+    requirements: list[metrics.Requirement]
+    base: scenario_mod.Scenario = field(repr=False)
+    source: str = "default"
+    scenario_duration_s: float = 0.0        # the base scenario's own duration (before --duration)
+
+    @property
+    def columns(self) -> list[str]:
+        """The dispersed-value columns of runs.csv (fixed ones included)."""
+        return [c for d in self.dispersions for c in d.param.columns()]
+
+    @property
+    def metric_names(self) -> list[str]:
+        return metrics.names(self.base.windows)
+
+    @property
+    def full_length(self) -> bool:
+        """Each run covers the whole scenario (a missing figure is then a failed requirement)."""
+        return self.duration_s is None or self.duration_s >= self.scenario_duration_s
+
+    def identity(self) -> dict[str, Any]:
+        """What a resumed campaign must share with the one it continues."""
+        return {"scenario": self.scenario, "seed": self.seed, "duration_s": self.duration_s,
+                "dispersions": [{"path": d.param.path, "dist": d.dist, "args": d.args} for d in self.dispersions]}
+
+    def identity_json(self) -> str:
+        return json.dumps(self.identity(), sort_keys=True, default=list)
+
+    def draw(self, k: int) -> tuple[int, dict[str, Any], dict[str, dict[str, Any]]]:
+        """Run k: (scenario seed, {column: value}, scenario overrides)."""
+        draws_seq, sim_seq = np.random.SeedSequence(self.seed, spawn_key=(k,)).spawn(2)
+        rng = np.random.default_rng(draws_seq)
+        seed = int(sim_seq.generate_state(1, np.uint64)[0]) & (2**63 - 1)
+        values: dict[str, Any] = {}
+        overrides: dict[str, dict[str, Any]] = {"scenario": {"seed": seed}}
+        if self.duration_s is not None:
+            overrides["scenario"]["duration_s"] = self.duration_s
+        for d in self.dispersions:
+            v = d.draw(rng)
+            params.apply(overrides, d.param, v, self.base)
+            for col, x in zip(d.param.columns(), v if d.param.size else [v]):
+                values[col] = x
+        return seed, values, overrides
+
+
+def _problems_to_error(source: str, problems: list[str]) -> ValueError:
+    return ValueError(f"{source}: {len(problems)} problem(s): " + "; ".join(problems))
+
+
+def build(scenario_name: str, seed: int, runs: int, duration_s: float | None, raw_dispersions: Any,
+          raw_requirements: Any | None, source: str) -> Campaign:
+    """A checked campaign from its parts; ValueError naming every bad key and distribution."""
+    over = {"scenario": {"duration_s": duration_s}} if duration_s is not None else None
+    base = scenario_mod.load(scenario_name, over)
+    if base["scenario"]["kind"] != "mission":
+        raise ValueError(f"{source}: scenario {base.name} is of kind {base['scenario']['kind']}; "
+                         "a campaign runs a mission-kind scenario")
+    problems: list[str] = []
+    if not isinstance(raw_dispersions, dict):
+        raise _problems_to_error(source, ["[dispersions]: expected a table of \"section.key\" = { dist = ... }"])
+    disps: list[distributions.Dispersion] = []
+    whole: set[tuple[str, str]] = set()
+    elements: set[tuple[str, str]] = set()
+    for path, spec in raw_dispersions.items():
+        where = f"[dispersions] {path}"
+        try:
+            p = params.resolve(path, base)
+        except ValueError as exc:
+            problems.append(f"[dispersions] {exc}")
+            continue
+        (elements if p.index is not None else whole).add((p.section, p.key))
+        d = distributions.parse(where, p, spec, problems)
+        if d is not None:
+            disps.append(d)
+    for section, key in sorted(whole & elements):
+        problems.append(f"[dispersions] {section}.{key}: dispersed both whole and by element")
+    requirements = (list(metrics.DEFAULT_REQUIREMENTS) if raw_requirements is None
+                    else metrics.parse_requirements(raw_requirements, metrics.names(base.windows), problems))
+    problems += _check_extremes(disps, base, scenario_name, over)
+    if problems:
+        raise _problems_to_error(source, problems)
+    full = scenario_mod.load(scenario_name)["scenario"]["duration_s"] if over else base["scenario"]["duration_s"]
+    return Campaign(scenario_name, seed, runs, duration_s, disps, requirements, base, source, full)
+
+
+def _check_extremes(disps: list[distributions.Dispersion], base: scenario_mod.Scenario, name: str,
+                    over: dict | None) -> list[str]:
+    """Each distribution's ends loaded through the scenario schema (its ranges, its dataclass checks)."""
+    from flightsw.adcs.app import AdcsApp
+    bounds = {p.name: p for p in AdcsApp.PARAMS}
+    fixed: dict[str, dict[str, Any]] = {}
+    for d in disps:                          # fixed values apply to every run, so to every check
+        if d.dist == "fixed":
+            params.apply(fixed, d.param, d.args["value"], base)
+    problems = []
+    attitude = fixed.get("spacecraft", {}).get("initial_attitude", base.params("spacecraft").initial_attitude)
+    for d in disps:
+        p = d.param
+        if p.section == "spacecraft" and p.key == "initial_q_bi" and attitude != "quaternion":
+            problems.append(f"[dispersions] {p.path}: has no effect unless spacecraft.initial_attitude is "
+                            "\"quaternion\" (fix it with { dist = \"fixed\", value = \"quaternion\" })")
+        for value in d.extremes()[:16]:
+            if p.section == "adcs":
+                b = bounds[p.key]
+                if not b.minimum <= value <= b.maximum:
+                    problems.append(f"[dispersions] {p.path}: reaches {value:g}, outside the parameter's "
+                                    f"bounds {b.minimum:g} .. {b.maximum:g}")
+                    break
+                continue
+            trial = json.loads(json.dumps(fixed))
+            for section, values in (over or {}).items():
+                trial.setdefault(section, {}).update(values)
+            params.apply(trial, p, value, base)
+            try:
+                scenario_mod.load(name, trial)
+            except ValueError as exc:
+                problems.append(f"[dispersions] {p.path} = {value!r} (an end of its {d.dist}): {exc}")
+                break
+    return problems
+
+
+def load(path: Path | None, runs: int | None = None, duration_s: float | None = None) -> Campaign:
+    """The campaign in ``path`` (None: the default campaign); ``runs`` / ``duration_s`` override the file."""
+    if path is None:
+        return build("mission", DEFAULT_SEED, runs or DEFAULT_RUNS, duration_s, DEFAULT_DISPERSIONS, None, "default campaign")
+    if not path.is_file():
+        raise FileNotFoundError(f"campaign file not found: {path}")
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    problems = []
+    unknown = sorted(set(raw) - {"campaign", "dispersions", "requirements"})
+    if unknown:
+        problems.append(f"unknown section(s) {', '.join(unknown)}; expected campaign, dispersions, requirements")
+    head = raw.get("campaign", {})
+    if not isinstance(head, dict):
+        head = {}
+        problems.append("[campaign]: expected a table")
+    bad = sorted(set(head) - CAMPAIGN_KEYS)
+    if bad:
+        problems.append(f"[campaign]: unknown key(s) {', '.join(bad)}; expected {', '.join(sorted(CAMPAIGN_KEYS))}")
+    scn = head.get("scenario", "mission")
+    seed = head.get("seed", DEFAULT_SEED)
+    file_runs = head.get("runs", DEFAULT_RUNS)
+    dur = head.get("duration_s")
+    if not isinstance(scn, str):
+        problems.append(f"[campaign].scenario: expected a scenario name or path, got {scn!r}")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        problems.append(f"[campaign].seed: expected an integer >= 0, got {seed!r}")
+    if not isinstance(file_runs, int) or isinstance(file_runs, bool) or file_runs < 1:
+        problems.append(f"[campaign].runs: expected an integer >= 1, got {file_runs!r}")
+    if dur is not None and (not isinstance(dur, (int, float)) or isinstance(dur, bool) or not dur > 0):
+        problems.append(f"[campaign].duration_s: expected a number > 0, got {dur!r}")
+    if problems:
+        raise _problems_to_error(str(path), problems)
+    if isinstance(scn, str) and not Path(scn).is_absolute() and scn.endswith(".toml"):
+        scn = str((path.parent / scn).resolve())
+    return build(scn, seed, runs or file_runs, duration_s if duration_s is not None else
+                 (float(dur) if dur is not None else None), raw.get("dispersions", {}),
+                 raw.get("requirements"), str(path))
