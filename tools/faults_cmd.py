@@ -29,9 +29,8 @@ import argparse
 import csv
 import functools
 import json
-import os
+import sys
 import tomllib
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import can
@@ -105,8 +104,11 @@ def register(sub) -> None:
                         f"by {QUICK_AT_S:g} s, {QUICK_DURATION_S:g} s per run")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds per run (default: the scenario's, 120 with --quick)")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                   help="runs at a time, each in its own process (default: the number of CPUs)")
+    from tools.montecarlo_cmd import add_engine_args
+    add_engine_args(p)
+    p.add_argument("--jobs", type=int, default=None, dest="jobs", help="the same as --workers (kept for old scripts)")
+    p.add_argument("--run-timeout", type=float, default=None,
+                   help="wall seconds one run may take before it counts as an error (default: max(600, duration))")
     p.set_defaults(func=run)
 
 
@@ -309,24 +311,52 @@ def run_one(scn_name: str, quick: bool, duration_s: float | None, fault: dict | 
             "final_mode": final_mode}
 
 
+def _run_spec(spec: tuple) -> dict:
+    """``run_one`` on one tuple of arguments (the engine's task)."""
+    return run_one(*spec)
+
+
+def _error_row(fault: dict | None, error: str) -> dict:
+    """The table row of a run that raised or whose worker died: the same columns, the error as response."""
+    return {"fault": fault["name"] if fault else "fault-free", "detected": "error", "time_to_detect_s": None,
+            "response": error, "detumble_time_s": None, **_window_figures([]), "sun_tracking_error_deg_p95": None,
+            "knowledge_error_arcsec_p95": None, "final_mode": None}
+
+
 def run(args: argparse.Namespace) -> int:
+    from tools.montecarlo.engine import Engine
     if args.duration is not None and not args.duration > 0:
         raise ValueError(f"--duration must be > 0, got {args.duration}")
-    if args.jobs < 1:
-        raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-    scenario.load(args.scenario)                         # a bad scenario fails before any run starts
+    if args.jobs is not None:
+        if args.jobs < 1:
+            raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+        if args.scheduler is not None:
+            raise ValueError("--jobs and --scheduler: give one (the scheduler's cluster has its own workers)")
+        args.workers = args.workers or args.jobs
+    if args.run_timeout is not None and not args.run_timeout > 0:
+        raise ValueError(f"--run-timeout must be > 0, got {args.run_timeout}")
+    scn = scenario.load(args.scenario)                   # a bad scenario fails before any run starts
     faults = load_campaign(args.campaign, args.scenario)
     args.out.mkdir(parents=True, exist_ok=True)
     runs = [None, *faults]
-    dirs = [args.out / "runs" / ("00-fault-free" if i == 0 else f"{i:02d}") for i in range(len(runs))]
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = [pool.submit(run_one, args.scenario, args.quick, args.duration, f, d) for f, d in zip(runs, dirs)]
-        rows = []
-        for i, fut in enumerate(futures):
-            rows.append(fut.result())
-            if i:
-                print(f"adcs faults: {i}/{len(faults)} {faults[i - 1]['name']}: detected {rows[-1]['detected']}",
-                      flush=True)
+    root = args.out.resolve()
+    dirs = [root / "runs" / ("00-fault-free" if i == 0 else f"{i:02d}") for i in range(len(runs))]
+    sim_s = args.duration or (QUICK_DURATION_S if args.quick else scn["scenario"]["duration_s"])
+    results: dict[int, dict] = {}
+    done = 0
+
+    def on_result(i: int, result: dict) -> None:
+        nonlocal done
+        row = result if "fault" in result else _error_row(runs[i], result.get("error", "failed"))
+        results[i] = row
+        if i:
+            done += 1
+            print(f"adcs faults: {done}/{len(faults)} {faults[i - 1]['name']}: detected {row['detected']}", flush=True)
+    with Engine(args.workers, args.scheduler, label="faults") as engine:
+        print(f"adcs faults: {engine.describe()}", file=sys.stderr, flush=True)
+        engine.run(_run_spec, [(args.scenario, args.quick, args.duration, f, d) for f, d in zip(runs, dirs)],
+                   on_result, args.run_timeout or max(600.0, sim_s))
+    rows = [results[i] for i in range(len(runs))]
     cols = list(rows[0])
     with open(args.out / "faults.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols)
@@ -336,6 +366,8 @@ def run(args: argparse.Namespace) -> int:
     lines += ["| " + " | ".join("" if r[c] is None else str(r[c]) for c in cols) + " |" for r in rows]
     (args.out / "faults.md").write_text("\n".join(lines) + "\n")
     undetected = [r["fault"] for r in rows[1:] if r["detected"] == "no"]
-    print(json.dumps({"faults": len(faults), "detected": len(faults) - len(undetected), "undetected": undetected,
+    errors = [r["fault"] for r in rows if r["detected"] == "error"]
+    print(json.dumps({"faults": len(faults), "detected": len(faults) - len(undetected) - len(errors),
+                      "undetected": undetected, **({"errors": errors} if errors else {}),
                       "table": str(args.out / "faults.md")}))
-    return 0
+    return 1 if errors else 0
