@@ -247,3 +247,14 @@ def test_resume_refuses_another_campaign(local_run, tmp_path, capsys):
     assert main(["montecarlo", "--runs", "2", "--duration", "30", "--out", str(local_run), "--resume",
                  "--workers", "1"]) == 2
     assert "different campaign" in capsys.readouterr().err
+
+
+def test_a_run_past_its_time_limit_is_a_failed_result_and_the_others_complete():
+    from tools.montecarlo.engine import Engine
+    got: dict[int, object] = {}
+    t0 = time.monotonic()
+    with Engine(workers=2) as engine:
+        engine.run(time.sleep, [0.1, 8.0, 0.2], got.__setitem__, run_timeout_s=2.0)
+    assert time.monotonic() - t0 < 40
+    assert got[0] is None and got[2] is None
+    assert got[1]["status"] == "failed" and "timed out after 2 s" in got[1]["error"]
