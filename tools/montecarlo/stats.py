@@ -16,6 +16,7 @@ from tools.montecarlo.metrics import Requirement
 from tools.montecarlo.store import number
 
 CONFIDENCE = 0.95
+MIN_PAIRS = 8            # fewer runs with both values: no rank correlation (with 4, rho = +-1 by chance)
 
 
 def clopper_pearson(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
@@ -77,7 +78,7 @@ def spearman(rows: list[dict[str, str]], params: list[str], metrics: list[str]) 
         for p in params:
             pairs = [(number(r.get(p, "")), number(r.get(m, ""))) for r in ok]
             pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
-            if len(pairs) < 3:
+            if len(pairs) < MIN_PAIRS:
                 continue
             x, y = np.array(pairs).T
             if np.ptp(x) == 0 or np.ptp(y) == 0:
