@@ -138,7 +138,7 @@ def test_node_sends_readings_on_its_period_and_phase():
         assert fields[:7] == (153, 0, 0, 0, 204, 0, 1)               # 0.6 and 0.8 of 255
         assert fields[7] == (k + 1) % 16
     phys = cat.db.decode_message("CSS_DATA", bytes(data[0][1].data))
-    assert phys["I_PX"] == pytest.approx(0.6) and phys["I_PZ"] == pytest.approx(0.8) and phys["VALID"] == 1
+    assert phys["I_PX"] == pytest.approx(0.6) and phys["I_PZ"] == pytest.approx(0.8) and phys["VALID"] == "valid"
 
 
 def test_node_rotates_the_sun_into_body_axes():

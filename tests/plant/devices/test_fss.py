@@ -121,7 +121,7 @@ def test_node_sends_the_sun_vector_on_its_period_and_phase():
         fields = spec.unpack(m.data)
         assert fields[:4] == (*expected, 1) and fields[4] == (k + 1) % 16
     phys = cat.db.decode_message("FSS_DATA", bytes(data[0][1].data))
-    assert [phys["SX"], phys["SY"], phys["SZ"]] == pytest.approx(list(s), abs=2e-5) and phys["VALID"] == 1
+    assert [phys["SX"], phys["SY"], phys["SZ"]] == pytest.approx(list(s), abs=2e-5) and phys["VALID"] == "valid"
 
 
 def test_node_rotates_into_body_and_applies_the_fov():

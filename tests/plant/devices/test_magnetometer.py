@@ -108,7 +108,7 @@ def test_node_sends_rotated_field_on_its_period_and_phase():
         assert (bx, by, bz, valid) == (4000, -2000, -6000, 1)          # (20000, -10000, -30000) nT
         assert counter == (k + 1) % 16
     phys = cat.db.decode_message("MAG_DATA", bytes(data[0][1].data))
-    assert (phys["BX"], phys["BY"], phys["BZ"], phys["VALID"]) == (20_000, -10_000, -30_000, 1)
+    assert (phys["BX"], phys["BY"], phys["BZ"], phys["VALID"]) == (20_000, -10_000, -30_000, "valid")
 
 
 def test_node_adds_leakage_only_while_a_coil_is_on():

@@ -386,7 +386,7 @@ def test_node_frames_decode_to_the_sample(catalogue):
         u = centroid_to_body_vector(x_raw * LSB_MM, y_raw * LSB_MM, FOCAL_MM, m_sb)
         assert angle_deg(u, truth.dcm_bi @ direction_eci(star_id)) < 6 * ROLL_SIGMA_DEG
     phys = catalogue.db.decode_message("STR_STAR1", bytes(sent[0].data))
-    assert phys["STAR_ID"] == s.star_ids[0] and phys["VALID"] == 1
+    assert phys["STAR_ID"] == s.star_ids[0] and phys["VALID"] == "valid"
     assert phys["X"] == pytest.approx(s.x_raw[0] * LSB_MM) and phys["Y"] == pytest.approx(s.y_raw[0] * LSB_MM)
 
 
@@ -418,7 +418,7 @@ def test_node_without_solution_sends_three_invalid_frames(catalogue):
     assert len(star) == 3
     for msg, name in zip(star, ("STR_STAR1", "STR_STAR2", "STR_STAR3")):
         assert catalogue[name].unpack(msg.data)[:4] == (0, 0, 0, 0)
-        assert catalogue.db.decode_message(name, bytes(msg.data))["VALID"] == 0
+        assert catalogue.db.decode_message(name, bytes(msg.data))["VALID"] == "invalid"
     assert node.invalid_reasons == {EXCLUDED_RATE: 1}
 
 
