@@ -15,7 +15,7 @@ from flightsw.drivers.magnetometer import MagnetometerDriver
 from flightsw.drivers.star_tracker import StarTrackerDriver
 from flightsw.drivers.torquer import TorquerDriver
 from flightsw.drivers.wheel import WheelDriver
-from flightsw.wheel.controller import WheelController
+from flightsw.wheel.c import wheel_controller
 from plant.world.tle import REFERENCE_TLE_LINE1, REFERENCE_TLE_LINE2
 from tools.scenario import Scenario
 
@@ -37,5 +37,6 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
     except ValueError as exc:
         raise ValueError(f"{scn.path.name} [adcs]: {exc}") from None
     nodes = [drivers["hb"], drivers["mag"], drivers["css"], drivers["fss"], drivers["str"], app,
-             drivers["mtq"], drivers["wheel"], *(WheelController(catalogue, a) for a in AXES)]
+             drivers["mtq"], drivers["wheel"], 
+             *(wheel_controller(catalogue, a, scn["wheel"]["firmware"]) for a in AXES)]
     return nodes, app

@@ -51,7 +51,8 @@ def _device_sections() -> dict[str, tuple[type, dict[str, tuple]]]:
     from plant.spacecraft import SpacecraftParams
     sensor_extra = {"rate_hz": (float, 0.1, 200.0, 10.0), "enabled": (bool, None, None, True),
                     "fault": (str, None, None, "none"), "fault_at_s": (float, 0.0, 1e7, 0.0)}
-    sections = {"wheel": (WheelParams, {}), "spacecraft": (SpacecraftParams, {}), "torquer": (TorquerParams, {})}
+    wheel_extra = {"firmware": (str, None, None, "python")}      # the wheel controllers' firmware
+    sections = {"wheel": (WheelParams, wheel_extra), "spacecraft": (SpacecraftParams, {}), "torquer": (TorquerParams, {})}
     for name, module, cls in (("magnetometer", "plant.devices.magnetometer", "MagnetometerParams"),
                               ("css", "plant.devices.css", "CssParams"),
                               ("fss", "plant.devices.fss", "FssParams"),
@@ -69,6 +70,8 @@ def _device_section(where: str, given: dict[str, Any], cls: type, extra: dict[st
     if unknown:
         raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}; expected {', '.join([*fields, *extra])}")
     out = {k: _check(f"{where}.{k}", given[k], spec) if k in given else spec[3] for k, spec in extra.items()}
+    if out.get("firmware", "python") not in FIRMWARES:
+        raise ValueError(f"{where}.firmware: {out['firmware']!r}, expected one of {', '.join(FIRMWARES)}")
     if out.get("fault", "none") not in SENSOR_FAULTS:
         raise ValueError(f"{where}.fault: {out['fault']!r}, expected one of {', '.join(SENSOR_FAULTS)}")
     kwargs = {}
@@ -101,6 +104,7 @@ WINDOW_SCHEMA = {"mode": (str, None, None, REQUIRED), "start_s": (float, 0.0, 1e
                  "lat_deg": (float, -90.0, 90.0, 0.0), "lon_deg": (float, -180.0, 180.0, 0.0),
                  "alt_m": (float, -500.0, 9000.0, 0.0)}
 SENSOR_FAULTS = ("none", "stuck", "nan")       # plant/devices/sensor_fault.py
+FIRMWARES = ("python", "c")                    # [wheel] firmware: flightsw/wheel/ or flightsw/wheel/c/
 MODE_LIMITS = {"idle": 0.0, "duty": 1.0, "speed": 6000.0, "torque": 0.005}   # |value| limits
 
 

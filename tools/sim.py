@@ -37,6 +37,8 @@ def register(sub) -> None:
                         "no late wake-ups)")
     p.add_argument("--bus-log", choices=tuple(buslog.LOG_FILES), default="gz",
                    help="bus log in OUT: gz (bus.log.gz, default), text (bus.log) or none; candump format")
+    p.add_argument("--firmware", choices=("python", "c"), default=None,
+                   help="wheel controller firmware: the Python reference or the C build (overrides [wheel] firmware)")
     p.add_argument("--interface", default=None, help="python-can interface (default: scenario, then python-can config)")
     p.add_argument("--channel", default=None, help="python-can channel")
     p.add_argument("--mavlink", default=None, metavar="ENDPOINT",
@@ -56,6 +58,8 @@ def run(args: argparse.Namespace) -> int:
         overrides["scenario"]["seed"] = args.seed
     if args.duration is not None:
         overrides["scenario"]["duration_s"] = args.duration
+    if args.firmware is not None:
+        overrides["wheel"] = {"firmware": args.firmware}
     if not (args.speed > 0 and math.isfinite(args.speed)):
         raise ValueError(f"--speed {args.speed}: expected a finite real-time speed factor > 0")
     scn = scenario.load(args.scenario, overrides)
@@ -99,7 +103,7 @@ def _run_with(args: argparse.Namespace, scn: scenario.Scenario, out: Path, bar) 
     sim_s = scn.n_ticks * scn.tick_s
     summary = {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": sim_s,
-        "open_loop": open_loop, "closed_loop": closed_loop,
+        "firmware": scn["wheel"]["firmware"], "open_loop": open_loop, "closed_loop": closed_loop,
         "bus_load_pct": round(data.bus_load_pct, 3), "frames": data.frames,
         "frames_rejected": total_rejects(data.rejects), "real_time_factor": round(sim_s / data.wall_s, 1),
     }

@@ -17,7 +17,7 @@ from bus.host import NodeHost
 from bus.nodes import AXES
 from bus.transport import open_bus
 from flightsw.drivers.wheel import WheelDriver
-from flightsw.wheel.controller import WheelController
+from flightsw.wheel.c import wheel_controller
 from flightsw.wheel_test import WheelCommand, WheelTestSequence
 from plant.devices.wheel import WheelNode
 from tools.scenario import Scenario
@@ -58,7 +58,7 @@ class WheelSystem:
         ticks_per_s = round(1.0 / tick_s)
         timeline = [WheelCommand(round(e["t_s"] * ticks_per_s), e["axis"], e["mode"], e["value"])
                     for e in scn.timeline]
-        self.controllers = {a: WheelController(cat, a) for a in AXES}
+        self.controllers = {a: wheel_controller(cat, a, scn["wheel"]["firmware"]) for a in AXES}
         self.plant = NodeHost(plant_bus, cat, self.wheels.values(), "TICK_DONE_PLANT", "plant")
         self.fsw = NodeHost(fsw_bus, cat, [WheelTestSequence(self.driver, timeline), self.driver,
                                            *self.controllers.values()], "TICK_DONE_OBC", "flightsw")

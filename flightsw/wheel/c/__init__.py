@@ -148,5 +148,8 @@ def wheel_controller(catalogue: Catalogue, axis: str, firmware: str = "python") 
     if firmware == "python":
         return WheelController(catalogue, axis)
     if firmware == "c":
-        return WheelControllerC(catalogue, axis)
+        try:
+            return WheelControllerC(catalogue, axis)
+        except FirmwareBuildError as exc:       # a one-line refusal at the CLI, like other bad input
+            raise ValueError(f'[wheel] firmware = "c": {exc}') from None
     raise ValueError(f"[wheel] firmware: {firmware!r}, expected one of {', '.join(FIRMWARES)}")
