@@ -1,15 +1,16 @@
-"""Wheel controller node: modes, torque ramp, fault flags, frames it sends."""
+"""Wheel controller node: modes, torque ramp, fault flags, frames it sends; each test runs on the
+Python firmware and on the C firmware (flightsw/wheel/c/)."""
 import pytest
 
 from flightsw.wheel.controller import (CMD_TIMEOUT_TICKS, MODE_DUTY, MODE_IDLE, MODE_SPEED, MODE_TORQUE,
-                                       STATUS_CMD_REJECTED, STATUS_CMD_TIMEOUT, STATUS_ENCODER_FAULT,
-                                       WheelController)
+                                       STATUS_CMD_REJECTED, STATUS_CMD_TIMEOUT, STATUS_ENCODER_FAULT)
+from flightsw.wheel.c import wheel_controller
 
 
 class Harness:
-    def __init__(self, catalogue):
+    def __init__(self, catalogue, firmware):
         self.cat = catalogue
-        self.rwc = WheelController(catalogue, "X")
+        self.rwc = wheel_controller(catalogue, "X", firmware)
         self.sent = []
         self.tick = 0
         self.angle = 0
@@ -32,9 +33,9 @@ class Harness:
         return next(spec.unpack(m.data) for m in reversed(self.sent) if m.arbitration_id == spec.frame_id)
 
 
-@pytest.fixture
-def h(catalogue):
-    return Harness(catalogue)
+@pytest.fixture(params=["python", "c"])
+def h(catalogue, request):
+    return Harness(catalogue, request.param)
 
 
 def test_duty_mode_sends_pwm_with_direction(h):
