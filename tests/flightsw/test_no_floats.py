@@ -2,6 +2,7 @@
 division (``/``, ``operator.truediv``, ``__truediv__``), no power that can be negative (``2 ** -1``,
 ``pow()``), no float(), no math, statistics or numpy module, read from their syntax trees."""
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -69,3 +70,49 @@ def test_the_checker_allows_integer_arithmetic(tmp_path):
     good.write_text("import operator\nx = 2 ** 16\ny = 7 // 2\nz = operator.floordiv(7, 2)\nw = x >> 3\n"
                     '"""a docstring with 0.5 and 2**-17"""\n')
     assert offences(good) == []
+
+
+# The C firmware (flightsw/wheel/c/): the same rule read from its tokens. Comments and string
+# literals are dropped first; then no float or double type, no floating literal, and no header but
+# <stdint.h>, <string.h> and the firmware's own (rwc.h, the generated adcs.h). The machine code is
+# checked too: tests/flightsw/wheel/test_c_build.py compiles it with -mgeneral-regs-only.
+C_FIRMWARE = [ROOT / "wheel" / "c" / "rwc.c", ROOT / "wheel" / "c" / "rwc.h"]
+C_HEADERS = ("<stdint.h>", "<string.h>", '"rwc.h"', '"adcs.h"')
+C_FLOAT_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*|\.\d+|\d+[eE][+-]?\d+)([eE][+-]?\d+)?[fFlL]?(?![\w.])")
+
+
+def c_offences(path: Path) -> list[str]:
+    text = re.sub(r"/\*.*?\*/|//[^\n]*", lambda m: "\n" * m.group().count("\n"), path.read_text(), flags=re.S)
+    found = []
+    for n, line in enumerate(text.splitlines(), 1):
+        where = f"{path.name}:{n}"
+        include = re.match(r"\s*#\s*include\s*(\S+)", line)
+        if include:
+            if include.group(1) not in C_HEADERS:
+                found.append(f"{where} includes {include.group(1)}")
+            continue
+        code = re.sub(r'"(\\.|[^"\\])*"|\'(\\.|[^\'\\])*\'', '""', line)
+        found += [f"{where} {w}" for w in re.findall(r"\b(float|double|_Complex|_Imaginary)\b", code)]
+        found += [f"{where} floating literal {m.group()}" for m in C_FLOAT_LITERAL.finditer(code)]
+    return found
+
+
+@pytest.mark.parametrize("path", C_FIRMWARE, ids=lambda p: p.name)
+def test_no_floats_in_the_c_firmware(path):
+    assert c_offences(path) == []
+
+
+@pytest.mark.parametrize("source", ["double x;", "static float f(void);", "int x = 1.5;", "int y = .5;",
+                                    "int z = 1e3;", "int w = 2.f;", "#include <math.h>", "#include <stdio.h>",
+                                    "long double q;"])
+def test_the_c_checker_catches_floats(tmp_path, source):
+    bad = tmp_path / "bad.c"
+    bad.write_text(source + "\n")
+    assert c_offences(bad), source
+
+
+def test_the_c_checker_allows_integer_code(tmp_path):
+    good = tmp_path / "good.c"
+    good.write_text('#include <stdint.h>\n#include "rwc.h"\n/* a 0.5 in a comment, a double too */\n'
+                    "int32_t x = 0x1e5 + 10u + 3UL; // 2.5 here\nconst char *s = \"0.5 double\";\n")
+    assert c_offences(good) == []

@@ -1,0 +1,170 @@
+"""The C wheel firmware's builds: warnings as errors (every build), a sanitizer build driven by a
+long random script and compared with the Python firmware, no floating point even in the machine
+code, a Cortex-M0 object build where arm-none-eabi-gcc is installed, a DBC the firmware cannot serve."""
+from __future__ import annotations
+
+import platform
+import random
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from bus.frame import Frame
+from bus.receiver import Receiver
+from flightsw.wheel.c import RX_REASONS, build
+from flightsw.wheel.controller import WheelController
+
+DRIVER = Path(__file__).with_name("c") / "rwc_script.c"
+
+
+@pytest.fixture(scope="module")
+def cc():
+    try:
+        return build.compiler()
+    except build.FirmwareBuildError as exc:
+        pytest.skip(str(exc))
+
+
+def _script(catalogue, axis: str, seed: int, n: int = 20000) -> list[str]:
+    """Events of a run, extremes included: huge setpoints, garbage encoder samples and raw frames,
+    ticks across the 32-bit wrap, long silences."""
+    rnd = random.Random(seed)
+    lines, tick, angle, counter, speed = [], rnd.choice([0, 2**32 - 5000]), 0, 0, rnd.randint(-2047, 2047)
+    raw_specs = [catalogue[f"RW_ENC_{axis}"], catalogue[f"RW_CMD_{axis}"], catalogue["SYNC"]]
+    for _ in range(n):
+        r = rnd.random()
+        if r < 0.55:
+            angle, counter = (angle + speed) % 4096, (counter + (1 if rnd.random() < 0.97 else 2)) % 256
+            lines.append(f"E {angle} {int(rnd.random() < 0.98)} {counter}")
+        elif r < 0.57:
+            lines.append(f"E {rnd.randrange(4096)} {rnd.randrange(2)} {rnd.randrange(256)}")
+        elif r < 0.58:
+            mode = rnd.randrange(4)
+            sp = rnd.choice([rnd.randint(-32768, 32767), rnd.randint(-1023, 1023), rnd.randint(-5000, 5000),
+                             rnd.randint(-12000, 12000)])
+            lines.append(f"C {mode} {rnd.randrange(16)} {sp}")
+        elif r < 0.60:
+            spec = rnd.choice(raw_specs)
+            data = bytes(rnd.randrange(256) for _ in range(spec.length))
+            if rnd.random() < 0.5:                    # a valid CRC on random content
+                data = spec.pack(*spec.unpack(data))
+            data = data[:rnd.randint(0, len(data))] if rnd.random() < 0.1 else data
+            lines.append(f"R {spec.frame_id:x} {data.hex()}")
+        elif r < 0.6005:
+            tick += rnd.randint(200, 5000)                # silence: timeouts
+        else:
+            lines.append(f"S {tick % 2**32}")
+            tick += 1
+            if rnd.random() < 0.001:
+                speed = rnd.randint(-2047, 2047)
+    return lines
+
+
+def _python_run(catalogue, axis: str, lines: list[str]) -> list[str]:
+    py, rx, out = WheelController(catalogue, axis), Receiver(catalogue), []
+    handlers = py.subscriptions()
+    for line in lines:
+        kind, *args = line.split()
+        if kind == "E":
+            py._on_encoder(tuple(int(a) for a in args))
+        elif kind == "C":
+            py._on_command(tuple(int(a) for a in args))
+        elif kind == "S":
+            sent = []
+            py.on_sync(int(args[0]), sent.append)
+            out += [f"{m.arbitration_id:03x} {bytes(m.data).hex()}" for m in sent]
+        else:
+            frame_id, data = int(args[0], 16), bytes.fromhex(args[1] if len(args) > 1 else "")
+            before = dict(rx.rejects)
+            spec = catalogue.by_id[frame_id]
+            fields = rx.accept(Frame(frame_id, data), spec)
+            reason = next((k for k, n in rx.rejects.items() if n != before.get(k, 0)), None)
+            if frame_id == 0x080:
+                out.append(f"r {7 if fields is not None else 1 + RX_REASONS.index(reason)}")
+            else:
+                out.append(f"r {0 if fields is not None else 1 + RX_REASONS.index(reason)}")
+                if fields is not None:
+                    handlers[spec.name](fields)
+    y, u, ref, duty, mode, status = py.filter.y, py.loop.u, py.ref, py.duty, py.mode, py.status
+    return out + [f"state {y} {u} {ref} {duty} {mode} {status}"]
+
+
+def test_sanitizer_build_runs_a_long_random_script_as_the_python_firmware(catalogue, cc, tmp_path):
+    """-fsanitize=address,undefined with every finding fatal: no overflow, no out-of-bounds access,
+    no undefined shift on 60,000 events, and the output equals the Python firmware's."""
+    exe = build.compile_sources(tmp_path, cc, build.SANITIZE_FLAGS, tmp_path / "rwc_script",
+                                ("rwc.c", "adcs.c"), extra=(str(DRIVER),))
+    for seed, axis in ((1, "X"), (2, "Y"), (3, "Z")):
+        lines = _script(catalogue, axis, seed)
+        done = subprocess.run([str(exe), str("XYZ".index(axis))], input="\n".join(lines) + "\n",
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert "runtime error" not in done.stderr and "Sanitizer" not in done.stderr
+        assert done.stdout.splitlines() == _python_run(catalogue, axis, lines)
+
+
+def test_sanitizer_catches_what_it_is_there_for(cc, tmp_path):
+    """The sanitizer build does fail on a signed overflow (so the test above could fail)."""
+    bad = tmp_path / "bad.c"
+    bad.write_text("#include <stdint.h>\n#include <stdlib.h>\n"
+                   "int main(int argc, char **argv) { int32_t x = INT32_MAX - 1 + argc; (void)argv;\n"
+                   "  return (int)(x + atoi(\"5\")) == 0; }\n")
+    subprocess.run([cc, *build.SANITIZE_FLAGS, str(bad), "-o", str(tmp_path / "bad")], check=True)
+    assert subprocess.run([str(tmp_path / "bad")], capture_output=True).returncode != 0
+
+
+def test_warnings_are_errors(cc, tmp_path, monkeypatch):
+    """Every build uses -Werror with the strict warning set: a conversion warning fails it."""
+    assert {"-std=c99", "-Wall", "-Wextra", "-Wconversion", "-Wshadow", "-pedantic", "-Werror"} <= set(build.WARNINGS)
+    src = tmp_path / "src"
+    src.mkdir()
+    for name in build.SOURCES:
+        shutil.copy2(build.HERE / name, src / name)
+    text = (src / "rwc.c").read_text().replace("st->duty = 0;\n    }\n    st->status",
+                                               "st->duty = (int32_t)0 + st->ramp_rem;\n    }\n    st->status")
+    assert text != (src / "rwc.c").read_text()
+    (src / "rwc.c").write_text(text)
+    monkeypatch.setattr(build, "HERE", src)
+    with pytest.raises(build.FirmwareBuildError, match="Wconversion"):
+        build.compile_sources(tmp_path / "out", cc, ("-c",), tmp_path / "rwc.o", ("rwc.c",))
+
+
+@pytest.mark.skipif(platform.machine() != "x86_64", reason="-mgeneral-regs-only is checked on x86-64 gcc")
+def test_firmware_compiles_without_floating_point_registers(cc, tmp_path):
+    """No float in the machine code: gcc refuses any floating-point operation under -mgeneral-regs-only."""
+    build.compile_sources(tmp_path, cc, ("-c", "-O2", "-mgeneral-regs-only"), tmp_path / "rwc.o", ("rwc.c",))
+    bad = tmp_path / "f.c"
+    bad.write_text("double half(int x) { return x * 0.5; }\n")
+    assert subprocess.run([cc, "-c", "-mgeneral-regs-only", str(bad), "-o", str(tmp_path / "f.o")],
+                          capture_output=True).returncode != 0
+
+
+@pytest.mark.skipif(shutil.which(build.ARM_CC) is None, reason="arm-none-eabi-gcc not installed")
+def test_cortex_m0_objects_build_and_link_without_float_helpers(tmp_path):
+    sizes = build.arm_objects(tmp_path)
+    assert sizes["rwc.c"]["text"] > 0 and sizes["rwc.c"]["data"] == 0 and sizes["rwc.c"]["bss"] == 0
+    nm = build.ARM_CC.replace("gcc", "nm")
+    undefined = subprocess.run([nm, "-u", str(tmp_path / "rwc.o")], capture_output=True, text=True, check=True).stdout
+    assert "__aeabi_" in undefined                       # 64-bit integer helpers, so the check can see them
+    assert not [s for s in undefined.split() if s.startswith(("__aeabi_d", "__aeabi_f", "__aeabi_i2d"))]
+    elf = tmp_path / "fw.elf"                            # linked as an MCU would: unused codecs dropped
+    subprocess.run([build.ARM_CC, *build.ARM_FLAGS, "-nostartfiles", "--specs=nano.specs", "-Wl,--gc-sections",
+                    "-Wl,-e,rwc_step", "-Wl,-u,rwc_init", "-Wl,-u,rwc_receive", "-Wl,-u,rwc_on_encoder",
+                    "-Wl,-u,rwc_on_command", str(tmp_path / "rwc.o"), str(tmp_path / "adcs.o"), "-o", str(elf)],
+                   check=True)
+    symbols = subprocess.run([nm, str(elf)], capture_output=True, text=True, check=True).stdout
+    assert "rwc_step" in symbols and "__aeabi_dcmp" not in symbols
+
+
+def test_a_dbc_whose_axes_differ_is_refused(tmp_path):
+    text = build.DBC.read_text().replace(" SG_ SETPOINT : 8|16@1- (1,0) [-12000|12000] \"\" RWC_Y",
+                                         " SG_ SETPOINT : 8|16@1- (1,0) [-6000|6000] \"\" RWC_Y")
+    assert text != build.DBC.read_text()
+    dbc = tmp_path / "adcs.dbc"
+    dbc.write_text(text)
+    with pytest.raises(build.FirmwareBuildError, match="RW_CMD_Y must have the layout of RW_CMD_X"):
+        build.check_axis_layouts(dbc)
+    build.check_axis_layouts()
+
