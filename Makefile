@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet -e '.[test]'
 	$(BIN)/python -m flightsw.tmtc.dialect
+	$(BIN)/python -m flightsw.wheel.c.build   # the C wheel firmware; only a note without a C compiler
 	touch $(STAMP)
 
 setup: $(STAMP)

@@ -37,7 +37,7 @@ def register(sub) -> None:
                    help="wall seconds of the speed-1 real-time run (--what realtime; default 600)")
     p.add_argument("--probe-seconds", type=float, default=60.0,
                    help="wall seconds of each speed probe (--what realtime; default 60)")
-    p.add_argument("--what", choices=("all", "wheel", "plant", "mission", "realtime"), default="all",
+    p.add_argument("--what", choices=("all", "wheel", "plant", "mission", "realtime", "firmware"), default="all",
                    help="which benchmarks to run")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
@@ -69,6 +69,33 @@ def loop_run(seconds: float, interface: str, log: bool) -> dict:
             "wall_s": round(data.wall_s, 3), "real_time_factor": round(seconds / data.wall_s, 1),
             "frames": data.frames, "frames_per_s": round(data.frames / data.wall_s),
             "wall_us_per_frame": round(data.wall_s / data.frames * 1e6, 3)}
+
+
+def firmware_bench(ticks: int = 100_000, loop_seconds: float = 20.0) -> dict:
+    """The wheel controller firmware, Python (reference) against C (flightsw/wheel/c/, through ctypes):
+    the node alone per 5 ms tick (an encoder sample, on_sync, a command every 20 ticks, speed mode,
+    frames sent into a list), best of three; then the three-wheel loop on the lockstep bus with each."""
+    from bus.catalogue import default_catalogue
+    from flightsw.wheel.c import wheel_controller
+    cat, out = default_catalogue(), {}
+    for firmware in ("python", "c"):
+        best = float("inf")
+        for _ in range(3):
+            node, sent = wheel_controller(cat, "X", firmware), []
+            on_enc, on_cmd, on_sync = node._on_encoder, node._on_command, node.on_sync
+            start = time.perf_counter()
+            for tick in range(ticks):
+                on_enc(((tick * 100) & 4095, 1, tick & 255))
+                if tick % 20 == 10:
+                    on_cmd((2, (tick // 20) & 15, 2000))
+                on_sync(tick, sent.append)
+            best = min(best, time.perf_counter() - start)
+        scn = scenario.load("wheel-step", {"scenario": {"duration_s": loop_seconds}, "wheel": {"firmware": firmware}})
+        data = WheelSystem(scn, record_truth=False).run()
+        out[firmware] = {"node_us_per_tick": round(best / ticks * 1e6, 3),
+                         "wheel_loop_real_time_factor": round(loop_seconds / data.wall_s, 1)}
+    out["c_over_python_node_cost"] = round(out["c"]["node_us_per_tick"] / out["python"]["node_us_per_tick"], 2)
+    return out
 
 
 def plant_run(seconds: float | None) -> dict:
@@ -164,6 +191,12 @@ def run(args: argparse.Namespace) -> int:
         result["mission"] = mission_bench(args.mission_seconds)
     if args.what == "realtime":
         result["realtime"] = realtime_bench(args.realtime_seconds, args.probe_seconds)
+    if args.what == "firmware":
+        result["firmware"] = f = firmware_bench()
+        if not args.json:
+            for name in ("python", "c"):
+                print(f"wheel firmware {name:>6}: {f[name]['node_us_per_tick']} us per tick (node alone), "
+                      f"wheel loop {f[name]['wheel_loop_real_time_factor']}x real time")
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
