@@ -17,6 +17,7 @@ def test_the_shipped_scenario_loads():
     scn = scenario.load("wheel-step")
     assert scn.tick_s == 0.005 and scn.n_ticks == 34000 and len(scn.timeline) == 11
     assert scn.params("wheel").time_constant_s == 8.0
+    assert scn["wheel"]["firmware"] == "python"             # the reference, unless a scenario says "c"
 
 
 @pytest.mark.parametrize("text,match", [
@@ -26,6 +27,8 @@ def test_the_shipped_scenario_loads():
     (BASE + '[wheel]\ntime_constant_s = nan\n', r"time_constant_s: must be a finite number"),
     (BASE + '[wheel]\ntau = 8.0\n', r"\[wheel\]: unknown key\(s\) tau"),
     (BASE + '[wheels]\n', r"unknown section\(s\) wheels"),
+    (BASE + '[wheel]\nfirmware = "rust"\n', r"\[wheel\]\.firmware: 'rust', expected one of python, c"),
+    (BASE + '[wheel]\nfirmware = 1\n', r"\[wheel\]\.firmware: expected str"),
     (BASE + '[[timeline]]\nt_s = 0.0\naxis = "W"\nmode = "duty"\n', r"timeline\[0\]\.axis: 'W'"),
     (BASE + '[[timeline]]\nt_s = 0.0\naxis = "X"\nmode = "duty"\nvalue = 1.5\n',
      r"timeline\[0\]\.value: 1.5 is out of range for mode duty"),

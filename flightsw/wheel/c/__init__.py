@@ -15,7 +15,6 @@ from typing import Callable
 
 from bus.catalogue import Catalogue
 from bus.frame import Frame
-from flightsw.wheel.c.build import FirmwareBuildError, library
 from flightsw.wheel.controller import ROTOR_INERTIA_NKGM2, WheelController
 
 FIRMWARES = ("python", "c")
@@ -48,6 +47,7 @@ class FrameC(ctypes.Structure):
 @functools.cache
 def load() -> ctypes.CDLL:
     """The firmware library (built if needed), with its argument types declared and layout checked."""
+    from flightsw.wheel.c.build import FirmwareBuildError, library   # not at import: `python -m ...build`
     lib = ctypes.CDLL(str(library()))
     ps = ctypes.POINTER(State)
     lib.rwc_init.argtypes = [ps, _u8, _u32, _u8]
@@ -148,6 +148,7 @@ def wheel_controller(catalogue: Catalogue, axis: str, firmware: str = "python") 
     if firmware == "python":
         return WheelController(catalogue, axis)
     if firmware == "c":
+        from flightsw.wheel.c.build import FirmwareBuildError
         try:
             return WheelControllerC(catalogue, axis)
         except FirmwareBuildError as exc:       # a one-line refusal at the CLI, like other bad input
