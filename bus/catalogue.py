@@ -168,7 +168,8 @@ def _compile(msg) -> FrameSpec:
         src += [f"            if ({cname} - pending_tick.get({msg.frame_id}, {cname})) {mod} != 1:",
                 f"                pending_tick[{msg.frame_id}] = {cname}",
                 "                rejects['tick_out_of_window'] += 1", "                return None",
-                f"            del pending_tick[{msg.frame_id}]      # two in a row: re-synchronised"]
+                f"            del pending_tick[{msg.frame_id}]      # two in a row: re-synchronised",
+                "        elif pending_tick:", f"            pending_tick.pop({msg.frame_id}, None)     # in sequence again"]
     else:
         src += ["            rejects['counter_skipped'] += 1", f"            last_counter[{msg.frame_id}] = {cname}",
                 "            return None"]

@@ -20,8 +20,9 @@ from flightsw.wheel.controller import ROTOR_INERTIA_NKGM2, WheelController
 FIRMWARES = ("python", "c")
 AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 MAX_FRAMES = 3
-RX_REASONS = ("wrong_length", "bad_crc", "counter_repeated", "counter_skipped", "out_of_range")
-RX_OK, RX_NOT_MINE, RX_SYNC = 0, 6, 7
+RX_REASONS = ("wrong_length", "bad_crc", "counter_repeated", "counter_skipped", "out_of_range",
+              "tick_out_of_window")
+RX_OK, RX_NOT_MINE, RX_SYNC = 0, 7, 8
 
 _i64, _i32, _u32, _u16, _u8 = ctypes.c_int64, ctypes.c_int32, ctypes.c_uint32, ctypes.c_uint16, ctypes.c_uint8
 
@@ -32,6 +33,7 @@ class State(ctypes.Structure):
                 ("y", _i32), ("u", _i32), ("y_prev", _i32), ("kp", _i32), ("ki", _i32), ("ref", _i32),
                 ("setpoint", _i32), ("duty", _i32), ("enc_gaps", _u32), ("enc_age", _u32),
                 ("rejected_commands", _u32), ("sync_tick", _u32), ("rx_last_sync", _u32),
+                ("rx_pend_sync", _u32),
                 ("rx_rejects", _u32 * 6), ("enc_angle", _u16), ("pend_angle", _u16), ("axis", _u8),
                 ("phase", _u8), ("enc_counter", _u8), ("enc_referenced", _u8), ("pend", _u8),
                 ("pend_valid", _u8), ("pend_counter", _u8), ("saturated", _u8), ("mode", _u8),

@@ -35,6 +35,7 @@
 #define RX_SYNC 1u
 #define RX_ENC 2u
 #define RX_CMD 4u
+#define RX_SYNC_PENDING 8u      /* rx_pend_sync holds an out-of-sequence SYNC tick */
 
 /* --- fixedpoint.py ------------------------------------------------------------------------- */
 static int64_t saturate_sym(int64_t x, int64_t limit)
@@ -325,9 +326,18 @@ int rwc_receive(rwc_state_t *st, uint16_t id, const uint8_t *data, uint8_t len)
         if (len != ADCS_SYNC_LENGTH) return reject(st, RWC_RX_WRONG_LENGTH);
         if (rwc_frame_crc(id, data, (uint8_t)(len - 1u)) != data[len - 1u]) return reject(st, RWC_RX_BAD_CRC);
         (void)adcs_sync_unpack(&m, data, len);
-        r = check_counter(st, m.tick, &st->rx_last_sync, UINT32_MAX, RX_SYNC);
-        if (r == RWC_RX_COUNTER_REPEATED) return reject(st, r);
-        if (r == RWC_RX_COUNTER_SKIPPED) (void)reject(st, r);     /* time is never refused */
+        /* a time frame (bus/integrity.py): only the next tick; two out-of-sequence ticks in a row
+         * that follow each other re-synchronise (a restarted master), one alone is refused */
+        if ((st->rx_have & RX_SYNC) && (uint32_t)(m.tick - st->rx_last_sync) != 1u) {
+            if (m.tick == st->rx_last_sync) return reject(st, RWC_RX_COUNTER_REPEATED);
+            if (!((st->rx_have & RX_SYNC_PENDING) && (uint32_t)(m.tick - st->rx_pend_sync) == 1u)) {
+                st->rx_pend_sync = m.tick;
+                st->rx_have = (uint8_t)(st->rx_have | RX_SYNC_PENDING);
+                return reject(st, RWC_RX_TICK_OUT_OF_WINDOW);
+            }
+        }
+        st->rx_have = (uint8_t)((st->rx_have | RX_SYNC) & ~RX_SYNC_PENDING);
+        st->rx_last_sync = m.tick;
         st->sync_tick = m.tick;
         return RWC_RX_SYNC;
     }

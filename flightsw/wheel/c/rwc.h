@@ -38,8 +38,9 @@
 #define RWC_RX_COUNTER_REPEATED 3
 #define RWC_RX_COUNTER_SKIPPED 4
 #define RWC_RX_OUT_OF_RANGE 5
-#define RWC_RX_NOT_MINE 6               /* another node's frame: ignored, not counted */
-#define RWC_RX_SYNC 7                   /* SYNC accepted: st->sync_tick holds its tick */
+#define RWC_RX_TICK_OUT_OF_WINDOW 6     /* a SYNC whose tick is not the next one */
+#define RWC_RX_NOT_MINE 7               /* another node's frame: ignored, not counted */
+#define RWC_RX_SYNC 8                   /* SYNC accepted: st->sync_tick holds its tick */
 
 typedef struct {
     uint16_t id;                        /* 11-bit CAN id */
@@ -67,6 +68,7 @@ typedef struct {
     uint32_t rejected_commands;
     uint32_t sync_tick;                 /* tick of the last SYNC rwc_receive accepted */
     uint32_t rx_last_sync;              /* last accepted alive counters (rwc_receive) */
+    uint32_t rx_pend_sync;              /* the last out-of-sequence SYNC tick (RX_SYNC_PENDING) */
     uint32_t rx_rejects[6];             /* by reason, index = RWC_RX_* - 1 */
     uint16_t enc_angle;                 /* last encoder angle, 12 bits */
     uint16_t pend_angle;                /* encoder sample received for the next step */

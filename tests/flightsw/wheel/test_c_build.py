@@ -13,7 +13,7 @@ import pytest
 
 from bus.frame import Frame
 from bus.receiver import Receiver
-from flightsw.wheel.c import RX_REASONS, build
+from flightsw.wheel.c import RX_REASONS, RX_SYNC, build
 from flightsw.wheel.controller import WheelController
 
 DRIVER = Path(__file__).with_name("c") / "rwc_script.c"
@@ -82,7 +82,7 @@ def _python_run(catalogue, axis: str, lines: list[str]) -> list[str]:
             fields = rx.accept(Frame(frame_id, data), spec)
             reason = next((k for k, n in rx.rejects.items() if n != before.get(k, 0)), None)
             if frame_id == 0x080:
-                out.append(f"r {7 if fields is not None else 1 + RX_REASONS.index(reason)}")
+                out.append(f"r {RX_SYNC if fields is not None else 1 + RX_REASONS.index(reason)}")
             else:
                 out.append(f"r {0 if fields is not None else 1 + RX_REASONS.index(reason)}")
                 if fields is not None:
