@@ -34,6 +34,8 @@ from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
 
 BATCH_FRAMES = 16384           # frames per formatted batch (about 12 s of the mission)
+REALTIME_BATCH_FRAMES = 256    # in real time: a batch costs about 0.2 ms, inside one tick's slack
+                               # (16,384 frames took 10-20 ms: an overrun every 12 s, measured)
 MAX_BATCHES_IN_FLIGHT = 4      # batches queued for the writer before the recorder waits
 GZIP_LEVEL = 1                 # 4.3x smaller than the text, 140 MB/s here (level 6: 5.2x, 34 MB/s)
 LOG_FILES = {"gz": "bus.log.gz", "text": "bus.log", "none": None}   # --bus-log choices -> file name
@@ -111,7 +113,7 @@ class BusRecorder:
         self.frames = 0
         self.sync_rejects: Counter = Counter()   # SYNCs that did not move the log's clock, by reason
         self._bit_s = 1.0 / bitrate
-        self._batch_frames = batch_frames
+        self.batch_frames = batch_frames      # set to REALTIME_BATCH_FRAMES for a paced run
         self._pending: list[can.Message] = []
         self._tick_time = 0.0          # time of the last SYNC seen, s
         self._bits_in_tick = 0         # worst-case bits since it
@@ -134,7 +136,7 @@ class BusRecorder:
                 pending.append(msg)
                 n += 1
         self.frames += n
-        if len(self._pending) >= self._batch_frames:
+        if len(self._pending) >= self.batch_frames:
             self._process()
         return n
 

@@ -11,7 +11,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from bus.buslog import BusRecorder
+from bus.buslog import REALTIME_BATCH_FRAMES, BusRecorder
 from bus.catalogue import Catalogue, default_catalogue
 from bus.clock import TimeMaster
 from bus.host import Node, NodeHost
@@ -142,6 +142,8 @@ class PlantSystem:
             if progress is not None and tick % 2000 == 0:
                 progress(tick, n)
 
+        if realtime:
+            self.recorder.batch_frames = REALTIME_BATCH_FRAMES
         start = time.perf_counter()
         try:
             if realtime:

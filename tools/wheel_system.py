@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bus.buslog import BusRecorder
+from bus.buslog import REALTIME_BATCH_FRAMES, BusRecorder
 from bus.catalogue import Catalogue, default_catalogue
 from bus.clock import RealtimeReport, TimeMaster
 from bus.host import NodeHost
@@ -90,6 +90,8 @@ class WheelSystem:
             if progress is not None and tick % 2000 == 0:
                 progress(tick, n)
 
+        if realtime:
+            self.recorder.batch_frames = REALTIME_BATCH_FRAMES
         start = time.perf_counter()
         try:
             if realtime:
