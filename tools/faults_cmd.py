@@ -40,6 +40,7 @@ from bus.fault_injector import KINDS, FaultInjectorBus, FaultRule
 from bus.receiver import total_rejects
 from plant.devices.sensor_fault import SensorFaultParams
 from tools import mission_run, scenario
+from tools.montecarlo.progress import CampaignProgress
 from tools.plant_system import SENSOR_FRAMES
 
 SENSOR_SECTIONS = tuple(SENSOR_FRAMES)
@@ -349,13 +350,18 @@ def run(args: argparse.Namespace) -> int:
         nonlocal done
         row = result if "fault" in result else _error_row(runs[i], result.get("error", "failed"))
         results[i] = row
+        bar.update(ok=row["detected"] != "error")
         if i:
             done += 1
             print(f"adcs faults: {done}/{len(faults)} {faults[i - 1]['name']}: detected {row['detected']}", flush=True)
-    with Engine(args.workers, args.scheduler, label="faults") as engine:
-        print(f"adcs faults: {engine.describe()}", file=sys.stderr, flush=True)
-        engine.run(_run_spec, [(args.scenario, args.quick, args.duration, f, d) for f, d in zip(runs, dirs)],
-                   on_result, args.run_timeout or max(600.0, sim_s))
+    bar = CampaignProgress("adcs faults", len(runs))            # runs done, failed, rate, ETA on stderr
+    try:
+        with Engine(args.workers, args.scheduler, label="faults") as engine:
+            print(f"adcs faults: {engine.describe()}", file=sys.stderr, flush=True)
+            engine.run(_run_spec, [(args.scenario, args.quick, args.duration, f, d) for f, d in zip(runs, dirs)],
+                       on_result, args.run_timeout or max(600.0, sim_s), tick=bar.refresh)
+    finally:
+        bar.close()
     rows = [results[i] for i in range(len(runs))]
     cols = list(rows[0])
     with open(args.out / "faults.csv", "w", newline="") as f:

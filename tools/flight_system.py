@@ -1,5 +1,6 @@
 """The flight side of a mission run: OBC drivers, the ADCS application and the three wheel
-controllers, as the nodes of one flight host. Built from the scenario; imports only flightsw/ and bus/."""
+controllers, as the nodes of one flight host. Built from the scenario; imports flightsw/ and bus/, and
+from plant/ only the reference element set (plant/world/tle.py) that is uploaded to the OBC by default."""
 from __future__ import annotations
 
 from datetime import datetime

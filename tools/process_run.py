@@ -32,7 +32,7 @@ from bus.host import NodeHost
 from bus.socketcand_hub import DEFAULT_PORT, LOOPBACK
 from bus.transport import open_bus
 from flightsw.tmtc import keys
-from tools import outdir, scenario
+from tools import outdir, progress, scenario
 from tools.cli import finite_positive, port_number
 from tools.flight_system import build_flight
 from tools.plant_system import PlantSystem
@@ -201,13 +201,15 @@ def _run_plant(args: argparse.Namespace, scn: scenario.Scenario, log_path: Path 
                          bus_options=options, remote_participants=["TICK_DONE_OBC"])
     system.master.timeout_s = args.timeout
     code, error, realtime = 0, None, None
+    bar = progress.bar(f"adcs plant {scn.name}", scn.tick_s)       # on stderr: stdout is the report
     start = time.perf_counter()
     try:
-        system.run(realtime=args.realtime, speed=args.speed, busy_wait=args.busy_wait)
+        system.run(realtime=args.realtime, speed=args.speed, busy_wait=args.busy_wait, progress=bar)
         realtime = system.realtime
     except LockstepTimeout as exc:
         code, error = EXIT_FAILED, str(exc)
     finally:
+        bar.close(complete=error is None and sys.exc_info()[0] is None)
         wall = time.perf_counter() - start
         end_s = scn.n_ticks * scn.tick_s
         result = {"side": "plant", "scenario": scn.name, "ticks": scn.n_ticks, "simulated_s": end_s,

@@ -29,19 +29,11 @@ SCHEMA: dict[str, dict[str, tuple]] = {
                  "description": (str, None, None, "")},
     "bus": {"interface": (str, None, None, "lockstep"), "channel": (str, None, None, "adcs"),
             "bitrate": (int, 10_000, 1_000_000, 1_000_000)},
-    "wheel": {"rotor_inertia_kg_m2": (float, 1e-7, 1e-2, 88.1e-6),
-              "no_load_speed_rad_s": (float, 1.0, 2000.0, 451.0),
-              "time_constant_s": (float, 0.01, 1000.0, 8.0),
-              "coulomb_friction_nm": (float, 0.0, 0.01, 0.0),
-              "viscous_friction_nm_s": (float, 0.0, 1e-3, 0.0),
-              "initial_speed_rad_s": (float, -600.0, 600.0, 0.0),
-              "pwm_timeout_s": (float, 0.01, 10.0, 0.5)},
     "analysis": {"steady_window_s": (float, 0.1, 100.0, 5.0), "settle_band_rpm": (float, 0.01, 100.0, 1.0)},
     "world": {"tle_line1": (str, None, None, None), "tle_line2": (str, None, None, None),
               "start_utc": (str, None, None, ""), "field_step_s": (float, 1.0, 600.0, 10.0),
               "dut1_s": (float, -1.0, 1.0, 0.0), "eclipse_threshold": (float, 0.0, 1.0, 0.5)},
 }
-SCHEMA.pop("wheel")       # the wheel section is backed by WheelParams (below)
 
 
 def _device_sections() -> dict[str, tuple[type, dict[str, tuple]]]:
@@ -57,10 +49,7 @@ def _device_sections() -> dict[str, tuple[type, dict[str, tuple]]]:
                               ("css", "plant.devices.css", "CssParams"),
                               ("fss", "plant.devices.fss", "FssParams"),
                               ("star_tracker", "plant.devices.star_tracker", "StarTrackerParams")):
-        try:
-            mod = __import__(module, fromlist=[cls])
-        except ImportError:
-            continue
+        mod = __import__(module, fromlist=[cls])
         sections[name] = (getattr(mod, cls), dict(sensor_extra, rate_hz=(float, 0.1, 200.0,
                                                                            2.0 if name == "star_tracker" else 10.0)))
     return sections

@@ -49,6 +49,8 @@ RPM = 2.0 * math.pi / 60.0
 PERIOD_TICKS = 200            # 1 s magnetic control period of 5 ms ticks
 CYCLE_PHASE = 190             # after the coil-free magnetometer sample of tick 180 has arrived
 CYCLE_DEADLINE = 199          # its commands must be set when the drivers send them (tick 199)
+WHEEL_TORQUE_MAX_NM = 5e-3    # the wheel torque commanded at most (REFERENCE.md: 5 mN m)
+DIVERGE_WINDOW_S = 300.0      # two estimator divergences within this long send the ADCS to SAFE
 SENSOR_DRIVERS = (("mag", "MAG"), ("css", "CSS"), ("fss", "FSS"), ("str", "STR"))
 AXES = ("X", "Y", "Z")
 
@@ -161,7 +163,7 @@ class AdcsApp(Component):
                                  self.params["FINE_ENTRY_DEG"], self.params["FINE_EXIT_DEG"],
                                  windows=list(config.windows))
         self.fdir = Fdir(self.emit, self.params["WHEEL_SAT_RPM"], self.params["WHEEL_LIMIT_RPM"],
-                         diverge_window_s=300.0)
+                         diverge_window_s=DIVERGE_WINDOW_S)
         self.friction = {a: WheelFrictionEstimator(tick_s, self.params["WHEEL_FRIC_TAU_S"]) for a in AXES}
         self.scheduler = Scheduler(tick_s)
         self.scheduler.add("adcs_1hz", 1.0, CYCLE_PHASE, CYCLE_DEADLINE - CYCLE_PHASE).tasks.append(self.cycle)
@@ -404,7 +406,8 @@ class AdcsApp(Component):
             cmd = ctrl.update(q_est, w_est, target.q_ti, target.w_ti_t, wheel_speed_rad_s=w_speed, dw_ti_t=dw)
             for i, a in enumerate(AXES):
                 if p["WHEEL_TORQUE_MODE"]:
-                    self.d["wheel"].set(a, "torque", float(np.clip(cmd.wheel_torque_nm[i], -5e-3, 5e-3)))
+                    self.d["wheel"].set(a, "torque", float(np.clip(cmd.wheel_torque_nm[i], -WHEEL_TORQUE_MAX_NM,
+                                                                   WHEEL_TORQUE_MAX_NM)))
                 else:
                     self.d["wheel"].set(a, "speed", float(cmd.wheel_speed_ref_rpm[i]))
             self._wheel_torque_cmd = np.asarray(cmd.wheel_torque_nm)

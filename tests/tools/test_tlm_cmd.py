@@ -115,8 +115,10 @@ def test_end_to_end_param_command_heartbeat_tlog_csv(mission, tmp_path, capsys):
     assert any(m == WHEEL_TORQUE for t, m in wheels if t < t_safe)
     texts = [r["text"] for r in rows if r["mavpackettype"] == "STATUSTEXT"]
     assert any("command SET_MODE: mode SAFE" in t for t in texts)
-    if any("MODE_CHANGE: mode SAFE" in t for t in texts):      # SAFE held through an ADCS cycle:
-        assert any(m == WHEEL_SPEED for t, m in wheels if t > t_safe)   # the wheels are held by speed
+    # the recording (2 s of wall time at up to 12.5x) spans the next 1 Hz ADCS cycle, which takes the
+    # commanded SAFE: an event says so, and from then the wheels are held by speed
+    assert any("MODE_CHANGE: mode SAFE" in t for t in texts)
+    assert any(m == WHEEL_SPEED for t, m in wheels if t > t_safe)
 
     code, out = adcs(capsys, "plot", str(tlog), "HEARTBEAT.custom_mode", "ADCS_WHEELS.speed_rpm[0]",
                      "--out", str(tmp_path / "p.png"))
