@@ -118,7 +118,8 @@ class BusRecorder:
         self._tick_time = 0.0          # time of the last SYNC seen, s
         self._bits_in_tick = 0         # worst-case bits since it
         self._first_us: int | None = None
-        self._sync_check = Receiver(default_catalogue(), self.sync_rejects).checker(default_catalogue().by_id[SYNC_ID])
+        cat = default_catalogue()
+        self._sync_check = Receiver(cat, self.sync_rejects).checker(cat.by_id[SYNC_ID])
         self._sink = _Sink(path, channel) if path is not None else None
 
     def poll(self) -> int:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import gc
 import logging
-import sys
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -181,8 +180,7 @@ class TimeMaster:
         ``GC_SLACK_FRACTION`` of the period is left (else at the next tick that has it). The old
         generation is not collected during the run: the cyclic garbage it could free is small
         (no cycles are made per tick), while a full collection over a run's growing tables is what
-        stalled the process for tens of ms. The interpreter's thread switch interval is cut to a
-        tenth of the period, so the bus log's writer thread cannot hold the clock up for 5 ms."""
+        stalled the process for tens of ms."""
         if not speed > 0:
             raise ValueError(f"speed factor must be > 0, got {speed}")
         period = self.tick_s / speed
@@ -191,12 +189,9 @@ class TimeMaster:
         gc.freeze()              # what exists now (the whole set-up) is left out of later collections
         was_enabled = gc.isenabled()
         gc.disable()
-        switch = sys.getswitchinterval()        # a thread (the bus log's writer) holds the interpreter
-        sys.setswitchinterval(min(switch, period / 10))     # lock at most this long before the clock gets it
         try:
             self._paced(first_tick, n_ticks, period, report, pump, on_tick, busy_wait)
         finally:
-            sys.setswitchinterval(switch)
             if was_enabled:
                 gc.enable()
             gc.unfreeze()
