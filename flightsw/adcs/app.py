@@ -1,9 +1,10 @@
 """The ADCS application on the OBC: drivers -> estimator -> mode logic -> controllers -> drivers.
 
 Runs as a bus node in the flight host, after the drivers (which keep the latest frames). Its 1 Hz
-rate group runs at tick 190 of each 200-tick magnetic period, so the magnetometer samples of the
-coil-free window (ticks 160 and 180) are in, and its torquer and wheel commands leave at tick 199
-to act from the next period start. Each cycle:
+rate group is released at tick 190 of each 200-tick magnetic period, so the magnetometer samples of
+the coil-free window (ticks 160 and 180) are in, and runs spread over the ticks up to 199 (one step
+a tick, the rest at 199: ``cycle``), when its torquer and wheel commands leave to act from the next
+period start. Each cycle:
 
 1. onboard models at the cycle time: orbit (SGP4 -> J2000), IGRF field, sun, eclipse prediction;
 2. measurements: the latest clean magnetometer sample, FSS (else CSS) sun vector, star-tracker
