@@ -19,7 +19,7 @@ runs without the interpreter lock.
 from __future__ import annotations
 
 import zlib
-from collections import Counter, deque
+from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from operator import attrgetter
 from pathlib import Path
@@ -111,7 +111,6 @@ class BusRecorder:
         self.channel = channel
         self.load = BusLoad(bitrate)
         self.frames = 0
-        self.sync_rejects: Counter = Counter()   # SYNCs that did not move the log's clock, by reason
         self._bit_s = 1.0 / bitrate
         self.batch_frames = batch_frames      # set to REALTIME_BATCH_FRAMES for a paced run
         self._pending: list[can.Message] = []
@@ -119,7 +118,7 @@ class BusRecorder:
         self._bits_in_tick = 0         # worst-case bits since it
         self._first_us: int | None = None
         cat = default_catalogue()
-        self._sync_check = Receiver(cat, self.sync_rejects).checker(cat.by_id[SYNC_ID])
+        self._sync_check = Receiver(cat).checker(cat.by_id[SYNC_ID])      # which SYNCs move the clock
         self._sink = _Sink(path, channel) if path is not None else None
 
     def poll(self) -> int:

@@ -85,8 +85,7 @@ def loop_run(seconds: float, interface: str, log: bool) -> dict:
         data = system.run()
     return {"interface": interface, "bus_log": log, "simulated_s": seconds,
             "wall_s": round(data.wall_s, 3), "real_time_factor": round(seconds / data.wall_s, 1),
-            "frames": data.frames, "frames_per_s": round(data.frames / data.wall_s),
-            "wall_us_per_frame": round(data.wall_s / data.frames * 1e6, 3)}
+            "frames": data.frames, "frames_per_s": round(data.frames / data.wall_s)}
 
 
 def firmware_bench(ticks: int = 100_000, loop_seconds: float = 20.0) -> dict:
@@ -300,8 +299,8 @@ def realtime_bench(wall_seconds: float, probe_wall_s: float) -> dict:
 
 def _vs_bare(run: dict, bare_us: float) -> dict:
     """A figure with its wall time per frame as a multiple of one bare ``virtual`` send + receive."""
-    return {**run, "us_per_frame": round(run["wall_s"] / run["frames"] * 1e6, 3),
-            "per_frame_vs_bare_virtual": round(run["wall_s"] / run["frames"] * 1e6 / bare_us, 3)}
+    us = run["wall_s"] / run["frames"] * 1e6
+    return {**run, "wall_us_per_frame": round(us, 3), "per_frame_vs_bare_virtual": round(us / bare_us, 3)}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -315,13 +314,13 @@ def run(args: argparse.Namespace) -> int:
         result["bare_transport"] = bare
     if args.what in ("all", "wheel"):
         loop_run(2.0, "lockstep", False)                       # warm-up: imports, caches
-        runs = [loop_run(args.seconds, "lockstep", False), loop_run(args.seconds, "lockstep", True),
-                loop_run(min(args.seconds, 20.0), "virtual", False)]
+        runs = [_vs_bare(r, bare["virtual_us_per_frame"]) for r in (
+            loop_run(args.seconds, "lockstep", False), loop_run(args.seconds, "lockstep", True),
+            loop_run(min(args.seconds, 20.0), "virtual", False))]
         main = runs[0]
         result.update({"real_time_factor": main["real_time_factor"], "frames_per_s": main["frames_per_s"],
                        "wall_us_per_frame": main["wall_us_per_frame"],
-                       "loop_cost_vs_bare_virtual": round(main["wall_us_per_frame"] / bare["virtual_us_per_frame"], 3),
-                       "runs": [_vs_bare(r, bare["virtual_us_per_frame"]) for r in runs]})
+                       "loop_cost_vs_bare_virtual": main["per_frame_vs_bare_virtual"], "runs": runs})
     if args.what in ("all", "plant"):
         result["plant_alone"] = _vs_bare(plant_run(args.plant_seconds), bare["virtual_us_per_frame"])
     if args.what in ("all", "mission"):
@@ -350,13 +349,13 @@ def _print(result: dict) -> None:
               f"lockstep {bare['lockstep_us_per_frame']} us/frame")
     for r in result.get("runs", []):
         print(f"wheel loop {r['interface']:>9} log={str(r['bus_log']):<5} {r['real_time_factor']:>7}x real time, "
-              f"{r['us_per_frame']} us/frame = {r['per_frame_vs_bare_virtual']} x bare virtual")
+              f"{r['wall_us_per_frame']} us/frame = {r['per_frame_vs_bare_virtual']} x bare virtual")
     for key, label in (("plant_alone", "plant alone, all sensors"), ("mission", "default mission, no log"),
                        ("mission_as_user_runs_it", "default mission as adcs sim runs it")):
         if key in result:
             m = result[key]
             print(f"{label}: {m['simulated_s']} s in {m['wall_s']} s = {m['real_time_factor']}x real time, "
-                  f"{m['us_per_frame']} us/frame = {m['per_frame_vs_bare_virtual']} x bare virtual")
+                  f"{m['wall_us_per_frame']} us/frame = {m['per_frame_vs_bare_virtual']} x bare virtual")
     for r in result.get("link", []):
         extra = (f", {r['received']} of {r['sent']} received ({r['received_per_wall_s']}/s), {r['lost']} lost"
                  if "received" in r else "")

@@ -49,6 +49,17 @@ TOML_KEYS = ["zz", "name", "kind", "rate_hz", "fault", "at_s", "node", "id", "pe
              "seed", "start_utc", "[x]", "[[fault]]", "[[window]]", "[adcs]", "[world]", "[[timeline]]"]
 
 
+
+class NullBus:
+    """A host's bus when frames are handed to it directly (the hosts target; tests too)."""
+    _filters = None
+
+    def send(self, msg, timeout=None):
+        pass
+
+    def recv(self, timeout=None):
+        return None
+
 class Crash(Exception):
     """A broken property (as opposed to an exception the target raised itself)."""
 
@@ -221,14 +232,6 @@ class Fuzzer:
         from tools.flight_system import build_flight
         from tools.plant_system import PlantSystem
 
-        class NullBus:
-            _filters = None
-
-            def send(self, msg, timeout=None):
-                pass
-
-            def recv(self, timeout=None):
-                return None
         scn = scenario.load("mission", {"scenario": {"duration_s": 10.0}})
         done = 0
         while done < n:                                   # a fresh pair now and then: state resets too

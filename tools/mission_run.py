@@ -75,7 +75,7 @@ class MissionRecorder:
     def on_tick(self, tick: int) -> None:
         app = self.app
         if self._held is not None and app.last_cycle_tick == self._held[0]:
-            self._cycle_rows(*self._held)          # the cycle of that step has published its results
+            self._cycle_rows(*self._held[1])       # the cycle of that step has published its results
             self._held = None
         if tick % self.step_ticks:
             return
@@ -88,8 +88,8 @@ class MissionRecorder:
         # its rows wait for the cycle's results (flightsw/scheduler.py spreads the cycle to tick 199)
         if tick % PERIOD_TICKS == CYCLE_PHASE - CYCLE_PHASE % self.step_ticks:
             release = tick - tick % PERIOD_TICKS + CYCLE_PHASE
-            self._held = (release, truth.t_s, truth.q_bi, truth.w_bi_sbc, truth.dcm_bi, truth.world,
-                          rate_bo, coils, wheel_rad_s, list(self.s.torquer.applied))
+            self._held = (release, (truth.t_s, truth.q_bi, truth.w_bi_sbc, truth.dcm_bi, truth.world,
+                                    rate_bo, coils, wheel_rad_s, list(self.s.torquer.applied)))
             return
         self.fast.append(self._fast_row(truth.t_s, truth.q_bi, truth.w_bi_sbc, truth.world, rate_bo, coils))
 
@@ -104,7 +104,7 @@ class MissionRecorder:
             rate_err = float(np.linalg.norm(w_bi - a_bt @ np.asarray(w_t)))
         return (t, tlm.get("MODE", 0), err, rate_err, rate_bo, world.sunlit_fraction > 0, coils)
 
-    def _cycle_rows(self, _release: int, t: float, q_bi, w_bi, dcm_bi, world, rate_bo: float, coils: bool,
+    def _cycle_rows(self, t: float, q_bi, w_bi, dcm_bi, world, rate_bo: float, coils: bool,
                     wheel_rad_s: list[float], mtq: list[int]) -> None:
         """The rows of a cycle's step, with the truth of that step and the cycle's telemetry."""
         tlm = self.app.tlm

@@ -28,15 +28,20 @@ KEY_FILE_MODE = 0o600
 EXPECTED = f"{KEY_BYTES} raw bytes or {KEY_HEX_DIGITS} hexadecimal digits"
 
 
+def _read(p: Path, what: str, expected: str) -> bytes:
+    """The bytes of ``p``; ValueError naming ``what`` and the ``expected`` file when it cannot be read."""
+    try:
+        return p.read_bytes()
+    except FileNotFoundError:
+        raise ValueError(f"{what} {p}: not found (expected {expected})") from None
+    except OSError as exc:
+        raise ValueError(f"{what} {p}: cannot be read ({exc.strerror})") from None
+
+
 def load_key(path: str | os.PathLike) -> bytes:
     """The 32-byte key in ``path``; ValueError naming the file and the expected format otherwise."""
     p = Path(path)
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise ValueError(f"signing key file {p}: not found (expected a file of {EXPECTED})") from None
-    except OSError as exc:
-        raise ValueError(f"signing key file {p}: cannot be read ({exc.strerror})") from None
+    data = _read(p, "signing key file", f"a file of {EXPECTED}")
     if len(data) == KEY_BYTES:
         check_private(p, "signing key file")
         return data
@@ -80,12 +85,7 @@ def key_from_passphrase(passphrase: str) -> bytes:
 def load_passphrase_file(path: str | os.PathLike) -> bytes:
     """The key of the passphrase on the first line of ``path`` (owner-only file)."""
     p = Path(path)
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise ValueError(f"passphrase file {p}: not found (expected a file whose first line is the passphrase)") from None
-    except OSError as exc:
-        raise ValueError(f"passphrase file {p}: cannot be read ({exc.strerror})") from None
+    data = _read(p, "passphrase file", "a file whose first line is the passphrase")
     try:
         line = data.decode("utf-8").splitlines()[0] if data else ""
     except UnicodeDecodeError:

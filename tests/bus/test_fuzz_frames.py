@@ -22,22 +22,12 @@ from bus.transmitter import Transmitter
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from tools import scenario
 from tools.flight_system import build_flight
+from tools.fuzz_cmd import NullBus
 from tools.plant_system import PlantSystem
 
 CAT = default_catalogue()
 IDS = sorted(CAT.by_id)
 SPECS = [s for s in CAT.by_id.values() if s.frame_id != SYNC_ID]
-
-
-class NullBus:
-    """The flight host's bus when frames are handed to it directly."""
-    _filters = None
-
-    def send(self, msg, timeout=None):
-        pass
-
-    def recv(self, timeout=None):
-        return None
 
 
 frames = st.builds(

@@ -13,7 +13,7 @@ def test_what_is_where_names_every_package_folder_and_module():
             rel = py.relative_to(ROOT)
             if py.name == "__init__.py":
                 folder = f"`{rel.parent.as_posix()}/`"
-                if folder not in table and f"`{rel.parent.name}/`" not in table:
+                if folder not in table:
                     missing.append(folder)
             elif f"`{py.name}`" not in table:
                 missing.append(rel.as_posix())

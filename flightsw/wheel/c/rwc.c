@@ -317,14 +317,22 @@ static int check_counter(rwc_state_t *st, uint32_t counter, uint32_t *last, uint
     return RWC_RX_OK;
 }
 
+/* length, then CRC over the id and payload (bus/receiver.py's order): RWC_RX_OK, else the reason, counted */
+static int check_intact(rwc_state_t *st, uint16_t id, const uint8_t *data, uint8_t len, uint8_t length)
+{
+    if (len != length) return reject(st, RWC_RX_WRONG_LENGTH);
+    if (rwc_frame_crc(id, data, (uint8_t)(len - 1u)) != data[len - 1u]) return reject(st, RWC_RX_BAD_CRC);
+    return RWC_RX_OK;
+}
+
 int rwc_receive(rwc_state_t *st, uint16_t id, const uint8_t *data, uint8_t len)
 {
     uint32_t last;
     int r;
     if (id == ADCS_SYNC_FRAME_ID) {
         struct adcs_sync_t m;
-        if (len != ADCS_SYNC_LENGTH) return reject(st, RWC_RX_WRONG_LENGTH);
-        if (rwc_frame_crc(id, data, (uint8_t)(len - 1u)) != data[len - 1u]) return reject(st, RWC_RX_BAD_CRC);
+        r = check_intact(st, id, data, len, ADCS_SYNC_LENGTH);
+        if (r != RWC_RX_OK) return r;
         (void)adcs_sync_unpack(&m, data, len);
         /* a time frame (bus/integrity.py): only the next tick; two out-of-sequence ticks in a row
          * that follow each other re-synchronise (a restarted master), one alone is refused */
@@ -343,8 +351,8 @@ int rwc_receive(rwc_state_t *st, uint16_t id, const uint8_t *data, uint8_t len)
     }
     if (id == ID_ENC + st->axis) {
         struct adcs_rw_enc_x_t m;
-        if (len != ADCS_RW_ENC_X_LENGTH) return reject(st, RWC_RX_WRONG_LENGTH);
-        if (rwc_frame_crc(id, data, (uint8_t)(len - 1u)) != data[len - 1u]) return reject(st, RWC_RX_BAD_CRC);
+        r = check_intact(st, id, data, len, ADCS_RW_ENC_X_LENGTH);
+        if (r != RWC_RX_OK) return r;
         (void)adcs_rw_enc_x_unpack(&m, data, len);
         last = st->rx_last_enc;
         r = check_counter(st, m.counter, &last, 0xFFu, RX_ENC);
@@ -358,8 +366,8 @@ int rwc_receive(rwc_state_t *st, uint16_t id, const uint8_t *data, uint8_t len)
     }
     if (id == ID_CMD + st->axis) {
         struct adcs_rw_cmd_x_t m;
-        if (len != ADCS_RW_CMD_X_LENGTH) return reject(st, RWC_RX_WRONG_LENGTH);
-        if (rwc_frame_crc(id, data, (uint8_t)(len - 1u)) != data[len - 1u]) return reject(st, RWC_RX_BAD_CRC);
+        r = check_intact(st, id, data, len, ADCS_RW_CMD_X_LENGTH);
+        if (r != RWC_RX_OK) return r;
         (void)adcs_rw_cmd_x_unpack(&m, data, len);
         last = st->rx_last_cmd;
         r = check_counter(st, m.counter, &last, 0x0Fu, RX_CMD);
