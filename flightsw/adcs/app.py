@@ -395,7 +395,7 @@ class AdcsApp(Component):
                     self.d["wheel"].set(a, "speed", self._wheel_hold_rpm[i])
             self._wheel_torque_cmd = np.zeros(3)
         else:
-            target = self._reference(mode, t, orbit, sun_eci)
+            target = self.reference_at(t, mode)
             ctrl = QuaternionFeedback(AttitudeControlParams(
                 natural_frequency_rad_s=p["CTRL_WN"], damping_ratio=p["CTRL_ZETA"],
                 max_slew_rate_rad_s=p["CTRL_MAX_RATE_DEG_S"] * DEG,
@@ -449,8 +449,14 @@ class AdcsApp(Component):
             return np.zeros(3)
         return dump_dipole(h_w, b, MomentumDumpParams(gain_per_s=p["DUMP_GAIN"]))
 
-    def _reference(self, mode: str, t: float, orbit, sun_eci: np.ndarray) -> ref.Reference:
-        r, v = orbit.r_eci_m, orbit.v_eci_m_s
+    def reference_at(self, t: float, mode: str | None = None) -> ref.Reference | None:
+        """The target attitude and rate of ``mode`` (default: the current mode) at onboard time ``t``
+        s, from the onboard orbit and sun models: the continuous reference the controller samples
+        and the mission metrics are measured against. None in SAFE (no attitude target)."""
+        mode = self.modes.mode if mode is None else mode
+        if mode == SAFE:
+            return None
+        r, v = self.orbit.eci(t)
         w = self.modes.window(t)
         if mode == IMAGING and w is not None:
             # the FMC pitch law runs over the whole window, approach included, so the pitch-rate
@@ -461,7 +467,7 @@ class AdcsApp(Component):
                                            fmc_window_s=2.0 * (centre - w.start_s)))
         if mode == TARGET and w is not None:
             return ref.target_tracking(r, v, t, w.lat_deg * DEG, w.lon_deg * DEG, w.alt_m, self.orbit.ecef_to_eci)
-        return ref.sun_tracking(r, v, sun_eci, t)
+        return ref.sun_tracking(r, v, self.sun.direction_eci(t, r), t)
 
     def _publish(self, t, mode, q_est, w_est, target, rpm, on, rate_bo, h_w, meas) -> None:
         tlm = self.tlm
