@@ -29,6 +29,7 @@ SUBCOMMANDS = {
     "plot": "tools.plot_cmd",
     "fuzz": "tools.fuzz_cmd",
     "montecarlo": "tools.montecarlo_cmd",
+    "seeds": "tools.seeds_cmd",
 }
 
 

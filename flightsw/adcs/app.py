@@ -1,29 +1,35 @@
 """The ADCS application on the OBC: drivers -> estimator -> mode logic -> controllers -> drivers.
 
-Runs as a bus node in the flight host, after the drivers (which keep the latest frames). Its 1 Hz
-rate group is released at tick 190 of each 200-tick magnetic period, so the magnetometer samples of
-the coil-free window (ticks 160 and 180) are in, and runs spread over the ticks up to 199 (one step
-a tick, the rest at 199: ``cycle``), when its torquer and wheel commands leave to act from the next
-period start. Each cycle:
+Runs as a bus node in the flight host, after the drivers (which keep the latest frames), as two
+rate groups (flightsw/scheduler.py):
 
-1. onboard models at the cycle time: orbit (SGP4 -> J2000), IGRF field, sun, eclipse prediction;
-2. measurements: the latest clean magnetometer sample, FSS (else CSS) sun vector, star-tracker
-   vectors, each with its sample time and sigma; sensors FDIR excluded are left out;
-3. estimation: the EKF is propagated to each sample time in turn and updated there (so a star
-   sample 0.9 s old is fused where it was taken), then to the cycle time; it is started by the
-   q-method (TRIAD-equivalent for two vectors) once two non-parallel vectors are available;
-4. FDIR checks, then the mode state machine (flightsw/adcs/modes.py);
-5. control by mode: SAFE B-dot on the torquers, wheels held; NOMINAL sun tracking with quaternion
-   feedback on the wheels (speed commands, ESL practice), momentum dumping only when the whole
-   next torquer period is predicted in eclipse; IMAGING forward-motion-compensated nadir;
-   TARGET ground-point tracking.
+* ``adcs_1hz``, the estimator cycle, released at tick 190 of each 200-tick magnetic period (the
+  magnetometer samples of the coil-free window, ticks 160 and 180, are in) and spread over the ticks
+  up to 199 (``cycle``), its torquer commands leaving to act from the next period start.  Stages:
+  1. inputs: every driver read once (``CycleInputs``), onboard orbit, field and sun at the cycle time;
+  2. estimation: every valid sample since the last one fused (magnetometer coil-free samples, FSS
+     else CSS, star-tracker solutions), each at its own sample time: the EKF is propagated to it with
+     the known torque (coils' m x B, gravity gradient, the wheels' reaction from their measured
+     momentum, flightsw/adcs/estimation/wheel_momentum.py) and updated there; it is started by the
+     q-method once two non-parallel vectors are available;
+  3. FDIR checks, then the mode state machine (flightsw/adcs/modes.py);
+  4. magnetic control by mode: SAFE B-dot (wheels held), momentum dumping only when the whole next
+     torquer period is predicted in eclipse;
+  5. actuation and telemetry.
+* ``adcs_10hz``, attitude control (``control_step``, ticks 18, 38, ...: its wheel torques leave with
+  the next 100 ms RW_CMD): the attitude and rate propagated from the last estimate by the conserved
+  momentum (flightsw/adcs/estimation/momentum_propagator.py), the mode's reference at that instant
+  (``reference_at``), quaternion feedback.  NOMINAL tracks the Sun, IMAGING flies the forward-motion
+  compensated nadir, TARGET a ground point; in IMAGING and TARGET the slew rate is kept within what
+  the star tracker follows (APPR_RATE_DEG_S), so the estimate stays fine through the approach.
+  With CTRL_FAST = 0 control runs in the 1 Hz cycle instead (the earlier design, kept for comparison).
 
 Parameters, telemetry, events and commands are declared below (F Prime style, flightsw/component.py).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Iterator
 
 import numpy as np
@@ -34,13 +40,17 @@ from flightsw.adcs.control.attitude_control import AttitudeControlParams, Quater
 from flightsw.adcs.control.bdot import BdotController, BdotParams
 from flightsw.adcs.control.momentum_dump import MomentumDumpParams, dump_dipole
 from flightsw.adcs.estimation.ekf import Ekf, EkfParams, VectorMeasurement
+from flightsw.adcs.estimation.momentum_propagator import MomentumPropagator
+from flightsw.adcs.estimation.wheel_momentum import WheelMomentumHistory
 from flightsw.adcs.estimation.triad import q_method
 from flightsw.adcs.fdir import Fdir
 from flightsw.adcs.wheel_health import ROTOR_INERTIA_KG_M2 as WHEEL_IW, WheelFrictionEstimator
 from flightsw.adcs.modes import IMAGING, MODE_IDS, MODES, SAFE, TARGET, ModeInputs, ModeManager, Window
 from flightsw.adcs.onboard.field import OnboardField
+from flightsw.adcs.onboard.gravity_gradient import gravity_gradient_torque
 from flightsw.adcs.onboard.orbit import OnboardOrbit
 from flightsw.adcs.onboard.sun import OnboardSun
+from flightsw.drivers.wheel import COMMAND_TICKS as WHEEL_COMMAND_TICKS
 from flightsw.component import Arg, Channel, CommandRefused, CommandType, Component, EventType, Param
 from flightsw.mtq.on_time import OnTimeParams, dipole_to_on_times, effective_dipole
 from flightsw.scheduler import Scheduler
@@ -50,6 +60,8 @@ RPM = 2.0 * math.pi / 60.0
 PERIOD_TICKS = 200            # 1 s magnetic control period of 5 ms ticks
 CYCLE_PHASE = 190             # after the coil-free magnetometer sample of tick 180 has arrived
 CYCLE_DEADLINE = 199          # its commands must be set when the drivers send them (tick 199)
+CONTROL_TICKS = WHEEL_COMMAND_TICKS      # attitude control once per wheel command (100 ms)
+CONTROL_PHASE = CONTROL_TICKS - 2        # a tick before the wheel driver sends RW_CMD
 WHEEL_TORQUE_MAX_NM = 5e-3    # the wheel torque commanded at most (REFERENCE.md: 5 mN m)
 DIVERGE_WINDOW_S = 300.0      # two estimator divergences within this long send the ADCS to SAFE
 SENSOR_DRIVERS = (("mag", "MAG"), ("css", "CSS"), ("fss", "FSS"), ("str", "STR"))
@@ -84,8 +96,17 @@ class AdcsApp(Component):
         Param("CONVERGED_SIGMA_DEG", 3.0, 0.01, 30.0, "estimator converged below this attitude sigma"),
         Param("FINE_ENTRY_DEG", 5.0, 0.1, 45.0, "coarse -> fine sun tracking below this error"),
         Param("FINE_EXIT_DEG", 10.0, 0.1, 90.0, "fine -> coarse above this error"),
-        Param("STR_SIGMA_DEG", 0.05, 0.001, 1.0, "star vector sigma: 0.02 deg across boresight, inflated for "
-              "the roll error shared by the three stars (0.1 deg, off-axis up to 20 deg)"),
+        Param("STR_SIGMA_DEG", 0.02, 0.001, 1.0, "star vector sigma per axis: the tracker's 0.02 deg centroid "
+              "error (seed); the three vectors of a solution are independent, their roll follows from geometry"),
+        Param("FUSE_ALL_SAMPLES", 1, 0, 1, "fuse every sample of a cycle at its own time (0: only the latest "
+              "of each sensor)"),
+        Param("KNOWN_GG", 1, 0, 1, "gravity-gradient torque in the estimator's known torque"),
+        Param("CTRL_FAST", 1, 0, 1, "1: attitude control at 10 Hz in its own rate group, the rate propagated "
+              "from momentum between estimates; 0: in the 1 Hz estimator cycle"),
+        Param("APPR_RATE_DEG_S", 0.8, 0.1, 5.0, "slew-rate limit in IMAGING and TARGET: 80 % of the star "
+              "tracker's 1 deg/s smear limit, so it keeps its solution through the approach"),
+        Param("WHEEL_TLM_LAG_S", 0.0975, 0.0, 0.5, "lag of the wheels' filtered speed telemetry behind the "
+              "rotor (95 % recursive average at 5 ms: 19 ticks, plus half a tick)"),
         Param("EKF_RATE_NOISE", 1e-5, 1e-8, 1e-2, "EKF rate random walk, rad/s/sqrt(s) (unmodelled torque / J)"),
         Param("EKF_RATE_NOISE_POINTING", 3e-6, 1e-8, 1e-2,
               "the same in IMAGING and TARGET, where the wheels move slowly and the torquers are off"),
@@ -168,10 +189,15 @@ class AdcsApp(Component):
         self.friction = {a: WheelFrictionEstimator(tick_s, self.params["WHEEL_FRIC_TAU_S"]) for a in AXES}
         self.scheduler = Scheduler(tick_s)
         self.scheduler.add("adcs_1hz", 1.0, CYCLE_PHASE, CYCLE_DEADLINE - CYCLE_PHASE).tasks.append(self.cycle)
+        self.scheduler.add("adcs_10hz", 1.0 / (CONTROL_TICKS * tick_s), CONTROL_PHASE).tasks.append(self.control_step)
         self._ekf_tick: int | None = None
-        self._h_prev: np.ndarray | None = None
-        self._h_prev_tick = 0
+        self._h_ekf = np.zeros(3)                 # the wheel momentum the EKF's state was propagated with
+        self.wheel_h = WheelMomentumHistory(WHEEL_IW, self.params["WHEEL_TLM_LAG_S"])
+        self.propagator = MomentumPropagator(self.inertia)
+        self._known_torque = np.zeros(3)          # coils and gravity gradient, body axes, this cycle
         self._last_target: tuple[str, np.ndarray] | None = None
+        self._ctrl_params: tuple[tuple, AttitudeControlParams] | None = None
+        self._ctrl_out = None                     # (target, command) of the latest control step
         self._torquer_test: tuple[int, int, int] | None = None
         self._wheel_hold_rpm: list[float] | None = None      # SAFE holds the wheels where they are
         self._wheel_torque_cmd = np.zeros(3)
@@ -230,33 +256,42 @@ class AdcsApp(Component):
         return self.tick * self.tick_s
 
     # ------------------------------------------------------------------ the cycle
-    def _measurements(self, tick: int) -> list[tuple[int, VectorMeasurement]]:
-        """(sample tick, measurement) pairs of this cycle, sensors FDIR excluded left out."""
-        excluded, p, out = self.fdir.state.excluded, self.params, []
-        since = tick - PERIOD_TICKS
-        mag = self.d["mag"].clean_sample
-        if p["USE_MAG"] and "MAG" not in excluded and mag is not None and mag.sample_tick > since:
-            b_ref = self.field.b_eci_nt(mag.sample_tick * self.tick_s)
-            sigma = self.d["mag"].noise_sigma_nt / max(np.linalg.norm(mag.b_sbc_nt), 1.0)
-            out.append((mag.sample_tick, VectorMeasurement(mag.b_sbc_nt, b_ref, sigma, "MAG")))
-        fss = self.d["fss"].sample
+    def _measurements(self, tick: int) -> list[tuple[int, list[VectorMeasurement]]]:
+        """The samples to fuse this cycle, grouped by sample tick (oldest first): every valid sample
+        taken since the estimator's last one (FUSE_ALL_SAMPLES; else the latest of each sensor),
+        sensors FDIR excluded left out; the CSS only when no FSS sample is used."""
+        excluded, p = self.fdir.state.excluded, self.params
+        since = self._ekf_tick if self._ekf_tick is not None else tick - PERIOD_TICKS
+        pick = (lambda xs: xs) if p["FUSE_ALL_SAMPLES"] else (lambda xs: xs[-1:])
+        out: dict[int, list[VectorMeasurement]] = {}
+
+        def add(k: int, m: VectorMeasurement) -> None:
+            out.setdefault(k, []).append(m)
+        if p["USE_MAG"] and "MAG" not in excluded:
+            for s in pick([s for s in self.d["mag"].samples_since(since) if s.clean]):
+                b_ref = self.field.b_eci_nt(s.sample_tick * self.tick_s)
+                sigma = self.d["mag"].noise_sigma_nt / max(np.linalg.norm(s.b_sbc_nt), 1.0)
+                add(s.sample_tick, VectorMeasurement(s.b_sbc_nt, b_ref, sigma, "MAG"))
+        fss = self.d["fss"]
         used_fss = False
-        if p["USE_FSS"] and "FSS" not in excluded and self.d["fss"].valid and fss is not None and fss.sample_tick > since:
-            r = self.orbit.eci(fss.sample_tick * self.tick_s)[0]
-            out.append((fss.sample_tick, VectorMeasurement(fss.sun_sbc, self.sun.direction_eci(fss.sample_tick * self.tick_s, r),
-                                                           fss.sigma_rad, "FSS")))
-            used_fss = True
-        css = self.d["css"].sample
-        if not used_fss and p["USE_CSS"] and "CSS" not in excluded and self.d["css"].valid and css is not None \
-                and css.valid and css.sample_tick > since:
-            r = self.orbit.eci(css.sample_tick * self.tick_s)[0]
-            out.append((css.sample_tick, VectorMeasurement(css.sun_sbc, self.sun.direction_eci(css.sample_tick * self.tick_s, r),
-                                                           self.d["css"].sigma_rad, "CSS")))
-        st = self.d["str"].sample
-        if p["USE_STR"] and "STR" not in excluded and self.d["str"].valid and st is not None and st.sample_tick > since:
-            for i in range(3):
-                out.append((st.sample_tick, VectorMeasurement(st.body_sbc[i], st.ref_eci[i], p["STR_SIGMA_DEG"] * DEG, "STR")))
-        return sorted(out, key=lambda m: m[0])
+        if p["USE_FSS"] and "FSS" not in excluded and not fss.stale(tick):
+            for s in pick(fss.samples_since(since)):
+                t = s.sample_tick * self.tick_s
+                add(s.sample_tick, VectorMeasurement(s.sun_sbc, self.sun.direction_eci(t, self.orbit.eci(t)[0]),
+                                                     s.sigma_rad, "FSS"))
+                used_fss = True
+        css = self.d["css"]
+        if not used_fss and p["USE_CSS"] and "CSS" not in excluded and css.valid:
+            for s in css.samples_since(since)[-1:]:        # coarse and biased by albedo: the latest only
+                t = s.sample_tick * self.tick_s
+                add(s.sample_tick, VectorMeasurement(s.sun_sbc, self.sun.direction_eci(t, self.orbit.eci(t)[0]),
+                                                     css.sigma_rad, "CSS"))
+        st = self.d["str"]
+        if p["USE_STR"] and "STR" not in excluded and not st.stale(tick):
+            for s in pick(st.samples_since(since)):
+                for i in range(3):
+                    add(s.sample_tick, VectorMeasurement(s.body_sbc[i], s.ref_eci[i], p["STR_SIGMA_DEG"] * DEG, "STR"))
+        return sorted(out.items())
 
     def _sensor_ok(self, tick: int) -> dict[str, bool]:
         stale = round(self.params["STALE_S"] / self.tick_s)
@@ -270,39 +305,75 @@ class AdcsApp(Component):
         return ok
 
     def _wheel_state(self) -> tuple[np.ndarray, dict[str, float]]:
+        """Measured wheel speeds (rad/s, and rpm by axis); each new telemetry point goes to ``wheel_h``."""
         tlm = self.d["wheel"].telemetry
         rpm = {a: tlm[a].speed_rpm for a in AXES}
-        return np.array([rpm[a] * RPM for a in AXES]), rpm
+        w = np.array([rpm[a] * RPM for a in AXES])
+        for i, a in enumerate(AXES):
+            if tlm[a].tick >= 0:
+                self.wheel_h.note(i, tlm[a].tick * self.tick_s, w[i])
+        return w, rpm
 
-    def _estimate(self, tick: int, t: float, meas: list[tuple[int, VectorMeasurement]], h_w: np.ndarray,
-                  mag) -> Iterator[None]:
-        """EKF propagated to each sample time and updated there, one step per measurement."""
+    def _read_inputs(self, tick: int) -> "CycleInputs":
+        """Stage 1: everything the cycle uses from the drivers, read at once."""
+        p = self.params
+        w_speed, rpm = self._wheel_state()
+        hb = self.d["hb"]
+        tlm_w = self.d["wheel"].telemetry
+        return CycleInputs(
+            tick=tick, t=tick * self.tick_s, orbit=self.orbit.state(tick), w_speed=w_speed, rpm=rpm,
+            h_w=w_speed * WHEEL_IW, meas=self._measurements(tick),
+            silent={n for n in hb.nodes if hb.silent(n, round(p["HB_TIMEOUT_S"] / self.tick_s))},
+            friction={a: self.friction[a].update(tlm_w[a].tick, tlm_w[a].speed_rpm, tlm_w[a].duty_fraction)
+                      for a in AXES if tlm_w[a].tick >= 0},
+            frozen={name for key, name in SENSOR_DRIVERS
+                    if p["FROZEN_SAMPLES"] and self.d[key].repeats >= p["FROZEN_SAMPLES"]},
+            sensor_ok=self._sensor_ok(tick), open_coils=self.d["mtq"].open_coils,
+            fss_valid=self.d["fss"].valid, mag=self.d["mag"].clean_sample,
+            wheels_reporting=all(tlm_w[a].tick >= 0 for a in AXES))
+
+    def _known_body_torque(self, q_bi: np.ndarray, r_eci: np.ndarray, mag) -> np.ndarray:
+        """The external torque the flight knows (N m, body): the coils' m x B over this period, and
+        the gravity gradient at the estimate (KNOWN_GG)."""
+        torque = quat.cross3(self._dipole_eff, self._b_body_est(mag))
+        if self.params["KNOWN_GG"]:
+            torque = torque + gravity_gradient_torque(q_bi, r_eci, self.inertia)
+        return torque
+
+    def _ekf_propagate_to(self, tick: int) -> None:
+        """The EKF from its time to ``tick``. The wheels' reaction is the change of their measured
+        momentum between the two times, so that over any span it sums to the momentum they took
+        (the value used at one end is the one the next interval starts from)."""
+        dt = (tick - self._ekf_tick) * self.tick_s
+        if dt <= 0:
+            return
+        h1 = self.wheel_h.at(tick * self.tick_s)
+        self.ekf.propagate(dt, self.inertia, 0.5 * (self._h_ekf + h1), self._known_torque - (h1 - self._h_ekf) / dt)
+        self._ekf_tick, self._h_ekf = tick, h1
+
+    def _estimate(self, x: "CycleInputs") -> Iterator[None]:
+        """Stage 2: the EKF propagated to each sample group's time and updated there, one step each."""
         ekf = self.ekf
+        flat = [m for _, ms in x.meas for m in ms]
         if not ekf.initialised:
-            if len(meas) >= 2:
+            if len(flat) >= 2:
                 try:
-                    sol = q_method([m.b_sbc for _, m in meas], [m.r_ref for _, m in meas],
-                                   [m.sigma_rad for _, m in meas])
+                    sol = q_method([m.b_sbc for m in flat], [m.r_ref for m in flat], [m.sigma_rad for m in flat])
                 except ValueError:
                     return
                 ekf.initialise(sol.q_bi, np.zeros(3))
-                self._ekf_tick = meas[-1][0]
-                self.emit(t, "EST_INIT", source="+".join(sorted({m.name for _, m in meas})))
+                self._ekf_tick = x.meas[-1][0]
+                self._h_ekf = self.wheel_h.at(self._ekf_tick * self.tick_s)
+                self.emit(x.t, "EST_INIT", source="+".join(sorted({m.name for m in flat})))
             return
-        # known torque on the body over the interval: the coils' m x B, and the wheels' reaction taken
-        # from their measured momentum change (the speed loop's lag makes the commanded torque wrong)
-        torque = quat.cross3(self._dipole_eff, self._b_body_est(mag))
-        if self._h_prev is not None and tick > self._h_prev_tick:
-            torque = torque - (h_w - self._h_prev) / ((tick - self._h_prev_tick) * self.tick_s)
+        self._known_torque = self._known_body_torque(ekf.q_bi, x.orbit.r_eci_m, x.mag)
         gated = 0
-        for sample_tick, m in meas + [(tick, None)]:
-            dt = (sample_tick - self._ekf_tick) * self.tick_s
-            if dt > 0:
-                ekf.propagate(dt, self.inertia, h_w, torque)
-                self._ekf_tick = sample_tick
-            if m is not None:
-                gated += sum(not r.accepted for r in ekf.update([m]))
-                yield
+        for sample_tick, ms in x.meas:
+            self._ekf_propagate_to(sample_tick)
+            gated += sum(not r.accepted for r in ekf.update(ms))
+            yield
+        if not x.meas:
+            self._ekf_propagate_to(x.tick)
         self.tlm["GATED"] = gated
 
     @staticmethod
@@ -320,8 +391,81 @@ class AdcsApp(Component):
         for est in self.friction.values():
             est.filter_s = p["WHEEL_FRIC_TAU_S"]
         self.sun.margin_rad = p["ECLIPSE_MARGIN_DEG"] * DEG
+        self.wheel_h.lag_s = p["WHEEL_TLM_LAG_S"]
         if self.bdot.params.gain_nms != p["BDOT_GAIN"]:
             self.bdot.params = replace(self.bdot.params, gain_nms=p["BDOT_GAIN"])
+
+    def _fdir_and_mode(self, x: "CycleInputs") -> "ModeDecision":
+        """Stage 3: FDIR, then the mode state machine on the new estimate."""
+        p = self.params
+        self.tlm["EKF_HEALTH"] = self.ekf.health_reason if self.ekf.initialised else "not_initialised"
+        faults = self.fdir.check(x.t, x.sensor_ok, x.silent, x.rpm,
+                                 self.ekf.healthy if self.ekf.initialised else True,
+                                 x.open_coils, x.frozen, x.friction)
+        if faults.reinitialise:
+            self.ekf = Ekf(replace(self.ekf.params, rate_random_walk_rad_s_sqrt_s=p["EKF_RATE_NOISE"]))
+            self._ekf_tick = None
+            self.propagator = MomentumPropagator(self.inertia)
+        q_est = self.ekf.q_bi if self.ekf.initialised else None
+        w_est = self.ekf.w_bi if self.ekf.initialised else None
+        rate_bo = None
+        if w_est is not None:
+            a_bo = quat.to_dcm(q_est) @ x.orbit.a_oi.T
+            rate_bo = float(np.linalg.norm(w_est - a_bo @ np.array([0.0, -x.orbit.orbit_rate_rad_s, 0.0])))
+        converged = self.ekf.initialised and self.ekf.sigma_attitude_rad < p["CONVERGED_SIGMA_DEG"] * DEG
+        sun_err = None
+        if q_est is not None:
+            sun_eci = self.sun.direction_eci(x.t, x.orbit.r_eci_m)
+            sun_err = math.degrees(math.acos(max(-1.0, min(1.0, -(quat.to_dcm(q_est) @ sun_eci)[1]))))
+        mode = self.modes.update(ModeInputs(x.t, rate_bo, converged, x.fss_valid, sun_err, faults.safe_reason))
+        if mode != self._last_mode:
+            self.emit(x.t, "MODE_CHANGE", mode=mode, reason=self.modes.history[-1][2])
+            if mode == SAFE:
+                self._wheel_hold_rpm = [x.rpm[a] for a in AXES]
+                self.bdot.reset()
+            self._last_mode = mode
+        return ModeDecision(mode, q_est, w_est, rate_bo, faults.dump_requested)
+
+    def _controller(self, mode: str, period_s: float) -> QuaternionFeedback:
+        """The quaternion feedback of the current parameters (kept while they do not change)."""
+        p = self.params
+        rate = p["CTRL_MAX_RATE_DEG_S"]
+        if mode in (IMAGING, TARGET):
+            rate = min(rate, p["APPR_RATE_DEG_S"])
+        key = (p["CTRL_WN"], p["CTRL_ZETA"], rate, period_s)
+        if self._ctrl_params is None or self._ctrl_params[0] != key:
+            self._ctrl_params = (key, AttitudeControlParams(
+                natural_frequency_rad_s=key[0], damping_ratio=key[1], max_slew_rate_rad_s=rate * DEG,
+                period_s=period_s, inertia_sbc_kgm2=tuple(map(tuple, self.inertia))))
+        return QuaternionFeedback(self._ctrl_params[1])
+
+    def _attitude_control(self, tick: int, mode: str, q: np.ndarray, w: np.ndarray, w_speed: np.ndarray,
+                          period_s: float) -> None:
+        """Quaternion feedback on the mode's reference at ``tick``; the wheel commands are set."""
+        t = tick * self.tick_s
+        target = self.reference_at(t, mode)
+        dw = np.zeros(3)
+        if self._last_target is not None and self._last_target[0] == mode:
+            dw = (np.asarray(target.w_ti_t) - self._last_target[1]) / period_s
+        self._last_target = (mode, np.asarray(target.w_ti_t))
+        cmd = self._controller(mode, period_s).update(q, w, target.q_ti, target.w_ti_t,
+                                                      wheel_speed_rad_s=w_speed, dw_ti_t=dw)
+        for i, a in enumerate(AXES):
+            if self.params["WHEEL_TORQUE_MODE"]:
+                self.d["wheel"].set(a, "torque", float(np.clip(cmd.wheel_torque_nm[i], -WHEEL_TORQUE_MAX_NM,
+                                                               WHEEL_TORQUE_MAX_NM)))
+            else:
+                self.d["wheel"].set(a, "speed", float(cmd.wheel_speed_ref_rpm[i]))
+        self._wheel_torque_cmd = np.asarray(cmd.wheel_torque_nm)
+        self._ctrl_out = (target, cmd)
+
+    def control_step(self, tick: int) -> None:
+        """The 10 Hz attitude control (CTRL_FAST): the estimate propagated to now by momentum."""
+        if not self.params["CTRL_FAST"] or self.modes.mode == SAFE or not self.propagator.seeded:
+            return
+        w_speed, _ = self._wheel_state()
+        q, w = self.propagator.advance(tick * self.tick_s, self.wheel_h.at)
+        self._attitude_control(tick, self.modes.mode, q, w, w_speed, CONTROL_TICKS * self.tick_s)
 
     def cycle(self, tick: int) -> Iterator[None]:
         """The 1 Hz cycle as steps: the scheduler runs one per tick from tick 190, the rest at tick
@@ -329,104 +473,47 @@ class AdcsApp(Component):
         work on that snapshot and the app's own state only, so the result is the same whichever
         ticks they run on (lockstep or real time)."""
         p = self.params
-        t = tick * self.tick_s
         self.cycles += 1
         self._apply_params()
-        # --- inputs, all read now ---
-        orbit = self.orbit.state(tick)
-        w_speed, rpm = self._wheel_state()
-        h_w = w_speed * WHEEL_IW
-        meas = self._measurements(tick)
-        hb = self.d["hb"]
-        silent = {n for n in hb.nodes if hb.silent(n, round(p["HB_TIMEOUT_S"] / self.tick_s))}
-        tlm_w = self.d["wheel"].telemetry
-        friction = {a: self.friction[a].update(tlm_w[a].tick, tlm_w[a].speed_rpm, tlm_w[a].duty_fraction)
-                    for a in AXES if tlm_w[a].tick >= 0}
-        frozen = {name for key, name in SENSOR_DRIVERS
-                  if p["FROZEN_SAMPLES"] and self.d[key].repeats >= p["FROZEN_SAMPLES"]}
-        sensor_ok = self._sensor_ok(tick)
-        open_coils = self.d["mtq"].open_coils
-        fss_valid = self.d["fss"].valid
-        mag = self.d["mag"].clean_sample
-        wheels_reporting = all(tlm_w[a].tick >= 0 for a in AXES)
+        x = self._read_inputs(tick)
         yield
-        # --- estimation, one step per measurement ---
         if self.ekf.initialised:
             quiet = self.modes.mode in (IMAGING, TARGET)
             self.ekf.set_rate_noise(p["EKF_RATE_NOISE_POINTING" if quiet else "EKF_RATE_NOISE"])
-        yield from self._estimate(tick, t, meas, h_w, mag)
-        self._h_prev, self._h_prev_tick = h_w, tick
-        # --- FDIR and modes ---
-        self.tlm["EKF_HEALTH"] = self.ekf.health_reason if self.ekf.initialised else "not_initialised"
-        faults = self.fdir.check(t, sensor_ok, silent, rpm,
-                                 self.ekf.healthy if self.ekf.initialised else True,
-                                 open_coils, frozen, friction)
-        if faults.reinitialise:
-            self.ekf = Ekf(replace(self.ekf.params, rate_random_walk_rad_s_sqrt_s=p["EKF_RATE_NOISE"]))
-        q_est = self.ekf.q_bi if self.ekf.initialised else None
-        w_est = self.ekf.w_bi if self.ekf.initialised else None
-        rate_bo = None
-        if w_est is not None:
-            a_bo = quat.to_dcm(q_est) @ orbit.a_oi.T
-            rate_bo = float(np.linalg.norm(w_est - a_bo @ np.array([0.0, -orbit.orbit_rate_rad_s, 0.0])))
-        converged = self.ekf.initialised and self.ekf.sigma_attitude_rad < p["CONVERGED_SIGMA_DEG"] * DEG
-        sun_eci = self.sun.direction_eci(t, orbit.r_eci_m)
-        sun_err = None
-        if q_est is not None:
-            sun_err = math.degrees(math.acos(max(-1.0, min(1.0, -(quat.to_dcm(q_est) @ sun_eci)[1]))))
-        mode = self.modes.update(ModeInputs(t, rate_bo, converged, fss_valid, sun_err, faults.safe_reason))
-        if mode != self._last_mode:
-            self.emit(t, "MODE_CHANGE", mode=mode, reason=self.modes.history[-1][2])
-            if mode == SAFE:
-                self._wheel_hold_rpm = [rpm[a] for a in AXES]
-                self.bdot.reset()
-            self._last_mode = mode
+        yield from self._estimate(x)
+        if self.ekf.initialised:                 # the control stage flies from this estimate
+            t_est = self._ekf_tick * self.tick_s
+            self.propagator.seed(t_est, self.ekf.q_bi, self.ekf.w_bi, self._h_ekf, self._known_torque)
+        d = self._fdir_and_mode(x)
         yield
-        # --- control by mode ---
+        # --- stage 4: control by mode ---
         dipole = np.zeros(3)
-        target = None
-        if mode == SAFE or q_est is None:
-            out = self.bdot.update(self._clean_b_tesla(tick, mag))
+        if d.mode == SAFE or d.q_est is None:
+            out = self.bdot.update(self._clean_b_tesla(tick, x.mag))
             dipole = out.dipole_sbc_am2 if out.valid else np.zeros(3)
-            if self._wheel_hold_rpm is None and wheels_reporting:
-                self._wheel_hold_rpm = [rpm[a] for a in AXES]
+            if self._wheel_hold_rpm is None and x.wheels_reporting:
+                self._wheel_hold_rpm = [x.rpm[a] for a in AXES]
             for i, a in enumerate(AXES):
                 if self._wheel_hold_rpm is not None:
                     self.d["wheel"].set(a, "speed", self._wheel_hold_rpm[i])
             self._wheel_torque_cmd = np.zeros(3)
+            self._ctrl_out = None
         else:
-            target = self.reference_at(t, mode)
-            ctrl = QuaternionFeedback(AttitudeControlParams(
-                natural_frequency_rad_s=p["CTRL_WN"], damping_ratio=p["CTRL_ZETA"],
-                max_slew_rate_rad_s=p["CTRL_MAX_RATE_DEG_S"] * DEG,
-                inertia_sbc_kgm2=tuple(map(tuple, self.inertia))))
-            dw = np.zeros(3)
-            if self._last_target is not None and self._last_target[0] == mode:
-                dw = (np.asarray(target.w_ti_t) - self._last_target[1]) / (PERIOD_TICKS * self.tick_s)
-            self._last_target = (mode, np.asarray(target.w_ti_t))
-            cmd = ctrl.update(q_est, w_est, target.q_ti, target.w_ti_t, wheel_speed_rad_s=w_speed, dw_ti_t=dw)
-            for i, a in enumerate(AXES):
-                if p["WHEEL_TORQUE_MODE"]:
-                    self.d["wheel"].set(a, "torque", float(np.clip(cmd.wheel_torque_nm[i], -WHEEL_TORQUE_MAX_NM,
-                                                                   WHEEL_TORQUE_MAX_NM)))
-                else:
-                    self.d["wheel"].set(a, "speed", float(cmd.wheel_speed_ref_rpm[i]))
-            self._wheel_torque_cmd = np.asarray(cmd.wheel_torque_nm)
-            self.tlm["WHEEL_CMD_RPM"] = [round(float(x), 1) for x in cmd.wheel_speed_ref_rpm]
-            self.tlm["ATT_ERROR_DEG"] = math.degrees(cmd.error_angle_rad)
-            dipole = self._dump(t, h_w, faults.dump_requested, mag)
+            if not p["CTRL_FAST"]:
+                self._attitude_control(tick, d.mode, d.q_est, d.w_est, x.w_speed, PERIOD_TICKS * self.tick_s)
+            dipole = self._dump(x.t, x.h_w, d.dump_requested, x.mag)
         yield
-        # --- actuation and telemetry ---
+        # --- stage 5: actuation and telemetry ---
         try:
             on = dipole_to_on_times(dipole, self.on_time)
         except ValueError:
             on = dipole_to_on_times(np.zeros(3), self.on_time)
-        if self._torquer_test is not None and mode == SAFE:
+        if self._torquer_test is not None and d.mode == SAFE:
             counts, self._torquer_test = self._torquer_test, None
             on = replace(on, counts=counts, effective_dipole_am2=effective_dipole(counts, self.on_time))
         self.d["mtq"].command(on.counts)
         self._dipole_eff = np.asarray(on.effective_dipole_am2)
-        self._publish(t, mode, q_est, w_est, target, rpm, on, rate_bo, h_w, meas)
+        self._publish(x, d, on)
         self.last_cycle_tick = tick
 
     def _clean_b_tesla(self, tick: int, mag) -> np.ndarray | None:
@@ -469,23 +556,57 @@ class AdcsApp(Component):
             return ref.target_tracking(r, v, t, w.lat_deg * DEG, w.lon_deg * DEG, w.alt_m, self.orbit.ecef_to_eci)
         return ref.sun_tracking(r, v, self.sun.direction_eci(t, r), t)
 
-    def _publish(self, t, mode, q_est, w_est, target, rpm, on, rate_bo, h_w, meas) -> None:
+    def _publish(self, x: "CycleInputs", d: "ModeDecision", on) -> None:
         tlm = self.tlm
-        tlm["MODE"] = MODE_IDS[mode]
+        target, cmd = self._ctrl_out if self._ctrl_out is not None else (None, None)
+        tlm["MODE"] = MODE_IDS[d.mode]
         tlm["SUBMODE"] = self.modes.submode
-        tlm["Q_EST"] = None if q_est is None else q_est.tolist()
-        tlm["W_EST"] = None if w_est is None else w_est.tolist()
+        tlm["Q_EST"] = None if d.q_est is None else d.q_est.tolist()
+        tlm["W_EST"] = None if d.w_est is None else d.w_est.tolist()
         if self.ekf.initialised:
             tlm["SIGMA_ATT_DEG"] = math.degrees(self.ekf.sigma_attitude_rad)
             tlm["SIGMA_RATE_DEG_S"] = math.degrees(self.ekf.sigma_rate_rad_s)
             tlm["EKF_NIS"] = self.ekf.nis_mean
         tlm["Q_TARGET"] = None if target is None else np.asarray(target.q_ti).tolist()
         tlm["W_TARGET"] = None if target is None else np.asarray(target.w_ti_t).tolist()
-        tlm["WHEEL_RPM"] = [rpm[a] for a in AXES]
+        if cmd is not None:
+            tlm["WHEEL_CMD_RPM"] = [round(float(v), 1) for v in cmd.wheel_speed_ref_rpm]
+            tlm["ATT_ERROR_DEG"] = math.degrees(cmd.error_angle_rad)
+        tlm["WHEEL_RPM"] = [x.rpm[a] for a in AXES]
         tlm["MTQ_COUNTS"] = list(on.counts)
         tlm["DIPOLE_AM2"] = np.asarray(on.effective_dipole_am2).tolist()
-        tlm["ECLIPSE"] = bool(self.sun.eclipse(t))
-        tlm["RATE_BO_DEG_S"] = None if rate_bo is None else math.degrees(rate_bo)
-        tlm["SENSORS_USED"] = "+".join(sorted({m.name for _, m in meas}))
-        tlm["H_WHEELS_MNMS"] = float(np.linalg.norm(h_w)) * 1e3
+        tlm["ECLIPSE"] = bool(self.sun.eclipse(x.t))
+        tlm["RATE_BO_DEG_S"] = None if d.rate_bo is None else math.degrees(d.rate_bo)
+        tlm["SENSORS_USED"] = "+".join(sorted({m.name for _, ms in x.meas for m in ms}))
+        tlm["H_WHEELS_MNMS"] = float(np.linalg.norm(x.h_w)) * 1e3
         tlm["WHEEL_FRICTION_MNM"] = [round(self.friction[a].friction_nm * 1e3, 4) for a in AXES]
+
+
+@dataclass
+class CycleInputs:
+    """What one estimator cycle reads from the drivers (stage 1), all at its release tick."""
+    tick: int
+    t: float
+    orbit: object                       # flightsw/adcs/onboard/orbit.py OrbitState
+    w_speed: np.ndarray                 # measured wheel speeds, rad/s
+    rpm: dict[str, float]
+    h_w: np.ndarray                     # wheel momentum, N m s, body axes
+    meas: list[tuple[int, list[VectorMeasurement]]]
+    silent: set[str]
+    friction: dict[str, float]
+    frozen: set[str]
+    sensor_ok: dict[str, bool]
+    open_coils: object
+    fss_valid: bool
+    mag: object                         # the latest coil-free magnetometer sample, or None
+    wheels_reporting: bool
+
+
+@dataclass
+class ModeDecision:
+    """Stage 3's output: the mode of this cycle and the estimate it was decided on."""
+    mode: str
+    q_est: np.ndarray | None
+    w_est: np.ndarray | None
+    rate_bo: float | None
+    dump_requested: bool

@@ -93,7 +93,7 @@ class CssDriver(Freshness):
         self.latest = s
         if ok:
             self.note_sample(tuple(fields[k] for k in self._idx))
-            self.sample = s
+            self.keep(s)
             self.last_tick = arrival
 
 

@@ -6,8 +6,15 @@ and passes each valid sample's raw measurement fields to ``note_sample``: ``repe
 valid samples in a row identical to the one before. A live sensor's noise (hundreds of LSB on the
 magnetometer, several on the sun sensors and star centroids) makes even two in a row rare, so a run
 of them is a frozen output (FDIR: ``FROZEN_SAMPLES``).
+
+``keep`` stores a new valid sample: the newest as ``sample``, and the newest ``RECENT_SAMPLES`` for
+``samples_since`` (the estimator fuses every sample of a cycle at its own time, not just the last).
 """
 from __future__ import annotations
+
+from collections import deque
+
+RECENT_SAMPLES = 32          # more than one 1 s estimator cycle of the fastest (10 Hz) sensor
 
 
 class Freshness:
@@ -23,6 +30,18 @@ class Freshness:
         """A valid sample's raw measurement fields (for the frozen-output count)."""
         self.repeats = self.repeats + 1 if key == self._last_key else 0
         self._last_key = key
+
+    def keep(self, sample) -> None:
+        """A new valid sample (it has a ``sample_tick``)."""
+        self.sample = sample
+        recent = self.__dict__.get("_recent")
+        if recent is None:
+            recent = self._recent = deque(maxlen=RECENT_SAMPLES)
+        recent.append(sample)
+
+    def samples_since(self, tick: int) -> list:
+        """The kept valid samples taken after ``tick``, oldest first."""
+        return [s for s in self.__dict__.get("_recent", ()) if s.sample_tick > tick]
 
     def on_sync(self, tick: int, send) -> None:
         self.tick = tick

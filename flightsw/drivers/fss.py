@@ -119,7 +119,7 @@ class FssDriver(Freshness):
             self.rejected += 1
             return
         self.note_sample(tuple(fields[k] for k in self._idx))
-        self.sample = FssSample(s, beta, sigma, arrival - 1, arrival)
+        self.keep(FssSample(s, beta, sigma, arrival - 1, arrival))
         self.latest_valid = True
         self.last_tick = arrival
 

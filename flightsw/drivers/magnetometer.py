@@ -107,7 +107,7 @@ class MagnetometerDriver(Freshness):
         sample_tick = arrival - 1
         s = MagSample(b, sample_tick, arrival,
                       in_coil_free_window(sample_tick, self.period_ticks, self.window_start_ticks))
-        self.sample = s
+        self.keep(s)
         if s.clean:
             self.clean_sample = s
         self.latest_valid = True

@@ -151,8 +151,8 @@ class StarTrackerDriver(Freshness):
         f = self.focal_length_mm
         v = np.array([[g[self._i_x] * self._sx, g[self._i_y] * self._sy, f] for g in group])
         v /= np.linalg.norm(v, axis=1, keepdims=True)
-        self.sample = StarSample(ids, v @ self.m_sb, self.stars.directions_eci[list(ids)].copy(),
-                                 arrival - 1, arrival)
+        self.keep(StarSample(ids, v @ self.m_sb, self.stars.directions_eci[list(ids)].copy(),
+                                 arrival - 1, arrival))
         self.latest_valid = True
         self.last_tick = arrival
 

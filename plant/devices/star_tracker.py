@@ -18,16 +18,23 @@ One sample, at the truth of its SYNC tick:
     Earth's disc (angular radius asin(R_E / |r|)) within ``fov_radius_deg + earth_margin_deg`` of it,
     i.e. angle(boresight, nadir) < asin(R_E/|r|) + fov + earth margin.  The Moon is not modelled.
     Without a world state (``truth.world is None``, a bench) only the rate is checked.
- 2. Star choice (deterministic): the catalogue stars within the FOV radius, in ascending id order
-    (the catalogue's brightness proxy: lowest id = "brightest"), taken greedily, skipping any star
-    closer than ``min_star_separation_deg`` to one already taken (a matcher avoids blended pairs and
-    the poor geometry they give), until ``stars_used`` are taken.
+ 2. Star choice (deterministic), ``star_choice``:
+    ``brightest``: the catalogue stars within the FOV radius, in ascending id order (the catalogue's
+    brightness proxy: lowest id = "brightest"), taken greedily, skipping any star closer than
+    ``min_star_separation_deg`` to one already taken (a matcher avoids blended pairs), until
+    ``stars_used`` are taken;
+    ``spread`` (default): of the ``candidate_stars`` brightest so separated, the ``stars_used`` whose
+    image-plane points have the largest spread about their own centroid, sum |p_i - p_mean|^2 (ties by
+    the lower ids).  The roll about the boresight is solved from that spread (its information is
+    sum |p_i - p_mean|^2 / sigma^2), so a well-spread triad halves the roll error of a clustered one.
  3. Projection (pinhole): v_s = M_sb A_bi s_eci, x = f v_x / v_z, y = f v_y / v_z (mm).
- 4. Errors: the image is rotated about its centre by one Gaussian roll angle per sample (sigma
-    ``roll_sigma_deg``: the around-boresight error, common to the three stars), then each centroid
-    gets independent Gaussian noise sigma_mm = f tan(across_sigma_deg) per image axis (eq. 4.4.2:
-    6.28 tan 0.02 deg = 0.0022 mm, 0.39 pixel of 5.6 um).  A rotation of the image by +d is the
-    rotation of the measured vectors by +d about +Z_s.
+ 4. Errors: each centroid gets independent Gaussian noise sigma_mm = f tan(across_sigma_deg) per
+    image axis (eq. 4.4.2: 6.28 tan 0.02 deg = 0.0022 mm, 0.39 pixel of 5.6 um).  The error about the
+    boresight (roll) is what this centroid noise yields through the three stars' geometry, 150-250
+    arcsec 1 sigma for stars within the 20 deg field: the thesis gives no separate roll figure.  An
+    extra common roll of the image (one Gaussian angle per sample, sigma ``roll_sigma_deg``, default 0)
+    is kept for studies of a tracker with an additional roll error; a rotation of the image by +d is
+    the rotation of the measured vectors by +d about +Z_s.
  5. Quantisation to the DBC LSB (STR_STAR*.X/Y: 0.1 um, raw = round(mm / LSB)), saturating at the
     field range.
 The seven normals of a sample (x noise x3, y noise x3, roll) are drawn on every sample tick, valid or
@@ -41,6 +48,7 @@ boresight and three stars are [seed]; the rest are [assumed], see ``StarTrackerP
 """
 from __future__ import annotations
 
+import itertools
 import math
 import numbers
 from collections import Counter
@@ -61,6 +69,7 @@ HEARTBEAT_STATE_OPERATIONAL = 5                           # CANopen NMT "operati
 DEFAULT_HEARTBEAT_TICKS = 200                             # 1 s at the 5 ms base tick
 _AXIS_FALLBACK_DEG = 1.0                                  # sensor X from body Y when b is this near body X
 
+STAR_CHOICES = ("spread", "brightest")
 EXCLUDED_RATE, EXCLUDED_SUN, EXCLUDED_EARTH, TOO_FEW_STARS = "rate", "sun", "earth", "stars"
 
 
@@ -70,8 +79,10 @@ class StarTrackerParams:
 
     [seed]    focal_length_mm 6.28, across_sigma_deg 0.02 (1-sigma, worst case), pixel_pitch_mm 0.0056,
               fov_radius_deg 20 (circular), boresight_sbc [0, 1/sqrt2, -1/sqrt2], stars_used 3.
-    [assumed] roll_sigma_deg 0.1 (5x across: the seed only says "larger"; a roll from stars up to 20 deg
-              off-axis is worse by roughly 1/sin(offset) than the cross-axis pointing);
+    [assumed] roll_sigma_deg 0 (an extra common roll on top of the geometric one; the seed only says
+              the roll error is "larger", which the three-star geometry already makes it);
+              star_choice "spread", candidate_stars 8 (the matcher keeps the 8 brightest stars of the
+              field and solves with the best-spread three of them; see the module docstring);
               sun_margin_deg 10 (baffle: exclusion half-angle 30 deg from the boresight);
               earth_margin_deg 5 (atmosphere, about 2.3 deg for 100 km above the limb at 500 km, plus
               earthshine stray light);
@@ -86,11 +97,13 @@ class StarTrackerParams:
     fov_radius_deg: float = 20.0
     boresight_sbc: tuple[float, float, float] = (0.0, INV_SQRT2, -INV_SQRT2)
     stars_used: int = 3
-    roll_sigma_deg: float = 0.1
+    roll_sigma_deg: float = 0.0
     sun_margin_deg: float = 10.0
     earth_margin_deg: float = 5.0
     max_rate_deg_s: float = 1.0
     min_star_separation_deg: float = 3.0
+    star_choice: str = "spread"
+    candidate_stars: int = 8
 
     def __post_init__(self) -> None:
         def real(name: str, lo: float, hi: float, lo_open: bool = False) -> None:
@@ -109,6 +122,11 @@ class StarTrackerParams:
         real("earth_margin_deg", 0.0, 90.0)
         real("max_rate_deg_s", 0.0, 180.0, lo_open=True)
         real("min_star_separation_deg", 0.0, 2.0 * self.fov_radius_deg)
+        if self.star_choice not in STAR_CHOICES:
+            raise ValueError(f"star_choice: {self.star_choice!r} must be one of {', '.join(STAR_CHOICES)}")
+        c = self.candidate_stars
+        if isinstance(c, bool) or not isinstance(c, numbers.Integral) or not self.stars_used <= c <= 16:
+            raise ValueError(f"candidate_stars: {c!r} must be an integer in [stars_used, 16]")
         s = self.stars_used
         if isinstance(s, bool) or not isinstance(s, numbers.Integral) or not 1 <= s <= len(STAR_FRAMES):
             raise ValueError(f"stars_used: {s!r} must be an integer in [1, {len(STAR_FRAMES)}] "
@@ -229,14 +247,25 @@ class StarTrackerModel:
     def choose_stars(self, boresight_eci: np.ndarray) -> list[int]:
         """The deterministic star choice of the module docstring (fewer if the field is poor)."""
         dirs = self.stars.directions_eci
+        want = self.p.stars_used if self.p.star_choice == "brightest" else self.p.candidate_stars
         picked: list[int] = []
         for sid in self.stars.stars_within_cos(boresight_eci, self._cos_fov):
             d = dirs[sid]
             if all(float(d @ dirs[q]) < self._cos_sep for q in picked):
                 picked.append(int(sid))
-                if len(picked) == self.p.stars_used:
+                if len(picked) == want:
                     break
-        return picked
+        if self.p.star_choice == "brightest" or len(picked) <= self.p.stars_used:
+            return picked[:self.p.stars_used]
+        # directions about the boresight stand in for image points (the same to first order)
+        pts = dirs[picked] - np.outer(dirs[picked] @ boresight_eci, boresight_eci)
+        best, best_spread = None, -1.0
+        for combo in itertools.combinations(range(len(picked)), self.p.stars_used):
+            p = pts[list(combo)]
+            spread = float(((p - p.mean(axis=0)) ** 2).sum())
+            if spread > best_spread + 1e-15:
+                best, best_spread = combo, spread
+        return [picked[i] for i in best]
 
     def _invalid(self, reason: str) -> StarTrackerSample:
         e = self._empty

@@ -333,3 +333,16 @@ def test_star_tracker_invalid_solution_from_the_plant(catalogue):
         StarTrackerDriver(catalogue, m_sb=np.eye(3) * 2)
     with pytest.raises(ValueError, match="boresight_sbc"):
         StarTrackerDriver(catalogue, boresight_sbc=(0, 0, 0))
+
+
+def test_every_valid_sample_is_kept_for_the_estimator_bounded(catalogue):
+    from flightsw.drivers.freshness import RECENT_SAMPLES
+    drv = MagnetometerDriver(catalogue)
+    handler = drv.subscriptions()["MAG_DATA"]
+    for k, tick in enumerate(range(0, 2000, 20)):
+        drv.on_sync(tick, None)
+        handler(mag_fields(catalogue, 1000 + k, 0, 0, valid=0 if tick == 1960 else 1, counter=k % 16))
+    since = drv.samples_since(1900)
+    assert [s.sample_tick for s in since] == [1920, 1940, 1980]          # the invalid one is not a sample
+    assert since[-1] is drv.sample
+    assert len(drv.samples_since(-1)) == RECENT_SAMPLES                  # bounded, the newest kept

@@ -20,8 +20,9 @@ CENTROID_SIGMA_MM = 0.0022                    # 6.28 tan(0.02 deg), as the thesi
 PIXEL_MM = 0.0056
 FOV_DEG = 20.0
 BORESIGHT_SBC = np.array([0.0, 1.0, -1.0]) / math.sqrt(2.0)
-# Assumed defaults stated in plant/devices/star_tracker.py
-ROLL_SIGMA_DEG = 0.1
+# Assumed defaults stated in plant/devices/star_tracker.py: no extra common roll (the roll error is the
+# one the three stars' geometry gives the centroid noise)
+ROLL_SIGMA_DEG = 0.0
 SUN_MARGIN_DEG = 10.0
 EARTH_MARGIN_DEG = 5.0
 MAX_RATE_DEG_S = 1.0
@@ -83,7 +84,7 @@ def test_seed_defaults_and_centroid_sigma():
     assert np.allclose(p.boresight_sbc, BORESIGHT_SBC)
     assert p.centroid_sigma_mm == pytest.approx(CENTROID_SIGMA_MM, rel=0.01)
     assert p.centroid_sigma_pixels == pytest.approx(0.4, abs=0.02)          # "about 0.4 pixel"
-    assert p.roll_sigma_deg > 5 * p.across_sigma_deg - 1e-12                 # around-boresight larger
+    assert p.roll_sigma_deg == 0.0 and p.star_choice == "spread"         # roll from geometry only
 
 
 def test_sensor_frame_is_right_handed_with_z_on_the_boresight():
@@ -186,9 +187,9 @@ def test_measured_vectors_agree_with_truth_0p02_deg_across(random_samples):
     assert per_axis_deg == pytest.approx(ACROSS_SIGMA_DEG, rel=0.04)
 
 
-def test_roll_error_is_the_larger_assumed_sigma(random_samples):
-    """Image rotation fitted per sample: var = roll_sigma^2 + centroid part sigma^2 / sum(r^2)."""
-    m, samples = random_samples
+def _fitted_rolls(samples):
+    """Image rotation fitted per sample, and the part the centroid noise alone gives it:
+    var = roll_sigma^2 + sigma_c^2 / sum(r^2)."""
     rolls, centroid_var = [], []
     for _, s in samples:
         x = np.array(s.x_raw) * LSB_MM
@@ -197,11 +198,41 @@ def test_roll_error_is_the_larger_assumed_sigma(random_samples):
         r2 = np.sum(xt * xt + yt * yt)
         rolls.append(np.sum(xt * y - yt * x) / r2)
         centroid_var.append(CENTROID_SIGMA_MM ** 2 / r2)
-    rolls = np.array(rolls)
-    roll_only = math.degrees(math.sqrt(np.mean(rolls ** 2) - np.mean(centroid_var)))
-    assert roll_only == pytest.approx(ROLL_SIGMA_DEG, rel=0.05)
+    return np.array(rolls), np.array(centroid_var)
+
+
+def test_roll_error_is_what_the_star_geometry_gives(random_samples):
+    _, samples = random_samples
+    rolls, centroid_var = _fitted_rolls(samples)
+    assert np.mean(rolls ** 2) == pytest.approx(np.mean(centroid_var), rel=0.06)
     assert abs(np.degrees(rolls.mean())) < 0.01
-    assert math.degrees(np.std(rolls)) > 5 * ACROSS_SIGMA_DEG
+    assert math.degrees(np.std(rolls)) > 1.5 * ACROSS_SIGMA_DEG          # the roll is the weak axis
+
+
+def test_an_extra_common_roll_adds_in_quadrature():
+    p = StarTrackerParams(roll_sigma_deg=0.1)
+    m = model(p)
+    rng_att, rng = np.random.default_rng(7), np.random.default_rng(8)
+    samples = [(None, m.sample(Truth(dcm_bi=random_dcm(rng_att)), rng)) for _ in range(1500)]
+    rolls, centroid_var = _fitted_rolls(samples)
+    assert math.degrees(math.sqrt(np.mean(rolls ** 2) - np.mean(centroid_var))) == pytest.approx(0.1, rel=0.06)
+
+
+def test_spread_choice_widens_the_triad():
+    rng = np.random.default_rng(3)
+    bores = [v / np.linalg.norm(v) for v in rng.standard_normal((300, 3))]
+    spreads = {}
+    for choice in ("brightest", "spread"):
+        m = model(StarTrackerParams(star_choice=choice))
+        total = 0.0
+        for b in bores:
+            d = m.stars.directions_eci[m.choose_stars(b)]
+            p = d - np.outer(d @ b, b)
+            total += float(((p - p.mean(axis=0)) ** 2).sum())
+        spreads[choice] = total / len(bores)
+    # the roll variance goes about as 1 / spread (1.9x measured here; 235 -> 141 arcsec 1 sigma in a
+    # full attitude solution)
+    assert spreads["spread"] > 1.6 * spreads["brightest"]
 
 
 def svd_attitude(body, ref):
@@ -215,7 +246,7 @@ def svd_attitude(body, ref):
 def test_solved_attitude_error_matches_the_star_geometry(random_samples):
     """Attitude from the three frames vs truth: the cross-boresight error is what the centroid noise
     predicts through the star geometry (equal-weight Wahba: F^-1 [sum w_i (I - b_i b_i^T)] F^-1
-    sigma^2, F = sum(I - b_i b_i^T)); around the boresight the assumed 0.1 deg roll dominates."""
+    sigma^2, F = sum(I - b_i b_i^T)); around the boresight too, where it is the weak axis."""
     m, samples = random_samples
     err_s, pred = [], []
     sig_rad = math.atan(CENTROID_SIGMA_MM / FOCAL_MM)
@@ -246,7 +277,7 @@ def test_solved_attitude_error_matches_the_star_geometry(random_samples):
     roll_rms = math.sqrt(np.mean(err_s[:, 2] ** 2))
     roll_pred = math.sqrt(math.radians(ROLL_SIGMA_DEG) ** 2 + np.mean(pred[:, 2, 2]))
     assert roll_rms == pytest.approx(roll_pred, rel=0.06)
-    assert roll_rms > 5 * cross_rms
+    assert roll_rms > 1.5 * cross_rms
 
 
 def test_quantisation_is_the_dbc_lsb_and_saturates():
@@ -384,7 +415,7 @@ def test_node_frames_decode_to_the_sample(catalogue):
         assert (star_id, valid, x_raw, y_raw, counter) == (s.star_ids[k], 1, s.x_raw[k], s.y_raw[k], 1)
         # what the flight software does: raw -> mm -> body vector, vs the catalogue direction in body
         u = centroid_to_body_vector(x_raw * LSB_MM, y_raw * LSB_MM, FOCAL_MM, m_sb)
-        assert angle_deg(u, truth.dcm_bi @ direction_eci(star_id)) < 6 * ROLL_SIGMA_DEG
+        assert angle_deg(u, truth.dcm_bi @ direction_eci(star_id)) < 6 * ACROSS_SIGMA_DEG
     phys = catalogue.db.decode_message("STR_STAR1", bytes(sent[0].data))
     assert phys["STAR_ID"] == s.star_ids[0] and phys["VALID"] == "valid"
     assert phys["X"] == pytest.approx(s.x_raw[0] * LSB_MM) and phys["Y"] == pytest.approx(s.y_raw[0] * LSB_MM)
