@@ -6,18 +6,49 @@ Definitions (summary.json):
     detumble_time_s            first time after which the true |w_BO| stays below 0.5 deg/s until
                                SAFE (B-dot) ends; the sun-acquisition slew that follows is faster
                                on purpose (2 deg/s)
-    per window (the pass, after its approach slew), sampled every dynamics step:
-      pointing_error_arcsec_*  3-axis angle between the true attitude and the flight's target
-                               attitude (the 1 Hz target propagated with its own rate between cycles)
-      stability_arcsec_s_p95   |w_BI - w_target| of the truth, i.e. the rate of the pointing error
-      knowledge_error_arcsec_p95   angle between the EKF attitude and the truth at the 1 Hz cycles
+    windows                    one entry per scenario window: the pass after its approach slew,
+                               [start_s + approach_s, end_s), sampled at every dynamics step (20 Hz)
+                               against the continuous reference of the window's mode at that step,
+                               ``app.reference_at(t, mode)``: q_TI (J2000 -> target) and w_TI (rad/s,
+                               target axes) from the onboard orbit and sun models (t is both the
+                               plant's and the onboard time, tick * tick_s):
+      pointing_error_arcsec_p95 / _max   pointing error = the 3-axis rotation angle of
+                               q_BI (x) q_TI^-1, true attitude against the reference attitude
+      stability_arcsec_s_p95 / _max      stability = |w_BI - A_BT w_TI|: the true body rate minus
+                               the reference rate brought into body axes (A_BT = A(q_BI) A(q_TI)^T),
+                               i.e. the rate of the pointing error
+      knowledge_error_arcsec_p95         knowledge error = the rotation angle between the flight's
+                               estimate at that step (``MissionRecorder._estimate_at``: the latest
+                               1 Hz Q_EST propagated with W_EST) and q_BI
+      samples, in_mode_fraction          rows in the window, and the fraction the flight spent in
+                               the window's mode
+                               The thesis requires, while imaging, pointing error < 70 arcsec and
+                               stability < 7 arcsec/s; its excerpt defines neither metric: these
+                               are our definitions (tests/tools/test_mission_run.py checks them
+                               on analytic cases, tests/integration/test_mission.py recomputes a
+                               run's figures from truth.csv).
     sun_tracking_error_deg_p95 angle between the true -Y axis and the Sun, in NOMINAL fine tracking
+    knowledge_error_arcsec_p95_nominal   EKF attitude against the truth at the 1 Hz cycles, NOMINAL
     torquer_on_time_in_sunlight_s   time any coil conducted while the plant was sunlit, in NOMINAL
+
+truth.csv (next to summary.json): one row per dynamics step inside the windows (the rows the window
+figures are computed from, at full float precision, so recomputing them gives summary.json's values):
+    t_s                        simulation time, s
+    window                     index of the window in summary.json's ``windows`` (scenario order)
+    q_true_1..4                true attitude q_BI
+    w_true_x/y/z               true body rate w_BI, rad/s, body axes
+    q_target_1..4              reference attitude q_TI (the attitude the body should have)
+    w_target_x/y/z             reference rate A_BT w_TI, rad/s, in *body* axes (so stability is
+                               |w_true - w_target|)
+    q_est_1..4                 the flight's estimate of q_BI at t_s (nan before the EKF starts)
+    Quaternions: scalar last [x, y, z, w], J2000 -> body, A(q) maps J2000 components to body
+    components (flightsw/adcs/quaternion.py owns the convention); q and -q are the same attitude.
 """
 from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,19 +68,76 @@ DETUMBLED_DEG_S = 0.5
 
 
 def _angle(q1, q2) -> float:
+    """The rotation angle (rad, [0, pi]) between two attitudes q1 and q2 (the angle of q2 (x) q1^-1)."""
     return quat.angle_rad(quat.error(np.asarray(q1), np.asarray(q2)))
+
+
+def pointing_error_rad(q_true, q_target) -> float:
+    """Pointing error (rad): the 3-axis rotation angle between the true and the target attitude."""
+    return _angle(q_target, q_true)
+
+
+def knowledge_error_rad(q_est, q_true) -> float:
+    """Knowledge error (rad): the rotation angle between the estimated and the true attitude."""
+    return _angle(q_est, q_true)
+
+
+def target_rate_body(q_true, q_target, w_ti_t) -> np.ndarray:
+    """The target rate w_TI (rad/s) given in target axes, brought into body axes: A_BT w_TI, with
+    A_BT = A(q_BI) A(q_TI)^T the DCM of the error quaternion q_BI (x) q_TI^-1."""
+    return quat.to_dcm(quat.error(np.asarray(q_target), np.asarray(q_true))) @ np.asarray(w_ti_t, dtype=float)
+
+
+def stability_rad_s(w_true, w_target_body) -> float:
+    """Stability (rad/s): |w_BI - A_BT w_TI|, the body's rate relative to the target frame (both in
+    body axes), which is the rate of the pointing error."""
+    return float(np.linalg.norm(np.asarray(w_true) - np.asarray(w_target_body)))
+
+
+def window_figures(pointing_rad, stability_rad_per_s, knowledge_rad) -> dict:
+    """summary.json's window figures from per-sample values: pointing error p95 / max (arcsec,
+    0.01), stability p95 / max (arcsec/s, 0.001), knowledge error p95 (arcsec, 0.01; samples
+    without an estimate, nan, left out; nan if none has one). p95: numpy's linear percentile."""
+    err = np.asarray(pointing_rad, dtype=float) * ARCSEC
+    rate = np.asarray(stability_rad_per_s, dtype=float) * ARCSEC
+    know = np.asarray(knowledge_rad, dtype=float) * ARCSEC
+    know = know[~np.isnan(know)]
+    return {"pointing_error_arcsec_p95": round(float(np.percentile(err, 95)), 2),
+            "pointing_error_arcsec_max": round(float(err.max()), 2),
+            "stability_arcsec_s_p95": round(float(np.percentile(rate, 95)), 3),
+            "stability_arcsec_s_max": round(float(rate.max()), 3),
+            "knowledge_error_arcsec_p95": round(float(np.percentile(know, 95)), 2) if know.size else math.nan}
+
+
+TRUTH_COLUMNS = ("t_s", "window", "q_true_1", "q_true_2", "q_true_3", "q_true_4",
+                 "w_true_x", "w_true_y", "w_true_z", "q_target_1", "q_target_2", "q_target_3", "q_target_4",
+                 "w_target_x", "w_target_y", "w_target_z", "q_est_1", "q_est_2", "q_est_3", "q_est_4")
 
 
 class MissionRecorder:
     """Samples truth and flight telemetry during the run (tools may look at both sides)."""
 
-    def __init__(self, system: PlantSystem, app, tick_s: float, telemetry: Path | None = None) -> None:
+    def __init__(self, system: PlantSystem, app, tick_s: float, telemetry: Path | None = None,
+                 windows: Sequence[dict] = (), truth: Path | None = None) -> None:
         """``telemetry``: CSV file that gets each ADCS-cycle row as it is taken (flushed, so an
-        interrupted run leaves every row up to the interruption)."""
+        interrupted run leaves every row up to the interruption). ``windows``: the scenario's
+        windows, whose passes (after the approach) are measured against ``app.reference_at``;
+        ``truth``: the CSV file of those rows (truth.csv, module docstring)."""
         self.s, self.app, self.tick_s = system, app, tick_s
         self.step_ticks = system.spacecraft.step_ticks
-        self.fast: list[tuple] = []       # every dynamics step: t, mode, pointing err, rate err, rate_bo, sunlit, coils
+        # every dynamics step: t, mode, pointing err, rate err (rad, rad/s; in a window's pass against
+        # the continuous reference, elsewhere against the 1 Hz target telemetry, for the plots only),
+        # rate_bo, sunlit, coils
+        self.fast: list[tuple] = []
         self.slow: list[dict] = []        # every ADCS cycle
+        # every dynamics step in a window's pass: window index, t, mode id, pointing (rad),
+        # stability (rad/s), knowledge (rad, nan without an estimate)
+        self.window_rows: list[tuple[int, float, int, float, float, float]] = []
+        self._passes = [(w["start_s"] + w["approach_s"], w["end_s"], w["mode"]) for w in windows]
+        self._truth_file = open(truth, "w", newline="") if truth is not None else None
+        self._truth_csv = csv.writer(self._truth_file) if self._truth_file is not None else None
+        if self._truth_csv is not None:
+            self._truth_csv.writerow(TRUTH_COLUMNS)
         self.wheel_max_rpm = 0.0
         self._cycle_t = 0.0
         self._held: tuple | None = None   # a cycle step's truth, until the cycle publishes
@@ -66,6 +154,9 @@ class MissionRecorder:
         self._file.flush()
 
     def close(self) -> None:
+        if self._truth_file is not None:
+            self._truth_file.close()
+            self._truth_file = self._truth_csv = None
         if self._file is not None:
             if self._csv is None:                    # no cycle ran: a readable, empty table
                 self._file.write("t_s\n")
@@ -93,15 +184,42 @@ class MissionRecorder:
             return
         self.fast.append(self._fast_row(truth.t_s, truth.q_bi, truth.w_bi_sbc, truth.world, rate_bo, coils))
 
+    def _estimate_at(self, t: float) -> np.ndarray | None:
+        """The flight's estimate of q_BI at time ``t`` s: the latest Q_EST propagated from its cycle
+        time to ``t`` with W_EST (rad/s, body axes); None before the EKF has an estimate."""
+        tlm = self.app.tlm
+        q, w = tlm.get("Q_EST"), tlm.get("W_EST")
+        if not isinstance(q, list) or not isinstance(w, list) or self.app.last_cycle_tick is None:
+            return None
+        return quat.propagate(np.asarray(q), np.asarray(w), t - self.app.last_cycle_tick * self.tick_s)
+
+    def _pass_row(self, k: int, t: float, q_bi, w_bi) -> tuple[float, float]:
+        """Window ``k``'s figures at time ``t`` against the continuous reference of its mode, kept in
+        ``window_rows`` and written to truth.csv; returns (pointing error rad, stability rad/s)."""
+        ref = self.app.reference_at(t, self._passes[k][2])
+        q_t = np.asarray(ref.q_ti, dtype=float)
+        w_t = target_rate_body(q_bi, q_t, ref.w_ti_t)
+        q_est = self._estimate_at(t)
+        err, rate = pointing_error_rad(q_bi, q_t), stability_rad_s(w_bi, w_t)
+        know = knowledge_error_rad(q_est, q_bi) if q_est is not None else math.nan
+        self.window_rows.append((k, t, int(self.app.tlm.get("MODE", 0)), err, rate, know))
+        if self._truth_csv is not None:
+            est = q_est if q_est is not None else (math.nan,) * 4
+            self._truth_csv.writerow([repr(float(t)), k, *(repr(float(x)) for v in (q_bi, w_bi, q_t, w_t, est)
+                                                          for x in v)])
+        return err, rate
+
     def _fast_row(self, t: float, q_bi, w_bi, world, rate_bo: float, coils: bool) -> tuple:
         tlm = self.app.tlm
         err = rate_err = float("nan")
         q_t, w_t = tlm.get("Q_TARGET"), tlm.get("W_TARGET")
-        if isinstance(q_t, list) and isinstance(w_t, list):
+        k = next((i for i, (lo, hi, _m) in enumerate(self._passes) if lo <= t < hi), None)
+        if k is not None:
+            err, rate_err = self._pass_row(k, t, q_bi, w_bi)
+        elif isinstance(q_t, list) and isinstance(w_t, list):
             q_now = quat.propagate(np.asarray(q_t), np.asarray(w_t), t - self._cycle_t)
-            err = _angle(q_now, q_bi)
-            a_bt = quat.to_dcm(quat.error(q_now, q_bi))
-            rate_err = float(np.linalg.norm(w_bi - a_bt @ np.asarray(w_t)))
+            err = pointing_error_rad(q_bi, q_now)
+            rate_err = stability_rad_s(w_bi, target_rate_body(q_bi, q_now, w_t))
         return (t, tlm.get("MODE", 0), err, rate_err, rate_bo, world.sunlit_fraction > 0, coils)
 
     def _cycle_rows(self, t: float, q_bi, w_bi, dcm_bi, world, rate_bo: float, coils: bool,
@@ -128,21 +246,15 @@ class MissionRecorder:
         self._write(row)
 
 
-def _window_metrics(rec: MissionRecorder, w: dict) -> dict:
+def _window_metrics(rec: MissionRecorder, k: int, w: dict) -> dict:
+    """Window ``k``'s summary entry from the recorder's rows of its pass (module docstring)."""
     lo, hi = w["start_s"] + w["approach_s"], w["end_s"]
-    fast = [r for r in rec.fast if lo <= r[0] < hi and not math.isnan(r[2])]
-    slow = [r for r in rec.slow if lo <= r["t_s"] < hi and r["knowledge_err_arcsec"] is not None]
-    if not fast:
+    rows = [r for r in rec.window_rows if r[0] == k]
+    if not rows:
         return {"mode": w["mode"], "start_s": lo, "end_s": hi, "samples": 0}
-    err = np.array([r[2] for r in fast]) * ARCSEC
-    rate = np.array([r[3] for r in fast]) * ARCSEC
-    know = np.array([r["knowledge_err_arcsec"] for r in slow]) if slow else np.array([np.nan])
-    in_mode = float(np.mean([MODES[int(r[1])] == w["mode"] for r in fast]))
-    return {"mode": w["mode"], "start_s": lo, "end_s": hi, "samples": len(fast), "in_mode_fraction": round(in_mode, 3),
-            "pointing_error_arcsec_p95": round(float(np.percentile(err, 95)), 2),
-            "pointing_error_arcsec_max": round(float(err.max()), 2),
-            "stability_arcsec_s_p95": round(float(np.percentile(rate, 95)), 3),
-            "knowledge_error_arcsec_p95": round(float(np.nanpercentile(know, 95)), 2)}
+    in_mode = float(np.mean([MODES[r[2]] == w["mode"] for r in rows]))
+    return {"mode": w["mode"], "start_s": lo, "end_s": hi, "samples": len(rows), "in_mode_fraction": round(in_mode, 3),
+            **window_figures([r[3] for r in rows], [r[4] for r in rows], [r[5] for r in rows])}
 
 
 def _mode_timeline(app, end_s: float) -> list[dict]:
@@ -169,7 +281,8 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         link = MavlinkLink(app, mavlink[0], mavlink[1])
         nodes.append(link)
     system = PlantSystem(scn, interface, channel, log_path=buslog.log_path(out, bus_log), flight_nodes=nodes)
-    rec = MissionRecorder(system, app, scn.tick_s, telemetry=out / "telemetry.csv")
+    rec = MissionRecorder(system, app, scn.tick_s, telemetry=out / "telemetry.csv", windows=scn.windows,
+                          truth=out / "truth.csv")
     if link is not None:
         link.host = system.fsw
     hook = setup(system, app) if setup is not None else None
@@ -195,7 +308,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
                     if r["mode"] == NOMINAL and r["knowledge_err_arcsec"] is not None]
     sunlit_on = sum(scn.params("spacecraft").step_s for r in rec.fast
                     if MODES[int(r[1])] == NOMINAL and r[5] and r[6])
-    windows = [_window_metrics(rec, w) for w in scn.windows]
+    windows = [_window_metrics(rec, k, w) for k, w in enumerate(scn.windows)]
     plots.mission(out, rec, _mode_timeline(app, end_s), windows)
     return {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": end_s,
