@@ -19,7 +19,7 @@ Definitions (summary.json):
                                i.e. the rate of the pointing error
       knowledge_error_arcsec_p95         knowledge error = the rotation angle between the flight's
                                estimate at that step (``MissionRecorder._estimate_at``: the latest
-                               1 Hz Q_EST propagated with W_EST) and q_BI
+                               1 Hz Q_EST propagated from its epoch with W_EST) and q_BI
       samples, in_mode_fraction          rows in the window, and the fraction the flight spent in
                                the window's mode
                                The thesis requires, while imaging, pointing error < 70 arcsec and
@@ -185,13 +185,14 @@ class MissionRecorder:
         self.fast.append(self._fast_row(truth.t_s, truth.q_bi, truth.w_bi_sbc, truth.world, rate_bo, coils))
 
     def _estimate_at(self, t: float) -> np.ndarray | None:
-        """The flight's estimate of q_BI at time ``t`` s: the latest Q_EST propagated from its cycle
-        time to ``t`` with W_EST (rad/s, body axes); None before the EKF has an estimate."""
+        """The flight's estimate of q_BI at time ``t`` s: the latest Q_EST propagated from its own
+        epoch (``app.estimate_time_s``, the last fused sample) to ``t`` with W_EST (rad/s, body
+        axes); None before the EKF has an estimate."""
         tlm = self.app.tlm
-        q, w = tlm.get("Q_EST"), tlm.get("W_EST")
-        if not isinstance(q, list) or not isinstance(w, list) or self.app.last_cycle_tick is None:
+        q, w, t_est = tlm.get("Q_EST"), tlm.get("W_EST"), self.app.estimate_time_s
+        if not isinstance(q, list) or not isinstance(w, list) or t_est is None:
             return None
-        return quat.propagate(np.asarray(q), np.asarray(w), t - self.app.last_cycle_tick * self.tick_s)
+        return quat.propagate(np.asarray(q), np.asarray(w), t - t_est)
 
     def _pass_row(self, k: int, t: float, q_bi, w_bi) -> tuple[float, float]:
         """Window ``k``'s figures at time ``t`` against the continuous reference of its mode, kept in
@@ -232,8 +233,8 @@ class MissionRecorder:
         row = {"t_s": t, "mode": MODES[int(tlm.get("MODE", 0))], "submode": tlm.get("SUBMODE"),
                "rate_bo_true_deg_s": math.degrees(rate_bo),
                "rate_bo_est_deg_s": tlm.get("RATE_BO_DEG_S"),
-               "knowledge_err_arcsec": (_angle(tlm["Q_EST"], q_bi) * ARCSEC
-                                        if isinstance(tlm.get("Q_EST"), list) else None),
+               "knowledge_err_arcsec": (_angle(q_est, q_bi) * ARCSEC
+                                        if (q_est := self._estimate_at(t)) is not None else None),
                "sigma_att_deg": tlm.get("SIGMA_ATT_DEG"),
                "control_err_arcsec": (tlm.get("ATT_ERROR_DEG") or 0.0) * 3600.0,
                "pointing_err_arcsec": fast[2] * ARCSEC,

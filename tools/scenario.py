@@ -181,7 +181,8 @@ def resolve(name_or_path: str) -> Path:
 
 
 def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) -> Scenario:
-    """Read and check a scenario; ``overrides`` ({section: {key: value}}) are checked the same way."""
+    """Read and check a scenario; ``overrides`` ({section: {key: value}}) are checked the same way
+    (section ``window.N`` changes the N-th [[window]] table, from 1)."""
     path = resolve(name_or_path)
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -193,6 +194,14 @@ def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) 
     except OSError as exc:
         raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
     for section, values in (overrides or {}).items():
+        if section.startswith("window."):             # "window.2": the second [[window]] table
+            windows_raw = raw.get("window", [])
+            index = section.partition(".")[2]
+            if not index.isdigit() or not 1 <= int(index) <= len(windows_raw):
+                raise ValueError(f"{path.name}: override {section!r}: expected window.1 .. "
+                                 f"window.{len(windows_raw)} (the scenario's [[window]] tables)")
+            windows_raw[int(index) - 1].update(values)
+            continue
         raw.setdefault(section, {}).update(values)
     timeline = raw.pop("timeline", [])
     windows = raw.pop("window", [])

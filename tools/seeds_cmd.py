@@ -3,7 +3,8 @@
 What the pointing requirement is signed off on before a Monte Carlo campaign: the nominal mission,
 every disturbance on, seeds 1-10 by default (each seed draws the sensor noise and the initial
 tumble). ``--set SECTION.KEY=VALUE`` changes a scenario parameter for every run (an ablation:
-``--set adcs.CTRL_FAST=0``, ``--set star_tracker.roll_sigma_deg=0.1``). Runs on the campaign
+``--set adcs.CTRL_FAST=0``, ``--set star_tracker.roll_sigma_deg=0.1``, ``--set window.1.approach_s=120``
+for the first [[window]]). Runs on the campaign
 engine (Dask, tools/montecarlo/engine.py). Writes into OUT: seeds.csv (one row per seed, every
 metric of tools/montecarlo/metrics.py), summaries.jsonl and seeds.md (the per-seed table of the
 window figures, with the median and the worst over the seeds, and the requirement limits).
@@ -50,7 +51,7 @@ def override(text: str) -> tuple[str, str, Any]:
     """argparse type: SECTION.KEY=VALUE, VALUE read as TOML (a number, true/false, a quoted string)."""
     import tomllib
     key, eq, value = text.partition("=")
-    section, dot, name = key.strip().partition(".")
+    section, dot, name = key.strip().rpartition(".")
     if not (eq and dot and section and name):
         raise argparse.ArgumentTypeError(f"{text!r}: expected SECTION.KEY=VALUE, e.g. adcs.CTRL_FAST=0")
     try:

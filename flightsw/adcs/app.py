@@ -255,6 +255,11 @@ class AdcsApp(Component):
     def t_s(self) -> float:
         return self.tick * self.tick_s
 
+    @property
+    def estimate_time_s(self) -> float | None:
+        """Onboard time of the estimate in Q_EST / W_EST (its last fused sample), None before one."""
+        return None if self._ekf_tick is None or not self.ekf.initialised else self._ekf_tick * self.tick_s
+
     # ------------------------------------------------------------------ the cycle
     def _measurements(self, tick: int) -> list[tuple[int, list[VectorMeasurement]]]:
         """The samples to fuse this cycle, grouped by sample tick (oldest first): every valid sample

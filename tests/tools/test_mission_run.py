@@ -72,12 +72,12 @@ def test_window_figures_are_numpy_linear_p95_and_max_leaving_out_samples_without
                        "knowledge_error_arcsec_p95": 95.0}
 
 
-def test_the_estimate_is_the_latest_q_est_propagated_from_its_cycle_with_w_est():
-    app = SimpleNamespace(tlm={"Q_EST": None, "W_EST": None}, last_cycle_tick=None)
+def test_the_estimate_is_the_latest_q_est_propagated_from_its_epoch_with_w_est():
+    app = SimpleNamespace(tlm={"Q_EST": None, "W_EST": None}, estimate_time_s=None)
     rec = mr.MissionRecorder(SimpleNamespace(spacecraft=SimpleNamespace(step_ticks=10)), app, 0.005)
     assert rec._estimate_at(1.0) is None                               # before the EKF has an estimate
     app.tlm.update(Q_EST=[0.0, 0.0, 0.0, 1.0], W_EST=[0.0, 0.0, 1e-3])
-    app.last_cycle_tick = 190                                          # the estimate is of t = 0.95 s
+    app.estimate_time_s = 0.95                                         # the estimate is of t = 0.95 s
     q = rec._estimate_at(1.45)
     assert np.allclose(q, [0.0, 0.0, math.sin(0.25e-3), math.cos(0.25e-3)], rtol=0, atol=1e-15)
     assert np.allclose(rec._estimate_at(0.95), [0.0, 0.0, 0.0, 1.0])

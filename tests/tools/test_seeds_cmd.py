@@ -18,8 +18,17 @@ def test_overrides_read_toml_values():
     assert override("adcs.CTRL_FAST=0") == ("adcs", "CTRL_FAST", 0)
     assert override("star_tracker.star_choice=\"brightest\"") == ("star_tracker", "star_choice", "brightest")
     assert override("star_tracker.roll_sigma_deg=0.1") == ("star_tracker", "roll_sigma_deg", 0.1)
+    assert override("window.2.approach_s=120") == ("window.2", "approach_s", 120)
     with pytest.raises(argparse.ArgumentTypeError):
         override("CTRL_FAST=0")
+
+
+def test_window_overrides_reach_the_scenario_and_bad_ones_are_named():
+    from tools import scenario
+    scn = scenario.load("mission", {"window.2": {"approach_s": 100.0}})
+    assert scn.windows[1]["approach_s"] == 100.0 and scn.windows[0]["approach_s"] != 100.0
+    with pytest.raises(ValueError, match="window.1 .. window.2"):
+        scenario.load("mission", {"window.3": {"approach_s": 100.0}})
 
 
 def test_table_has_median_worst_and_the_pass_count():

@@ -91,6 +91,18 @@ Update
     The covariance takes the Joseph form ``P = (I - K H) P (I - K H)^T + K R K^T``.  The reset
     Jacobian of the attitude error (second order) is neglected, as usual for the MEKF.
 
+Torque states (optional, ``torque_random_walk_nm_sqrt_s > 0``)
+    The unmodelled external torque (residual dipole m x B, aerodynamic, solar pressure) is what
+    limits a gyro-less filter once the known torques are right: a constant torque ``a J`` biases the
+    attitude by about ``a / wn^2`` of the filter's bandwidth.  With torque states the state is
+    ``(q, w, b)``, ``b`` a body-fixed torque (N m) added to the known one and modelled as a random
+    walk of density ``sigma_b`` (it follows a residual dipole's torque as the field turns)::
+
+        d(dw)/dt = ... + J^-1 db,   d(db)/dt = n_b,   F gains the block J^-1 in rows 3-5, columns 6-8
+
+    and ``Q`` the diagonal ``sigma_b^2 h`` on the bias (its coupling into rate over a sub-step,
+    second order in ``h``, neglected).  ``P`` is then 9x9.
+
 After every propagate and update ``P`` is symmetrised and its eigenvalues are floored at
 ``covariance_eigen_floor`` so it stays positive definite.
 
@@ -155,6 +167,9 @@ class EkfParams:
     max_sigma_attitude_rad, max_sigma_rate_rad_s
         Health bounds on ``sqrt(trace)`` of the attitude and rate blocks.  Defaults 1.0 rad and
         0.1 rad/s (the default initial covariance, 35 deg and 1.7 deg/s RSS, is within them).
+    torque_random_walk_nm_sqrt_s, initial_sigma_torque_nm
+        Torque states (module docstring): their random walk density (N m/sqrt(s); 0, the default,
+        leaves them out) and initial per-axis sigma (default 1e-6 N m: a 0.05 A m^2 dipole in 20 uT).
     """
 
     rate_random_walk_rad_s_sqrt_s: float = 1e-5
@@ -174,6 +189,8 @@ class EkfParams:
     nis_mean_max: float = 4.0
     max_sigma_attitude_rad: float = 1.0
     max_sigma_rate_rad_s: float = 0.1
+    torque_random_walk_nm_sqrt_s: float = 0.0
+    initial_sigma_torque_nm: float = 1e-6
 
     def __post_init__(self) -> None:
         ints = {"max_iterations", "max_substeps", "nis_window", "nis_min_samples"}
@@ -185,7 +202,8 @@ class EkfParams:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
                 raise ValueError(f"EkfParams.{f.name} must be a number, got {v!r}")
-            ok = v > 0.0 and (math.isfinite(v) or (f.name == "gate_chi2" and v == math.inf))
+            ok = (v > 0.0 or (f.name == "torque_random_walk_nm_sqrt_s" and v == 0.0)) and \
+                (math.isfinite(v) or (f.name == "gate_chi2" and v == math.inf))
             if not ok:
                 raise ValueError(f"EkfParams.{f.name} must be a positive finite number, got {v!r}")
         if self.nis_min_samples > self.nis_window:
@@ -296,24 +314,27 @@ def vector_measurement_jacobian(q_bi: np.ndarray, r_ref: np.ndarray) -> np.ndarr
 
 
 def error_dynamics_matrix(w_bi: np.ndarray, inertia: np.ndarray, h_wheels_sbc: np.ndarray,
-                          inertia_inv: np.ndarray | None = None) -> np.ndarray:
-    """Continuous error-dynamics matrix ``F`` (6x6) at rate ``w_bi`` (see the module docstring)."""
+                          inertia_inv: np.ndarray | None = None, torque_states: bool = False) -> np.ndarray:
+    """Continuous error-dynamics matrix ``F`` (6x6, 9x9 with torque states) at rate ``w_bi``
+    (see the module docstring)."""
     w = np.asarray(w_bi, dtype=float)
     j = np.asarray(inertia, dtype=float)
     jinv = np.linalg.inv(j) if inertia_inv is None else inertia_inv
     wx = quat.skew(w)
-    f = np.zeros((6, 6))
+    f = np.zeros((9, 9) if torque_states else (6, 6))
     f[:3, :3] = -wx
     f[0, 3] = f[1, 4] = f[2, 5] = 1.0
-    f[3:, 3:] = jinv @ (quat.skew(j @ w + np.asarray(h_wheels_sbc, dtype=float)) - wx @ j)
+    f[3:6, 3:6] = jinv @ (quat.skew(j @ w + np.asarray(h_wheels_sbc, dtype=float)) - wx @ j)
+    if torque_states:
+        f[3:6, 6:9] = jinv
     return f
 
 
 def transition_matrix(f: np.ndarray, dt: float) -> np.ndarray:
-    """``Phi = I + F dt + (F dt)^2/2 + (F dt)^3/6`` (6x6)."""
+    """``Phi = I + F dt + (F dt)^2/2 + (F dt)^3/6`` (the size of F)."""
     a = f * dt
     a2 = a @ a
-    return np.eye(6) + a + 0.5 * a2 + (a2 @ a) / 6.0
+    return np.eye(len(f)) + a + 0.5 * a2 + (a2 @ a) / 6.0
 
 
 def _rk4_step(q: Sequence[float], w: Sequence[float], h: float, jf: Sequence[float],
@@ -394,7 +415,10 @@ class Ekf:
         p = self.params
         self._q = np.array([0.0, 0.0, 0.0, 1.0])
         self._w = np.zeros(3)
-        self._p = np.zeros((6, 6))
+        self._b = np.zeros(3)
+        self._torque_states = p.torque_random_walk_nm_sqrt_s > 0.0
+        self._n = 9 if self._torque_states else 6
+        self._p = np.zeros((self._n, self._n))
         self._initialised = False
         self._inertia = _Inertia()
         self._nis = deque(maxlen=p.nis_window)
@@ -425,7 +449,8 @@ class Ekf:
 
     @property
     def P(self) -> np.ndarray:  # noqa: N802 (the usual name)
-        """Error covariance (6x6, a copy): attitude rad^2 block first, then rate (rad/s)^2."""
+        """Error covariance (a copy): attitude rad^2 block first, then rate (rad/s)^2, then (with
+        torque states) torque N^2 m^2: 6x6 or 9x9."""
         return self._p.copy()
 
     @property
@@ -434,7 +459,12 @@ class Ekf:
 
     @property
     def sigma_rate_axes_rad_s(self) -> np.ndarray:
-        return np.sqrt(np.diag(self._p)[3:])
+        return np.sqrt(np.diag(self._p)[3:6])
+
+    @property
+    def torque_bias_nm(self) -> np.ndarray:
+        """Estimated unmodelled torque, body axes, N m (zero without torque states; a copy)."""
+        return self._b.copy()
 
     @property
     def sigma_attitude_rad(self) -> float:
@@ -444,7 +474,7 @@ class Ekf:
     @property
     def sigma_rate_rad_s(self) -> float:
         """RSS rate 1-sigma, ``sqrt(trace P_rate)``, rad/s."""
-        return math.sqrt(max(float(np.trace(self._p[3:, 3:])), 0.0))
+        return math.sqrt(max(float(np.trace(self._p[3:6, 3:6])), 0.0))
 
     @property
     def nis_mean(self) -> float:
@@ -484,22 +514,28 @@ class Ekf:
 
     def initialise(self, q_bi: Sequence[float], w_bi: Sequence[float],
                    P0: np.ndarray | None = None) -> None:  # noqa: N803
-        """(Re)start from ``q_bi``, ``w_bi`` (rad/s) and covariance ``P0`` (6x6, symmetric positive
-        definite; default diagonal from the params' initial sigmas).  Clears the NIS window."""
+        """(Re)start from ``q_bi``, ``w_bi`` (rad/s) and covariance ``P0`` (6x6, or 9x9 with torque
+        states, symmetric positive definite; default diagonal from the params' initial sigmas; a 6x6
+        one with torque states gets their initial sigma).  The torque estimate restarts at zero.
+        Clears the NIS window."""
         q = _finite_array("q_bi", q_bi, (4,))
         if float(np.linalg.norm(q)) < 1e-12:
             raise ValueError("q_bi must be non-zero")
         w = _finite_array("w_bi", w_bi, (3,))
+        p = self.params
         if P0 is None:
-            p = self.params
             P0 = np.diag([p.initial_sigma_attitude_rad ** 2] * 3 + [p.initial_sigma_rate_rad_s ** 2] * 3)
-        P0 = _finite_array("P0", P0, (6, 6))
+        if self._torque_states and np.shape(P0) == (6, 6):
+            P0 = np.block([[np.asarray(P0, dtype=float), np.zeros((6, 3))],
+                           [np.zeros((3, 6)), np.eye(3) * p.initial_sigma_torque_nm ** 2]])
+        P0 = _finite_array("P0", P0, (self._n, self._n))
         if np.max(np.abs(P0 - P0.T)) > 1e-9 * max(float(np.max(np.abs(P0))), 1e-300):
             raise ValueError("P0 must be symmetric")
         if float(np.linalg.eigvalsh(P0)[0]) <= 0.0:
             raise ValueError("P0 must be positive definite")
         self._q = quat.normalise(q)
         self._w = w.copy()
+        self._b = np.zeros(3)
         self._p = P0.copy()
         self._nis.clear()
         self._initialised = True
@@ -544,17 +580,19 @@ class Ekf:
         n = min(n, p.max_substeps)
         h = dt / n
         sa2, sw2 = self._q_coeffs
-        qd = np.zeros((6, 6))
+        qd = np.zeros((self._n, self._n))
         qaa, qaw, qww = sa2 * h + sw2 * h ** 3 / 3.0, 0.5 * sw2 * h * h, sw2 * h
         for i in range(3):
             qd[i, i] = qaa
             qd[i, i + 3] = qd[i + 3, i] = qaw
             qd[i + 3, i + 3] = qww
-        hw_t, tq_t = tuple(hw.tolist()), tuple(tq.tolist())
+            if self._torque_states:
+                qd[i + 6, i + 6] = p.torque_random_walk_nm_sqrt_s ** 2 * h
+        hw_t, tq_t = tuple(hw.tolist()), tuple((tq + self._b).tolist())
         q, w = tuple(self._q.tolist()), tuple(self._w.tolist())
         pm = self._p
         for _ in range(n):
-            phi = transition_matrix(error_dynamics_matrix(np.array(w), c.j, hw, c.jinv), h)
+            phi = transition_matrix(error_dynamics_matrix(np.array(w), c.j, hw, c.jinv, self._torque_states), h)
             pm = phi @ pm @ phi.T + qd
             q, w = _rk4_step(q, w, h, c.jf, c.kf, hw_t, tq_t)
         self._q = quat.normalise(np.array(q))
@@ -615,7 +653,7 @@ class Ekf:
         rdiag = np.repeat(r_var[idx], 3)
         ha = hs[idx].reshape(3 * n_acc, 3)                         # attitude columns of H
         ya = y[idx].reshape(-1)
-        dx = np.zeros(6)
+        dx = np.zeros(self._n)
         it = 0
         while True:
             it += 1
@@ -632,11 +670,13 @@ class Ekf:
             ya = tangent_innovation(meas_a, bpi)[0].reshape(-1)
             ha = attitude_jacobians(bpi).reshape(3 * n_acc, 3)
         self.iterations_last = it
-        ikh = np.eye(6)
+        ikh = np.eye(self._n)
         ikh[:, :3] -= k_gain @ ha
         pn = ikh @ p0 @ ikh.T + (k_gain * rdiag) @ k_gain.T
         self._q = apply_error(q0, dx[:3])
-        self._w = w0 + dx[3:]
+        self._w = w0 + dx[3:6]
+        if self._torque_states:
+            self._b = self._b + dx[6:9]
         self._p = self._condition(pn)
         return results
 

@@ -429,6 +429,9 @@ def test_bad_float_params_name_the_field(name, value):
     if name == "gate_chi2" and value == math.inf:
         assert EkfParams(gate_chi2=math.inf).gate_chi2 == math.inf     # gating off is allowed
         return
+    if name == "torque_random_walk_nm_sqrt_s" and value == 0.0:
+        assert EkfParams(torque_random_walk_nm_sqrt_s=0.0).torque_random_walk_nm_sqrt_s == 0.0   # no torque states
+        return
     with pytest.raises(ValueError, match=name):
         EkfParams(**{name: value})
 
@@ -488,3 +491,41 @@ def test_propagate_and_update_input_checks():
                       VectorMeasurement([1, 0, 0], [-1, 0, 0], 0.01, "b")])    # b: 180 deg off
     assert [z.name for z in res] == ["a", "b"] and [z.accepted for z in res] == [True, False]
     assert ekf.rejected_by_gate == 1 and ekf.accepted_count == 1
+
+
+# ----------------------------------------------------------------------------- torque states
+
+def _constant_torque_run(torque_noise, seconds=900, seed=5):
+    """A body under an unmodelled constant torque, two star-like vectors a second at 0.01 deg."""
+    from flightsw.adcs import quaternion as quat
+    rng = np.random.default_rng(seed)
+    j = np.diag([0.40, 0.45, 0.30])
+    tau = np.array([4e-7, -3e-7, 2e-7])
+    q, w = np.array([0.0, 0.0, 0.0, 1.0]), np.radians([0.02, -0.01, 0.03])
+    ekf = Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=1e-6, torque_random_walk_nm_sqrt_s=torque_noise))
+    ekf.initialise(q, w, np.diag([1e-8] * 3 + [1e-10] * 3))
+    refs = [np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.6, 0.8])]
+    errs = []
+    for k in range(seconds):
+        for _ in range(100):                                  # truth: 10 ms Euler steps
+            w = w + 0.01 * np.linalg.solve(j, tau - np.cross(w, j @ w))
+            q = quat.propagate(q, w, 0.01)
+        ekf.propagate(1.0, j, np.zeros(3), np.zeros(3))
+        sigma = math.radians(0.01)
+        meas = []
+        for r in refs:
+            b = quat.to_dcm(q) @ r + rng.normal(0.0, sigma, 3)
+            meas.append(VectorMeasurement(b, r, sigma))
+        ekf.update(meas)
+        if k > seconds // 2:
+            errs.append(quat.angle_rad(quat.error(ekf.q_bi, q)))
+    return ekf, tau, float(np.sqrt(np.mean(np.square(errs))))
+
+
+def test_torque_states_learn_an_unmodelled_torque_and_remove_its_attitude_bias():
+    with_states, tau, err_with = _constant_torque_run(2e-9)
+    without, _, err_without = _constant_torque_run(0.0)
+    assert without.P.shape == (6, 6) and with_states.P.shape == (9, 9)
+    assert np.allclose(with_states.torque_bias_nm, tau, atol=0.2 * np.abs(tau).max())
+    assert not without.torque_bias_nm.any()
+    assert err_with < 0.7 * err_without
