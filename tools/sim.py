@@ -1,6 +1,8 @@
 """`adcs sim`: run a scenario, flight software against the plant, and write its results.
 
-Writes to --out DIR: summary.json, bus.log.gz (candump format, simulation time; --bus-log), and PNG plots.
+Writes to --out DIR: summary.json, bus.log.gz (candump format, simulation time; --bus-log), and PNG plots;
+a mission also telemetry.csv (each ADCS cycle) and truth.csv (the pass windows' truth, reference and
+estimate at 20 Hz: tools/mission_run.py).
 """
 from __future__ import annotations
 
