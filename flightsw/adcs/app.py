@@ -110,6 +110,8 @@ class AdcsApp(Component):
         Param("EKF_RATE_NOISE", 1e-5, 1e-8, 1e-2, "EKF rate random walk, rad/s/sqrt(s) (unmodelled torque / J)"),
         Param("EKF_RATE_NOISE_POINTING", 3e-6, 1e-8, 1e-2,
               "the same in IMAGING and TARGET, where the wheels move slowly and the torquers are off"),
+        Param("EKF_TORQUE_NOISE", 2e-8, 0.0, 1e-5, "random walk of the EKF's unmodelled-torque states, N m/sqrt(s) "
+              "(0: no torque states); a 0.05 A m^2 residual dipole's torque turns with the field over minutes"),
         Param("USE_MAG", 1, 0, 1, "magnetometer in estimation"),
         Param("USE_CSS", 1, 0, 1, "coarse sun sensor in estimation"),
         Param("USE_FSS", 1, 0, 1, "fine sun sensor in estimation"),
@@ -179,7 +181,7 @@ class AdcsApp(Component):
         self.sun = OnboardSun(self.orbit, margin_deg=self.params["ECLIPSE_MARGIN_DEG"])
         self.inertia = np.diag(config.inertia_kgm2)
         self.on_time = OnTimeParams(max_dipole_am2=config.max_dipole_am2)
-        self.ekf = Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=self.params["EKF_RATE_NOISE"]))
+        self.ekf = self._new_ekf()
         self.bdot = BdotController(BdotParams(gain_nms=self.params["BDOT_GAIN"]))
         self.modes = ModeManager(self.params["DETUMBLE_RATE_DEG_S"] * DEG, self.params["DETUMBLE_HOLD_S"],
                                  self.params["FINE_ENTRY_DEG"], self.params["FINE_EXIT_DEG"],
@@ -400,6 +402,11 @@ class AdcsApp(Component):
         if self.bdot.params.gain_nms != p["BDOT_GAIN"]:
             self.bdot.params = replace(self.bdot.params, gain_nms=p["BDOT_GAIN"])
 
+    def _new_ekf(self) -> Ekf:
+        p = self.params
+        return Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=p["EKF_RATE_NOISE"],
+                             torque_random_walk_nm_sqrt_s=p["EKF_TORQUE_NOISE"]))
+
     def _fdir_and_mode(self, x: "CycleInputs") -> "ModeDecision":
         """Stage 3: FDIR, then the mode state machine on the new estimate."""
         p = self.params
@@ -408,7 +415,7 @@ class AdcsApp(Component):
                                  self.ekf.healthy if self.ekf.initialised else True,
                                  x.open_coils, x.frozen, x.friction)
         if faults.reinitialise:
-            self.ekf = Ekf(replace(self.ekf.params, rate_random_walk_rad_s_sqrt_s=p["EKF_RATE_NOISE"]))
+            self.ekf = self._new_ekf()
             self._ekf_tick = None
             self.propagator = MomentumPropagator(self.inertia)
         q_est = self.ekf.q_bi if self.ekf.initialised else None
@@ -488,7 +495,8 @@ class AdcsApp(Component):
         yield from self._estimate(x)
         if self.ekf.initialised:                 # the control stage flies from this estimate
             t_est = self._ekf_tick * self.tick_s
-            self.propagator.seed(t_est, self.ekf.q_bi, self.ekf.w_bi, self._h_ekf, self._known_torque)
+            self.propagator.seed(t_est, self.ekf.q_bi, self.ekf.w_bi, self._h_ekf,
+                                 self._known_torque + self.ekf.torque_bias_nm)
         d = self._fdir_and_mode(x)
         yield
         # --- stage 4: control by mode ---
