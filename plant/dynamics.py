@@ -38,12 +38,29 @@ Python floats on unrolled 3-vectors: measured on this machine (CPython 3.11, num
 numpy 3-vector operations, whose per-call overhead (about 1-5 us per small-array operation, more
 for ``np.cross``) dominates at this size.
 
-Sub-stepping for jitter: when imbalance or ripple forcing is enabled
-(:class:`plant.wheel_disturbances.WheelDisturbanceConfig`), a step is split so that one
-sub-step covers at most ``max_wheel_angle_per_substep_rad`` of the forcing phase of the
-fastest wheel (its angle for imbalance, ``p`` times its angle for ripple, thesis/REFERENCE:
-0.4 rad, about 1 ms at 418.8 rad/s), and the forcing is evaluated at each RK4 stage
-(state ``(w, q, h, theta)``).  With forcing disabled there are no sub-steps.
+Wheel forcing (imbalance, ripple: :class:`plant.wheel_disturbances.WheelDisturbanceConfig`),
+two ways, chosen by ``resolve_wheel_forcing``:
+
+* resolved (jitter studies, the default here): a step is split so that one sub-step covers at
+  most ``max_wheel_angle_per_substep_rad`` of the forcing phase of the fastest wheel (its angle
+  for imbalance, ``p`` times its angle for ripple, thesis/REFERENCE: 0.4 rad, about 1 ms at
+  418.8 rad/s), and the forcing is evaluated at each RK4 stage (state ``(w, q, h, theta)``);
+* step mean (the mission: 1 ms sub-steps would cost it about 50x): each forcing term, a vector
+  rotating with phase ``phi`` (``theta``, or ``p theta`` for ripple), is held over the step at
+  its exact mean for a linear phase advance ``D = Omega_mid h``,
+  ``sinc(D/2) * F(phi0 + D/2)`` (:func:`plant.wheel_disturbances.rotating_mean_factor`).
+  The body then receives each step the forcing's exact impulse, so the body rate at every step
+  boundary (where the plant samples it) carries the jitter to first order; what is not
+  resolved is the waveform inside a step (an attitude excursion of ``a/Omega^2``, 0.01 arcsec
+  for the thesis' static term).
+
+With forcing disabled there are no sub-steps.
+
+Rotor state: this class is its one owner (the motor models in plant/devices/wheel.py give
+torques only).  ``wheel_angle_at(i, t)`` gives a rotor's angle inside the last step, the
+cubic Hermite through the step's end angles and speeds, for the 5 ms encoder frames.  With
+``body_held`` (a wheel test stand) the body does not move and only the rotors are integrated,
+``Iw dOmega/dt = tau`` with the held torque (exact in speed, constant acceleration in angle).
 
 Default step 0.05 s: torque-free with 2 deg/s per axis and wheels at 300-600 rad/s, the drift
 over one orbit (5671 s) of the inertial angular momentum is at most 9e-11 relative and of the
@@ -57,10 +74,11 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 from plant.wheel_disturbances import (
+    ROTOR_INERTIA_KG_M2,
     WHEEL_LEVER_ARM_M,
     WheelDisturbanceConfig,
     dynamic_imbalance_torque_sbc,
-    ripple_torque_nm,
+    rotating_mean_factor,
     static_imbalance_torque_sbc,
     transverse_basis,
 )
@@ -74,14 +92,20 @@ TorqueFn = Callable[[float, Quat, Vec3], Sequence[float]]
 # Body inertia, REFERENCE.md: diag(0.40, 0.45, 0.30) kg m^2 (Izz from the thesis' jitter numbers,
 # Ixx and Iyy assumed), whole spacecraft including rotors.
 INERTIA_SBC_KGM2: Mat3 = ((0.40, 0.0, 0.0), (0.0, 0.45, 0.0), (0.0, 0.0, 0.30))
-# RW-0.06 rotor inertia, thesis Sec. 3.7.1 (seed).
-WHEEL_INERTIA_KGM2: float = 88.1e-6
+# RW-0.06 rotor inertia, thesis Sec. 3.7.1 (seed), defined in plant/wheel_disturbances.py; the
+# mission passes the scenario's [wheel] rotor_inertia_kg_m2 instead (plant/spacecraft.py).
+WHEEL_INERTIA_KGM2: float = ROTOR_INERTIA_KG_M2
 # Wheels along body X, Y, Z (seed: three reaction wheels); row i is wheel i's spin axis.
 WHEEL_AXES_SBC: Mat3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 # Wheel positions from the centre of mass [assumed]: each axis offset Dw = 0.1 m (the thesis'
 # worst case) from the parallel body axis, towards the wheel's transverse u axis (Y, Z, X).
-WHEEL_POSITIONS_SBC_M: Mat3 = ((0.0, WHEEL_LEVER_ARM_M, 0.0), (0.0, 0.0, WHEEL_LEVER_ARM_M),
-                               (WHEEL_LEVER_ARM_M, 0.0, 0.0))
+def wheel_positions_sbc_m(lever_arm_m: float) -> Mat3:
+    """Wheel positions for the X, Y, Z wheels with each axis offset ``Dw`` towards its u axis, m."""
+    d = float(lever_arm_m)
+    return ((0.0, d, 0.0), (0.0, 0.0, d), (d, 0.0, 0.0))
+
+
+WHEEL_POSITIONS_SBC_M: Mat3 = wheel_positions_sbc_m(WHEEL_LEVER_ARM_M)
 # Default integration step [chosen]: a multiple of the 5 ms base tick that meets the
 # conservation requirement (< 1e-9 over an orbit) with margin.
 DEFAULT_STEP_S: float = 0.05
@@ -192,6 +216,8 @@ class GyrostatParameters:
     step_s: float = DEFAULT_STEP_S
     max_wheel_angle_per_substep_rad: float = MAX_WHEEL_ANGLE_PER_SUBSTEP_RAD
     wheel_disturbances: WheelDisturbanceConfig = field(default_factory=WheelDisturbanceConfig)
+    resolve_wheel_forcing: bool = True      # False: step-mean forcing (module docstring)
+    body_held: bool = False                 # a test stand: only the rotors move
 
     def __post_init__(self) -> None:
         j = _mat3("inertia_sbc_kgm2", self.inertia_sbc_kgm2)
@@ -283,6 +309,14 @@ class Gyrostat:
         self._basis = [transverse_basis(a) for a in self._axes]
         self._pos: Mat3 = tuple(tuple(float(x) for x in r) for r in p.wheel_positions_sbc_m)  # type: ignore
         self.substeps_last = 1
+        # the last step, for wheel_angle_at: start time, length, start angles and speeds,
+        # unwrapped angle advances, end speeds
+        self._seg_t0 = self.t_s
+        self._seg_h = 0.0
+        self._seg_th0 = list(self.wheel_angle_rad)
+        self._seg_om0 = list(self.wheel_speed_rad_s)
+        self._seg_dth = [0.0, 0.0, 0.0]
+        self._seg_om1 = list(self.wheel_speed_rad_s)
 
     # --------------------------------------------------------------- derived quantities
     def wheel_axial_momentum_nms(self) -> Vec3:
@@ -317,10 +351,29 @@ class Gyrostat:
         """Inertial-to-body direction cosine matrix of the current attitude."""
         return quat_to_dcm(self.q_bi)
 
+    def wheel_angle_at(self, i: int, t_s: float) -> float:
+        """Rotor ``i``'s angle relative to the body at ``t_s`` inside the last step, rad in [0, 2 pi).
+
+        Cubic Hermite through the step's start and end (angle, speed): with ``s = (t - t0)/h``,
+        ``theta = theta0 + (3 s^2 - 2 s^3) D + h ((s^3 - 2 s^2 + s) Omega0 + (s^3 - s^2) Omega1)``,
+        ``D`` the step's angle advance; exact for constant acceleration, continuous across steps.
+        Times outside the step are clamped to it.
+        """
+        h = self._seg_h
+        if h <= 0.0:
+            return self.wheel_angle_rad[i]
+        s = (t_s - self._seg_t0) / h
+        s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
+        s2 = s * s
+        s3 = s2 * s
+        th = (self._seg_th0[i] + (3.0 * s2 - 2.0 * s3) * self._seg_dth[i]
+              + h * ((s3 - 2.0 * s2 + s) * self._seg_om0[i] + (s3 - s2) * self._seg_om1[i]))
+        return th % TWO_PI
+
     def substeps_for(self, dt_s: float, motor_torque_nm: Sequence[float] = (0.0, 0.0, 0.0)) -> int:
-        """Number of RK4 sub-steps a step of ``dt_s`` takes (1 unless forcing is enabled)."""
+        """Number of RK4 sub-steps a step of ``dt_s`` takes (1 unless resolved forcing is enabled)."""
         cfg = self.params.wheel_disturbances
-        if not cfg.imbalance_enabled:
+        if not cfg.imbalance_enabled or not self.params.resolve_wheel_forcing or self.params.body_held:
             return 1
         mult = cfg.motor_poles if cfg.torque_ripple_enabled and cfg.motor_poles > 1 else 1
         top = 0.0
@@ -340,14 +393,69 @@ class Gyrostat:
         ``torque_ext_fn(t_s, q_bi, w_bi_sbc)``, if given, is added at each RK4 stage.
         """
         h = self.params.step_s if dt_s is None else float(dt_s)
+        p = self.params
+        th0, om0, t0 = list(self.wheel_angle_rad), list(self.wheel_speed_rad_s), self.t_s
         n = self.substeps_for(h, motor_torque_nm)
         self.substeps_last = n
-        if n == 1 and not self.params.wheel_disturbances.imbalance_enabled:
+        if p.body_held:
+            self._step_rotors_body_held(motor_torque_nm, h)
+        elif not p.wheel_disturbances.imbalance_enabled:
             self._step_rk4(motor_torque_nm, torque_ext_sbc_nm, h, torque_ext_fn)
-            return
-        hs = h / n
-        for _ in range(n):
-            self._step_forced(motor_torque_nm, torque_ext_sbc_nm, hs, torque_ext_fn)
+        elif not p.resolve_wheel_forcing:
+            tau_m, tau_e = self.step_mean_forcing(motor_torque_nm, torque_ext_sbc_nm, h)
+            self._step_rk4(tau_m, tau_e, h, torque_ext_fn)
+        else:
+            hs = h / n
+            for _ in range(n):
+                self._step_forced(motor_torque_nm, torque_ext_sbc_nm, hs, torque_ext_fn)
+        om1 = self.wheel_speed_rad_s
+        self._seg_t0, self._seg_h, self._seg_th0, self._seg_om0 = t0, h, th0, om0
+        self._seg_om1 = list(om1)
+        for i in range(3):
+            guess = 0.5 * (om0[i] + om1[i]) * h      # the advance, unwrapped near the trapezoid
+            d = (self.wheel_angle_rad[i] - th0[i] - guess + math.pi) % TWO_PI - math.pi
+            self._seg_dth[i] = guess + d
+
+    def step_mean_forcing(self, motor_torque_nm: Sequence[float], torque_ext_sbc_nm: Sequence[float],
+                          h: float) -> tuple[list[float], list[float]]:
+        """Motor and external torques with the wheel forcing added at its step mean, N m.
+
+        Per wheel, with the held motor torque: ``Omega_mid = Omega0 + tau h / (2 Iw)``, phase
+        advance ``D = Omega_mid h``, mid phase ``theta_mid = theta0 + D/2``; static and dynamic
+        imbalance torques at ``(Omega_mid, theta_mid)`` times ``sinc(D/2)`` join the external
+        torque, ripple ``A sin(p theta_mid + phi) sinc(p D/2)`` joins the motor torque (the rotor
+        gets it, the body its reaction).  ``A`` is :meth:`WheelDisturbanceConfig.ripple_amplitude_nm`.
+        """
+        cfg = self.params.wheel_disturbances
+        ex, ey, ez = (float(x) for x in torque_ext_sbc_nm)
+        tau_m = [float(x) for x in motor_torque_nm]
+        for i in range(3):
+            om_mid = self.wheel_speed_rad_s[i] + 0.5 * tau_m[i] * h / self._iw[i]
+            adv = om_mid * h
+            th_mid = self.wheel_angle_rad[i] + 0.5 * adv
+            u, v = self._basis[i]
+            f = rotating_mean_factor(adv)
+            if cfg.static_imbalance_enabled:
+                d = static_imbalance_torque_sbc(cfg.static_imbalance_kgm, om_mid, th_mid, u, v, self._pos[i])
+                ex, ey, ez = ex + f * d[0], ey + f * d[1], ez + f * d[2]
+            if cfg.dynamic_imbalance_enabled:
+                d = dynamic_imbalance_torque_sbc(cfg.dynamic_imbalance_kgm2, om_mid, th_mid, u, v,
+                                                 cfg.dynamic_phase_rad[i])
+                ex, ey, ez = ex + f * d[0], ey + f * d[1], ez + f * d[2]
+            if cfg.torque_ripple_enabled:
+                pa = cfg.motor_poles * th_mid + cfg.ripple_phase_rad[i]
+                tau_m[i] += (cfg.ripple_amplitude_nm(motor_torque_nm[i]) * math.sin(pa)
+                             * rotating_mean_factor(cfg.motor_poles * adv))
+        return tau_m, [ex, ey, ez]
+
+    def _step_rotors_body_held(self, tau_m: Sequence[float], h: float) -> None:
+        """Test stand: the body held (``w = 0``), ``Iw dOmega/dt = tau`` with ``tau`` held over ``h``."""
+        for i in range(3):
+            om0 = self.wheel_speed_rad_s[i]
+            acc = float(tau_m[i]) / self._iw[i]
+            self.wheel_speed_rad_s[i] = om0 + acc * h
+            self.wheel_angle_rad[i] = (self.wheel_angle_rad[i] + om0 * h + 0.5 * acc * h * h) % TWO_PI
+        self.t_s += h
 
     def run(self, duration_s: float, motor_torque_nm: Sequence[float] = (0.0, 0.0, 0.0),
             torque_ext_sbc_nm: Sequence[float] = (0.0, 0.0, 0.0),
@@ -454,6 +562,7 @@ class Gyrostat:
         basis, pos = self._basis, self._pos
         use_s, use_d, use_r = (cfg.static_imbalance_enabled, cfg.dynamic_imbalance_enabled,
                                cfg.torque_ripple_enabled)
+        amp = [cfg.ripple_amplitude_nm(x) for x in tau_m]
         w = self.w_bi_sbc
         y0 = list(w) + list(self.q_bi) + list(self.wheel_axial_momentum_nms()) \
             + list(self.wheel_angle_rad)
@@ -475,8 +584,7 @@ class Gyrostat:
                 om[i] = ha[i] / iw[i] - (a[0] * wx + a[1] * wy + a[2] * wz)
                 tau = tau_m[i]
                 if use_r:
-                    tau += ripple_torque_nm(theta[i], cfg.max_torque_nm, cfg.ripple_fraction,
-                                            cfg.motor_poles, cfg.ripple_phase_rad[i])
+                    tau += amp[i] * math.sin(cfg.motor_poles * theta[i] + cfg.ripple_phase_rad[i])
                 dha[i] = tau
                 u, v = basis[i]
                 if use_s:
@@ -522,7 +630,7 @@ class Gyrostat:
 
 __all__ = [
     "INERTIA_SBC_KGM2", "WHEEL_INERTIA_KGM2", "WHEEL_AXES_SBC", "WHEEL_POSITIONS_SBC_M",
-    "DEFAULT_STEP_S", "MAX_WHEEL_ANGLE_PER_SUBSTEP_RAD",
+    "DEFAULT_STEP_S", "MAX_WHEEL_ANGLE_PER_SUBSTEP_RAD", "wheel_positions_sbc_m",
     "quat_multiply", "quat_conjugate", "quat_normalise", "quat_from_axis_angle", "quat_to_dcm",
     "dcm_to_quat", "mat_vec", "mat_t_vec", "GyrostatParameters", "Gyrostat",
 ]

@@ -45,7 +45,18 @@ from typing import Any
 import numpy as np
 
 from plant.dynamics import Gyrostat, GyrostatParameters
-from plant.wheel_disturbances import RPM_TO_RAD_S, WheelDisturbanceConfig
+from plant.wheel_disturbances import (
+    DYNAMIC_IMBALANCE_KGM2,
+    MAX_WHEEL_TORQUE_NM,
+    MOTOR_POLES,
+    RIPPLE_FRACTION,
+    ROTOR_INERTIA_KG_M2,
+    RPM_TO_RAD_S,
+    SPEED_RESOLUTION_RPM,
+    STATIC_IMBALANCE_KGM,
+    WHEEL_LEVER_ARM_M,
+    WheelDisturbanceConfig,
+)
 
 # Arcseconds per radian.
 ARCSEC_PER_RAD: float = 180.0 * 3600.0 / math.pi
@@ -83,17 +94,17 @@ class JitterParameters:
     """
 
     required_momentum_nms: float = 36.9e-3      # h_req, worst-case momentum capability
-    wheel_inertia_kgm2: float = 88.1e-6         # Iw, RW-0.06 rotor
-    static_imbalance_kgm: float = 2.08e-7       # Us = 0.0208 g cm
-    dynamic_imbalance_kgm2: float = 2.08e-9     # Ud = 0.0208 g cm^2
-    lever_arm_m: float = 0.1                    # Dw, wheel axis to body Z axis (maximum)
+    wheel_inertia_kgm2: float = ROTOR_INERTIA_KG_M2       # Iw, RW-0.06 rotor
+    static_imbalance_kgm: float = STATIC_IMBALANCE_KGM    # Us = 0.0208 g cm
+    dynamic_imbalance_kgm2: float = DYNAMIC_IMBALANCE_KGM2  # Ud = 0.0208 g cm^2
+    lever_arm_m: float = WHEEL_LEVER_ARM_M      # Dw, wheel axis to body Z axis (maximum)
     inertia_xx_kgm2: float = 0.40
     inertia_yy_kgm2: float = 0.45
     inertia_zz_kgm2: float = 0.30               # Izz
-    max_torque_nm: float = 5e-3                 # Nmax
-    ripple_fraction: float = 0.25               # ripple as a fraction of Nmax
-    motor_poles: int = 6                        # p
-    speed_resolution_rpm: float = 0.5           # dOmega
+    max_torque_nm: float = MAX_WHEEL_TORQUE_NM  # Nmax
+    ripple_fraction: float = RIPPLE_FRACTION    # ripple as a fraction of Nmax
+    motor_poles: int = MOTOR_POLES              # p
+    speed_resolution_rpm: float = SPEED_RESOLUTION_RPM  # dOmega
     requirement_arcsec_s: float = 72.8          # stability requirement
 
     _POSITIVE = ("required_momentum_nms", "wheel_inertia_kgm2", "inertia_xx_kgm2",

@@ -5,28 +5,36 @@
 the device emulators that sample on that tick see it), then advances the gyrostat
 (plant/dynamics.py) to the next boundary with inputs held over the step:
 
-    wheel motor torques  tau_i = WheelMotor.torque_nm(Omega_i)       (plant/devices/wheel.py)
+    wheel motor torques  tau_i = WheelMotor.torque_nm(Omega_i, dt)   (plant/devices/wheel.py)
     external torque      m_coils x B + GG + aero + SRP + m_res x B    (plant/disturbances.py)
+    wheel forcing        static and dynamic imbalance, torque ripple   (plant/wheel_disturbances.py,
+                         [wheel_disturbances]; step-mean in the gyrostat unless resolved)
+
+The gyrostat is the one owner of the rotor state: it is built with the scenario's [wheel]
+rotor_inertia_kg_m2, and the wheel nodes read their encoder angle from it
+(``Gyrostat.wheel_angle_at``: the Hermite interpolation inside a step, for the 5 ms frames).
 
 ``m_coils`` is the mean coil dipole over the step (coils switch on the 10 ms grid; a step of
 50 ms sees the exact on-fraction), B, r, v, sun and density come from the world snapshot at the
 step start (plant/world). The environmental torques (GG, aero, SRP: about 1e-7 N m, changing on
-the orbit and attitude time scales) are re-evaluated every ``disturbance_step_s`` and held between. Between boundaries each wheel's encoder angle is interpolated for the
-5 ms encoder frames with constant acceleration, theta(t) = theta0 + Omega0 t + (Omega1 - Omega0)
-t^2 / (2 dt), exact for a held torque. The wheel duty commanded by PWM frames takes effect at
-the next step boundary (at most one step late).
+the orbit and attitude time scales) are re-evaluated every ``disturbance_step_s`` and held between. The wheel duty commanded by PWM frames takes
+effect at the next step boundary (at most one step late). ``active_disturbances()`` names what
+acts on the spacecraft with its key magnitudes.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from plant import disturbances as dist
 from plant.devices.torquer import TorquerNode
-from plant.devices.wheel import WheelNode
-from plant.dynamics import Gyrostat, GyrostatParameters, dcm_to_quat, mat_vec, quat_multiply, quat_to_dcm
+from plant.devices.wheel import COUNTS_PER_RAD, ENCODER_COUNTS, PWM_FULL_SCALE, WheelNode
+from plant.dynamics import (Gyrostat, GyrostatParameters, dcm_to_quat, mat_vec, quat_multiply, quat_to_dcm,
+                            wheel_positions_sbc_m)
+from plant.wheel_disturbances import WheelDisturbanceConfig
 from plant.truth import Truth
 from plant.world.environment import World
 
@@ -50,6 +58,7 @@ class SpacecraftParams:
     cp_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.01)         # assumed centre-of-pressure offset
     drag_coefficient: float = 2.2            # plant/disturbances.py default (free-molecular flat plate)
     disturbance_step_s: float = 0.5          # assumed: environmental torques re-evaluated this often
+    resolve_wheel_forcing: bool = False      # wheel forcing per 0.4 rad sub-step (jitter study) or step mean
 
     def __post_init__(self) -> None:
         for name in ("inertia_kg_m2", "initial_q_bi", "initial_rate_orc_deg_s", "initial_wheel_speed_rpm",
@@ -69,7 +78,10 @@ class SpacecraftNode:
     """Dynamics and environment of the plant; a node that sends no frames."""
 
     def __init__(self, params: SpacecraftParams, world: World, wheels: dict[str, WheelNode],
-                 torquer: TorquerNode | None, truth: Truth, tick_s: float) -> None:
+                 torquer: TorquerNode | None, truth: Truth, tick_s: float,
+                 wheel_disturbances: WheelDisturbanceConfig | None = None) -> None:
+        """``wheel_disturbances``: the [wheel_disturbances] section (None: all off). The rotor
+        inertias come from the wheels' parameters ([wheel] rotor_inertia_kg_m2)."""
         self.name = "PLANT spacecraft"
         self.p = params
         self.world = world
@@ -87,18 +99,18 @@ class SpacecraftNode:
         w0 = world.snapshot(0.0)
         q_bi, w_bi = self._initial_state(w0)
         rpm = 2 * math.pi / 60
-        self.gyro = Gyrostat(GyrostatParameters(inertia_sbc_kgm2=self.inertia, step_s=params.step_s),
-                             q_bi=q_bi, w_bi_sbc=w_bi,
-                             wheel_speed_rad_s=[s * rpm for s in params.initial_wheel_speed_rpm])
+        self.wheel_disturbances = wheel_disturbances or WheelDisturbanceConfig()
+        self.gyro = Gyrostat(GyrostatParameters(
+            inertia_sbc_kgm2=self.inertia, step_s=params.step_s,
+            wheel_inertia_kgm2=tuple(w.motor.p.rotor_inertia_kg_m2 for w in self.wheels),
+            wheel_positions_sbc_m=wheel_positions_sbc_m(self.wheel_disturbances.lever_arm_m),
+            wheel_disturbances=self.wheel_disturbances, resolve_wheel_forcing=params.resolve_wheel_forcing),
+            q_bi=q_bi, w_bi_sbc=w_bi, wheel_speed_rad_s=[s * rpm for s in params.initial_wheel_speed_rpm])
         for wheel, speed in zip(self.wheels, self.gyro.wheel_speed_rad_s):
             if wheel.motor.seized and speed != 0:
                 raise ValueError(f"spacecraft.initial_wheel_speed_rpm: wheel {wheel.axis} is seized "
                                  "(wheel.seized_axes) and cannot start spinning; expected 0")
-            wheel.standalone = False
-            wheel.motor.speed_rad_s = speed
-        self._theta0 = [0.0, 0.0, 0.0]
-        self._omega0 = [0.0, 0.0, 0.0]
-        self._domega = [0.0, 0.0, 0.0]
+            wheel.attach(self.gyro)
         self._disturbance_ticks = self.step_ticks * max(1, round(params.disturbance_step_s / params.step_s))
         self._environment = (0.0, 0.0, 0.0)
         self.steps = 0
@@ -156,16 +168,10 @@ class SpacecraftNode:
         return float(tau[0]), float(tau[1]), float(tau[2])    # world vectors are numpy: keep floats
 
     def on_sync(self, tick: int, send) -> None:
-        truth = self.truth
-        phase = tick % self.step_ticks
-        if phase == 0:
+        if tick % self.step_ticks == 0:
             self._publish_and_step(tick)
         elif self.torquer is not None and self.torquer.coils_on(tick):
-            truth.coil_dipole_sbc_am2 = self.torquer.dipole_sbc_am2(tick)
-        tau = phase * self.tick_s
-        inv2dt = 0.5 / self.p.step_s
-        for i, wheel in enumerate(self.wheels):
-            wheel.motor.angle_rad = (self._theta0[i] + self._omega0[i] * tau + self._domega[i] * tau * tau * inv2dt) % (2 * math.pi)
+            self.truth.coil_dipole_sbc_am2 = self.torquer.dipole_sbc_am2(tick)
 
     def _publish_and_step(self, tick: int) -> None:
         g, truth = self.gyro, self.truth
@@ -176,16 +182,61 @@ class SpacecraftNode:
         truth.q_bi, truth.dcm_bi, truth.w_bi_sbc = np.array(g.q_bi), np.array(a_bi), np.array(g.w_bi_sbc)
         if self.torquer is not None:
             truth.coil_dipole_sbc_am2 = self.torquer.dipole_sbc_am2(tick)
-        motor_torque = []
-        for i, wheel in enumerate(self.wheels):
-            wheel.motor.speed_rad_s = g.wheel_speed_rad_s[i]
-            self._theta0[i] = g.wheel_angle_rad[i]
-            self._omega0[i] = g.wheel_speed_rad_s[i]
-            motor_torque.append(wheel.motor.torque_nm())
+        dt = self.p.step_s
+        motor_torque = [wheel.motor.torque_nm(g.wheel_speed_rad_s[i], dt) for i, wheel in enumerate(self.wheels)]
         g.step(motor_torque, self._external_torque(tick, ws, a_bi))
         self.steps += 1
-        for i in range(3):
-            self._domega[i] = g.wheel_speed_rad_s[i] - self._omega0[i]
+
+    def active_disturbances(self) -> dict[str, dict[str, Any]]:
+        """The disturbances acting on the spacecraft, by name, with their key magnitudes (SI).
+
+        Environmental: gravity gradient (peak ``3 mu/r^3 max|Ii - Ij|/2`` at the start radius),
+        aerodynamic drag and solar radiation pressure (facet model, centre-of-pressure offset),
+        residual dipole (``|m|``, and ``|m| |B|`` at the start); wheel: static and dynamic
+        imbalance (torque amplitude at 4000 rpm, REFERENCE.md's worst case), torque ripple;
+        quantisers the plant emulates: the 12-bit encoder and the 10-bit PWM duty. The 0.5 rpm
+        speed-command resolution is the RW_CMD SPEED signal's LSB (bus/adcs.dbc), applied where
+        speeds are commanded (the flight side), so it is not a plant entry.
+        """
+        p, cfg = self.p, self.wheel_disturbances
+        w0 = self.world.snapshot(0.0)
+        r = float(np.linalg.norm(w0.r_eci_m))
+        j = p.inertia_kg_m2
+        out: dict[str, dict[str, Any]] = {}
+        if p.gravity_gradient:
+            spread = max(abs(j[0] - j[1]), abs(j[1] - j[2]), abs(j[0] - j[2]))
+            out["gravity_gradient"] = {"inertia_kg_m2": list(j),
+                                       "peak_torque_nm": 1.5 * dist.MU_EARTH_M3_S2 / r ** 3 * spread}
+        if p.aerodynamic:
+            out["aerodynamic_drag"] = {"drag_coefficient": p.drag_coefficient, "cp_offset_m": list(p.cp_offset_m)}
+        if p.solar_pressure:
+            out["solar_radiation_pressure"] = {"pressure_1au_n_m2": dist.SOLAR_PRESSURE_1AU_N_M2,
+                                               "specular": dist.SPECULAR_REFLECTIVITY,
+                                               "diffuse": dist.DIFFUSE_REFLECTIVITY, "cp_offset_m": list(p.cp_offset_m)}
+        m = float(np.linalg.norm(p.residual_dipole_am2))
+        if m > 0.0:
+            b = float(np.linalg.norm(w0.b_eci_nt)) * 1e-9
+            out["residual_dipole"] = {"dipole_am2": list(p.residual_dipole_am2), "magnitude_am2": m,
+                                      "torque_at_start_nm": m * b}
+        om = 4000 * 2 * math.pi / 60
+        forcing = "resolved" if p.resolve_wheel_forcing else "step_mean"
+        if cfg.static_imbalance_enabled:
+            out["wheel_static_imbalance"] = {"us_kg_m": cfg.static_imbalance_kgm, "lever_arm_m": cfg.lever_arm_m,
+                                             "torque_at_4000rpm_nm": cfg.lever_arm_m * cfg.static_imbalance_kgm * om * om,
+                                             "forcing": forcing}
+        if cfg.dynamic_imbalance_enabled:
+            out["wheel_dynamic_imbalance"] = {"ud_kg_m2": cfg.dynamic_imbalance_kgm2,
+                                              "torque_at_4000rpm_nm": cfg.dynamic_imbalance_kgm2 * om * om,
+                                              "forcing": forcing}
+        if cfg.torque_ripple_enabled:
+            out["wheel_torque_ripple"] = {"fraction": cfg.ripple_fraction, "poles": cfg.motor_poles,
+                                          "amplitude": ("fraction x |motor torque|" if cfg.ripple_scales_with_torque
+                                                        else "fraction x max_torque_nm"),
+                                          "max_torque_nm": cfg.max_torque_nm, "forcing": forcing}
+        out["encoder_quantisation"] = {"counts_per_rev": ENCODER_COUNTS,
+                                       "speed_quantum_rad_s_per_5ms": 1.0 / COUNTS_PER_RAD / 0.005}
+        out["pwm_quantisation"] = {"levels_per_sign": PWM_FULL_SCALE}
+        return out
 
     # --- truth helpers for tools ---------------------------------------------------------------
     def rate_orc_sbc(self) -> np.ndarray:

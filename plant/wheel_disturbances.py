@@ -23,7 +23,10 @@ torque ripple
     Motor commutation ripple, ``tau_ripple = k Nmax sin(p theta + phi)`` about the spin axis,
     with ``k = 0.25``, ``Nmax = 5 mNm``, ``p = 6`` (thesis Eq. 3.7.6: the forcing frequency is
     p times the wheel speed).  It is a motor torque, internal to the spacecraft: it acts on
-    the rotor and, with opposite sign, on the body (``-a tau_ripple``).
+    the rotor and, with opposite sign, on the body (``-a tau_ripple``).  The thesis' amplitude
+    ``k Nmax`` is the worst case (the motor at full torque); with ``ripple_scales_with_torque``
+    the amplitude is ``k |tau_motor|`` instead: commutation ripple is a fraction of the torque
+    the motor produces (its current), so an idle wheel does not cog.
 speed resolution (0.5 rpm)
     The wheel speed is commanded in steps of ``dOmega``; each step moves momentum
     ``Iw dOmega`` between rotor and body, so the body rate steps by ``Iw dOmega / I``
@@ -49,6 +52,9 @@ from typing import Sequence
 
 Vec3 = tuple[float, float, float]
 
+# RW-0.06 class rotor inertia Iw, thesis Sec. 3.7.1 (seed): the one place this number is written;
+# the scenario's [wheel] rotor_inertia_kg_m2 defaults to it and carries it to the dynamics.
+ROTOR_INERTIA_KG_M2: float = 88.1e-6
 # RW-0.06 class wheel, thesis Sec. 3.7.1 (seed): Us = 0.0208 g cm, Ud = 0.0208 g cm^2.
 STATIC_IMBALANCE_KGM: float = 0.0208e-3 * 1e-2          # 2.08e-7 kg m
 DYNAMIC_IMBALANCE_KGM2: float = 0.0208e-3 * 1e-4        # 2.08e-9 kg m^2
@@ -126,6 +132,19 @@ def ripple_torque_sbc(axis_sbc: Vec3, angle_rad: float, max_torque_nm: float = M
     return (-t * axis_sbc[0], -t * axis_sbc[1], -t * axis_sbc[2])
 
 
+def rotating_mean_factor(phase_advance_rad: float) -> float:
+    """Step mean of a forcing that rotates with a phase, over a linear phase advance ``D``, N m/N m.
+
+    ``1/h int_0^h (cos, sin)(phi0 + D t/h) dt = sinc(D/2) (cos, sin)(phi0 + D/2)``, with
+    ``sinc(x) = sin(x)/x``: the mean is the mid-step value scaled by ``sinc(D/2)``.  A step
+    that holds this mean torque gives the body the forcing's exact impulse over the step.
+    """
+    x = 0.5 * phase_advance_rad
+    if abs(x) < 1e-6:
+        return 1.0 - x * x / 6.0
+    return math.sin(x) / x
+
+
 def quantise_speed_rad_s(speed_cmd_rad_s: float,
                          resolution_rad_s: float = SPEED_RESOLUTION_RPM * RPM_TO_RAD_S) -> float:
     """Speed command rounded to the nearest multiple of the resolution (0.5 rpm), rad/s."""
@@ -157,6 +176,7 @@ class WheelDisturbanceConfig:
     dynamic_imbalance_enabled: bool = False
     torque_ripple_enabled: bool = False
     speed_resolution_enabled: bool = False
+    ripple_scales_with_torque: bool = False
     static_imbalance_kgm: float = STATIC_IMBALANCE_KGM
     dynamic_imbalance_kgm2: float = DYNAMIC_IMBALANCE_KGM2
     max_torque_nm: float = MAX_WHEEL_TORQUE_NM
@@ -165,11 +185,12 @@ class WheelDisturbanceConfig:
     speed_resolution_rpm: float = SPEED_RESOLUTION_RPM
     dynamic_phase_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
     ripple_phase_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    lever_arm_m: float = WHEEL_LEVER_ARM_M     # Dw, each wheel axis from the parallel body axis
     # static-imbalance phase is the wheel angle itself (theta measured from the heavy side)
 
     def __post_init__(self) -> None:
         for name in ("static_imbalance_kgm", "dynamic_imbalance_kgm2", "max_torque_nm",
-                     "ripple_fraction", "speed_resolution_rpm"):
+                     "ripple_fraction", "speed_resolution_rpm", "lever_arm_m"):
             _check_nonneg(name, getattr(self, name))
         if not isinstance(self.motor_poles, int) or isinstance(self.motor_poles, bool) \
                 or self.motor_poles < 1:
@@ -184,6 +205,12 @@ class WheelDisturbanceConfig:
         """True when a source that needs sub-stepping (imbalance or ripple) is on."""
         return self.static_imbalance_enabled or self.dynamic_imbalance_enabled \
             or self.torque_ripple_enabled
+
+    def ripple_amplitude_nm(self, motor_torque_nm: float) -> float:
+        """Ripple amplitude, N m: ``k Nmax`` (thesis, worst case) or ``k |tau_motor|``."""
+        if self.ripple_scales_with_torque:
+            return self.ripple_fraction * abs(motor_torque_nm)
+        return self.ripple_fraction * self.max_torque_nm
 
     @property
     def speed_resolution_rad_s(self) -> float:
@@ -215,7 +242,7 @@ def _unit(v: Sequence[float]) -> Vec3:
 
 
 __all__ = [
-    "STATIC_IMBALANCE_KGM", "DYNAMIC_IMBALANCE_KGM2", "MAX_WHEEL_TORQUE_NM", "RIPPLE_FRACTION",
+    "ROTOR_INERTIA_KG_M2", "rotating_mean_factor", "STATIC_IMBALANCE_KGM", "DYNAMIC_IMBALANCE_KGM2", "MAX_WHEEL_TORQUE_NM", "RIPPLE_FRACTION",
     "MOTOR_POLES", "SPEED_RESOLUTION_RPM", "RPM_TO_RAD_S", "WHEEL_LEVER_ARM_M",
     "transverse_basis", "static_imbalance_force_sbc", "static_imbalance_torque_sbc",
     "dynamic_imbalance_torque_sbc", "ripple_torque_nm", "ripple_torque_sbc",

@@ -207,6 +207,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
                                                if nominal_know else None),
         "torquer_on_time_in_sunlight_s": round(sunlit_on, 3),
         "wheel_speed_rpm_max": round(rec.wheel_max_rpm, 1),
+        "disturbances": system.spacecraft.active_disturbances(),
         "bus_load_pct": round(system.recorder.load.load_pct(end_s), 3),
         "frames": system.recorder.frames, "frames_rejected": total_rejects(system.rejects()),
         "events": [{"t_s": e.t_s, "name": e.name, "severity": e.severity, "text": e.text} for e in app.events],

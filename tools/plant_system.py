@@ -74,10 +74,10 @@ class PlantSystem:
         self.world = make_world(scn)
         self.world.precompute(scn.n_ticks * tick_s)
         self.truth = Truth()
-        self.wheels = {a: WheelNode(cat, a, scn.params("wheel"), tick_s, standalone=False) for a in AXES}
+        self.wheels = {a: WheelNode(cat, a, scn.params("wheel"), tick_s) for a in AXES}
         self.torquer = TorquerNode(cat, scn.params("torquer"), tick_s)
         self.spacecraft = SpacecraftNode(scn.params("spacecraft"), self.world, self.wheels, self.torquer,
-                                         self.truth, tick_s)
+                                         self.truth, tick_s, scn.params("wheel_disturbances"))
         step_ticks = self.spacecraft.step_ticks
         self.sensors: dict[str, Node] = {}
         for section, module, cls, node_id, frames in SENSORS:

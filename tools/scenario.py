@@ -44,7 +44,9 @@ def _device_sections() -> dict[str, tuple[type, dict[str, tuple]]]:
     sensor_extra = {"rate_hz": (float, 0.1, 200.0, 10.0), "enabled": (bool, None, None, True),
                     "fault": (str, None, None, "none"), "fault_at_s": (float, 0.0, 1e7, 0.0)}
     wheel_extra = {"firmware": (str, None, None, "python")}      # the wheel controllers' firmware
-    sections = {"wheel": (WheelParams, wheel_extra), "spacecraft": (SpacecraftParams, {}), "torquer": (TorquerParams, {})}
+    from plant.wheel_disturbances import WheelDisturbanceConfig
+    sections = {"wheel": (WheelParams, wheel_extra), "spacecraft": (SpacecraftParams, {}), "torquer": (TorquerParams, {}),
+                "wheel_disturbances": (WheelDisturbanceConfig, {})}   # imbalance, ripple (all off by default)
     for name, module, cls in (("magnetometer", "plant.devices.magnetometer", "MagnetometerParams"),
                               ("css", "plant.devices.css", "CssParams"),
                               ("fss", "plant.devices.fss", "FssParams"),

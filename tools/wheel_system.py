@@ -19,7 +19,7 @@ from bus.transport import open_bus
 from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel.c import wheel_controller
 from flightsw.wheel_test import WheelCommand, WheelTestSequence
-from plant.devices.wheel import WheelNode
+from plant.devices.wheel import WheelStandNode, WheelNode
 from tools.scenario import Scenario
 
 _run_ids = itertools.count()
@@ -54,12 +54,13 @@ class WheelSystem:
         tick_s = scn.tick_s
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
+        self.stand = WheelStandNode(self.wheels, tick_s)     # the rotors' owner (body held)
         self.driver = WheelDriver(cat)
         ticks_per_s = round(1.0 / tick_s)
         timeline = [WheelCommand(round(e["t_s"] * ticks_per_s), e["axis"], e["mode"], e["value"])
                     for e in scn.timeline]
         self.controllers = {a: wheel_controller(cat, a, scn["wheel"]["firmware"]) for a in AXES}
-        self.plant = NodeHost(plant_bus, cat, self.wheels.values(), "TICK_DONE_PLANT", "plant")
+        self.plant = NodeHost(plant_bus, cat, [self.stand, *self.wheels.values()], "TICK_DONE_PLANT", "plant")
         self.fsw = NodeHost(fsw_bus, cat, [WheelTestSequence(self.driver, timeline), self.driver,
                                            *self.controllers.values()], "TICK_DONE_OBC", "flightsw")
         self.master = TimeMaster(master_bus, cat, ["TICK_DONE_PLANT", "TICK_DONE_OBC"], tick_s)
@@ -75,7 +76,7 @@ class WheelSystem:
     def _sample(self, tick: int) -> None:
         d = self.run_data
         for a in AXES:
-            d.speed_rad_s[a][tick] = self.wheels[a].motor.speed_rad_s
+            d.speed_rad_s[a][tick] = self.wheels[a].speed_rad_s
             d.duty[a][tick] = self.wheels[a].motor.duty
             d.tlm_rpm[a][tick] = self.driver.telemetry[a].speed_rpm
 

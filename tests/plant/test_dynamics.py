@@ -255,3 +255,79 @@ def test_wheel_momentum_helpers_consistent():
     hb = g.angular_momentum_sbc()
     assert mat_t_vec(g.dcm_bi(), hb) == pytest.approx(g.angular_momentum_inertial(), rel=1e-14)
     assert g.wheel_momentum_sbc() == pytest.approx((88.1e-6 * 100, 88.1e-6 * 200, 88.1e-6 * 300))
+
+
+# ------------------------------------------------------------------ step-mean wheel forcing
+
+def _forced_pair(cfg: WheelDisturbanceConfig, speeds, positions=None, motor=(0.0, 0.0, 0.0), seconds=1.0):
+    """Body rates at 50 ms boundaries: resolved sub-steps against the step-mean forcing."""
+    kw = {} if positions is None else {"wheel_positions_sbc_m": positions}
+    res = Gyrostat(GyrostatParameters(wheel_disturbances=cfg, **kw), wheel_speed_rad_s=speeds)
+    avg = Gyrostat(GyrostatParameters(wheel_disturbances=cfg, resolve_wheel_forcing=False, **kw),
+                   wheel_speed_rad_s=speeds)
+    wr, wa = [], []
+    for _ in range(round(seconds / 0.05)):
+        res.step(motor)
+        avg.step(motor)
+        wr.append(list(res.w_bi_sbc))
+        wa.append(list(avg.w_bi_sbc))
+    assert avg.substeps_last == 1 and res.substeps_last > 10
+    return np.array(wr), np.array(wa)
+
+
+@pytest.mark.parametrize("source", ["static", "dynamic", "ripple"])
+def test_step_mean_forcing_gives_the_resolved_body_rate_at_step_boundaries(source):
+    # 418.8 rad/s (REFERENCE.md's worst case): 21 rad of wheel rotation per 50 ms step
+    if source == "static":
+        cfg = WheelDisturbanceConfig(static_imbalance_enabled=True)
+        wr, wa = _forced_pair(cfg, (0.0, 0.0, 418.8), positions=((0, 0, 0), (0, 0, 0), (0.1, 0, 0)))
+        amp, axis = 0.1 * 2.08e-7 * 418.8 / 0.3, 2           # Dw Us Omega / Izz, rad/s
+    elif source == "dynamic":
+        cfg = WheelDisturbanceConfig(dynamic_imbalance_enabled=True)
+        wr, wa = _forced_pair(cfg, (418.8, 0.0, 0.0), positions=((0, 0, 0),) * 3)
+        amp, axis = 2.08e-9 * 418.8 / 0.3, 2                  # Ud Omega / Izz on Z
+    else:
+        cfg = WheelDisturbanceConfig(torque_ripple_enabled=True)
+        wr, wa = _forced_pair(cfg, (0.0, 0.0, 400.0))          # 418.8 would alias 6 Omega to near 0 at 20 Hz
+        amp, axis = 0.25 * 5e-3 / (0.3 * 6 * 400.0), 2         # k Nmax / (Izz p Omega)
+    # the sampled oscillation has the analytic amplitude, and the step mean reproduces it sample by sample
+    osc = wr[:, axis] - wr[:, axis].mean()
+    assert 0.3 * amp < np.abs(osc).max() < 2.1 * amp
+    assert np.abs(wa - wr).max() < 0.02 * amp
+
+
+def test_ripple_can_scale_with_the_motor_torque():
+    cfg = WheelDisturbanceConfig(torque_ripple_enabled=True, ripple_scales_with_torque=True)
+    assert cfg.ripple_amplitude_nm(-2e-3) == pytest.approx(0.25 * 2e-3)
+    assert WheelDisturbanceConfig(torque_ripple_enabled=True).ripple_amplitude_nm(0.0) == pytest.approx(0.25 * 5e-3)
+    idle = Gyrostat(GyrostatParameters(wheel_disturbances=cfg, resolve_wheel_forcing=False),
+                    wheel_speed_rad_s=(0.0, 0.0, 0.3), wheel_angle_rad=(0.0, 0.0, 0.2))
+    for _ in range(20):
+        idle.step()
+    assert idle.wheel_speed_rad_s[2] == pytest.approx(0.3, abs=1e-9)    # an idle wheel does not cog
+
+
+def test_wheel_angle_inside_a_step_is_continuous_hermite():
+    g = Gyrostat(wheel_speed_rad_s=(10.0, -20.0, 300.0))
+    assert g.wheel_angle_at(2, 0.0) == g.wheel_angle_rad[2]               # before any step
+    th0 = list(g.wheel_angle_rad)
+    g.step((1e-3, 0.0, -2e-3))
+    h = g.params.step_s
+    assert [g.wheel_angle_at(i, 0.0) for i in range(3)] == pytest.approx(th0, abs=1e-12)
+    assert [g.wheel_angle_at(i, h) for i in range(3)] == pytest.approx(g.wheel_angle_rad, abs=1e-12)
+    # constant acceleration inside: theta0 + Omega0 t + a t^2 / 2, relative to the reacting body:
+    # a = tau (1/Iw + 1/(Izz - Iw))
+    t = 0.02
+    iw = g.params.wheel_inertia_kgm2[2]
+    a = -2e-3 * (1.0 / iw + 1.0 / (0.30 - iw))
+    assert g.wheel_angle_at(2, t) == pytest.approx((th0[2] + 300.0 * t + 0.5 * a * t * t) % (2 * math.pi), abs=1e-9)
+
+
+def test_body_held_moves_only_the_rotors():
+    g = Gyrostat(GyrostatParameters(body_held=True), wheel_speed_rad_s=(0.0, 5.0, 0.0))
+    iw = g.params.wheel_inertia_kgm2[0]
+    for _ in range(100):
+        g.step((1e-3, 0.0, 0.0), (1.0, 1.0, 1.0), dt_s=0.005)
+    assert g.w_bi_sbc == [0.0, 0.0, 0.0] and g.q_bi == [0.0, 0.0, 0.0, 1.0]
+    assert g.wheel_speed_rad_s[0] == pytest.approx(1e-3 * 0.5 / iw, rel=1e-12)
+    assert g.wheel_angle_rad[1] == pytest.approx(2.5, rel=1e-12)

@@ -4,7 +4,7 @@ import math
 import pytest
 
 from flightsw.adcs.wheel_health import STALL_TORQUE_NM, WheelFrictionEstimator
-from plant.devices.wheel import WheelMotor, WheelParams
+from plant.devices.wheel import BenchWheel, WheelParams
 
 TICK_S = 0.005
 
@@ -12,7 +12,7 @@ TICK_S = 0.005
 def estimate(params: WheelParams, duties, seized=False, period_ticks=200, filter_s=10.0):
     """Run the motor through ``duties`` (one per telemetry period) and feed the estimator 1 Hz samples
     quantised as RW_TLM (0.5 rpm, duty / 1023)."""
-    motor = WheelMotor(params, seized=seized)
+    motor = BenchWheel(params, seized=seized)
     est = WheelFrictionEstimator(TICK_S, filter_s)
     tick = 0
     for duty in duties:

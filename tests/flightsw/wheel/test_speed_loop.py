@@ -8,7 +8,7 @@ import pytest
 from flightsw.wheel.encoder import Encoder
 from flightsw.wheel.speed_filter import SpeedFilter
 from flightsw.wheel.speed_loop import KI_Q8, KP_Q8, SpeedLoop
-from plant.devices.wheel import WheelMotor, WheelParams
+from plant.devices.wheel import BenchWheel, WheelParams
 
 K, TAU, TW, DT = 451.0, 8.0, 0.1, 0.005          # REFERENCE.md
 A = 0.95 ** 20
@@ -75,7 +75,7 @@ class FloatLoop:
 def closed_loop(fixed: bool, r0_rpm: float, r1_rpm: float, seconds: float):
     """Plant + encoder + (fixed or float) filter and loop; returns speed (rpm) per 5 ms."""
     w0 = r0_rpm * 2 * math.pi / 60
-    motor = WheelMotor(WheelParams(initial_speed_rad_s=w0))
+    motor = BenchWheel(WheelParams(initial_speed_rad_s=w0))
     motor.duty = w0 / K
     enc, filt, loop, ref = Encoder(), SpeedFilter(), SpeedLoop(), FloatLoop()
     counts_per_tick = w0 / COUNT_RAD_S
