@@ -35,6 +35,7 @@ WRONG_LENGTH, BAD_CRC = 1, 2      # decode() results that are not fields
 
 @dataclass(frozen=True)
 class SignalSpec:
+    """One signal of a frame: bit layout, raw limits, and physical = raw * scale + offset in unit."""
     name: str
     start: int
     length: int
@@ -72,6 +73,13 @@ class FrameSpec:
     @property
     def payload_names(self) -> tuple[str, ...]:
         return tuple(s.name for i, s in enumerate(self.signals) if i != self.counter_index)
+
+    def signal(self, name: str) -> SignalSpec:
+        """The signal ``name`` (CRC excluded): its layout, raw limits, scale and unit from the DBC."""
+        for s in self.signals:
+            if s.name == name:
+                return s
+        raise KeyError(f"{self.name} has no signal {name!r} (it has {', '.join(self.field_names)})")
 
     def message(self, *fields: int) -> Frame:
         """A frame from all non-CRC fields in DBC order (tools and tests; nodes use Transmitter)."""

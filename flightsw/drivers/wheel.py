@@ -2,8 +2,9 @@
 
 The command is repeated every speed-loop period: it doubles as the controller's keep-alive
 (the controller idles after 1 s without one). Telemetry is kept as received, raw, with the tick it
-arrived; ``speed_rpm`` converts (0.5 rpm LSB). A wheel whose telemetry is older than
-``stale_ticks`` is reported stale.
+arrived; ``speed_rpm`` and ``ref_rpm`` convert with the RW_TLM SPEED and REF scales of the DBC
+(read once from the catalogue; today 0.0114 rpm and 0.5 rpm LSB). A wheel whose telemetry is older
+than ``stale_ticks`` is reported stale.
 """
 from __future__ import annotations
 
@@ -19,16 +20,25 @@ COMMAND_TICKS = 20
 
 @dataclass
 class WheelTelemetry:
-    speed_half_rpm: int = 0
+    """The last RW_TLM of one wheel, raw, with the DBC's scales to read it in rpm."""
+    speed_lsb_rpm: float            # RW_TLM SPEED scale, rpm per raw count (from the DBC)
+    ref_lsb_rpm: float              # RW_TLM REF scale, rpm per raw count (from the DBC)
+    speed_raw: int = 0
     duty: int = 0
     mode: int = 0
     status: int = 0
-    ref_half_rpm: int = 0
-    tick: int = -1
+    ref_raw: int = 0
+    tick: int = -1                  # driver tick it arrived, -1 none yet
 
     @property
     def speed_rpm(self) -> float:
-        return self.speed_half_rpm / 2
+        """Filtered wheel speed, rpm."""
+        return self.speed_raw * self.speed_lsb_rpm
+
+    @property
+    def ref_rpm(self) -> float:
+        """The controller's speed reference, rpm."""
+        return self.ref_raw * self.ref_lsb_rpm
 
     @property
     def duty_fraction(self) -> float:
@@ -46,6 +56,19 @@ def setpoint_raw(mode: str, value: float) -> int:
     return round(value * scale)
 
 
+def tlm_scales_rpm(catalogue: Catalogue, axis: str) -> tuple[float, float]:
+    """rpm per raw count of RW_TLM_<axis> SPEED and REF, from the DBC (which must say rpm)."""
+    spec = catalogue[f"RW_TLM_{axis}"]
+    scales = []
+    for name in ("SPEED", "REF"):
+        s = spec.signal(name)
+        if s.unit != "rpm" or s.offset != 0:
+            raise ValueError(f"{spec.name}.{name}: {s.unit!r} with offset {s.offset} in the DBC; "
+                             "this driver reads rpm without offset")
+        scales.append(s.scale)
+    return scales[0], scales[1]
+
+
 class WheelDriver:
     """The OBC's view of the wheels."""
 
@@ -54,7 +77,7 @@ class WheelDriver:
         self.axes = axes
         self._cmd = {a: Transmitter(catalogue[f"RW_CMD_{a}"]) for a in axes}
         self.command = {a: (0, 0) for a in axes}
-        self.telemetry = {a: WheelTelemetry() for a in axes}
+        self.telemetry = {a: WheelTelemetry(*tlm_scales_rpm(catalogue, a)) for a in axes}
         self.stale_ticks = stale_ticks
         self.tick = 0
 
@@ -65,7 +88,7 @@ class WheelDriver:
         tlm = self.telemetry[axis]
 
         def handle(fields: tuple) -> None:
-            (tlm.speed_half_rpm, tlm.duty, tlm.mode, tlm.status, _c, tlm.ref_half_rpm) = fields
+            (tlm.speed_raw, tlm.duty, tlm.mode, tlm.status, _c, tlm.ref_raw) = fields
             tlm.tick = self.tick
         return handle
 

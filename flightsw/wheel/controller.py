@@ -15,6 +15,14 @@ STATUS 1 while the speed loop saturates.
 
 Units: speed in Q16 counts per 5 ms; 0.5 rpm = 64/375 counts per 5 ms, exactly
 (1 count / 5 ms = 60 / (4096 * 0.005) rpm = 2.9296875 rpm).
+
+Telemetry (RW_TLM): SPEED is the filter state rounded from Q16 to Q``TLM_SPEED_Q`` = Q8 counts per
+5 ms, LSB 2.9296875 / 256 = 0.0114 rpm (0.106 uN m s of rotor momentum; it was 0.5 rpm, 4.6 uN m s).
+Why Q8: the filter holds Q16 and is exact to 10 Q16 LSB (speed_filter.py), so anything down to
+~Q12 would still be resolution the filter has; the frame is the limit: its 20 free bits for SPEED
+must span +-2048 counts per 5 ms (+-6000 rpm, the aliasing limit), 2048 * 2**8 = 2**19. It is a
+shift, no division, and the DBC's SPEED scale is that LSB (a test holds the two equal). REF stays
+in 0.5 rpm, the unit of the RW_CMD speed setpoint it comes from.
 """
 from __future__ import annotations
 
@@ -22,7 +30,7 @@ from bus.catalogue import Catalogue
 from bus.transmitter import Transmitter
 from flightsw.fixedpoint import saturate_sym, shift_round, div_round
 from flightsw.wheel.encoder import Encoder
-from flightsw.wheel.speed_filter import SpeedFilter
+from flightsw.wheel.speed_filter import Q, SpeedFilter
 from flightsw.wheel.speed_loop import DUTY_MAX, SpeedLoop
 
 MODE_IDLE, MODE_DUTY, MODE_SPEED, MODE_TORQUE = 0, 1, 2, 3
@@ -35,6 +43,7 @@ CMD_TIMEOUT_TICKS = 200       # 1 s without a valid command
 ENCODER_TIMEOUT_TICKS = 4     # 20 ms without an encoder sample
 
 HALF_RPM_TO_Q16_NUM, HALF_RPM_TO_Q16_DEN = 1 << 22, 375    # q16 = sp * 2**22 / 375
+TLM_SPEED_Q = 8               # RW_TLM SPEED: Q8 counts per 5 ms (0.0114 rpm), see above
 # torque ramp per 100 ms, Q16 counts/5 ms per uNm: 0.1 s * 1e-6 / Iw * 4096 * 0.005 / (2 pi) * 2**16
 # with Iw in 1e-9 kg m^2 and 2 pi = 710 / 113 (error 8.5e-8): N * 2048 * 2**16 * 113 / (710 * Iw)
 ROTOR_INERTIA_NKGM2 = 88100   # 88.1e-6 kg m^2 (REFERENCE.md), a firmware parameter
@@ -139,5 +148,5 @@ class WheelController:
             else self.status & ~STATUS_SATURATED
         duty = self.duty
         send(self._pwm.frame(-duty if duty < 0 else duty, 1 if duty < 0 else 0))
-        send(self._tlm.frame(shift_round(y * 375, 22), duty, mode, self.status,
+        send(self._tlm.frame(shift_round(y, Q - TLM_SPEED_Q), duty, mode, self.status,
                              shift_round(self.ref * 375, 22)))

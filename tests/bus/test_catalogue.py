@@ -55,6 +55,15 @@ def test_pack_c_puts_the_counter_in_its_place(catalogue):
     assert spec.pack_c(7, -2000, 500, 2, 3, 1999) == spec.pack(-2000, 500, 2, 3, 7, 1999)
 
 
+def test_a_signal_by_name_carries_the_dbc_scale(catalogue):
+    speed = catalogue["RW_TLM_X"].signal("SPEED")
+    dbc = catalogue.db.get_message_by_name("RW_TLM_X").get_signal_by_name("SPEED")
+    assert (speed.name, speed.start, speed.length, speed.scale, speed.unit) == ("SPEED", dbc.start, dbc.length,
+                                                                                dbc.scale, dbc.unit)
+    with pytest.raises(KeyError, match="RW_TLM_X has no signal 'CRC'"):
+        catalogue["RW_TLM_X"].signal("CRC")
+
+
 def test_ids_follow_function_code_plus_node(catalogue):
     from bus import nodes as n
     assert catalogue["SYNC"].frame_id == n.SYNC_ID == 0x080

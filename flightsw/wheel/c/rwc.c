@@ -24,6 +24,7 @@
 #define TORQUE_RAMP_NUM ((int64_t)2048 * 65536 * 113)
 #define TORQUE_RAMP_DEN_PER_NKGM2 710
 #define SPEED_LIMIT_HALF_RPM 12000
+#define TLM_SPEED_Q 8u               /* RW_TLM SPEED: Q8 counts per 5 ms (0.0114 rpm) */
 #define TORQUE_LIMIT_UNM 5000
 #define REF_LIMIT_Q16 134217728     /* div_round(12000 * 2**22, 375) */
 /* frame ids of axis X; axis Y and Z are + 1 and + 2 (checked by build.py) */
@@ -263,7 +264,8 @@ static void speed_task(rwc_state_t *st, rwc_frame_t *out, uint8_t *n)
 
     st->cnt_tlm = next_counter(st->cnt_tlm);
     memset(&tlm, 0, sizeof tlm);
-    tlm.speed = wrap16(shift_round((int64_t)y * 375, 22u));
+    /* |y| < 2**31, so the Q8 speed fits int32_t; the codec keeps its 20 bits, as the Python packer's mask */
+    tlm.speed = (int32_t)shift_round(y, 16u - TLM_SPEED_Q);
     tlm.duty = (int16_t)st->duty;
     tlm.mode = mode;
     tlm.status = st->status;

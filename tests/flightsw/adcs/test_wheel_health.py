@@ -3,15 +3,17 @@ import math
 
 import pytest
 
+from bus.catalogue import default_catalogue
 from flightsw.adcs.wheel_health import STALL_TORQUE_NM, WheelFrictionEstimator
 from plant.devices.wheel import WheelMotor, WheelParams
 
 TICK_S = 0.005
+SPEED_LSB_RPM = default_catalogue()["RW_TLM_X"].signal("SPEED").scale
 
 
 def estimate(params: WheelParams, duties, seized=False, period_ticks=200, filter_s=10.0):
     """Run the motor through ``duties`` (one per telemetry period) and feed the estimator 1 Hz samples
-    quantised as RW_TLM (0.5 rpm, duty / 1023)."""
+    quantised as RW_TLM (its SPEED LSB from the DBC, duty / 1023)."""
     motor = WheelMotor(params, seized=seized)
     est = WheelFrictionEstimator(TICK_S, filter_s)
     tick = 0
@@ -20,7 +22,7 @@ def estimate(params: WheelParams, duties, seized=False, period_ticks=200, filter
         for _ in range(period_ticks):
             motor.step(TICK_S)
             tick += 1
-        rpm = round(motor.speed_rad_s * 60 / (2 * math.pi) * 2) / 2
+        rpm = round(motor.speed_rad_s * 60 / (2 * math.pi) / SPEED_LSB_RPM) * SPEED_LSB_RPM
         est.update(tick, rpm, motor.duty)
     return est.friction_nm
 

@@ -2,9 +2,13 @@
 Python firmware and on the C firmware (flightsw/wheel/c/)."""
 import pytest
 
+from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel.controller import (CMD_TIMEOUT_TICKS, MODE_DUTY, MODE_IDLE, MODE_SPEED, MODE_TORQUE,
-                                       STATUS_CMD_REJECTED, STATUS_CMD_TIMEOUT, STATUS_ENCODER_FAULT)
+                                       STATUS_CMD_REJECTED, STATUS_CMD_TIMEOUT, STATUS_ENCODER_FAULT, TLM_SPEED_Q)
 from flightsw.wheel.c import wheel_controller
+from flightsw.wheel.encoder import ENCODER_BITS
+
+COUNT_RPM = 60 / (2 ** ENCODER_BITS * 0.005)      # 1 count per 5 ms tick, rpm
 
 
 class Harness:
@@ -16,10 +20,13 @@ class Harness:
         self.angle = 0
         self.counter = 0
 
-    def run(self, ticks, counts_per_tick=0, encoder=True):
+    def run(self, ticks, counts_per_tick=0, encoder=True, extra_count_every=0):
+        """``ticks`` SYNCs, the wheel turning ``counts_per_tick`` (plus one count every
+        ``extra_count_every`` ticks when not 0, a speed between two whole counts per tick)."""
         for _ in range(ticks):
             if encoder:
-                self.angle = (self.angle + counts_per_tick) % 4096
+                extra = 1 if extra_count_every and self.tick % extra_count_every == 0 else 0
+                self.angle = (self.angle + counts_per_tick + extra) % 4096
                 self.counter = (self.counter + 1) % 256
                 self.rwc._on_encoder((self.angle, 1, self.counter))
             self.rwc.on_sync(self.tick, self.sent.append)
@@ -50,8 +57,43 @@ def test_duty_mode_sends_pwm_with_direction(h):
 def test_speed_telemetry_is_the_filtered_encoder_speed(h):
     h.command(MODE_IDLE, 0)
     h.run(400, counts_per_tick=100)            # 100 counts / 5 ms = 292.97 rpm
-    speed_half_rpm = h.last("RW_TLM_X")[0]
-    assert abs(speed_half_rpm / 2 - 100 * 2.9296875) <= 0.5
+    lsb = h.cat["RW_TLM_X"].signal("SPEED").scale
+    assert abs(h.last("RW_TLM_X")[0] * lsb - 100 * COUNT_RPM) <= lsb
+
+
+def test_the_dbc_speed_scale_is_the_firmware_telemetry_format(catalogue):
+    """The firmware sends SPEED in Q(TLM_SPEED_Q) counts per 5 ms and REF in 0.5 rpm; the DBC must say so."""
+    for a in "XYZ":
+        spec = catalogue[f"RW_TLM_{a}"]
+        assert spec.signal("SPEED").scale == COUNT_RPM / 2 ** TLM_SPEED_Q and spec.signal("SPEED").unit == "rpm"
+        assert spec.signal("REF").scale == 0.5 and spec.signal("REF").unit == "rpm"
+        # the field spans the filter's whole range, -2048 .. 2047 counts per 5 ms (+-6000 rpm)
+        assert spec.signal("SPEED").raw_min <= -2048 << TLM_SPEED_Q and spec.signal("SPEED").raw_max >= 2047 << TLM_SPEED_Q
+
+
+def test_telemetry_resolves_a_speed_change_smaller_than_half_an_rpm(h):
+    """Two wheel speeds 1/13 count per 5 ms apart (0.225 rpm, under the old 0.5 rpm LSB, which read both
+    as 293.0 rpm) read apart by that much at the OBC: firmware, RW_TLM frame, its checks, the driver."""
+    drv = WheelDriver(h.cat, axes=("X",))
+    handle = drv.subscriptions()["RW_TLM_X"]
+    spec = h.cat["RW_TLM_X"]
+
+    def mean_speed_rpm(extra_count_every: int) -> float:
+        h.run(2000, counts_per_tick=100, extra_count_every=extra_count_every)   # 10 s: settled
+        h.sent.clear()
+        h.run(20 * 26, counts_per_tick=100, extra_count_every=extra_count_every)
+        rpm = []                 # 26 frames, 20 ticks apart: each phase of the 13-tick pattern twice
+        for m in h.sent:
+            if m.arbitration_id == spec.frame_id:
+                handle(spec.decode(bytes(m.data)))
+                rpm.append(drv.telemetry["X"].speed_rpm)
+        assert len(rpm) == 26
+        return sum(rpm) / len(rpm)
+
+    h.command(MODE_IDLE, 0)
+    slow, fast = mean_speed_rpm(0), mean_speed_rpm(13)
+    assert slow == pytest.approx(100 * COUNT_RPM, abs=0.01)
+    assert fast - slow == pytest.approx(COUNT_RPM / 13, abs=0.02)
 
 
 def test_speed_mode_drives_towards_the_reference(h):
