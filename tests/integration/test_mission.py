@@ -38,16 +38,17 @@ def test_detumbling_from_the_default_tumbling_start(tmp_path, can_bus_options):
     assert (tmp_path / "telemetry.csv").stat().st_size > 0 and (tmp_path / "rates.png").exists()
 
 
-PASS = {"approach_s": 120.0, "fmc_factor": 4.0, "roll_deg": 0.0, "lat_deg": 0.0, "lon_deg": 0.0, "alt_m": 0.0}
+PASS = {"approach_s": 230.0, "fmc_factor": 4.0, "roll_deg": 0.0, "lat_deg": 0.0, "lon_deg": 0.0, "alt_m": 0.0}
 
 
 @pytest.fixture(scope="module", params=[
-    (dict(PASS, mode="IMAGING", start_s=150.0, end_s=330.0), 6550.0 - 300.0),
-    (dict(PASS, mode="TARGET", start_s=150.0, end_s=330.0, lat_deg=-20.0, lon_deg=67.0), 7460.0 - 300.0),
+    (dict(PASS, mode="IMAGING", start_s=40.0, end_s=330.0), 6550.0 - 300.0),
+    (dict(PASS, mode="TARGET", start_s=40.0, end_s=330.0, lat_deg=-20.0, lon_deg=67.0), 7460.0 - 300.0),
 ], ids=["IMAGING", "TARGET"])
 def pass_run(request, tmp_path_factory, can_bus_options):
-    """A 340 s mission with one pass (60 s after its approach), its summary.json written as `adcs sim`
-    writes it: (output folder, summary)."""
+    """A 340 s mission with one pass (60 s after its approach: a slew at the star tracker's pace
+    needs up to 230 s, as in the default mission), its summary.json written as `adcs sim` writes
+    it: (output folder, summary)."""
     window, shift = request.param
     out = tmp_path_factory.mktemp(window["mode"].lower())
     s = run(out, can_bus_options, 340.0, [window], epoch_shift_s=shift)
