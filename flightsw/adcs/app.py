@@ -103,6 +103,9 @@ class AdcsApp(Component):
         Param("KNOWN_GG", 1, 0, 1, "gravity-gradient torque in the estimator's known torque"),
         Param("CTRL_FAST", 1, 0, 1, "1: attitude control at 10 Hz in its own rate group, the rate propagated "
               "from momentum between estimates; 0: in the 1 Hz estimator cycle"),
+        Param("CTRL_FF_LEAD_S", 1.0, 0.0, 5.0, "the tracking feed-forward takes the reference acceleration this "
+              "far ahead: the wheels' torque mode lags the command by 0.97 s (the speed loop's ramp lag, "
+              "flightsw/wheel/speed_loop.py: wn 2 rad/s, zeta 0.9, with the 95 % filter)"),
         Param("APPR_RATE_DEG_S", 0.8, 0.1, 5.0, "slew-rate limit in IMAGING and TARGET: 80 % of the star "
               "tracker's 1 deg/s smear limit, so it keeps its solution through the approach"),
         Param("WHEEL_TLM_LAG_S", 0.0975, 0.0, 0.5, "lag of the wheels' filtered speed telemetry behind the "
@@ -456,8 +459,13 @@ class AdcsApp(Component):
         """Quaternion feedback on the mode's reference at ``tick``; the wheel commands are set."""
         t = tick * self.tick_s
         target = self.reference_at(t, mode)
+        lead = self.params["CTRL_FF_LEAD_S"]
         dw = np.zeros(3)
-        if self._last_target is not None and self._last_target[0] == mode:
+        if lead > 0.0:          # d(w_target)/dt at t + lead, central difference over one period
+            w0 = self.reference_at(t + lead - 0.5 * period_s, mode).w_ti_t
+            w1 = self.reference_at(t + lead + 0.5 * period_s, mode).w_ti_t
+            dw = (np.asarray(w1) - np.asarray(w0)) / period_s
+        elif self._last_target is not None and self._last_target[0] == mode:
             dw = (np.asarray(target.w_ti_t) - self._last_target[1]) / period_s
         self._last_target = (mode, np.asarray(target.w_ti_t))
         cmd = self._controller(mode, period_s).update(q, w, target.q_ti, target.w_ti_t,

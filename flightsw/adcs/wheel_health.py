@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-ROTOR_INERTIA_KG_M2 = 88.1e-6      # REFERENCE.md
+from flightsw.adcs.control.attitude_control import WHEEL_INERTIA_KGM2 as ROTOR_INERTIA_KG_M2   # the one owner
 NO_LOAD_SPEED_RAD_S = 451.0         # REFERENCE.md Fig. 4.5: full duty, no load
 TIME_CONSTANT_S = 8.0               # REFERENCE.md Fig. 4.5
 STALL_TORQUE_NM = ROTOR_INERTIA_KG_M2 * NO_LOAD_SPEED_RAD_S / TIME_CONSTANT_S
