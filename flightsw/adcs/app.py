@@ -29,7 +29,7 @@ Parameters, telemetry, events and commands are declared below (F Prime style, fl
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Iterator
 
 import numpy as np
