@@ -152,7 +152,7 @@ class StarTrackerDriver(Freshness):
         v = np.array([[g[self._i_x] * self._sx, g[self._i_y] * self._sy, f] for g in group])
         v /= np.linalg.norm(v, axis=1, keepdims=True)
         self.keep(StarSample(ids, v @ self.m_sb, self.stars.directions_eci[list(ids)].copy(),
-                                 arrival - 1, arrival))
+                             arrival - 1, arrival))
         self.latest_valid = True
         self.last_tick = arrival
 

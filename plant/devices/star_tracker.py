@@ -26,7 +26,8 @@ One sample, at the truth of its SYNC tick:
     ``spread`` (default): of the ``candidate_stars`` brightest so separated, the ``stars_used`` whose
     image-plane points have the largest spread about their own centroid, sum |p_i - p_mean|^2 (ties by
     the lower ids).  The roll about the boresight is solved from that spread (its information is
-    sum |p_i - p_mean|^2 / sigma^2), so a well-spread triad halves the roll error of a clustered one.
+    sum |p_i - p_mean|^2 / sigma^2): 141 arcsec 1 sigma per sample against 235 for the three
+    brightest (a Monte Carlo over 400 random fields, q-method solution).
  3. Projection (pinhole): v_s = M_sb A_bi s_eci, x = f v_x / v_z, y = f v_y / v_z (mm).
  4. Errors: each centroid gets independent Gaussian noise sigma_mm = f tan(across_sigma_deg) per
     image axis (eq. 4.4.2: 6.28 tan 0.02 deg = 0.0022 mm, 0.39 pixel of 5.6 um).  The error about the
