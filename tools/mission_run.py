@@ -233,7 +233,7 @@ class MissionRecorder:
         row = {"t_s": t, "mode": MODES[int(tlm.get("MODE", 0))], "submode": tlm.get("SUBMODE"),
                "rate_bo_true_deg_s": math.degrees(rate_bo),
                "rate_bo_est_deg_s": tlm.get("RATE_BO_DEG_S"),
-               "knowledge_err_arcsec": (_angle(q_est, q_bi) * ARCSEC
+               "knowledge_err_arcsec": (knowledge_error_rad(q_est, q_bi) * ARCSEC
                                         if (q_est := self._estimate_at(t)) is not None else None),
                "sigma_att_deg": tlm.get("SIGMA_ATT_DEG"),
                "control_err_arcsec": (tlm.get("ATT_ERROR_DEG") or 0.0) * 3600.0,

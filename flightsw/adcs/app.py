@@ -202,7 +202,7 @@ class AdcsApp(Component):
         self.propagator = MomentumPropagator(self.inertia)
         self._known_torque = np.zeros(3)          # coils and gravity gradient, body axes, this cycle
         self._last_target: tuple[str, np.ndarray] | None = None
-        self._ctrl_params: tuple[tuple, AttitudeControlParams] | None = None
+        self._ctrl: tuple[tuple, QuaternionFeedback] | None = None
         self._ctrl_out = None                     # (target, command) of the latest control step
         self._torquer_test: tuple[int, int, int] | None = None
         self._wheel_hold_rpm: list[float] | None = None      # SAFE holds the wheels where they are
@@ -287,22 +287,23 @@ class AdcsApp(Component):
         used_fss = False
         if p["USE_FSS"] and "FSS" not in excluded and not fss.stale(tick):
             for s in pick(fss.samples_since(since)):
-                t = s.sample_tick * self.tick_s
-                add(s.sample_tick, VectorMeasurement(s.sun_sbc, self.sun.direction_eci(t, self.orbit.eci(t)[0]),
-                                                     s.sigma_rad, "FSS"))
+                add(s.sample_tick, VectorMeasurement(s.sun_sbc, self._sun_eci(s.sample_tick), s.sigma_rad, "FSS"))
                 used_fss = True
         css = self.d["css"]
         if not used_fss and p["USE_CSS"] and "CSS" not in excluded and css.valid:
             for s in css.samples_since(since)[-1:]:        # coarse and biased by albedo: the latest only
-                t = s.sample_tick * self.tick_s
-                add(s.sample_tick, VectorMeasurement(s.sun_sbc, self.sun.direction_eci(t, self.orbit.eci(t)[0]),
-                                                     css.sigma_rad, "CSS"))
+                add(s.sample_tick, VectorMeasurement(s.sun_sbc, self._sun_eci(s.sample_tick), css.sigma_rad, "CSS"))
         st = self.d["str"]
         if p["USE_STR"] and "STR" not in excluded and not st.stale(tick):
             for s in pick(st.samples_since(since)):
                 for i in range(3):
                     add(s.sample_tick, VectorMeasurement(s.body_sbc[i], s.ref_eci[i], p["STR_SIGMA_DEG"] * DEG, "STR"))
         return sorted(out.items())
+
+    def _sun_eci(self, tick: int) -> np.ndarray:
+        """The onboard Sun direction (J2000, unit) seen from the onboard orbit position at ``tick``."""
+        t = tick * self.tick_s
+        return self.sun.direction_eci(t, self.orbit.eci(t)[0])
 
     def _sensor_ok(self, tick: int) -> dict[str, bool]:
         stale = round(self.params["STALE_S"] / self.tick_s)
@@ -449,11 +450,11 @@ class AdcsApp(Component):
         if mode in (IMAGING, TARGET):
             rate = min(rate, p["APPR_RATE_DEG_S"])
         key = (p["CTRL_WN"], p["CTRL_ZETA"], rate, period_s)
-        if self._ctrl_params is None or self._ctrl_params[0] != key:
-            self._ctrl_params = (key, AttitudeControlParams(
+        if self._ctrl is None or self._ctrl[0] != key:
+            self._ctrl = (key, QuaternionFeedback(AttitudeControlParams(
                 natural_frequency_rad_s=key[0], damping_ratio=key[1], max_slew_rate_rad_s=rate * DEG,
-                period_s=period_s, inertia_sbc_kgm2=tuple(map(tuple, self.inertia))))
-        return QuaternionFeedback(self._ctrl_params[1])
+                period_s=period_s, inertia_sbc_kgm2=tuple(map(tuple, self.inertia)))))
+        return self._ctrl[1]
 
     def _attitude_control(self, tick: int, mode: str, q: np.ndarray, w: np.ndarray, w_speed: np.ndarray,
                           period_s: float) -> None:
