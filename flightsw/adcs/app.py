@@ -103,6 +103,8 @@ class AdcsApp(Component):
         Param("KNOWN_GG", 1, 0, 1, "gravity-gradient torque in the estimator's known torque"),
         Param("CTRL_FAST", 1, 0, 1, "1: attitude control at 10 Hz in its own rate group, the rate propagated "
               "from momentum between estimates; 0: in the 1 Hz estimator cycle"),
+        Param("CTRL_DIST_FF", 0, 0, 1, "1: the wheels cancel the known and estimated external torque "
+              "(the EKF's torque states), 0: the PD term balances it with an attitude offset"),
         Param("CTRL_FF_LEAD_S", 1.0, 0.0, 5.0, "the tracking feed-forward takes the reference acceleration this "
               "far ahead (never past the window): the wheels' torque mode lags the command by 0.97 s (the "
               "speed loop's ramp lag, flightsw/wheel/speed_loop.py); seed 1, imaging / target pointing p95: "
@@ -116,6 +118,8 @@ class AdcsApp(Component):
               "the same in IMAGING and TARGET, where the wheels move slowly and the torquers are off"),
         Param("EKF_TORQUE_NOISE", 2e-8, 0.0, 1e-5, "random walk of the EKF's unmodelled-torque states, N m/sqrt(s) "
               "(0: no torque states); a 0.05 A m^2 residual dipole's torque turns with the field over minutes"),
+        Param("EKF_DIPOLE_NOISE", 0.0, 0.0, 1e-2, "random walk of the EKF's residual-dipole states, A m^2/sqrt(s) "
+              "(0: none); their torque m x B follows the onboard field model in body axes"),
         Param("USE_MAG", 1, 0, 1, "magnetometer in estimation"),
         Param("USE_CSS", 1, 0, 1, "coarse sun sensor in estimation"),
         Param("USE_FSS", 1, 0, 1, "fine sun sensor in estimation"),
@@ -360,8 +364,16 @@ class AdcsApp(Component):
         if dt <= 0:
             return
         h1 = self.wheel_h.at(tick * self.tick_s)
-        self.ekf.propagate(dt, self.inertia, 0.5 * (self._h_ekf + h1), self._known_torque - (h1 - self._h_ekf) / dt)
+        self.ekf.propagate(dt, self.inertia, 0.5 * (self._h_ekf + h1), self._known_torque - (h1 - self._h_ekf) / dt,
+                           self._field_sbc_t(0.5 * (self._ekf_tick + tick) * self.tick_s))
         self._ekf_tick, self._h_ekf = tick, h1
+
+    def _field_sbc_t(self, t: float) -> np.ndarray | None:
+        """The onboard field model at ``t`` in body axes of the estimate (T), for the EKF's dipole
+        states (None without them: nothing to compute)."""
+        if not self.params["EKF_DIPOLE_NOISE"]:
+            return None
+        return quat.to_dcm(self.ekf.q_bi) @ self.field.b_eci_nt(t) * 1e-9
 
     def _estimate(self, x: "CycleInputs") -> Iterator[None]:
         """Stage 2: the EKF propagated to each sample group's time and updated there, one step each."""
@@ -410,7 +422,8 @@ class AdcsApp(Component):
     def _new_ekf(self) -> Ekf:
         p = self.params
         return Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=p["EKF_RATE_NOISE"],
-                             torque_random_walk_nm_sqrt_s=p["EKF_TORQUE_NOISE"]))
+                             torque_random_walk_nm_sqrt_s=p["EKF_TORQUE_NOISE"],
+                             dipole_random_walk_am2_sqrt_s=p["EKF_DIPOLE_NOISE"]))
 
     def _fdir_and_mode(self, x: "CycleInputs") -> "ModeDecision":
         """Stage 3: FDIR, then the mode state machine on the new estimate."""
@@ -473,8 +486,9 @@ class AdcsApp(Component):
         elif self._last_target is not None and self._last_target[0] == mode:
             dw = (np.asarray(target.w_ti_t) - self._last_target[1]) / period_s
         self._last_target = (mode, np.asarray(target.w_ti_t))
+        dist = quat.to_dcm(q) @ self.propagator.torque_i if self.params["CTRL_DIST_FF"] else None
         cmd = self._controller(mode, period_s).update(q, w, target.q_ti, target.w_ti_t,
-                                                      wheel_speed_rad_s=w_speed, dw_ti_t=dw)
+                                                      wheel_speed_rad_s=w_speed, dw_ti_t=dw, disturbance_nm=dist)
         for i, a in enumerate(AXES):
             if self.params["WHEEL_TORQUE_MODE"]:
                 self.d["wheel"].set(a, "torque", float(np.clip(cmd.wheel_torque_nm[i], -WHEEL_TORQUE_MAX_NM,
@@ -508,8 +522,9 @@ class AdcsApp(Component):
         yield from self._estimate(x)
         if self.ekf.initialised:                 # the control stage flies from this estimate
             t_est = self._ekf_tick * self.tick_s
-            self.propagator.seed(t_est, self.ekf.q_bi, self.ekf.w_bi, self._h_ekf,
-                                 self._known_torque + self.ekf.torque_bias_nm)
+            b_field = self._field_sbc_t(t_est)
+            self.propagator.seed(t_est, self.ekf.q_bi, self.ekf.w_bi, self._h_ekf, self._known_torque + (
+                self.ekf.torque_bias_nm if b_field is None else self.ekf.unmodelled_torque_nm(b_field)))
         d = self._fdir_and_mode(x)
         yield
         # --- stage 4: control by mode ---

@@ -218,8 +218,12 @@ class QuaternionFeedback:
     def update(self, q_bi: Sequence[float], w_bi_sbc: Sequence[float], q_ti: Sequence[float],
                w_ti_t: Sequence[float], wheel_speed_rad_s: Optional[Sequence[float]] = None,
                h_wheels_sbc_nms: Optional[Sequence[float]] = None,
-               dw_ti_t: Sequence[float] = (0.0, 0.0, 0.0)) -> AttitudeCommand:
+               dw_ti_t: Sequence[float] = (0.0, 0.0, 0.0),
+               disturbance_nm: Optional[Sequence[float]] = None) -> AttitudeCommand:
         """Torques and wheel speed commands from the estimated state and the reference.
+
+        ``disturbance_nm`` the external torque the flight knows or estimates (body frame, N m): the
+        wheels cancel it (``N - T_d``) instead of letting the attitude lag until the PD term balances it.
 
         The wheel momentum comes from ``wheel_speed_rad_s`` (measured, relative to the body) unless
         ``h_wheels_sbc_nms`` is given; with neither it is taken as zero and no speed command is made.
@@ -232,6 +236,8 @@ class QuaternionFeedback:
         else:
             hw = np.zeros(3)
         n, limited, angle = control_torque(q_bi, w_bi_sbc, q_ti, w_ti_t, hw, p, dw_ti_t)
+        if disturbance_nm is not None:
+            n = n - check_vector3("disturbance_nm", disturbance_nm)
         n_lim, tau, scale = limit_torque(n, p)
         ref, sat = (None, (False, False, False))
         if wheel_speed_rad_s is not None:

@@ -103,6 +103,22 @@ Torque states (optional, ``torque_random_walk_nm_sqrt_s > 0``)
     and ``Q`` the diagonal ``sigma_b^2 h`` on the bias (its coupling into rate over a sub-step,
     second order in ``h``, neglected).  ``P`` is then 9x9.
 
+Residual dipole states (optional, ``dipole_random_walk_am2_sqrt_s > 0``)
+    Most of a small satellite's unmodelled torque is its residual magnetic dipole ``m`` (A m^2,
+    body-fixed) in the field ``B`` (T, body axes), which turns with the attitude and along the orbit:
+    a free torque state must then follow ``m x B`` as a random walk, which costs knowledge.  With
+    dipole states ``m`` is estimated as a constant (a slow random walk of density ``sigma_m``) and
+    its torque ``m x B = -[B x] m`` is added to the known one, ``B`` the onboard field model in body
+    axes given to :meth:`Ekf.propagate` (Markley & Crassidis 2014, "Fundamentals of Spacecraft
+    Attitude Determination and Control", Sec. 7.2 on disturbance states; the dipole model of
+    Wertz 1978, Sec. 17.2)::
+
+        d(dw)/dt = ... + J^-1 (-[B x]) dm,   d(dm)/dt = n_m
+
+    The states follow the torque states when both are on (``P`` 12x12).  ``m`` is observable as
+    ``B`` turns in body axes (twice an orbit when inertially fixed), a constant torque is not: the
+    torque states keep the rest (aerodynamic, solar pressure).
+
 After every propagate and update ``P`` is symmetrised and its eigenvalues are floored at
 ``covariance_eigen_floor`` so it stays positive definite.
 
@@ -131,6 +147,9 @@ CHI2_2DOF_999: float = -2.0 * math.log(1.0 - 0.999)
 
 
 # ------------------------------------------------------------------------------------ parameters
+
+#: Random walk densities whose zero leaves their states out of the filter.
+OPTIONAL_STATES = ("torque_random_walk_nm_sqrt_s", "dipole_random_walk_am2_sqrt_s")
 
 @dataclass(frozen=True)
 class EkfParams:
@@ -170,6 +189,10 @@ class EkfParams:
     torque_random_walk_nm_sqrt_s, initial_sigma_torque_nm
         Torque states (module docstring): their random walk density (N m/sqrt(s); 0, the default,
         leaves them out) and initial per-axis sigma (default 1e-6 N m: a 0.05 A m^2 dipole in 20 uT).
+    dipole_random_walk_am2_sqrt_s, initial_sigma_dipole_am2
+        Residual dipole states (module docstring): random walk density (A m^2/sqrt(s); 0, the
+        default, leaves them out) and initial per-axis sigma (default 0.05 A m^2, about 2.5 mA m^2
+        per kg for 20 kg, above the 1 mA m^2/kg a magnetically clean small satellite is built to).
     """
 
     rate_random_walk_rad_s_sqrt_s: float = 1e-5
@@ -191,6 +214,8 @@ class EkfParams:
     max_sigma_rate_rad_s: float = 0.1
     torque_random_walk_nm_sqrt_s: float = 0.0
     initial_sigma_torque_nm: float = 1e-6
+    dipole_random_walk_am2_sqrt_s: float = 0.0
+    initial_sigma_dipole_am2: float = 0.05
 
     def __post_init__(self) -> None:
         ints = {"max_iterations", "max_substeps", "nis_window", "nis_min_samples"}
@@ -202,7 +227,7 @@ class EkfParams:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
                 raise ValueError(f"EkfParams.{f.name} must be a number, got {v!r}")
-            ok = (v > 0.0 or (f.name == "torque_random_walk_nm_sqrt_s" and v == 0.0)) and \
+            ok = (v > 0.0 or (f.name in OPTIONAL_STATES and v == 0.0)) and \
                 (math.isfinite(v) or (f.name == "gate_chi2" and v == math.inf))
             if not ok:
                 raise ValueError(f"EkfParams.{f.name} must be a positive finite number, got {v!r}")
@@ -314,19 +339,24 @@ def vector_measurement_jacobian(q_bi: np.ndarray, r_ref: np.ndarray) -> np.ndarr
 
 
 def error_dynamics_matrix(w_bi: np.ndarray, inertia: np.ndarray, h_wheels_sbc: np.ndarray,
-                          inertia_inv: np.ndarray | None = None, torque_states: bool = False) -> np.ndarray:
-    """Continuous error-dynamics matrix ``F`` (6x6, 9x9 with torque states) at rate ``w_bi``
-    (see the module docstring)."""
+                          inertia_inv: np.ndarray | None = None, torque_states: bool = False,
+                          field_sbc_t: np.ndarray | None = None) -> np.ndarray:
+    """Continuous error-dynamics matrix ``F`` at rate ``w_bi`` (see the module docstring): 6x6,
+    plus 3 torque-state columns with ``torque_states``, plus 3 dipole-state columns when the field
+    ``field_sbc_t`` (T, body axes) is given."""
     w = np.asarray(w_bi, dtype=float)
     j = np.asarray(inertia, dtype=float)
     jinv = np.linalg.inv(j) if inertia_inv is None else inertia_inv
     wx = quat.skew(w)
-    f = np.zeros((9, 9) if torque_states else (6, 6))
+    n = 6 + 3 * bool(torque_states) + 3 * (field_sbc_t is not None)
+    f = np.zeros((n, n))
     f[:3, :3] = -wx
     f[0, 3] = f[1, 4] = f[2, 5] = 1.0
     f[3:6, 3:6] = jinv @ (quat.skew(j @ w + np.asarray(h_wheels_sbc, dtype=float)) - wx @ j)
     if torque_states:
         f[3:6, 6:9] = jinv
+    if field_sbc_t is not None:
+        f[3:6, n - 3:n] = -jinv @ quat.skew(np.asarray(field_sbc_t, dtype=float))
     return f
 
 
@@ -416,8 +446,11 @@ class Ekf:
         self._q = np.array([0.0, 0.0, 0.0, 1.0])
         self._w = np.zeros(3)
         self._b = np.zeros(3)
+        self._m = np.zeros(3)
         self._torque_states = p.torque_random_walk_nm_sqrt_s > 0.0
-        self._n = 9 if self._torque_states else 6
+        self._dipole_states = p.dipole_random_walk_am2_sqrt_s > 0.0
+        self._n = 6 + 3 * self._torque_states + 3 * self._dipole_states
+        self._im = self._n - 3                      # first dipole state (when there are any)
         self._p = np.zeros((self._n, self._n))
         self._initialised = False
         self._inertia = _Inertia()
@@ -450,7 +483,7 @@ class Ekf:
     @property
     def P(self) -> np.ndarray:  # noqa: N802 (the usual name)
         """Error covariance (a copy): attitude rad^2 block first, then rate (rad/s)^2, then (with
-        torque states) torque N^2 m^2: 6x6 or 9x9."""
+        torque states) torque N^2 m^2, then (with dipole states) dipole (A m^2)^2: 6x6 to 12x12."""
         return self._p.copy()
 
     @property
@@ -465,6 +498,16 @@ class Ekf:
     def torque_bias_nm(self) -> np.ndarray:
         """Estimated unmodelled torque, body axes, N m (zero without torque states; a copy)."""
         return self._b.copy()
+
+    @property
+    def residual_dipole_am2(self) -> np.ndarray:
+        """Estimated residual dipole, body axes, A m^2 (zero without dipole states; a copy)."""
+        return self._m.copy()
+
+    def unmodelled_torque_nm(self, field_sbc_t: Sequence[float]) -> np.ndarray:
+        """The estimated torque beyond the known one in the field ``field_sbc_t`` (T, body axes):
+        ``b + m x B`` (N m, body axes)."""
+        return self._b + quat.cross3(self._m, np.asarray(field_sbc_t, dtype=float))
 
     @property
     def sigma_attitude_rad(self) -> float:
@@ -514,10 +557,10 @@ class Ekf:
 
     def initialise(self, q_bi: Sequence[float], w_bi: Sequence[float],
                    P0: np.ndarray | None = None) -> None:  # noqa: N803
-        """(Re)start from ``q_bi``, ``w_bi`` (rad/s) and covariance ``P0`` (6x6, or 9x9 with torque
-        states, symmetric positive definite; default diagonal from the params' initial sigmas; a 6x6
-        one with torque states gets their initial sigma).  The torque estimate restarts at zero.
-        Clears the NIS window."""
+        """(Re)start from ``q_bi``, ``w_bi`` (rad/s) and covariance ``P0`` (6x6, or the full size
+        with torque and dipole states, symmetric positive definite; default diagonal from the
+        params' initial sigmas; a 6x6 one gets the extra states' initial sigmas).  The torque and
+        dipole estimates restart at zero.  Clears the NIS window."""
         q = _finite_array("q_bi", q_bi, (4,))
         if float(np.linalg.norm(q)) < 1e-12:
             raise ValueError("q_bi must be non-zero")
@@ -525,9 +568,11 @@ class Ekf:
         p = self.params
         if P0 is None:
             P0 = np.diag([p.initial_sigma_attitude_rad ** 2] * 3 + [p.initial_sigma_rate_rad_s ** 2] * 3)
-        if self._torque_states and np.shape(P0) == (6, 6):
-            P0 = np.block([[np.asarray(P0, dtype=float), np.zeros((6, 3))],
-                           [np.zeros((3, 6)), np.eye(3) * p.initial_sigma_torque_nm ** 2]])
+        if self._n > 6 and np.shape(P0) == (6, 6):
+            extra = [p.initial_sigma_torque_nm ** 2] * 3 * self._torque_states \
+                + [p.initial_sigma_dipole_am2 ** 2] * 3 * self._dipole_states
+            P0 = np.block([[np.asarray(P0, dtype=float), np.zeros((6, len(extra)))],
+                           [np.zeros((len(extra), 6)), np.diag(extra)]])
         P0 = _finite_array("P0", P0, (self._n, self._n))
         if np.max(np.abs(P0 - P0.T)) > 1e-9 * max(float(np.max(np.abs(P0))), 1e-300):
             raise ValueError("P0 must be symmetric")
@@ -536,6 +581,7 @@ class Ekf:
         self._q = quat.normalise(q)
         self._w = w.copy()
         self._b = np.zeros(3)
+        self._m = np.zeros(3)
         self._p = P0.copy()
         self._nis.clear()
         self._initialised = True
@@ -558,12 +604,13 @@ class Ekf:
         return self._inertia
 
     def propagate(self, dt: float, inertia: np.ndarray, h_wheels_sbc: Sequence[float],
-                  torque_sbc: Sequence[float]) -> None:
+                  torque_sbc: Sequence[float], field_sbc_t: Sequence[float] | None = None) -> None:
         """Advance state and covariance by ``dt`` (s) with the rigid-body model.
 
         ``inertia``: whole-spacecraft inertia incl. rotors, kg m^2 (3x3); ``h_wheels_sbc``: wheel
         momentum relative to the body, body axes, N m s; ``torque_sbc``: total known torque on the
-        body incl. the wheel-motor reaction ``-dh_w/dt``, N m.  Both held over ``dt``.
+        body incl. the wheel-motor reaction ``-dh_w/dt``, N m; ``field_sbc_t``: the geomagnetic
+        field in body axes, T (needed with dipole states).  All held over ``dt``.
         """
         if not self._initialised:
             raise RuntimeError("Ekf.propagate before initialise")
@@ -573,6 +620,12 @@ class Ekf:
         c = self._set_inertia(inertia)
         hw = _finite_array("h_wheels_sbc", h_wheels_sbc, (3,))
         tq = _finite_array("torque_sbc", torque_sbc, (3,))
+        field_b = None
+        if self._dipole_states:
+            if field_sbc_t is None:
+                raise ValueError("field_sbc_t: the filter has dipole states and needs the field (T, body axes)")
+            field_b = _finite_array("field_sbc_t", field_sbc_t, (3,))
+            tq = tq + quat.cross3(self._m, field_b)
         p = self.params
         wn = float(np.linalg.norm(self._w)) + float(np.linalg.norm(hw)) / c.jmin
         n = max(1, math.ceil(dt / p.max_substep_s - 1e-9),
@@ -588,11 +641,14 @@ class Ekf:
             qd[i + 3, i + 3] = qww
             if self._torque_states:
                 qd[i + 6, i + 6] = p.torque_random_walk_nm_sqrt_s ** 2 * h
+            if self._dipole_states:
+                qd[self._im + i, self._im + i] = p.dipole_random_walk_am2_sqrt_s ** 2 * h
         hw_t, tq_t = tuple(hw.tolist()), tuple((tq + self._b).tolist())
         q, w = tuple(self._q.tolist()), tuple(self._w.tolist())
         pm = self._p
         for _ in range(n):
-            phi = transition_matrix(error_dynamics_matrix(np.array(w), c.j, hw, c.jinv, self._torque_states), h)
+            phi = transition_matrix(error_dynamics_matrix(np.array(w), c.j, hw, c.jinv, self._torque_states,
+                                                          field_b), h)
             pm = phi @ pm @ phi.T + qd
             q, w = _rk4_step(q, w, h, c.jf, c.kf, hw_t, tq_t)
         self._q = quat.normalise(np.array(q))
@@ -677,6 +733,8 @@ class Ekf:
         self._w = w0 + dx[3:6]
         if self._torque_states:
             self._b = self._b + dx[6:9]
+        if self._dipole_states:
+            self._m = self._m + dx[self._im:]
         self._p = self._condition(pn)
         return results
 

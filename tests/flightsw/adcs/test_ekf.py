@@ -429,8 +429,8 @@ def test_bad_float_params_name_the_field(name, value):
     if name == "gate_chi2" and value == math.inf:
         assert EkfParams(gate_chi2=math.inf).gate_chi2 == math.inf     # gating off is allowed
         return
-    if name == "torque_random_walk_nm_sqrt_s" and value == 0.0:
-        assert EkfParams(torque_random_walk_nm_sqrt_s=0.0).torque_random_walk_nm_sqrt_s == 0.0   # no torque states
+    if name in ("torque_random_walk_nm_sqrt_s", "dipole_random_walk_am2_sqrt_s") and value == 0.0:
+        assert getattr(EkfParams(**{name: 0.0}), name) == 0.0     # no torque / dipole states
         return
     with pytest.raises(ValueError, match=name):
         EkfParams(**{name: value})
@@ -529,3 +529,51 @@ def test_torque_states_learn_an_unmodelled_torque_and_remove_its_attitude_bias()
     assert np.allclose(with_states.torque_bias_nm, tau, atol=0.2 * np.abs(tau).max())
     assert not without.torque_bias_nm.any()
     assert err_with < 0.7 * err_without
+
+
+# ----------------------------------------------------------------------------- residual dipole states
+
+def _dipole_run(dipole_noise, seconds=1200, seed=6):
+    """A body under a residual dipole's torque m x B, the field turning in body axes once in 600 s
+    (as along an orbit), two star-like vectors a second at 0.01 deg; torque states on in both runs."""
+    from flightsw.adcs import quaternion as quat
+    rng = np.random.default_rng(seed)
+    j = np.diag([0.40, 0.45, 0.30])
+    m = np.array([0.02, -0.015, 0.01])
+
+    def field(t):
+        a = 2 * math.pi * t / 600.0
+        return 30e-6 * np.array([math.cos(a), math.sin(a) * 0.8, math.sin(a) * 0.6])
+    q, w = np.array([0.0, 0.0, 0.0, 1.0]), np.radians([0.02, -0.01, 0.03])
+    ekf = Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=1e-6, torque_random_walk_nm_sqrt_s=2e-9,
+                        dipole_random_walk_am2_sqrt_s=dipole_noise))
+    ekf.initialise(q, w, np.diag([1e-8] * 3 + [1e-10] * 3))
+    refs = [np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.6, 0.8])]
+    errs = []
+    for k in range(seconds):
+        for i in range(100):                                  # truth: 10 ms Euler steps
+            tau = np.cross(m, field(k + 0.01 * i))
+            w = w + 0.01 * np.linalg.solve(j, tau - np.cross(w, j @ w))
+            q = quat.propagate(q, w, 0.01)
+        ekf.propagate(1.0, j, np.zeros(3), np.zeros(3), field(k + 0.5))
+        sigma = math.radians(0.01)
+        ekf.update([VectorMeasurement(quat.to_dcm(q) @ r + rng.normal(0.0, sigma, 3), r, sigma) for r in refs])
+        if k > seconds // 2:
+            errs.append(quat.angle_rad(quat.error(ekf.q_bi, q)))
+    return ekf, m, float(np.sqrt(np.mean(np.square(errs))))
+
+
+def test_dipole_states_learn_a_residual_dipole_and_beat_free_torque_states():
+    with_dipole, m, err_with = _dipole_run(1e-6)
+    torque_only, _, err_without = _dipole_run(0.0)
+    assert with_dipole.P.shape == (12, 12) and torque_only.P.shape == (9, 9)
+    assert np.allclose(with_dipole.residual_dipole_am2, m, atol=0.2 * np.abs(m).max())
+    assert not torque_only.residual_dipole_am2.any()
+    assert err_with < 0.7 * err_without
+
+
+def test_dipole_states_need_the_field():
+    ekf = Ekf(EkfParams(dipole_random_walk_am2_sqrt_s=1e-6))
+    ekf.initialise([0, 0, 0, 1], np.zeros(3))
+    with pytest.raises(ValueError, match="field_sbc_t"):
+        ekf.propagate(1.0, np.diag([0.4, 0.45, 0.3]), np.zeros(3), np.zeros(3))
