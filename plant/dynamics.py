@@ -18,7 +18,9 @@ State
 Equations (Markley & Crassidis Ch. 3, spacecraft with momentum wheels; Hughes, "Spacecraft
 Attitude Dynamics", gyrostat chapter; Wie, "Space Vehicle Dynamics and Control", rigid body
 with reaction wheels).  ``J`` is the inertia of the whole spacecraft including the rotors (what a
-mass-properties measurement gives; the thesis' ``Izz``); wheel ``i`` has spin axis ``a_i``
+mass-properties measurement gives; the thesis' ``Izz``), a full symmetric tensor: its products of
+inertia (plant/spacecraft.py ``SpacecraftParams.inertia_tensor`` for the sign convention) enter every
+product below, so Euler's equation is the general one, not three principal-axis equations; wheel ``i`` has spin axis ``a_i``
 (body frame, column ``i`` of ``A``), axial inertia ``Iw_i``, relative speed ``Omega_i`` and
 motor torque ``tau_i`` (on the rotor, about ``a_i``, positive accelerates it).  With the
 rotors' absolute axial momenta ``h_i = Iw_i (Omega_i + a_i . w)``::

@@ -14,6 +14,16 @@ The gyrostat is the one owner of the rotor state: it is built with the scenario'
 rotor_inertia_kg_m2, and the wheel nodes read their encoder angle from it
 (``Gyrostat.wheel_angle_at``: the Hermite interpolation inside a step, for the 5 ms frames).
 
+Mass properties: ``inertia_kg_m2`` (the moments) and ``inertia_products_kg_m2`` (the products,
+``Ixy = int x y dm``; the tensor's off-diagonals are their negatives, :meth:`SpacecraftParams.inertia_tensor`)
+give the full tensor ``J`` the gyrostat's Euler equation and the gravity gradient use (Markley &
+Crassidis 2014, Ch. 3: ``J dw/dt = tau - w x (J w + h)`` holds in any body axes, principal or not).
+It is checked for a rigid body: positive definite, each principal moment at most the sum of the
+other two. This is the plant's truth only: the flight software has its own inertia parameter
+(tools/flight_system.py, the diagonal ``AdcsConfig.inertia_kgm2``), so products of inertia, or
+moments dispersed in a Monte Carlo run, are a model mismatch the flight software must cope with, by
+design (as in flight, where the mass properties are known to a few per cent).
+
 ``m_coils`` is the mean coil dipole over the step (coils switch on the 10 ms grid; a step of
 50 ms sees the exact on-fraction), B, r, v, sun and density come from the world snapshot at the
 step start (plant/world). The environmental torques (GG, aero, SRP: about 1e-7 N m, changing on
@@ -46,6 +56,9 @@ AU_M = 1.495978707e11                    # IAU 2012 astronomical unit
 @dataclass(frozen=True)
 class SpacecraftParams:
     inertia_kg_m2: tuple[float, float, float] = (0.40, 0.45, 0.30)   # REFERENCE.md (Izz derived, Ixx, Iyy assumed)
+    # products of inertia [Ixy, Ixz, Iyz] = [int x y dm, int x z dm, int y z dm] about the centre of
+    # mass in body axes, kg m^2: the tensor's off-diagonal elements are their negatives (inertia_tensor)
+    inertia_products_kg_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
     step_s: float = 0.05                     # plant/dynamics.py default (conservation < 1e-9 per orbit)
     initial_attitude: str = "orc"            # "orc": body aligned with ORC at start; or "quaternion"
     initial_q_bi: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
@@ -61,17 +74,54 @@ class SpacecraftParams:
     resolve_wheel_forcing: bool = False      # wheel forcing per 0.4 rad sub-step (jitter study) or step mean
 
     def __post_init__(self) -> None:
-        for name in ("inertia_kg_m2", "initial_q_bi", "initial_rate_orc_deg_s", "initial_wheel_speed_rpm",
+        for name in ("inertia_kg_m2", "inertia_products_kg_m2", "initial_q_bi", "initial_rate_orc_deg_s", "initial_wheel_speed_rpm",
                      "residual_dipole_am2", "cp_offset_m"):
             v = getattr(self, name)
             if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):
                 raise ValueError(f"spacecraft.{name}: {v!r}, expected finite numbers")
         if min(self.inertia_kg_m2) <= 0:
             raise ValueError(f"spacecraft.inertia_kg_m2: {self.inertia_kg_m2!r}, expected positive moments")
+        check_rigid_body_inertia(self.inertia_tensor())
         if not 0.001 <= self.step_s <= 1.0:
             raise ValueError(f"spacecraft.step_s: {self.step_s!r}, expected 0.001 .. 1.0 s")
         if self.initial_attitude not in ("orc", "quaternion"):
             raise ValueError(f"spacecraft.initial_attitude: {self.initial_attitude!r}, expected 'orc' or 'quaternion'")
+
+
+    def inertia_tensor(self) -> tuple[tuple[float, float, float], ...]:
+        """The body's inertia tensor about its centre of mass, body axes, kg m^2.
+
+        ``J = int (|r|^2 I - r r^T) dm`` (Markley & Crassidis 2014, Ch. 3; Wertz 1978, Ch. 16), so with
+        the moments ``Ixx = int (y^2 + z^2) dm`` ... and the products ``Ixy = int x y dm`` ...::
+
+            J = [[ Ixx, -Ixy, -Ixz],
+                 [-Ixy,  Iyy, -Iyz],
+                 [-Ixz, -Iyz,  Izz]]
+
+        A CAD report that lists the tensor's own off-diagonal elements gives the products' negatives.
+        """
+        (ixx, iyy, izz), (ixy, ixz, iyz) = self.inertia_kg_m2, self.inertia_products_kg_m2
+        return ((ixx, 0.0 - ixy, 0.0 - ixz), (0.0 - ixy, iyy, 0.0 - iyz), (0.0 - ixz, 0.0 - iyz, izz))   # 0.0 - x: no -0.0
+
+    def principal_moments_kg_m2(self) -> tuple[float, float, float]:
+        """Eigenvalues of :meth:`inertia_tensor`, ascending, kg m^2."""
+        return tuple(float(x) for x in np.linalg.eigvalsh(np.array(self.inertia_tensor())))  # type: ignore[return-value]
+
+
+def check_rigid_body_inertia(tensor) -> None:
+    """ValueError unless ``tensor``'s principal moments are those of a rigid body.
+
+    Positive definite, and each principal moment at most the sum of the other two (``I1 = int
+    (y^2 + z^2) dm <= I2 + I3 = int (x^2 + y^2 + 2 z^2) dm``; equality only for a flat body).
+    """
+    moments = sorted(float(x) for x in np.linalg.eigvalsh(np.array(tensor, dtype=float)))
+    text = ", ".join(f"{m:.6g}" for m in moments)
+    if moments[0] <= 0.0:
+        raise ValueError(f"spacecraft.inertia_kg_m2 with inertia_products_kg_m2: principal moments {text} kg m^2, "
+                         "expected a positive definite tensor (the products are too large for the moments)")
+    if moments[2] > (moments[0] + moments[1]) * (1.0 + 1e-12):
+        raise ValueError(f"spacecraft.inertia_kg_m2 with inertia_products_kg_m2: principal moments {text} kg m^2, "
+                         "expected each at most the sum of the other two (the triangle inequality of a rigid body)")
 
 
 class SpacecraftNode:
@@ -94,8 +144,7 @@ class SpacecraftNode:
             raise ValueError(f"spacecraft.step_s {params.step_s} must be a whole number of {tick_s} s ticks")
         if torquer is not None and torquer.period_ticks % self.step_ticks:
             raise ValueError(f"spacecraft.step_s {params.step_s} must divide the torquer period")
-        j = params.inertia_kg_m2
-        self.inertia = ((j[0], 0.0, 0.0), (0.0, j[1], 0.0), (0.0, 0.0, j[2]))
+        self.inertia = params.inertia_tensor()      # the plant's truth; the flight keeps its own model
         w0 = world.snapshot(0.0)
         q_bi, w_bi = self._initial_state(w0)
         rpm = 2 * math.pi / 60
@@ -204,9 +253,12 @@ class SpacecraftNode:
         j = p.inertia_kg_m2
         out: dict[str, dict[str, Any]] = {}
         if p.gravity_gradient:
-            spread = max(abs(j[0] - j[1]), abs(j[1] - j[2]), abs(j[0] - j[2]))
+            pm = j if not any(p.inertia_products_kg_m2) else p.principal_moments_kg_m2()
+            spread = max(pm) - min(pm)
             out["gravity_gradient"] = {"inertia_kg_m2": list(j),
                                        "peak_torque_nm": 1.5 * dist.MU_EARTH_M3_S2 / r ** 3 * spread}
+            if any(p.inertia_products_kg_m2):
+                out["gravity_gradient"]["inertia_products_kg_m2"] = list(p.inertia_products_kg_m2)
         if p.aerodynamic:
             out["aerodynamic_drag"] = {"drag_coefficient": p.drag_coefficient, "cp_offset_m": list(p.cp_offset_m)}
         if p.solar_pressure:

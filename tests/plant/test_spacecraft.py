@@ -215,3 +215,99 @@ def test_active_disturbances_match_the_scenario(world):
     assert active["wheel_torque_ripple"]["poles"] == 6
     off, _, _, _ = build(world, gravity_gradient=False, aerodynamic=True, solar_pressure=False)
     assert set(off.active_disturbances()) == {"aerodynamic_drag", "encoder_quantisation", "pwm_quantisation"}
+
+
+# ----------------------------------------------------------------------------- products of inertia
+
+PRODUCTS = (0.012, -0.009, 0.015)        # [Ixy, Ixz, Iyz], kg m^2: 3-5 % of the moments
+
+
+def test_inertia_tensor_sign_convention_and_principal_moments():
+    p = SpacecraftParams(inertia_kg_m2=(0.40, 0.45, 0.30), inertia_products_kg_m2=(0.01, 0.02, 0.03))
+    j = np.array(p.inertia_tensor())
+    assert np.array_equal(j, [[0.40, -0.01, -0.02], [-0.01, 0.45, -0.03], [-0.02, -0.03, 0.30]])
+    # a point mass m at (x, y, z): J = m (|r|^2 I - r r^T), so Ixy = m x y enters as -m x y
+    m, r = 2.0, np.array([0.1, 0.2, -0.3])
+    point = SpacecraftParams(inertia_kg_m2=tuple(m * (r @ r - r * r) + 1.0),
+                             inertia_products_kg_m2=(m * r[0] * r[1], m * r[0] * r[2], m * r[1] * r[2]))
+    assert np.allclose(point.inertia_tensor(), m * (r @ r * np.eye(3) - np.outer(r, r)) + np.eye(3), atol=1e-15)
+    assert np.allclose(sorted(p.principal_moments_kg_m2()), np.linalg.eigvalsh(j))
+    assert np.array_equal(SpacecraftParams().inertia_tensor(), np.diag([0.40, 0.45, 0.30]))
+    assert not np.signbit(SpacecraftParams().inertia_tensor()).any()      # no -0.0 in the default
+
+
+@pytest.mark.parametrize("kw, needle", [
+    (dict(inertia_products_kg_m2=(0.5, 0.0, 0.0)), "positive definite"),
+    (dict(inertia_products_kg_m2=(0.2, 0.0, 0.0)), "triangle inequality"),     # principal 0.627 > 0.223 + 0.3
+    (dict(inertia_kg_m2=(0.1, 0.1, 0.3)), "triangle inequality"),
+    (dict(inertia_products_kg_m2=(0.0, float("nan"), 0.0)), "expected finite numbers"),
+])
+def test_bad_mass_properties_are_refused_naming_them(kw, needle):
+    with pytest.raises(ValueError, match=needle) as info:
+        SpacecraftParams(**kw)
+    assert "spacecraft.inertia" in str(info.value)
+
+
+def test_the_products_reach_the_dynamics_and_the_gravity_gradient(world):
+    sc, *_ = build(world, inertia_products_kg_m2=PRODUCTS)
+    tensor = SpacecraftParams(inertia_products_kg_m2=PRODUCTS).inertia_tensor()
+    assert sc.gyro.params.inertia_sbc_kgm2 == tensor
+    assert sc.inertia == tensor
+    gg = sc.active_disturbances()["gravity_gradient"]
+    assert gg["inertia_products_kg_m2"] == list(PRODUCTS)
+    pm = SpacecraftParams(inertia_products_kg_m2=PRODUCTS).principal_moments_kg_m2()
+    r = np.linalg.norm(world.snapshot(0.0).r_eci_m)
+    assert gg["peak_torque_nm"] == pytest.approx(1.5 * dist.MU_EARTH_M3_S2 / r ** 3 * (max(pm) - min(pm)))
+
+
+def test_torque_free_body_with_products_conserves_momentum_and_energy(world):
+    sc, torquer, _, _ = build(world, inertia_products_kg_m2=PRODUCTS, initial_rate_orc_deg_s=(2.0, -2.0, 2.0),
+                              initial_wheel_speed_rpm=(1000.0, -2000.0, 3000.0), **QUIET)
+    for wheel in sc.wheels:
+        wheel.motor.torque_nm = lambda speed, dt: 0.0            # rotors coast: no internal torque either
+    h0, e0 = np.array(sc.gyro.angular_momentum_inertial()), sc.gyro.kinetic_energy_j()
+    w0 = np.array(sc.gyro.w_bi_sbc)
+    run(sc, torquer, 40000)                                      # 200 s, 4000 steps of 50 ms
+    h1, e1 = np.array(sc.gyro.angular_momentum_inertial()), sc.gyro.kinetic_energy_j()
+    assert np.linalg.norm(h1 - h0) / np.linalg.norm(h0) < 1e-10
+    assert abs(e1 - e0) / e0 < 1e-10
+    assert np.degrees(np.arccos(np.dot(w0, sc.gyro.w_bi_sbc) / np.linalg.norm(w0)
+                                / np.linalg.norm(sc.gyro.w_bi_sbc))) > 1.0   # and the body did move
+
+
+SPIN_DEG_S = np.array([0.0, 6.0, 0.0])    # about body Y, the major axis (0.45 kg m^2): a stable spin
+
+
+def _spin(world, products, seconds=300.0):
+    """Body rates (deg/s, one row per 50 ms step) of a torque-free body started spinning about body Y,
+    its rotors coasting (no motor torque: their absolute axial momenta stay constant)."""
+    sc, torquer, _, _ = build(world, inertia_products_kg_m2=products, initial_attitude="quaternion", **QUIET)
+    for wheel in sc.wheels:
+        wheel.motor.torque_nm = lambda speed, dt: 0.0
+    sc.gyro.w_bi_sbc = list(np.radians(SPIN_DEG_S))
+    rates = []
+    for tick in range(int(round(seconds / TICK))):
+        torquer.on_sync(tick, lambda m: None)
+        if tick % sc.step_ticks == 0:
+            rates.append(np.degrees(sc.gyro.w_bi_sbc))
+        sc.on_sync(tick, lambda m: None)
+    return np.array(rates), sc
+
+
+def test_a_spin_about_a_non_principal_axis_nutates_as_eulers_equation_with_the_full_tensor_says(world):
+    from scipy.integrate import solve_ivp
+    quiet, _ = _spin(world, (0.0, 0.0, 0.0))                    # Y principal: the spin stays put
+    assert np.abs(quiet[:, [0, 2]]).max() < 1e-12
+    rates, sc = _spin(world, (0.0, 0.0, 0.02))                  # Iyz: Y is 7.5 deg off the major axis
+    off_axis = np.degrees(np.arctan2(np.hypot(rates[:, 0], rates[:, 2]), rates[:, 1]))
+    peak = int(np.argmax(off_axis))
+    assert 10.0 < off_axis[peak] < 20.0                          # the rate cones about the major axis ...
+    assert off_axis[peak:].min() < 1.0                           # ... and comes back: a nutation
+    # ... as the general Euler equation J_eff dw/dt = -w x (J_eff w + A h), h constant, says
+    jeff = np.array(sc.gyro.params.effective_inertia_sbc_kgm2())
+    h = np.array(sc.gyro.params.wheel_inertia_kgm2) * np.radians(SPIN_DEG_S)   # rotors at rest relative
+    jinv = np.linalg.inv(jeff)
+    t = 0.05 * np.arange(len(rates))
+    ref = solve_ivp(lambda _t, w: -jinv @ np.cross(w, jeff @ w + h), (0.0, t[-1]), np.radians(SPIN_DEG_S),
+                    method="DOP853", rtol=1e-12, atol=1e-15, t_eval=t)
+    assert np.abs(np.degrees(ref.y.T) - rates).max() < 1e-7

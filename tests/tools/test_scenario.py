@@ -33,6 +33,11 @@ def test_the_shipped_scenario_loads():
     (BASE + '[[timeline]]\nt_s = 0.0\naxis = "X"\nmode = "duty"\nvalue = 1.5\n',
      r"timeline\[0\]\.value: 1.5 is out of range for mode duty"),
     ('[scenario\n', r"not valid TOML"),
+    (BASE + '[spacecraft]\ninertia_products_kg_m2 = [0.5, 0.0, 0.0]\n',
+     r"\[spacecraft\]: spacecraft.inertia_kg_m2 with inertia_products_kg_m2: principal moments .* positive definite"),
+    (BASE + '[spacecraft]\ninertia_products_kg_m2 = [0.2, 0.0, 0.0]\n', r"the triangle inequality of a rigid body"),
+    (BASE + '[spacecraft]\ninertia_products_kg_m2 = [0.01, 0.0]\n',
+     r"spacecraft\]\.inertia_products_kg_m2: expected a list of 3 values"),
 ])
 def test_bad_scenarios_name_the_field(tmp_path, text, match):
     with pytest.raises(ValueError, match=match):
