@@ -30,6 +30,11 @@ Definitions (summary.json):
     sun_tracking_error_deg_p95 angle between the true -Y axis and the Sun, in NOMINAL fine tracking
     knowledge_error_arcsec_p95_nominal   EKF attitude against the truth at the 1 Hz cycles, NOMINAL
     torquer_on_time_in_sunlight_s   time any coil conducted while the plant was sunlit, in NOMINAL
+    orbit_knowledge_error_m_max      the OBC's orbit (SGP4 from its uploaded TLE, [onboard_tle]) against
+                               the truth's, |r_OBC - r_true| every ORBIT_SAMPLE_S over the run, m
+    orbit_reference_error_arcsec_max the angle between those two positions at the Earth's centre: the
+                               error of the onboard nadir (ORC) and ground-target directions that
+                               the window figures cannot see (they judge against the onboard reference)
 
 truth.csv (next to summary.json): one row per dynamics step inside the windows (the rows the window
 figures are computed from, at full float precision, so recomputing them gives summary.json's values):
@@ -247,6 +252,22 @@ class MissionRecorder:
         self._write(row)
 
 
+ORBIT_SAMPLE_S = 10.0      # the orbit-knowledge figures' sampling (the errors change on the orbit time scale)
+
+
+def orbit_knowledge_figures(onboard_orbit, world, end_s: float) -> dict:
+    """``orbit_knowledge_error_m_max`` and ``orbit_reference_error_arcsec_max`` (module docstring):
+    the onboard orbit's ECI position (``onboard_orbit.eci(t)``) against the truth's (``world.snapshot(t)``)
+    at t = 0, ORBIT_SAMPLE_S, ... up to ``end_s``; m to 0.1, arcsec to 0.01."""
+    err_m = ang = 0.0
+    for t in np.arange(0.0, end_s + 1e-9, ORBIT_SAMPLE_S):
+        r_obc = np.asarray(onboard_orbit.eci(float(t))[0], dtype=float)
+        r_true = np.asarray(world.snapshot(float(t)).r_eci_m, dtype=float)
+        err_m = max(err_m, float(np.linalg.norm(r_obc - r_true)))
+        ang = max(ang, math.atan2(float(np.linalg.norm(np.cross(r_obc, r_true))), float(r_obc @ r_true)))
+    return {"orbit_knowledge_error_m_max": round(err_m, 1), "orbit_reference_error_arcsec_max": round(ang * ARCSEC, 2)}
+
+
 def _window_metrics(rec: MissionRecorder, k: int, w: dict) -> dict:
     """Window ``k``'s summary entry from the recorder's rows of its pass (module docstring)."""
     lo, hi = w["start_s"] + w["approach_s"], w["end_s"]
@@ -320,6 +341,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         "knowledge_error_arcsec_p95_nominal": (round(float(np.percentile(nominal_know, 95)), 1)
                                                if nominal_know else None),
         "torquer_on_time_in_sunlight_s": round(sunlit_on, 3),
+        **orbit_knowledge_figures(app.orbit, system.spacecraft.world, end_s),
         "wheel_speed_rpm_max": round(rec.wheel_max_rpm, 1),
         "disturbances": system.spacecraft.active_disturbances(),
         "bus_load_pct": round(system.recorder.load.load_pct(end_s), 3),

@@ -81,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
             draws = {k: camp.draw(k) for k in missing}
             keep = str((args.out / "runs").resolve()) if args.keep_runs else None
             specs = [{"run": k, "seed": draws[k][0], "scenario": camp.scenario, "overrides": draws[k][2],
-                      "flight_model": flight_model, "keep_dir": keep, "bus_log": args.bus_log} for k in missing]
+                      "flight_model": flight_model, "orbit_metrics": camp.orbit_metrics,
+                      "keep_dir": keep, "bus_log": args.bus_log} for k in missing]
             t0 = time.monotonic()
             engine = Engine(args.workers, args.scheduler, label="montecarlo")
             print(f"{PROG}: {camp.source}, scenario {camp.scenario}, {camp.runs} runs of {sim_s:g} s "

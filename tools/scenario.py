@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from plant.world.tle_age import MAX_AGE_DAYS
+
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
 
 # section -> key -> (type, minimum, maximum, default or REQUIRED); bounds inclusive, None = open
@@ -33,6 +35,9 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "world": {"tle_line1": (str, None, None, None), "tle_line2": (str, None, None, None),
               "start_utc": (str, None, None, ""), "field_step_s": (float, 1.0, 600.0, 10.0),
               "dut1_s": (float, -1.0, 1.0, 0.0), "eclipse_threshold": (float, 0.0, 1.0, 0.5)},
+    # the OBC's uploaded TLE against the truth's [world] one (plant/world/tle_age.py): fitted age_days
+    # before the truth's epoch, its B* off by the fraction drag_error (the drag it mispredicts)
+    "onboard_tle": {"age_days": (float, 0.0, MAX_AGE_DAYS, 0.0), "drag_error": (float, -0.9, 3.0, 0.0)},
 }
 
 

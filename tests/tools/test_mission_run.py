@@ -81,3 +81,26 @@ def test_the_estimate_is_the_latest_q_est_propagated_from_its_epoch_with_w_est()
     q = rec._estimate_at(1.45)
     assert np.allclose(q, [0.0, 0.0, math.sin(0.25e-3), math.cos(0.25e-3)], rtol=0, atol=1e-15)
     assert np.allclose(rec._estimate_at(0.95), [0.0, 0.0, 0.0, 1.0])
+
+
+def test_orbit_knowledge_figures_are_the_largest_position_error_and_its_angle_at_the_earths_centre():
+    _m = math
+    ORBIT_SAMPLE_S, orbit_knowledge_figures = mr.ORBIT_SAMPLE_S, mr.orbit_knowledge_figures
+    r0, w = 6.878e6, 1.1e-3
+
+    def truth(t):                       # a circular orbit in the x-y plane
+        return np.array([r0 * _m.cos(w * t), r0 * _m.sin(w * t), 0.0])
+
+    class World:
+        def snapshot(self, t):
+            return SimpleNamespace(r_eci_m=truth(t))
+
+    class Onboard:                      # along track behind by 10 m/s of the time, 300 m up at most
+        def eci(self, t):
+            lag = 10.0 * t / r0
+            return truth(t - lag / w) * (1.0 + 300.0 / r0 * _m.sin(t / 100.0) ** 2), np.zeros(3)
+
+    fig = orbit_knowledge_figures(Onboard(), World(), 100 * ORBIT_SAMPLE_S)
+    end = 100 * ORBIT_SAMPLE_S
+    assert fig["orbit_reference_error_arcsec_max"] == pytest.approx(10.0 * end / r0 * 206264.806, abs=0.01)
+    assert 10.0 * end <= fig["orbit_knowledge_error_m_max"] <= _m.hypot(10.0 * end, 300.0) + 0.1

@@ -258,3 +258,39 @@ def test_a_run_past_its_time_limit_is_a_failed_result_and_the_others_complete():
     assert time.monotonic() - t0 < 40
     assert got[0] is None and got[2] is None
     assert got[1]["status"] == "failed" and "timed out after 2 s" in got[1]["error"]
+
+
+EXAMPLE = REPO / "tools" / "campaigns" / "mass-properties-and-orbit.toml"
+EXTRA = {"spacecraft.inertia_products_kg_m2", "onboard_tle.age_days", "onboard_tle.drag_error"}
+
+
+def test_the_example_campaign_is_the_default_one_plus_products_of_inertia_and_the_onboard_tle_age():
+    default, example = campaign.load(None), campaign.load(EXAMPLE)
+    mine = {d.param.path: (d.dist, d.args) for d in example.dispersions}
+    theirs = {d.param.path: (d.dist, d.args) for d in default.dispersions}
+    assert set(mine) == set(theirs) | EXTRA and not EXTRA & set(theirs)    # the default list is unchanged
+    assert all(mine[p] == theirs[p] for p in theirs)
+    assert not default.orbit_metrics and example.orbit_metrics
+    assert "orbit_knowledge_error_m_max" in example.metric_names
+    assert "orbit_knowledge_error_m_max" not in default.metric_names        # the default table as it was
+    _seed, values, over = example.draw(0)
+    assert len(over["spacecraft"]["inertia_products_kg_m2"]) == 3 and over["onboard_tle"]["age_days"] > 0.0
+    assert {"spacecraft.inertia_products_kg_m2[0]", "onboard_tle.age_days", "onboard_tle.drag_error"} <= set(values)
+
+
+def test_a_run_of_the_example_campaign_flies_the_products_and_measures_the_old_tles_orbit_error():
+    c = campaign.load(EXAMPLE, runs=2, duration_s=20.0)
+    seed, values, over = c.draw(1)
+    spec = {"run": 1, "seed": seed, "scenario": c.scenario, "overrides": over, "orbit_metrics": True,
+            "flight_model": {"inertia_kg_m2": [0.40, 0.45, 0.30], "max_dipole_am2": 2.0}}
+    result = task.run_one(spec)
+    assert result["status"] == "ok", result["error"]
+    products = [values[f"spacecraft.inertia_products_kg_m2[{i}]"] for i in range(3)]
+    assert result["summary"]["disturbances"]["gravity_gradient"]["inertia_products_kg_m2"] == products
+    age, drag = values["onboard_tle.age_days"], values["onboard_tle.drag_error"]
+    err = result["metrics"]["orbit_knowledge_error_m_max"]
+    # 30 % drag error: 0.6 / 5.4 / 29 km at 1 / 3 / 7 days (tests/plant/world/test_tle_age.py): about
+    # 2 km per day^2 per unit of drag error, along track, plus the TLE text's few metres
+    assert err == pytest.approx(2000.0 * abs(drag) * age ** 2, rel=0.15, abs=30.0), (age, drag, err)
+    assert result["metrics"]["orbit_reference_error_arcsec_max"] == pytest.approx(
+        err / 6.87e6 * 206264.8, rel=0.05)

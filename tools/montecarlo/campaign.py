@@ -85,8 +85,13 @@ class Campaign:
         return [c for d in self.dispersions for c in d.param.columns()]
 
     @property
+    def orbit_metrics(self) -> bool:
+        """The table has metrics.ORBIT: the campaign disperses the onboard TLE or its base ages it."""
+        return _orbit_metrics(self.dispersions, self.base)
+
+    @property
     def metric_names(self) -> list[str]:
-        return metrics.names(self.base.windows)
+        return metrics.names(self.base.windows, self.orbit_metrics)
 
     @property
     def full_length(self) -> bool:
@@ -116,6 +121,11 @@ class Campaign:
             for col, x in zip(d.param.columns(), v if d.param.size else [v]):
                 values[col] = x
         return seed, values, overrides
+
+
+def _orbit_metrics(disps: list[distributions.Dispersion], base: scenario_mod.Scenario) -> bool:
+    return (any(d.param.section == "onboard_tle" for d in disps)
+            or any(v != 0.0 for v in base["onboard_tle"].values()))
 
 
 def _problems_to_error(source: str, problems: list[str]) -> ValueError:
@@ -150,7 +160,8 @@ def build(scenario_name: str, seed: int, runs: int, duration_s: float | None, ra
     for section, key in sorted(whole & elements):
         problems.append(f"[dispersions] {section}.{key}: dispersed both whole and by element")
     requirements = (list(metrics.DEFAULT_REQUIREMENTS) if raw_requirements is None
-                    else metrics.parse_requirements(raw_requirements, metrics.names(base.windows), problems))
+                    else metrics.parse_requirements(raw_requirements, metrics.names(base.windows, _orbit_metrics(disps, base)),
+                                                problems))
     problems += _check_extremes(disps, base, scenario_name, over)
     if problems:
         raise _problems_to_error(source, problems)

@@ -15,6 +15,9 @@ MISSION = ("detumble_time_s", "sun_tracking_error_deg_p95", "knowledge_error_arc
 WINDOW = ("pointing_error_arcsec_p95", "pointing_error_arcsec_max", "stability_arcsec_s_p95",
           "knowledge_error_arcsec_p95", "in_mode_fraction")
 COUNTS = ("frames_rejected", "safe_entries")
+# the onboard orbit against the truth's: in a campaign's table only when it disperses [onboard_tle]
+# (otherwise they are the frames' few metres; the default campaign's table stays as it is)
+ORBIT = ("orbit_knowledge_error_m_max", "orbit_reference_error_arcsec_max")
 
 
 def window_prefixes(windows: list[dict]) -> list[str]:
@@ -28,14 +31,15 @@ def window_prefixes(windows: list[dict]) -> list[str]:
     return out
 
 
-def names(windows: list[dict]) -> list[str]:
-    """Every metric of a scenario with these windows, in table order."""
-    return [*MISSION, *(f"{p}.{f}" for p in window_prefixes(windows) for f in WINDOW), *COUNTS]
+def names(windows: list[dict], orbit: bool = False) -> list[str]:
+    """Every metric of a scenario with these windows, in table order (``orbit``: with ORBIT)."""
+    return [*MISSION, *(ORBIT if orbit else ()), *(f"{p}.{f}" for p in window_prefixes(windows) for f in WINDOW),
+            *COUNTS]
 
 
-def flatten(summary: dict, windows: list[dict]) -> dict[str, Any]:
+def flatten(summary: dict, windows: list[dict], orbit: bool = False) -> dict[str, Any]:
     """The metrics of one run (None where the run has no value)."""
-    out: dict[str, Any] = {k: summary.get(k) for k in MISSION}
+    out: dict[str, Any] = {k: summary.get(k) for k in (*MISSION, *ORBIT)}
     for prefix, w in zip(window_prefixes(windows), summary.get("windows", [])):
         for f in WINDOW:
             out[f"{prefix}.{f}"] = w.get(f)
@@ -45,7 +49,7 @@ def flatten(summary: dict, windows: list[dict]) -> dict[str, Any]:
     modes = [seg["mode"] for seg in timeline]
     first_out = next((i for i, m in enumerate(modes) if m != "SAFE"), len(modes))
     out["safe_entries"] = sum(1 for m in modes[first_out:] if m == "SAFE")
-    return {k: out.get(k) for k in names(windows)}
+    return {k: out.get(k) for k in names(windows, orbit)}
 
 
 @dataclass(frozen=True)

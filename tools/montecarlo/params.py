@@ -83,7 +83,8 @@ def resolve(path: str, scn: scenario_mod.Scenario) -> Param:
         if section == "world" and key == "start_utc":
             kind, base = float, 0.0          # drawn as seconds after the base start (start_epoch)
         elif section == "world" and key.startswith("tle_"):
-            raise ValueError(f"{path}: a TLE line is text; disperse world.start_utc (seconds from the epoch) instead")
+            raise ValueError(f"{path}: a TLE line is text; disperse onboard_tle.age_days and onboard_tle.drag_error "
+                             "(the OBC's TLE against the truth's) or world.start_utc (seconds from the epoch)")
     elif section in scn.sections and "params" in scn[section]:
         params = scn.params(section)
         names = {f.name for f in dataclasses.fields(params)}

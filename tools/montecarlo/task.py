@@ -1,8 +1,9 @@
 """One campaign run, as a worker executes it: a pure function of its spec (no state of the machine).
 
 The spec is plain data (picklable, JSON-able): the base scenario, its overrides (seed and dispersed
-values), the flight's nominal model, where to keep the artefacts (None: a temporary folder, removed:
-only the summary and the metrics come back).
+values), the flight's nominal model, whether the metrics include the orbit-knowledge ones
+(``orbit_metrics``), where to keep the artefacts (None: a temporary folder, removed: only the summary
+and the metrics come back).
 """
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
             with tempfile.TemporaryDirectory(prefix="adcs-mc-") as tmp:
                 summary = mission_run.run(scn, Path(tmp), None, None, None, bus_log="none")
         summary.pop("rate_groups", None)
-        result["metrics"] = metrics.flatten(summary, scn.windows)
+        result["metrics"] = metrics.flatten(summary, scn.windows, spec.get("orbit_metrics", False))
         result["summary"] = summary
     except Exception as exc:            # the run failed: say how, in one line, and keep the campaign going
         where = traceback.extract_tb(exc.__traceback__)[-1]
