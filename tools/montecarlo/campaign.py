@@ -37,7 +37,8 @@ CAMPAIGN_KEYS = {"scenario", "seed", "runs", "duration_s", "description"}
 DEFAULT_RUNS = 50
 DEFAULT_SEED = 2024
 
-# The default mission dispersed as an engineer would (each with its reason).
+# The default mission dispersed as an engineer would (each with its reason). Products of inertia and
+# the onboard TLE's age are an option on top of it: tools/campaigns/mass-properties-and-orbit.toml.
 DEFAULT_DISPERSIONS: dict[str, dict[str, Any]] = {
     # mass properties: 3 sigma = 10 % of each principal moment; the flight keeps the nominal model
     "spacecraft.inertia_kg_m2": {"dist": "normal", "sigma": [0.0133, 0.015, 0.010]},
