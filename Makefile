@@ -13,6 +13,7 @@ $(STAMP): pyproject.toml
 	@$(PYTHON) -c "import sys; sys.exit(sys.version_info < (3, 11))" || { echo "error: $(PYTHON) is older than Python 3.11"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet --no-deps $$($(BIN)/python -c "import tomllib; print(' '.join(tomllib.load(open('pyproject.toml', 'rb'))['project']['optional-dependencies']['gcs']))")   # MAVProxy without its 3D map (extra gcs)
 	$(BIN)/python -m flightsw.tmtc.dialect
 	$(BIN)/python -m flightsw.wheel.c.build   # the C wheel firmware; only a note without a C compiler
 	touch $(STAMP)

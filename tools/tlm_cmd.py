@@ -8,7 +8,9 @@
     dump FILE.tlog     pymavlink's own mavlogdump with the ADCS dialect registered
     dialect            where the ADCS dialect is; --install puts adcs.xml and the generated adcs.py
                        into pymavlink's dialects/v20 (then MAVLINK_DIALECT=adcs, mavlogdump.py
-                       --dialect adcs, mavproxy.py --dialect adcs), --uninstall removes them,
+                       --dialect adcs, mavproxy.py --dialect adcs) and our mode names into
+                       ~/.pymavlink/custom_mode_map.json (MAVProxy's prompt and `mode` command name
+                       them), --uninstall removes them,
                        --export DIR writes DIR/v1.0/adcs.xml with its includes for plain mavgen / MDEF
 
 Exit status: 0 done, 2 bad input, 3 nothing received within --timeout.
@@ -63,7 +65,7 @@ def register(sub) -> None:
     what.add_argument("--install", action="store_true", help="write adcs.xml and adcs.py into pymavlink's dialects/v20")
     what.add_argument("--uninstall", action="store_true", help="remove what --install wrote")
     what.add_argument("--export", type=Path, default=None, metavar="DIR",
-                      help="write DIR/v1.0/adcs.xml with common.xml, standard.xml, minimal.xml beside it")
+                      help="write DIR/v1.0/adcs.xml with its includes (development.xml, common.xml, ...) beside it")
     a.set_defaults(func=run_dialect)
 
 
@@ -241,10 +243,14 @@ def run_dialect(args: argparse.Namespace) -> int:
         if args.install:
             for path in dialect.install():
                 print(f"adcs tlm dialect: wrote {path}")
+            print(f"adcs tlm dialect: wrote {dialect.install_mode_map()} (pymavlink's custom mode map: "
+                  "our mode names for MAV_TYPE_SPACECRAFT_ORBITER)")
             print("adcs tlm dialect: now MAVLINK_DIALECT=adcs, `mavlogdump.py --dialect adcs`, "
-                  "`mavproxy.py --dialect adcs` load it")
+                  "`mavproxy.py --dialect adcs` load it, and MAVProxy names the modes (SAFE>, `mode NOMINAL`)")
         elif args.uninstall:
             removed = dialect.uninstall()
+            mode_map = dialect.uninstall_mode_map()
+            removed += [f"the ADCS entry of {mode_map}"] if mode_map else []
             print("\n".join(f"adcs tlm dialect: removed {p}" for p in removed) or "adcs tlm dialect: nothing installed")
         elif args.export is not None:
             xml = dialect.export(args.export)
@@ -252,7 +258,8 @@ def run_dialect(args: argparse.Namespace) -> int:
                   f"`mavgen.py --lang Python3 --wire-protocol 2.0 -o adcs {xml}` or MDEF={args.export} MAVLINK_DIALECT=adcs")
         else:
             print(f"xml {dialect.XML}\nmodule {dialect.build()}\n"
-                  f"installed {(dialect.PYMAVLINK_DIALECTS / 'v20' / 'adcs.py').exists()}")
+                  f"installed {(dialect.PYMAVLINK_DIALECTS / 'v20' / 'adcs.py').exists()}\n"
+                  f"mode map {dialect.mode_map_path()} {dialect.mode_map_path().exists()}")
     except OSError as exc:
         raise ValueError(f"dialect: {exc.filename or ''} cannot be written ({exc.strerror or exc}); expected a writable "
                          "folder (a virtual environment you own)") from None

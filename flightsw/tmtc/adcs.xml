@@ -1,13 +1,19 @@
 <?xml version="1.0"?>
 <!-- ADCS dialect of the flight software's ground link: what no standard MAVLink message carries.
-     Includes common.xml (HEARTBEAT, ATTITUDE_QUATERNION, PARAM_*, COMMAND_*, STATUSTEXT).
+     Includes common.xml (HEARTBEAT, ATTITUDE_QUATERNION, PARAM_*, COMMAND_*, STATUSTEXT) and
+     development.xml (itself on common.xml) for the standard modes protocol: AVAILABLE_MODES (435) and
+     CURRENT_MODE (436), which pymavlink 2.4.50 ships there and not yet in common.xml.
 
      Numbers chosen to collide with nothing pymavlink ships (every XML under pymavlink/dialects/,
      all.xml included; tests/flightsw/tmtc/test_dialect.py checks it):
        messages 54000-54004, MAV_CMD 35000-35004.
 
      HEARTBEAT: type MAV_TYPE_SPACECRAFT_ORBITER, autopilot MAV_AUTOPILOT_GENERIC, base_mode
-     MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode = ADCS_MODE below.
+     MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode = ADCS_MODE below. The mode names reach a ground
+     station as AVAILABLE_MODES (MAV_CMD_REQUEST_MESSAGE 435, param2 0 = all or the 1-based index;
+     SAFE and NOMINAL selectable, the passes MAV_MODE_PROPERTY_NOT_USER_SELECTABLE), CURRENT_MODE is
+     streamed at 0.5 Hz and on every change, and MAV_CMD_DO_SET_MODE (base_mode with
+     MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode) is MAV_CMD_ADCS_SET_MODE.
 
      ATTITUDE_QUATERNION: the reference frame is J2000 (mean equator and equinox of J2000), not NED:
      (q1, q2, q3, q4) = (w, x, y, z), Hamilton, the attitude of the body frame relative to J2000,
@@ -15,13 +21,14 @@
      J2000 to body); rollspeed, pitchspeed, yawspeed = body rate relative to J2000, body axes, rad/s.
 
      Build it with plain mavgen: `adcs tlm dialect` (option export DIR) writes this file with the
-     common.xml, standard.xml and minimal.xml of the installed pymavlink beside it (in DIR/v1.0/);
+     development.xml, common.xml, standard.xml and minimal.xml of the installed pymavlink beside it (in DIR/v1.0/);
      run mavgen.py on DIR/v1.0/adcs.xml (language Python3, wire protocol 2.0), or set MDEF=DIR and
      MAVLINK_DIALECT=adcs for pymavlink. `adcs tlm dialect` (option install) puts the generated module where
      pymavlink and MAVProxy look (pymavlink/dialects/v20/adcs.py).
      Times are simulation time since the run started. -->
 <mavlink>
   <include>common.xml</include>
+  <include>development.xml</include>
   <version>3</version>
   <dialect>0</dialect>
   <enums>

@@ -10,13 +10,23 @@ What it offers (the declarations of the applications, flightsw/component.py, and
     HEARTBEAT            type MAV_TYPE_SPACECRAFT_ORBITER, autopilot GENERIC, base_mode
                          CUSTOM_MODE_ENABLED, custom_mode = ADCS mode id (the dialect's ADCS_MODE
                          enum = flightsw/adcs/modes.py: 0 SAFE 1 NOMINAL 2 IMAGING 3 TARGET)
+    AVAILABLE_MODES      the standard modes protocol (development.xml): on MAV_CMD_REQUEST_MESSAGE
+                         (param1 435, param2 0 = every mode, else the 1-based index, as
+                         QGroundControl asks), one per mode: standard_mode NON_STANDARD, custom_mode,
+                         mode_name; the modes SET_MODE cannot command are NOT_USER_SELECTABLE
+    CURRENT_MODE         0.5 Hz (TM_MODE_HZ) and at once on every mode change; intended_custom_mode
+                         = the mode last commanded over the link, else the current one (the protocol
+                         reads 0 as "unknown", which is also SAFE's id)
     ATTITUDE_QUATERNION  the EKF estimate; sent once the estimator is initialised
     ADCS_* (adcs.xml)    wheels, torquers, raw sensor vectors, estimator state and covariance
                          diagonal, bus and link statistics
     PARAM_*              the parameter protocol over every application parameter and the link's
                          own stream rates (TM_*_HZ); all REAL32
-    COMMAND_LONG/ACK     the application commands (ids in flightsw/tmtc/commands.py) and
-                         MAV_CMD_SET_MESSAGE_INTERVAL for the streams
+    COMMAND_LONG/ACK     the application commands (ids in flightsw/tmtc/commands.py),
+                         MAV_CMD_SET_MESSAGE_INTERVAL for the streams, MAV_CMD_REQUEST_MESSAGE (a
+                         streamed message or AVAILABLE_MODES once), MAV_CMD_DO_SET_MODE (custom mode
+                         = SET_MODE; MAVProxy's `mode NOMINAL`), MAV_CMD_DO_SET_STANDARD_MODE (FAILED:
+                         no ADCS mode is a standard one)
     STATUSTEXT           every application event (severity mapped), and the link's refusals
 
 Quaternion mapping. Ours is scalar last, Shuster: q_bi = [x, y, z, w], A(q_bi) maps inertial
@@ -28,8 +38,9 @@ with the reference frame J2000 instead of NED (a spacecraft has no local NED fra
 of the body relative to J2000, R(q) maps body components to J2000 ones.
 rollspeed / pitchspeed / yawspeed = w_bi in body axes, rad/s.
 
-Security (MAVLink 2 signing, flightsw/tmtc/signing.py): telemetry and telemetry requests may be
-unsigned; COMMAND_LONG and PARAM_SET must be signed with the link's key and fresh: otherwise they are
+Security (MAVLink 2 signing, flightsw/tmtc/signing.py): telemetry and telemetry requests (the
+parameter reads, COMMAND_LONG MAV_CMD_REQUEST_MESSAGE) may be unsigned; every other COMMAND_LONG and
+PARAM_SET must be signed with the link's key and fresh: otherwise they are
 refused (COMMAND_ACK DENIED / PARAM_VALUE with the unchanged value, and a STATUSTEXT) and counted
 in ``refused`` by reason. Telemetry goes out signed. Malformed input is counted in ``malformed``
 by reason and otherwise ignored. Telemetry goes to every ground station heard from (at most
@@ -81,7 +92,13 @@ STREAMS = (
     ("TM_SENSORS_HZ", 1.0, "MAVLINK_MSG_ID_ADCS_SENSORS", "_sensors"),
     ("TM_EST_HZ", 1.0, "MAVLINK_MSG_ID_ADCS_ESTIMATOR", "_estimator"),
     ("TM_BUS_HZ", 1.0, "MAVLINK_MSG_ID_ADCS_BUS", "_bus"),
+    ("TM_MODE_HZ", 0.5, "MAVLINK_MSG_ID_CURRENT_MODE", "_current_mode"),   # the protocol's nominal rate
 )
+# COMMAND_LONG commands that only ask for telemetry: accepted unsigned (common.xml numbers)
+MAV_CMD_REQUEST_MESSAGE = 512
+MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_DO_SET_STANDARD_MODE = 262
+UNSIGNED_COMMANDS = (MAV_CMD_REQUEST_MESSAGE,)
 
 
 def _text(raw) -> str:
@@ -209,6 +226,10 @@ class MavlinkLink:
         if missing:
             raise ValueError(f"commands without a MAV_CMD id in flightsw/tmtc/commands.py: {missing}")
         self._cmd_types = {c.name: c for c in app.COMMANDS}
+        mode_arg = self._cmd_types["SET_MODE"].args[0]
+        self._selectable_modes = range(int(mode_arg.minimum), int(mode_arg.maximum) + 1)
+        self._mode_sent: int | None = None     # the mode of the last CURRENT_MODE
+        self._intended_mode: int | None = None
         self._stream_msg = {getattr(self.mod, attr): pname for pname, _, attr, _ in STREAMS}
         self._param_queue: deque[int] = deque()
         self._text_queue: deque[tuple[int, str]] = deque(maxlen=STATUSTEXT_QUEUE)
@@ -256,6 +277,8 @@ class MavlinkLink:
             self._send_param(self._param_queue.popleft())
         for _ in range(min(STATUSTEXT_PER_TICK, len(self._text_queue))):
             self._send_text(*self._text_queue.popleft())
+        if MODE_IDS[self.app.modes.mode] != self._mode_sent:
+            self._send(self._current_mode())      # on every change, besides the stream
         for i, (pname, _rate, _attr, builder) in enumerate(STREAMS):
             rate = self.link_params.params[pname]
             if rate <= 0.0:
@@ -296,7 +319,8 @@ class MavlinkLink:
         handler = self._handlers.get(name)
         if handler is None:
             return
-        if name in AUTH_REQUIRED and self.mav.auth != "ok":
+        if name in AUTH_REQUIRED and self.mav.auth != "ok" and not (
+                name == "COMMAND_LONG" and m.command in UNSIGNED_COMMANDS):
             self.refused[self.mav.auth] += 1
             self._refuse_unsigned(m, name, self.mav.auth)
             return
@@ -374,7 +398,22 @@ class MavlinkLink:
         if m.command == MAV_CMD_SET_MESSAGE_INTERVAL:
             self._ack(m.command, self._set_interval(params[0], params[1]), m)
             return
+        if m.command == MAV_CMD_REQUEST_MESSAGE:
+            self._request_message(params[0], params[1], m)
+            return
+        if m.command == MAV_CMD_DO_SET_STANDARD_MODE:
+            self.statustext(4, f"DO_SET_STANDARD_MODE {params[0]:g}: no ADCS mode is a standard mode; "
+                               "expected MAV_CMD_DO_SET_MODE with a custom mode")
+            self._ack(m.command, mod.MAV_RESULT_FAILED, m)
+            return
         name = COMMAND_NAMES.get(m.command)
+        if m.command == MAV_CMD_DO_SET_MODE:
+            if not math.isfinite(params[0]) or not int(params[0]) & mod.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+                self.statustext(4, f"DO_SET_MODE base_mode {params[0]:g} refused: expected "
+                                   "MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and an ADCS_MODE in param2")
+                self._ack(m.command, mod.MAV_RESULT_DENIED, m)
+                return
+            name, params = "SET_MODE", (params[1],)
         if name is None:
             self.statustext(4, f"COMMAND_LONG {m.command} unsupported")
             self._ack(m.command, mod.MAV_RESULT_UNSUPPORTED, m)
@@ -389,7 +428,44 @@ class MavlinkLink:
             self.statustext(3, f"command {name} failed: {type(exc).__name__}: {exc}")
             self._ack(m.command, mod.MAV_RESULT_FAILED, m)
             return
+        if name == "SET_MODE":
+            self._intended_mode = int(args[0])
         self._ack(m.command, mod.MAV_RESULT_ACCEPTED, m)
+
+    def _request_message(self, msg_id: float, index: float, m) -> None:
+        """MAV_CMD_REQUEST_MESSAGE: COMMAND_ACK, then the message (AVAILABLE_MODES: all of them for
+        param2 0, else the one of that 1-based index; a streamed message: its current value)."""
+        mod = self.mod
+        mid = int(msg_id) if math.isfinite(msg_id) else -1
+        if mid == getattr(mod, "MAVLINK_MSG_ID_AVAILABLE_MODES", None):
+            n = len(MODE_IDS)
+            want = int(index) if math.isfinite(index) else -1
+            if not 0 <= want <= n:
+                self.statustext(4, f"REQUEST_MESSAGE AVAILABLE_MODES: no mode index {index:g}; expected 0 (all) "
+                                   f"or 1..{n}")
+                self._ack(m.command, mod.MAV_RESULT_DENIED, m)
+                return
+            self._ack(m.command, mod.MAV_RESULT_ACCEPTED, m)
+            for i in ([want] if want else range(1, n + 1)):
+                self._send(self._available_mode(i))
+            return
+        builder = next((b for _, _, attr, b in STREAMS if getattr(mod, attr) == mid), None)
+        msg = getattr(self, builder)() if builder else None
+        if msg is None:
+            self.statustext(4, f"REQUEST_MESSAGE {msg_id:g}: not a message this link sends")
+            self._ack(m.command, mod.MAV_RESULT_UNSUPPORTED if builder is None else mod.MAV_RESULT_TEMPORARILY_REJECTED, m)
+            return
+        self._ack(m.command, mod.MAV_RESULT_ACCEPTED, m)
+        self._send(msg)
+
+    def _available_mode(self, index: int):
+        """AVAILABLE_MODES for the mode of 1-based ``index`` (ADCS_MODE id ``index - 1``)."""
+        mod = self.mod
+        names = {i: m for m, i in MODE_IDS.items()}
+        custom = index - 1
+        props = 0 if custom in self._selectable_modes else mod.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
+        return mod.MAVLink_available_modes_message(len(MODE_IDS), index, mod.MAV_STANDARD_MODE_NON_STANDARD,
+                                                   custom, props, names[custom].encode("ascii"))
 
     def _set_interval(self, msg_id: float, interval_us: float) -> int:
         pname = self._stream_msg.get(int(msg_id)) if math.isfinite(msg_id) else None
@@ -447,6 +523,12 @@ class MavlinkLink:
         return mod.MAVLink_heartbeat_message(mod.MAV_TYPE_SPACECRAFT_ORBITER, mod.MAV_AUTOPILOT_GENERIC,
                                              mod.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
                                              MODE_IDS[self.app.modes.mode], mod.MAV_STATE_ACTIVE, 3)
+
+    def _current_mode(self):
+        mode = MODE_IDS[self.app.modes.mode]
+        self._mode_sent = mode
+        intended = mode if self._intended_mode is None else self._intended_mode
+        return self.mod.MAVLink_current_mode_message(self.mod.MAV_STANDARD_MODE_NON_STANDARD, mode, intended)
 
     def _attitude(self):
         q, w = self.app.tlm.get("Q_EST"), self.app.tlm.get("W_EST")
