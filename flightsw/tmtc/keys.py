@@ -116,6 +116,6 @@ def add_key_args(parser, key_help: str) -> None:
     """``--key FILE``, ``--passphrase TEXT``, ``--passphrase-file FILE`` on an argparse parser."""
     parser.add_argument("--key", default=None, metavar="FILE", help=key_help)
     parser.add_argument("--passphrase", default=None, metavar="TEXT",
-                        help="signing passphrase: key = SHA-256 of it, as MAVProxy `signing key TEXT` and ArduPilot")
+                        help="signing passphrase: key = SHA-256 of it, as MAVProxy `signing key TEXT` (one word there) and ArduPilot")
     parser.add_argument("--passphrase-file", default=None, metavar="FILE",
                         help="file whose first line is the passphrase (mode 0600)")

@@ -196,3 +196,26 @@ def test_a_signed_session_in_mavproxys_convention_end_to_end():
             assert app.params["CTRL_WN"] == pytest.approx(0.2)
         finally:
             gcs.close()
+
+
+def _leaves(parser, path=()):
+    import argparse
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield path, parser
+    for s in subs:
+        for name, p in s.choices.items():
+            yield from _leaves(p, (*path, name))
+
+
+def test_every_ground_subcommand_has_every_ground_flag():
+    """Issue 14: `param list --key K` was refused; now every subcommand that talks to the link takes
+    the same flags (tools/ground.py add_link_args)."""
+    flags = {"--link", "--timeout", "--key", "--passphrase", "--passphrase-file", "--json"}
+    ground = {}
+    for path, p in _leaves(cli.build_parser()):
+        opts = {o for a in p._actions for o in a.option_strings}
+        if "--link" in opts:
+            ground[" ".join(path)] = flags - opts
+    assert {"param list", "param get", "param set", "cmd", "tlm record", "tlm watch"} <= set(ground)
+    assert {k: v for k, v in ground.items() if v} == {}
