@@ -234,3 +234,20 @@ def test_sim_with_udpout_sends_to_a_listening_ground_station(tmp_path, monkeypat
     assert all(b.type == mod.MAV_TYPE_SPACECRAFT_ORBITER and auth == "ok" for b, auth in beats)
     assert json.loads((tmp_path / "out" / "mavlink-link.json").read_text()) == {
         "endpoint": f"udpout:127.0.0.1:{port}", "key": None}
+
+
+def test_dialect_install_and_uninstall_from_the_command_line(tmp_path, monkeypatch, capsys):
+    """`adcs tlm dialect --install` writes the module, the XML and our entry of pymavlink's custom
+    mode map; `--uninstall` removes exactly those (here into a dialects folder and HOME of the test's own)."""
+    from flightsw.tmtc import dialect
+    (tmp_path / "dialects" / "v20").mkdir(parents=True)
+    monkeypatch.setattr(dialect, "PYMAVLINK_DIALECTS", tmp_path / "dialects")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cli.main(["tlm", "dialect", "--install"]) == 0
+    out = capsys.readouterr().out
+    mode_map = tmp_path / "home" / ".pymavlink" / "custom_mode_map.json"
+    assert str(mode_map) in out and json.loads(mode_map.read_text())["45"]["1"] == "NOMINAL"
+    assert sorted(p.name for p in (tmp_path / "dialects" / "v20").iterdir()) == ["adcs.py", "adcs.xml"]
+    assert cli.main(["tlm", "dialect", "--uninstall"]) == 0
+    assert "the ADCS entry of" in capsys.readouterr().out
+    assert not mode_map.exists() and not list((tmp_path / "dialects" / "v20").iterdir())
