@@ -452,7 +452,8 @@ class MavlinkLink:
         builder = next((b for _, _, attr, b in STREAMS if getattr(mod, attr) == mid), None)
         msg = getattr(self, builder)() if builder else None
         if msg is None:
-            self.statustext(4, f"REQUEST_MESSAGE {msg_id:g}: not a message this link sends")
+            self.statustext(4, f"REQUEST_MESSAGE {msg_id:g}: " + ("not a message this link sends" if builder is None
+                                                                  else "nothing to send yet"))
             self._ack(m.command, mod.MAV_RESULT_UNSUPPORTED if builder is None else mod.MAV_RESULT_TEMPORARILY_REJECTED, m)
             return
         self._ack(m.command, mod.MAV_RESULT_ACCEPTED, m)

@@ -56,6 +56,9 @@ def test_request_message_of_a_stream_and_of_a_message_we_never_send(env):
     assert env.of_type(msgs, "COMMAND_ACK")[0].result == c.mod.MAV_RESULT_ACCEPTED and env.of_type(msgs, "ADCS_BUS")
     msgs = c.exchange(command(c, MAV_CMD_REQUEST_MESSAGE, c.mod.MAVLINK_MSG_ID_AUTOPILOT_VERSION))
     assert env.of_type(msgs, "COMMAND_ACK")[0].result == c.mod.MAV_RESULT_UNSUPPORTED
+    msgs = c.exchange(command(c, MAV_CMD_REQUEST_MESSAGE, c.mod.MAVLINK_MSG_ID_ATTITUDE_QUATERNION))
+    assert env.of_type(msgs, "COMMAND_ACK")[0].result == c.mod.MAV_RESULT_TEMPORARILY_REJECTED   # no estimate yet
+    assert not env.of_type(msgs, "ATTITUDE_QUATERNION")
 
 
 def test_current_mode_at_once_on_a_change_and_do_set_mode_needs_a_signature(env):
