@@ -10,8 +10,10 @@ rate groups (flightsw/scheduler.py):
   2. estimation: every valid sample since the last one fused (magnetometer coil-free samples, FSS
      else CSS, star-tracker solutions), each at its own sample time: the EKF is propagated to it with
      the known torque (coils' m x B, gravity gradient, the wheels' reaction from their measured
-     momentum, flightsw/adcs/estimation/wheel_momentum.py) and updated there; it is started by the
-     q-method once two non-parallel vectors are available;
+     momentum, flightsw/adcs/estimation/wheel_momentum.py) and updated there; beyond the known torque
+     it estimates the residual magnetic dipole (its torque m x B follows the onboard field model as
+     the field turns in body axes) and a slow free torque for the rest (drag, solar pressure); it is
+     started by the q-method once two non-parallel vectors are available;
   3. FDIR checks, then the mode state machine (flightsw/adcs/modes.py);
   4. magnetic control by mode: SAFE B-dot (wheels held), momentum dumping only when the whole next
      torquer period is predicted in eclipse;
@@ -19,7 +21,8 @@ rate groups (flightsw/scheduler.py):
 * ``adcs_10hz``, attitude control (``control_step``, ticks 18, 38, ...: its wheel torques leave with
   the next 100 ms RW_CMD): the attitude and rate propagated from the last estimate by the conserved
   momentum (flightsw/adcs/estimation/momentum_propagator.py), the mode's reference at that instant
-  (``reference_at``), quaternion feedback.  NOMINAL tracks the Sun, IMAGING flies the forward-motion
+  (``reference_at``), quaternion feedback, the wheels cancelling the known and estimated external
+  torque (CTRL_DIST_FF) instead of the attitude lagging until the PD term balances it.  NOMINAL tracks the Sun, IMAGING flies the forward-motion
   compensated nadir, TARGET a ground point; in IMAGING and TARGET the slew rate is kept within what
   the star tracker follows (APPR_RATE_DEG_S), so the estimate stays fine through the approach.
   With CTRL_FAST = 0 control runs in the 1 Hz cycle instead (the earlier design, kept for comparison).

@@ -193,3 +193,25 @@ def test_tracks_a_turning_target():
     h = run(P, q_t, 200.0, w_target=[0.0, -w_o, 0.0], wheel_rad_s=(0.0, 300.0, 0.0))
     assert h[-500:, 1].max() < 1e-4                           # below 0.36 arcsec
     assert h[-1, 2] < 1e-5
+
+
+def test_disturbance_cancellation_removes_the_steady_offset():
+    """A constant 1 uN m external torque: the PD law alone holds an offset of about
+    tau / (Kp J) (here ~ 5-7 arcsec per axis); told the torque (``disturbance_nm``) the wheels take
+    it and the offset goes (perfect knowledge, 10 Hz)."""
+    tau = np.array([1e-6, -1e-6, 0.8e-6])
+    p = AttitudeControlParams.fine_pointing_10hz()
+
+    def final_error_arcsec(disturbance):
+        g = Gyrostat()
+        c = QuaternionFeedback(p)
+        q_t = np.array([0.0, 0.0, 0.0, 1.0])
+        for _ in range(1500):                                   # 150 s
+            cmd = c.update(g.q_bi, g.w_bi_sbc, q_t, np.zeros(3), wheel_speed_rad_s=g.wheel_speed_rad_s,
+                           disturbance_nm=disturbance)
+            g.step(motor_torque_nm=tuple(cmd.wheel_torque_nm), torque_ext_sbc_nm=tuple(tau), dt_s=0.1)
+        return math.degrees(quat.angle_rad(quat.error(q_t, np.array(g.q_bi)))) * 3600.0
+    offset = final_error_arcsec(None)
+    expected = math.degrees(np.linalg.norm(2 * tau / (p.kp * np.diag(J)))) * 3600.0   # phi = 2 e
+    assert 0.7 * expected < offset < 1.3 * expected
+    assert final_error_arcsec(tau) < 0.05 * offset
