@@ -84,11 +84,13 @@ class TimeMaster:
         self._by_id = catalogue.by_id
         if isinstance(bus, LockstepBus):   # delivery-time acceptance filter; elsewhere recv(0) could
             bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in self._done])
+            bus.time_master = True         # the TICK_DONE frames at once (bus/arbitration.py)
+        self._send_sync = getattr(bus, "send_sync", bus.send)   # ends the tick on a modelled bus
         self.tick = -1
 
     def send_sync(self, tick: int) -> None:
         self.tick = tick
-        self.bus.send(self._sync.frame_with_counter(tick))
+        self._send_sync(self._sync.frame_with_counter(tick))
 
     def collect(self, timeout: float = 0.0) -> int:
         """Read frames (waiting up to ``timeout`` for the first); returns how many."""
@@ -158,12 +160,19 @@ class TimeMaster:
     def _silent(self, tick: int) -> str:
         return ", ".join(self._names[i] for i, d in self._done.items() if d < tick)
 
+    def end_run(self) -> None:
+        """After the last tick: a bus that models arbitration delivers that tick's frames."""
+        end_tick = getattr(self.bus, "end_tick", None)
+        if end_tick is not None:
+            end_tick()
+
     def run_lockstep(self, first_tick: int, n_ticks: int, pump: Pump | None = None,
                      on_tick: Callable[[int], None] | None = None, wait: Wait | None = None) -> None:
         for tick in range(first_tick, first_tick + n_ticks):
             self.lockstep_tick(tick, pump, wait)
             if on_tick is not None:
                 on_tick(tick)
+        self.end_run()
 
     def run_realtime(self, first_tick: int, n_ticks: int, speed: float = 1.0, pump: Pump | None = None,
                      on_tick: Callable[[int], None] | None = None, busy_wait: bool = False) -> RealtimeReport:
@@ -191,6 +200,7 @@ class TimeMaster:
         gc.disable()
         try:
             self._paced(first_tick, n_ticks, period, report, pump, on_tick, busy_wait)
+            self.end_run()
         finally:
             if was_enabled:
                 gc.enable()

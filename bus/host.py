@@ -58,6 +58,9 @@ class NodeHost:
         self._tick_done = Transmitter(catalogue[tick_done]) if tick_done else None
         self._local: list[can.Message] = []
         self.keep_local = True
+        if getattr(bus, "arbiter", None) is not None:     # the bus model delivers our own frames too
+            bus.set_echo(self._deliver_now, frozenset(self._routes))
+            self.keep_local = False
         self.tick = -1
         self.frames_in = 0
         self.busy_s = 0.0          # wall time spent running nodes, when measure_busy (benchmarks)
@@ -74,6 +77,11 @@ class NodeHost:
         """Hand a frame this host sent to its own subscribers, at the end of the tick."""
         if msg.arbitration_id in self._routes:
             self._local.append(msg)
+
+    def _deliver_now(self, msg: can.Message) -> None:
+        """One of this host's frames, delivered by the bus model (bus/lockstep_bus.py ``set_echo``)."""
+        self.frames_in += 1
+        self.handle_all((msg,))
 
     def handle(self, msg: can.Message) -> None:
         """Validate one frame and hand its fields to the nodes that subscribed to it."""

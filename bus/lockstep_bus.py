@@ -10,6 +10,16 @@ as the python-can interface ``lockstep`` (pyproject entry point), so
 Filters that are all exact 11-bit ids (mask 0x7FF) are applied at delivery, like a CAN
 controller's acceptance filter, so a listener that wants two frames never sees the rest.
 
+Arbitration (bus/arbitration.py): opened with ``bitrate`` (python-can's own argument) and
+``tick_s``, every bus of the channel shares one Arbiter. Frames sent in a tick are then held and
+delivered when the time master ends the tick (``send_sync``: the next SYNC), the ones that won
+arbitration within the tick's bits, in the order they were sent (so a run whose ticks never
+overflow gives every listener the frames in the same order as without the model, and the same bus
+log); the rest wait. A TICK_DONE reaches the time master's bus (``time_master``) at once, which
+lockstep needs to end the tick, and every other listener in its place. What a bus sends to its own
+host's nodes goes through the model too: ``set_echo`` hands each of its frames back as it is
+delivered (bus/host.py). Without ``bitrate`` and ``tick_s`` the bus delivers at once, as before.
+
 Single-threaded use only: ``recv(timeout)`` returns None at once when nothing is queued,
 because in lockstep nobody else could send while this thread waits. Measured against
 `virtual` by ``adcs bench``.
@@ -17,20 +27,43 @@ because in lockstep nobody else could send while this thread waits. Measured aga
 from __future__ import annotations
 
 from collections import deque
-from typing import Any
+from typing import Any, Callable
 
 import can
 
+from bus.arbitration import TX_BACKLOG_FRAMES, Arbiter, tick_done_ids
+
 _channels: dict[Any, list["LockstepBus"]] = {}
+_arbiters: dict[Any, Arbiter] = {}
+
+
+def _handshake_ids() -> frozenset[int]:
+    from bus.catalogue import default_catalogue
+    return tick_done_ids(default_catalogue())
 
 
 class LockstepBus(can.BusABC):
     """In-process bus; frames are delivered by reference into each peer's deque."""
 
-    def __init__(self, channel: Any = "adcs", receive_own_messages: bool = False, **kwargs: Any) -> None:
+    def __init__(self, channel: Any = "adcs", receive_own_messages: bool = False, bitrate: int | None = None,
+                 tick_s: float | None = None, tx_backlog_frames: int = TX_BACKLOG_FRAMES, **kwargs: Any) -> None:
+        """``bitrate`` (bit/s) and ``tick_s`` (s): the channel's arbitration model (module docstring);
+        ``tx_backlog_frames``: frames per id that may wait into the next tick."""
         self._accept: frozenset[int] | None = None
         self._targets: dict[int, tuple] = {}     # frame id -> the peers' queue appends (a cache)
+        self._held: dict[int, tuple] = {}        # arbitrated: frame id -> (at once, in place, echo)
+        self.time_master = False                 # takes the TICK_DONE frames at once
+        self._echo: Callable[[can.Message], None] | None = None
+        self._echo_ids: frozenset[int] = frozenset()
         super().__init__(channel=channel, **kwargs)
+        self.arbiter: Arbiter | None = _arbiters.get(channel)
+        if bitrate is not None and tick_s is not None:
+            if self.arbiter is None:
+                self.arbiter = _arbiters[channel] = Arbiter(int(bitrate), float(tick_s), _handshake_ids(),
+                                                            tx_backlog_frames)
+            elif (self.arbiter.bitrate, self.arbiter.tick_s) != (int(bitrate), float(tick_s)):
+                raise ValueError(f"lockstep channel {channel!r} is modelled at {self.arbiter.bitrate} bit/s and "
+                                 f"{self.arbiter.tick_s} s ticks; a bus at {bitrate} bit/s, {tick_s} s joined it")
         self.channel_info = f"lockstep channel {channel!r}"
         self.channel_id = channel
         self.receive_own_messages = receive_own_messages
@@ -44,6 +77,24 @@ class LockstepBus(can.BusABC):
         """A peer joined, left or changed its filters: every sender recomputes its targets."""
         for peer in getattr(self, "_peers", ()):
             peer._targets.clear()
+            peer._held.clear()
+
+    def set_echo(self, echo: Callable[[can.Message], None] | None, ids: frozenset[int] = frozenset()) -> None:
+        """Hand this bus's own frames of ``ids`` to ``echo`` when the model delivers them."""
+        self._echo, self._echo_ids = echo, frozenset(ids)
+        self._held.clear()
+
+    def _held_of(self, frame_id: int) -> tuple:
+        targets = self._targets.get(frame_id)
+        if targets is None:
+            targets = self._targets_of(frame_id)
+        if frame_id in self.arbiter.exempt:
+            at_once = tuple(p._queue.append for p in self._peers if p.time_master and p._queue.append in targets)
+            in_place = tuple(a for a in targets if a not in at_once)
+        else:
+            at_once, in_place = (), targets
+        held = self._held[frame_id] = (at_once, in_place, self._echo if frame_id in self._echo_ids else None)
+        return held
 
     def _targets_of(self, frame_id: int) -> tuple:
         targets = tuple(peer._queue.append for peer in self._peers
@@ -64,10 +115,46 @@ class LockstepBus(can.BusABC):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         if not self._open:
             raise can.CanOperationError("Cannot operate on a closed bus")
+        arbiter = self.arbiter
+        if arbiter is not None:
+            held = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
+            for append in held[0]:
+                append(msg)
+            data = msg.data
+            if msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
+                arbiter.queue(msg.arbitration_id & 0x7FF, bytes(data[:8]), (msg, held), True)   # not modelled
+            else:
+                arbiter.queue(msg.arbitration_id, data, (msg, held))
+            return
         targets = self._targets.get(msg.arbitration_id)
         if targets is None:
             targets = self._targets_of(msg.arbitration_id)
         for append in targets:
+            append(msg)
+
+    def end_tick(self) -> None:
+        """End the open tick: deliver what won arbitration in it (the end of a run, or before a SYNC)."""
+        if not self._open:
+            raise can.CanOperationError("Cannot operate on a closed bus")
+        if self.arbiter is None:
+            return
+        for frame, held in self.arbiter.end_tick():
+            for append in held[1]:
+                append(frame)
+            if held[2] is not None:
+                held[2](frame)
+
+    def send_sync(self, msg: can.Message) -> None:
+        """The time master's SYNC: ends the open tick (its frames delivered as arbitrated), then
+        goes out at once and opens the next tick. Without the model, ``send``."""
+        arbiter = self.arbiter
+        if arbiter is None:
+            self.send(msg)
+            return
+        self.end_tick()
+        arbiter.open_tick(msg.arbitration_id, msg.data)
+        targets = self._targets.get(msg.arbitration_id)
+        for append in (self._targets_of(msg.arbitration_id) if targets is None else targets):
             append(msg)
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
@@ -99,4 +186,5 @@ class LockstepBus(can.BusABC):
                 self._changed()
             if not self._peers:
                 _channels.pop(self.channel_id, None)
+                _arbiters.pop(self.channel_id, None)
         super().shutdown()

@@ -310,6 +310,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
     sunlit_on = sum(scn.params("spacecraft").step_s for r in rec.fast
                     if MODES[int(r[1])] == NOMINAL and r[5] and r[6])
     windows = [_window_metrics(rec, k, w) for k, w in enumerate(scn.windows)]
+    model = system.bus_model()
     plots.mission(out, rec, _mode_timeline(app, end_s), windows)
     return {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": end_s,
@@ -322,7 +323,10 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         "torquer_on_time_in_sunlight_s": round(sunlit_on, 3),
         "wheel_speed_rpm_max": round(rec.wheel_max_rpm, 1),
         "disturbances": system.spacecraft.active_disturbances(),
-        "bus_load_pct": round(system.recorder.load.load_pct(end_s), 3),
+        # the arbitration model's load (actual stuffing) when the bus models it, else worst-case stuffing
+        "bus_load_pct": model["bus_load_pct"] if model else round(system.recorder.load.load_pct(end_s), 3),
+        "bus_load_worst_case_pct": round(system.recorder.load.load_pct(end_s), 3),
+        **({"bus_model": model} if model else {}),
         "frames": system.recorder.frames, "frames_rejected": total_rejects(system.rejects()),
         "events": [{"t_s": e.t_s, "name": e.name, "severity": e.severity, "text": e.text} for e in app.events],
         "rate_groups": app.scheduler.report(),

@@ -16,7 +16,7 @@ from bus.catalogue import Catalogue, default_catalogue
 from bus.clock import TimeMaster
 from bus.host import Node, NodeHost
 from bus.nodes import AXES, CSS, FSS, MAG, STR
-from bus.transport import open_bus, wait_readable
+from bus.transport import model_options, open_bus, wait_readable
 from plant.devices.sensor_fault import FaultySensor, SensorFaultParams
 from plant.devices.torquer import TorquerNode
 from plant.devices.wheel import WheelNode
@@ -62,6 +62,7 @@ class PlantSystem:
         if interface in ("lockstep", "virtual"):
             channel = f"{channel}-plant-{next(_run_ids)}"
         flight_nodes = list(flight_nodes or [])
+        bus_options.update(model_options(interface, scn["bus"], scn.tick_s))
         self.buses = [open_bus(interface, channel, **bus_options) for _ in range(3)]
         if flight_nodes:
             self.buses.append(open_bus(interface, channel, **bus_options))
@@ -161,6 +162,12 @@ class PlantSystem:
         finally:
             self.wall_s = time.perf_counter() - start
             self.close()
+
+    def bus_model(self) -> dict | None:
+        """The arbitration model's figures (bus/arbitration.py ``Arbiter.summary``), None when the
+        bus does not model it."""
+        arbiter = getattr(self.buses[0], "arbiter", None)
+        return None if arbiter is None else arbiter.summary()
 
     def rejects(self) -> dict[str, dict[str, int]]:
         out = {h.name: dict(h.rejects) for h in self.hosts}

@@ -19,6 +19,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from bus.arbitration import TX_BACKLOG_FRAMES
+from bus.load import NOMINAL_BITRATE
+
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
 
 # section -> key -> (type, minimum, maximum, default or REQUIRED); bounds inclusive, None = open
@@ -28,7 +31,9 @@ SCHEMA: dict[str, dict[str, tuple]] = {
                  "tick_s": (float, 1e-4, 0.1, 0.005), "duration_s": (float, 0.005, 1e7, REQUIRED),
                  "description": (str, None, None, "")},
     "bus": {"interface": (str, None, None, "lockstep"), "channel": (str, None, None, "adcs"),
-            "bitrate": (int, 10_000, 1_000_000, 1_000_000)},
+            "bitrate": (int, 10_000, 1_000_000, NOMINAL_BITRATE),
+            # the in-process bus models arbitration and bit time (bus/arbitration.py)
+            "arbitration": (bool, None, None, True), "tx_backlog_frames": (int, 0, 64, TX_BACKLOG_FRAMES)},
     "analysis": {"steady_window_s": (float, 0.1, 100.0, 5.0), "settle_band_rpm": (float, 0.01, 100.0, 1.0)},
     "world": {"tle_line1": (str, None, None, None), "tle_line2": (str, None, None, None),
               "start_utc": (str, None, None, ""), "field_step_s": (float, 1.0, 600.0, 10.0),

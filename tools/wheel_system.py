@@ -15,7 +15,7 @@ from bus.catalogue import Catalogue, default_catalogue
 from bus.clock import RealtimeReport, TimeMaster
 from bus.host import NodeHost
 from bus.nodes import AXES
-from bus.transport import open_bus
+from bus.transport import model_options, open_bus
 from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel.c import wheel_controller
 from flightsw.wheel_test import WheelCommand, WheelTestSequence
@@ -49,7 +49,8 @@ class WheelSystem:
         channel = channel or scn["bus"]["channel"]
         if interface in ("lockstep", "virtual"):      # in-process: a private channel per run
             channel = f"{channel}-{next(_run_ids)}"
-        self.buses = [open_bus(interface, channel) for _ in range(4)]
+        self.buses = [open_bus(interface, channel, **model_options(interface, scn["bus"], scn.tick_s))
+                      for _ in range(4)]
         master_bus, plant_bus, fsw_bus, log_bus = self.buses
         tick_s = scn.tick_s
         wp = scn.params("wheel")
@@ -106,7 +107,9 @@ class WheelSystem:
             self.close()
         d = self.run_data
         d.frames = self.recorder.frames
-        d.bus_load_pct = self.recorder.load.load_pct(n * self.scn.tick_s)
+        arbiter = getattr(self.buses[0], "arbiter", None)     # the arbitration model's load, when modelled
+        d.bus_load_pct = (arbiter.summary()["bus_load_pct"] if arbiter is not None
+                          else self.recorder.load.load_pct(n * self.scn.tick_s))
         d.rejects = {"plant": dict(self.plant.rejects), "flightsw": dict(self.fsw.rejects),
                      "time_master": dict(self.master.rejects)}
         return d

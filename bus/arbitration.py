@@ -1,0 +1,246 @@
+"""The bus as a bus: CAN arbitration and bit time within each 5 ms tick.
+
+Model (used by the in-process bus, bus/lockstep_bus.py, and the hub between processes,
+bus/socketcand_hub.py; ``adcs bus stats`` replays a log through it):
+
+- Every node runs its tick's work in zero time on SYNC, so every frame sent in tick k is queued at
+  the instant SYNC(k) went out. The bus then carries them back to back, each taking its *actual*
+  length (bus/frame_bits.py: its bits, CRC-15 and stuff bits counted) at ``bitrate``; the tick has
+  ``budget = bitrate * tick_s`` bits (5000 at 1 Mbit/s and 5 ms).
+- Whenever the bus goes idle the pending frame with the lowest identifier wins arbitration (ISO
+  11898-1 section 10.8; ties, which a real bus does not allow, by queue order), as if every node
+  had a priority-ordered transmit queue. A frame that ends within the tick is delivered in it;
+  the one that starts before the tick's end and ends after it is on the wire across the boundary
+  and is delivered in the next tick, whose first bits it takes; the rest wait for the next tick
+  and contend again with what is queued there (a newer high-priority frame overtakes them).
+  Frames of one identifier keep their order. Each delayed frame is counted per identifier, and
+  its latency (from the SYNC it was queued after to the end of its last bit) recorded.
+- At most ``backlog_frames`` frames per identifier wait into the next tick (a controller's
+  transmit buffers: 3 on bxCAN and MCP2515); newer ones are lost at the sender and counted
+  (``dropped``), as a full transmit buffer refuses them.
+
+Time frames are simulation control and are exempt: SYNC stands for every node's own clock as well
+as for the CANopen SYNC frame, and time goes on in orbit whatever the bus carries, so SYNC(k) is
+never delayed; the TICK_DONE frames are the lockstep handshake, and a delayed one would stop
+simulated time, which no bus does. Both are on the wire when this software runs on a real bus
+(in real time TICK_DONE is still sent), so their bits are charged first in their tick (after a
+frame left on the wire from the tick before), and the arbitrated frames share what is left.
+In lockstep the time master must hear TICK_DONE before the tick's end (it ends the tick by
+sending the next SYNC), so the buses deliver it to the master at once and to every other
+listener in its place among the tick's frames (bus/lockstep_bus.py).
+
+When the tick's frames fit even at their worst-case lengths (``WORST_BITS``) and nothing waits
+from before, every frame is delivered and only the statistics need the actual lengths: those
+ticks are kept and their latencies computed in bulk with numpy (``frame_bits_many``); only a tick
+that may overflow is arbitrated frame by frame.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from bus.frame_bits import WORST_BITS, frame_bits, frame_bits_many
+
+TX_BACKLOG_FRAMES = 3          # frames per identifier that may wait into the next tick (see above)
+BULK_TICKS = 4096              # fast ticks kept before their statistics are computed at once
+_N_IDS = 0x800
+_SYNC, _EXEMPT, _ARBITRATED = 0, 1, 2     # order of a tick's frames on the wire (bulk statistics)
+
+
+def tick_done_ids(catalogue) -> frozenset[int]:
+    """The lockstep handshake frames of a catalogue: its time frames (alive counter TICK) but SYNC."""
+    from bus.nodes import SYNC_ID
+    return frozenset(spec.frame_id for spec in catalogue.by_id.values()
+                     if spec.signals[spec.counter_index].name == "TICK" and spec.frame_id != SYNC_ID)
+
+
+class Arbiter:
+    """Per tick: ``queue`` every frame sent, then ``end_tick`` returns what was delivered."""
+
+    def __init__(self, bitrate: int, tick_s: float, exempt_ids: frozenset[int] = frozenset(),
+                 backlog_frames: int = TX_BACKLOG_FRAMES) -> None:
+        """``exempt_ids``: frames charged first in their tick and never delayed (the TICK_DONE
+        frames); the SYNC that opens a tick is given to ``open_tick``, not queued."""
+        if not isinstance(bitrate, int) or bitrate <= 0:
+            raise ValueError(f"bitrate {bitrate!r}: expected a positive integer bit/s")
+        if not tick_s > 0:
+            raise ValueError(f"tick_s {tick_s!r}: expected a positive tick length in s")
+        if not isinstance(backlog_frames, int) or backlog_frames < 0:
+            raise ValueError(f"backlog_frames {backlog_frames!r}: expected an integer >= 0")
+        self.bitrate = bitrate
+        self.tick_s = tick_s
+        self.budget = int(round(bitrate * tick_s))
+        self.exempt = frozenset(exempt_ids)
+        self.backlog_frames = backlog_frames
+        self.tick = 0                       # ticks ended so far (the open tick's index)
+        self._seq = 0
+        self._pending: list[tuple] = []     # (id, data, item, seq, queued_tick, exempt) sent in the open tick
+        self._worst = 0                     # worst-case bits of the open tick's frames
+        self._sync: tuple | None = None     # (id, data) of the SYNC that opened the tick
+        self._carry: list[tuple] = []       # frames waiting from earlier ticks, in queue order
+        self._on_wire: tuple | None = None  # (entry, bits left) crossing into the open tick
+        self._bulk: list[tuple] = []        # fast ticks: (tick, sync, entries)
+        self.bits = 0                       # actual bits carried by ended ticks
+        self.overflow_ticks = 0             # ticks that delayed a frame
+        self.frames = np.zeros(_N_IDS, np.int64)
+        self.delayed = np.zeros(_N_IDS, np.int64)
+        self.dropped = np.zeros(_N_IDS, np.int64)
+        self.latency_max_bits = np.zeros(_N_IDS, np.int64)
+        self.delay_max_ticks = np.zeros(_N_IDS, np.int64)
+
+    # -- per frame ------------------------------------------------------------------------------
+    def queue(self, frame_id: int, data: bytes, item, exempt: bool = False) -> None:
+        """A frame sent in the open tick (11-bit id, at most 8 bytes); ``item`` comes back from
+        ``end_tick`` when it is delivered. ``exempt`` (or an id of ``exempt_ids``): charged first,
+        never delayed."""
+        self._pending.append((frame_id, data, item, self._seq, self.tick, exempt or frame_id in self.exempt))
+        self._seq += 1
+        self._worst += WORST_BITS[len(data)]
+
+    def open_tick(self, frame_id: int, data: bytes) -> None:
+        """The SYNC that opens the tick (exempt, first on the wire)."""
+        self._sync = (frame_id, data)
+        self._worst += WORST_BITS[len(data)]
+
+    # -- per tick -------------------------------------------------------------------------------
+    def end_tick(self) -> list:
+        """Arbitrate the open tick; the items delivered in it, in queue order. Opens the next tick."""
+        pending, self._pending = self._pending, []
+        if not self._carry and self._on_wire is None and self._worst <= self.budget:
+            self._bulk.append((self.tick, self._sync, pending))
+            if len(self._bulk) >= BULK_TICKS:
+                self._flush_bulk()
+            delivered = [e[2] for e in pending]
+        else:
+            delivered = self._arbitrate(pending)
+        self.tick += 1
+        self._worst = 0
+        self._sync = None
+        return delivered
+
+    def _record(self, entry: tuple, end_bits: int) -> None:
+        fid = entry[0] & 0x7FF
+        self.frames[fid] += 1
+        waited = self.tick - entry[4]
+        latency = waited * self.budget + end_bits
+        if latency > self.latency_max_bits[fid]:
+            self.latency_max_bits[fid] = latency
+        if waited:
+            self.delayed[fid] += 1
+            if waited > self.delay_max_ticks[fid]:
+                self.delay_max_ticks[fid] = waited
+
+    def _arbitrate(self, pending: list[tuple]) -> list:
+        budget = self.budget
+        cursor = 0
+        done: list[tuple] = []
+        if self._on_wire is not None:                 # the frame left on the wire ends first
+            entry, left = self._on_wire
+            self._on_wire = None
+            cursor = left
+            self.bits += left
+            self._record(entry, cursor)
+            done.append(entry)
+        if self._sync is not None:
+            b = frame_bits(*self._sync)
+            cursor += b
+            self.bits += b
+            self.frames[self._sync[0] & 0x7FF] += 1
+            self.latency_max_bits[self._sync[0] & 0x7FF] = max(self.latency_max_bits[self._sync[0] & 0x7FF], cursor)
+        contenders = list(self._carry)
+        exempt = []
+        for e in pending:
+            (exempt if e[5] else contenders).append(e)
+        for e in exempt:                              # charged first, never delayed
+            b = frame_bits(e[0], e[1])
+            cursor += b
+            self.bits += b
+            self._record(e, cursor)
+            done.append(e)
+        waiting = []
+        contenders.sort(key=lambda e: (e[0], e[3]))
+        for k, e in enumerate(contenders):
+            b = frame_bits(e[0], e[1])
+            if cursor + b <= budget:
+                cursor += b
+                self.bits += b
+                self._record(e, cursor)
+                done.append(e)
+                continue
+            if cursor < budget:                       # starts now, ends in the next tick
+                self.bits += budget - cursor
+                self._on_wire = (e, cursor + b - budget)
+                cursor = budget
+                waiting = contenders[k + 1:]
+            else:
+                waiting = contenders[k:]
+            break
+        if waiting:
+            self.overflow_ticks += 1
+            waiting.sort(key=lambda e: e[3])
+            kept: list[tuple] = []
+            per_id: dict[int, int] = {}
+            for e in waiting:
+                n = per_id.get(e[0], 0)
+                if n < self.backlog_frames:
+                    per_id[e[0]] = n + 1
+                    kept.append(e)
+                else:
+                    self.dropped[e[0] & 0x7FF] += 1
+            self._carry = kept
+        else:
+            self._carry = []
+        done.sort(key=lambda e: e[3])
+        return [e[2] for e in done]
+
+    def _flush_bulk(self) -> None:
+        """Actual bits and latencies of the kept fast ticks, at once."""
+        bulk, self._bulk = self._bulk, []
+        rows = []
+        for tick, sync, entries in bulk:
+            if sync is not None:
+                rows.append((tick, _SYNC, sync[0], -1, sync[1]))
+            for e in entries:
+                rows.append((tick, _EXEMPT if e[5] else _ARBITRATED, e[0], e[3], e[1]))
+        if not rows:
+            return
+        ticks, kinds, ids, seqs, datas = zip(*rows)
+        ticks = np.array(ticks, np.int64)
+        kinds = np.array(kinds, np.int64)
+        ids = np.array(ids, np.int64) & 0x7FF
+        seqs = np.array(seqs, np.int64)
+        dlc = np.fromiter(map(len, datas), np.int64, len(datas))
+        data = np.zeros((len(datas), 8), np.uint8)
+        flat = np.frombuffer(b"".join(datas), np.uint8)
+        rows_of = np.repeat(np.arange(len(datas)), dlc)
+        data[rows_of, np.arange(len(flat)) - np.repeat(np.cumsum(dlc) - dlc, dlc)] = flat
+        bits = frame_bits_many(ids, dlc, data)
+        self.bits += int(bits.sum())
+        # on the wire in each tick: SYNC, the exempt frames, then by identifier (ties by queue order)
+        order = np.lexsort((seqs, np.where(kinds == _ARBITRATED, ids, 0), kinds, ticks))
+        t, b, i = ticks[order], bits[order], ids[order]
+        cum = np.cumsum(b)
+        first = np.r_[True, t[1:] != t[:-1]]
+        start = np.maximum.accumulate(np.where(first, np.arange(len(t)), 0))
+        end = cum - cum[start] + b[start]
+        self.frames += np.bincount(i, minlength=_N_IDS)
+        np.maximum.at(self.latency_max_bits, i, end)
+
+    # -- results --------------------------------------------------------------------------------
+    def summary(self) -> dict:
+        """Load and per-identifier figures of the ended ticks (JSON-ready)."""
+        self._flush_bulk()
+        duration = self.tick * self.tick_s
+        us = 1e6 / self.bitrate
+        per_id = {}
+        for fid in np.flatnonzero(self.frames | self.dropped).tolist():
+            per_id[f"0x{fid:03X}"] = {
+                "frames": int(self.frames[fid]), "delayed": int(self.delayed[fid]),
+                "dropped": int(self.dropped[fid]),
+                "latency_us_max": round(float(self.latency_max_bits[fid]) * us, 1),
+                "delay_ticks_max": int(self.delay_max_ticks[fid])}
+        return {"bitrate": self.bitrate, "tick_s": self.tick_s, "ticks": self.tick,
+                "bits_per_tick": self.budget, "bits": self.bits,
+                "bus_load_pct": round(100.0 * self.bits / (self.bitrate * duration), 3) if duration else 0.0,
+                "overflow_ticks": self.overflow_ticks,
+                "frames_delayed": int(self.delayed.sum()), "frames_dropped": int(self.dropped.sum()),
+                "waiting": len(self._carry) + (self._on_wire is not None), "per_id": per_id}

@@ -1,0 +1,142 @@
+"""Length on the wire of a classic CAN 2.0A data frame, in bits, with its actual bit stuffing.
+
+Fields and their lengths (Bosch, CAN Specification 2.0, 1991, part A section 3.1.1 "Data Frame";
+ISO 11898-1:2015 section 10.4.2):
+
+    SOF 1 | identifier 11 | RTR 1 | IDE 1 | r0 1 | DLC 4 | data 8n | CRC sequence 15 |
+    CRC delimiter 1 | ACK slot 1 | ACK delimiter 1 | EOF 7 | intermission (IFS) 3
+
+so 47 + 8n bits before stuffing. Bit stuffing (CAN 2.0A section 5 "Bit Stream Coding"; ISO
+11898-1 section 10.5) covers SOF through the CRC sequence, 34 + 8n bits: after five equal bits in
+a row the transmitter inserts one of the opposite value, which counts towards the next run. The
+CRC is CRC-15, generator x^15 + x^14 + x^10 + x^8 + x^7 + x^4 + x^3 + 1 (0x4599), register
+initialised to 0, over the unstuffed SOF, arbitration, control and data fields (CAN 2.0A section
+3.1.1, "CRC Field"). Identifiers, DLC and data bytes go most significant bit first.
+
+``frame_bits`` is the *actual* length of one frame: its bits are built, its CRC computed and its
+stuff bits counted, with byte-wise tables (a CRC-15 table, and a table of the stuffing state over
+1- to 8-bit chunks), so one frame costs about a dozen table look-ups; ``frame_bits_many`` does
+the same for arrays of frames with numpy. ``WORST_BITS[n]`` is the worst case, 47 + 8n +
+floor((34 + 8n - 1) / 4) (Davis, Burns, Bril, Lukkien, Real-Time Systems 35, 2007, eq. 1): 135
+bits for 8 data bytes, an upper bound of every actual length (tests/bus/test_frame_bits.py).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+CRC15_POLY = 0x4599
+FIXED_BITS = 47                 # the frame without data and without stuff bits
+STUFFED_FIXED_BITS = 34         # SOF .. CRC sequence without data: the part stuffing applies to
+WORST_BITS = tuple(FIXED_BITS + 8 * n + (STUFFED_FIXED_BITS + 8 * n - 1) // 4 for n in range(9))
+
+
+def _crc15_table() -> tuple[int, ...]:
+    table = []
+    for byte in range(256):
+        crc = byte << 7
+        for _ in range(8):
+            crc = ((crc << 1) ^ CRC15_POLY) if crc & 0x4000 else crc << 1
+            crc &= 0x7FFF
+        table.append(crc)
+    return tuple(table)
+
+
+CRC15_TABLE = _crc15_table()
+
+# Stuffing state: 0 before SOF (no bit sent yet), else 1 + 5 * last_bit + (run - 1), run 1..5.
+# _STUFF[k][state * 2**k + chunk] = new_state * 16 + stuff bits inserted, for a k-bit chunk sent
+# most significant bit first.
+N_STATES = 11
+
+
+def _step_bit(state: int, bit: int) -> tuple[int, int]:
+    if state == 0:
+        return 1 + 5 * bit, 0
+    last, run = divmod(state - 1, 5)
+    run += 1
+    if bit != last:
+        return 1 + 5 * bit, 0
+    run += 1
+    if run == 5:                         # five equal bits: a stuff bit of the other value follows
+        return 1 + 5 * (1 - bit), 1     # ...and starts a run of one
+    return 1 + 5 * bit + run - 1, 0
+
+
+def _stuff_tables() -> tuple[tuple[int, ...], ...]:
+    tables: list[tuple[int, ...]] = [()]
+    for k in range(1, 9):
+        table = []
+        for state in range(N_STATES):
+            for chunk in range(1 << k):
+                s, stuffed = state, 0
+                for i in range(k - 1, -1, -1):
+                    s, inserted = _step_bit(s, (chunk >> i) & 1)
+                    stuffed += inserted
+                table.append(s * 16 + stuffed)
+        tables.append(tuple(table))
+    return tuple(tables)
+
+
+_STUFF = _stuff_tables()
+
+
+def crc15(frame_id: int, data: bytes) -> int:
+    """CRC-15 of a standard data frame's SOF, identifier, RTR, IDE, r0, DLC and data bits."""
+    table = CRC15_TABLE
+    header = (frame_id & 0x7FF) << 7 | len(data)      # 5 leading zeros + SOF 0: a zero CRC register ignores them
+    crc = 0
+    for byte in (header >> 16, (header >> 8) & 0xFF, header & 0xFF, *data):
+        crc = ((crc << 8) & 0x7FFF) ^ table[((crc >> 7) ^ byte) & 0xFF]
+    return crc
+
+
+def frame_bits(frame_id: int, data: bytes) -> int:
+    """Actual length in bits of a standard-id data frame (0..8 data bytes), interframe space included."""
+    n = len(data)
+    if n > 8:
+        raise ValueError(f"a classic CAN frame has at most 8 data bytes, got {n}")
+    header = (frame_id & 0x7FF) << 7 | n                  # identifier, RTR 0, IDE 0, r0 0, DLC: 18 bits
+    crc = crc15(frame_id, data)
+    stuff = _STUFF
+    s = stuff[3][(header >> 16) & 0x3]                    # SOF 0 then the top 2 identifier bits
+    total = s & 15
+    for k, chunk in ((8, (header >> 8) & 0xFF), (8, header & 0xFF), *((8, b) for b in data),
+                     (8, crc >> 7), (7, crc & 0x7F)):
+        s = stuff[k][(s >> 4) * (1 << k) + chunk]
+        total += s & 15
+    return FIXED_BITS + 8 * n + total
+
+
+_CRC_NP = np.array(CRC15_TABLE, np.int64)
+_STUFF_NP = [np.array(t, np.int64) for t in _STUFF[1:]]
+_STUFF_NP.insert(0, np.zeros(0, np.int64))
+
+
+def frame_bits_many(frame_ids: np.ndarray, dlcs: np.ndarray, data: np.ndarray) -> np.ndarray:
+    """``frame_bits`` of many frames: ids, DLCs (0..8) and data padded to 8 bytes a row (uint8)."""
+    ids = np.asarray(frame_ids, np.int64) & 0x7FF
+    dlc = np.asarray(dlcs, np.int64)
+    data = np.asarray(data, np.int64).reshape(len(ids), 8)
+    header = ids << 7 | dlc
+    crc = np.zeros(len(ids), np.int64)
+    for byte in (header >> 16, (header >> 8) & 0xFF, header & 0xFF):
+        crc = ((crc << 8) & 0x7FFF) ^ _CRC_NP[((crc >> 7) ^ byte) & 0xFF]
+    for j in range(8):
+        nxt = ((crc << 8) & 0x7FFF) ^ _CRC_NP[((crc >> 7) ^ data[:, j]) & 0xFF]
+        crc = np.where(j < dlc, nxt, crc)
+    header = ids << 7 | dlc
+    s = _STUFF_NP[3][(header >> 16) & 0x3]
+    total = s & 15
+    for chunk in ((header >> 8) & 0xFF, header & 0xFF):
+        s = _STUFF_NP[8][(s >> 4) * 256 + chunk]
+        total += s & 15
+    for j in range(8):
+        nxt = _STUFF_NP[8][(s >> 4) * 256 + data[:, j]]
+        live = j < dlc
+        s = np.where(live, nxt, s)
+        total += np.where(live, nxt & 15, 0)
+    s = _STUFF_NP[8][(s >> 4) * 256 + (crc >> 7)]
+    total += s & 15
+    s = _STUFF_NP[7][(s >> 4) * 128 + (crc & 0x7F)]
+    total += s & 15
+    return FIXED_BITS + 8 * dlc + total
