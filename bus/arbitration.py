@@ -42,6 +42,7 @@ from bus.frame_bits import WORST_BITS, frame_bits, frame_bits_many
 
 TX_BACKLOG_FRAMES = 3          # frames per identifier that may wait into the next tick (see above)
 BULK_TICKS = 4096              # fast ticks kept before their statistics are computed at once
+BITS_CACHE = 4096              # frames whose actual length is remembered (a babbler repeats one frame)
 _N_IDS = 0x800
 _SYNC, _EXEMPT, _ARBITRATED = 0, 1, 2     # order of a tick's frames on the wire (bulk statistics)
 
@@ -79,6 +80,7 @@ class Arbiter:
         self._carry: list[tuple] = []       # frames waiting from earlier ticks, in queue order
         self._on_wire: tuple | None = None  # (entry, bits left) crossing into the open tick
         self._bulk: list[tuple] = []        # fast ticks: (tick, sync, entries)
+        self._bits_of: dict[tuple, int] = {}   # (id, data) -> actual bits, for overflowing ticks
         self.bits = 0                       # actual bits carried by ended ticks
         self.overflow_ticks = 0             # ticks that delayed a frame
         self.frames = np.zeros(_N_IDS, np.int64)
@@ -129,6 +131,15 @@ class Arbiter:
             if waited > self.delay_max_ticks[fid]:
                 self.delay_max_ticks[fid] = waited
 
+    def _bits(self, frame_id: int, data) -> int:
+        key = (frame_id, bytes(data))
+        bits = self._bits_of.get(key)
+        if bits is None:
+            if len(self._bits_of) >= BITS_CACHE:
+                self._bits_of.clear()
+            bits = self._bits_of[key] = frame_bits(frame_id, key[1])
+        return bits
+
     def _arbitrate(self, pending: list[tuple]) -> list:
         budget = self.budget
         cursor = 0
@@ -141,7 +152,7 @@ class Arbiter:
             self._record(entry, cursor)
             done.append(entry)
         if self._sync is not None:
-            b = frame_bits(*self._sync)
+            b = self._bits(*self._sync)
             cursor += b
             self.bits += b
             self.frames[self._sync[0] & 0x7FF] += 1
@@ -151,7 +162,7 @@ class Arbiter:
         for e in pending:
             (exempt if e[5] else contenders).append(e)
         for e in exempt:                              # charged first, never delayed
-            b = frame_bits(e[0], e[1])
+            b = self._bits(e[0], e[1])
             cursor += b
             self.bits += b
             self._record(e, cursor)
@@ -159,7 +170,7 @@ class Arbiter:
         waiting = []
         contenders.sort(key=lambda e: (e[0], e[3]))
         for k, e in enumerate(contenders):
-            b = frame_bits(e[0], e[1])
+            b = self._bits(e[0], e[1])
             if cursor + b <= budget:
                 cursor += b
                 self.bits += b
