@@ -172,15 +172,15 @@ def _compile(msg) -> FrameSpec:
     src += [f"        last = last_counter.get({msg.frame_id})",
             f"        if last is not None and ({cname} - last) {mod} != 1:",
             f"            if {cname} == last:", "                rejects['counter_repeated'] += 1", "                return None"]
-    if sigs[counter_index].name == "TICK":           # a time frame: bus/integrity.py
-        src += [f"            if ({cname} - pending_tick.get({msg.frame_id}, {cname})) {mod} != 1:",
-                f"                pending_tick[{msg.frame_id}] = {cname}",
-                "                rejects['tick_out_of_window'] += 1", "                return None",
-                f"            del pending_tick[{msg.frame_id}]      # two in a row: re-synchronised",
-                "        elif pending_tick:", f"            pending_tick.pop({msg.frame_id}, None)     # in sequence again"]
-    else:
-        src += ["            rejects['counter_skipped'] += 1", f"            last_counter[{msg.frame_id}] = {cname}",
-                "            return None"]
+    # a jump (a lost frame's successor, a stale, replayed or forged frame) is dropped and held as a
+    # candidate; the sequence moves only when the next frame follows the candidate (two in a row:
+    # a sender that restarted, or frames lost), so one stale frame never moves it (bus/integrity.py)
+    reason = "tick_out_of_window" if sigs[counter_index].name == "TICK" else "counter_skipped"
+    src += [f"            if ({cname} - pending_tick.get({msg.frame_id}, {cname})) {mod} != 1:",
+            f"                pending_tick[{msg.frame_id}] = {cname}",
+            f"                rejects['{reason}'] += 1", "                return None",
+            f"            del pending_tick[{msg.frame_id}]      # two in a row: re-synchronised",
+            "        elif pending_tick:", f"            pending_tick.pop({msg.frame_id}, None)     # in sequence again"]
     src += [f"        last_counter[{msg.frame_id}] = {cname}     # intact and in sequence, even if its content is bad"]
     for index, lo, hi in range_checks:
         src += [f"        if not {lo} <= {names[index]} <= {hi}:", "            rejects['out_of_range'] += 1",

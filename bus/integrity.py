@@ -10,7 +10,9 @@ Time frames (SYNC, TICK_DONE: the counter is the 32-bit tick itself) must carry 
 any other tick (a lost frame's successor, a stale, replayed or forged one) is rejected, unless it
 is the successor of the previous rejected one: two in a row that follow each other re-synchronise
 (a time master that restarted, a receiver that missed a stretch). So one bad frame never moves a
-clock, and a lost SYNC costs its receiver one more tick.
+clock, and a lost SYNC costs its receiver one more tick. Application frames follow the same rule
+with their alive counters (bus/receiver.py ``counter_skipped``): a replayed old frame is dropped
+and counted once, and the genuine stream goes on being accepted.
 """
 from __future__ import annotations
 

@@ -7,8 +7,10 @@ Checks, in order, each with its reason key:
     wrong_length      DLC differs from the catalogue's
     bad_crc           CRC-8 over data id and payload does not match
     counter_repeated  alive counter equal to the last accepted one (a repeated frame)
-    counter_skipped   alive counter jumped (frames lost); the frame is dropped and the counter
-                      re-synchronised, so the next frame is accepted (E2E "WRONGSEQUENCE")
+    counter_skipped   alive counter jumped (frames lost, or a stale, replayed or forged frame);
+                      the frame is dropped and the sequence kept: the next frame is accepted if it
+                      follows the last accepted one (the jump was a one-off) or the dropped one
+                      (two in a row: frames were lost or the sender restarted; E2E "WRONGSEQUENCE")
     tick_out_of_window  a time frame (SYNC, TICK_DONE) whose tick is not the next one: stale,
                       replayed, forged or after a loss; dropped; two in a row that follow each
                       other re-synchronise (bus/integrity.py)
@@ -43,7 +45,7 @@ class Receiver:
         self.rejects: Counter = rejects if rejects is not None else Counter()
         self.accepted = 0
         self._last_counter: dict[int, int] = {}
-        self._pending_tick: dict[int, int] = {}       # time frames: the last tick rejected as out of window
+        self._pending_tick: dict[int, int] = {}       # the last counter rejected as a jump, per frame id
         self._checks: dict[int, Callable[[can.Message], tuple | None]] = {}
 
     def reset_counter(self, frame_id: int) -> None:

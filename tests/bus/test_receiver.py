@@ -102,3 +102,36 @@ def test_out_of_range_field(rx, catalogue):
 def test_reasons_are_the_documented_set(rx, catalogue):
     assert set(REASONS) == {"not_classic", "unknown_id", "wrong_length", "bad_crc",
                             "counter_repeated", "counter_skipped", "tick_out_of_window", "out_of_range"}
+
+
+def _mag_stream(catalogue, n):
+    spec = catalogue["MAG_DATA"]
+    tx = Transmitter(spec)
+    return [tx.frame(k % 1000, 0, 0, 1) for k in range(n)]
+
+
+def test_a_replayed_old_frame_does_not_move_the_sequence(rx, catalogue):
+    """Issue 13: a 1.2 s-old MAG_DATA (12 frames at 10 Hz) replayed into the stream: rejected and
+    counted once, and every genuine frame after it accepted (it used to re-synchronise the receiver
+    on the stale counter, so the next genuine frame was dropped as a jump too)."""
+    f = _mag_stream(catalogue, 60)
+    check = rx.checker(catalogue["MAG_DATA"])
+    accepted = []
+    for k, frame in enumerate(f):
+        if k == 30:
+            assert check(f[30 - 12]) is None               # the replay
+        accepted.append(check(frame) is not None)
+    assert all(accepted)
+    assert rx.rejects == {"counter_skipped": 1}
+
+
+def test_a_new_sequence_is_taken_after_two_frames_that_follow_each_other(rx, catalogue):
+    """A sender that restarted (its counter from 0 again) is followed after two frames in a row."""
+    f = _mag_stream(catalogue, 10)
+    restarted = _mag_stream(catalogue, 4)
+    for frame in f[:6]:
+        assert rx.accept(frame) is not None
+    assert rx.accept(restarted[0]) is None                 # a jump: held as a candidate
+    assert rx.accept(restarted[1]) is not None             # follows the candidate: re-synchronised
+    assert rx.accept(restarted[2]) is not None
+    assert rx.rejects == {"counter_skipped": 1}

@@ -38,7 +38,7 @@ class State(ctypes.Structure):
                 ("phase", _u8), ("enc_counter", _u8), ("enc_referenced", _u8), ("pend", _u8),
                 ("pend_valid", _u8), ("pend_counter", _u8), ("saturated", _u8), ("mode", _u8),
                 ("status", _u8), ("cnt_pwm", _u8), ("cnt_tlm", _u8), ("cnt_hb", _u8), ("rx_last_enc", _u8),
-                ("rx_last_cmd", _u8), ("rx_have", _u8)]
+                ("rx_last_cmd", _u8), ("rx_have", _u8), ("rx_cand_enc", _u8), ("rx_cand_cmd", _u8)]
 
 
 class FrameC(ctypes.Structure):

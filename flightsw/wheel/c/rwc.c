@@ -37,6 +37,8 @@
 #define RX_ENC 2u
 #define RX_CMD 4u
 #define RX_SYNC_PENDING 8u      /* rx_pend_sync holds an out-of-sequence SYNC tick */
+#define RX_ENC_CAND 16u         /* rx_cand_enc holds an encoder counter rejected as a jump */
+#define RX_CMD_CAND 32u         /* rx_cand_cmd: the same for the command */
 
 /* --- fixedpoint.py ------------------------------------------------------------------------- */
 static int64_t saturate_sym(int64_t x, int64_t limit)
@@ -303,18 +305,24 @@ static int reject(rwc_state_t *st, int reason)
     return reason;
 }
 
-/* alive counter check (E2E profile 1 style): 0 in sequence, else the reason; a skipped counter
- * re-synchronises. `*last` and the bit `have` in rx_have hold the last accepted counter. */
-static int check_counter(rwc_state_t *st, uint32_t counter, uint32_t *last, uint32_t modulo_mask, uint8_t have)
+/* alive counter check (E2E profile 1 style): 0 in sequence, else the reason. A jump is rejected
+ * and held in `*cand` (bit `cand_bit`); the sequence moves only when the next frame follows it
+ * (bus/receiver.py): one stale frame never moves it. `*last` and the bit `have` in rx_have hold
+ * the last accepted counter. */
+static int check_counter(rwc_state_t *st, uint32_t counter, uint32_t *last, uint32_t modulo_mask, uint8_t have,
+                         uint8_t *cand, uint8_t cand_bit)
 {
     if ((st->rx_have & have) && ((counter - *last) & modulo_mask) != 1u) {
         if (counter == *last) {
             return RWC_RX_COUNTER_REPEATED;
         }
-        *last = counter;
-        return RWC_RX_COUNTER_SKIPPED;
+        if (!((st->rx_have & cand_bit) && ((counter - *cand) & modulo_mask) == 1u)) {
+            *cand = (uint8_t)counter;
+            st->rx_have = (uint8_t)(st->rx_have | cand_bit);
+            return RWC_RX_COUNTER_SKIPPED;
+        }
     }
-    st->rx_have = (uint8_t)(st->rx_have | have);
+    st->rx_have = (uint8_t)((st->rx_have | have) & (uint8_t)~cand_bit);
     *last = counter;
     return RWC_RX_OK;
 }
@@ -357,7 +365,7 @@ int rwc_receive(rwc_state_t *st, uint16_t id, const uint8_t *data, uint8_t len)
         if (r != RWC_RX_OK) return r;
         (void)adcs_rw_enc_x_unpack(&m, data, len);
         last = st->rx_last_enc;
-        r = check_counter(st, m.counter, &last, 0xFFu, RX_ENC);
+        r = check_counter(st, m.counter, &last, 0xFFu, RX_ENC, &st->rx_cand_enc, RX_ENC_CAND);
         st->rx_last_enc = (uint8_t)last;
         if (r != RWC_RX_OK) return reject(st, r);
         if (!adcs_rw_enc_x_angle_is_in_range(m.angle) || !adcs_rw_enc_x_valid_is_in_range(m.valid)) {
@@ -372,7 +380,7 @@ int rwc_receive(rwc_state_t *st, uint16_t id, const uint8_t *data, uint8_t len)
         if (r != RWC_RX_OK) return r;
         (void)adcs_rw_cmd_x_unpack(&m, data, len);
         last = st->rx_last_cmd;
-        r = check_counter(st, m.counter, &last, 0x0Fu, RX_CMD);
+        r = check_counter(st, m.counter, &last, 0x0Fu, RX_CMD, &st->rx_cand_cmd, RX_CMD_CAND);
         st->rx_last_cmd = (uint8_t)last;
         if (r != RWC_RX_OK) return reject(st, r);
         if (!adcs_rw_cmd_x_mode_is_in_range(m.mode) || !adcs_rw_cmd_x_setpoint_is_in_range(m.setpoint)) {

@@ -87,7 +87,10 @@ typedef struct {
     uint8_t cnt_hb;
     uint8_t rx_last_enc;
     uint8_t rx_last_cmd;
-    uint8_t rx_have;                    /* bit 0 SYNC, 1 encoder, 2 command: a counter was seen */
+    uint8_t rx_have;                    /* bit 0 SYNC, 1 encoder, 2 command: a counter was seen;
+                                           bit 3 rx_pend_sync, 4 rx_cand_enc, 5 rx_cand_cmd hold one */
+    uint8_t rx_cand_enc;                /* the last counter rejected as a jump (rwc_receive) */
+    uint8_t rx_cand_cmd;
 } rwc_state_t;
 
 /* Reset state; axis 0..2 selects the frame ids (X id + axis). */

@@ -16,6 +16,6 @@ const uint16_t rwc_layout[] = {
     F(setpoint), F(duty), F(enc_gaps), F(enc_age), F(rejected_commands), F(sync_tick), F(rx_last_sync), F(rx_pend_sync),
     F(rx_rejects), F(enc_angle), F(pend_angle), F(axis), F(phase), F(enc_counter), F(enc_referenced),
     F(pend), F(pend_valid), F(pend_counter), F(saturated), F(mode), F(status), F(cnt_pwm), F(cnt_tlm),
-    F(cnt_hb), F(rx_last_enc), F(rx_last_cmd), F(rx_have),
+    F(cnt_hb), F(rx_last_enc), F(rx_last_cmd), F(rx_have), F(rx_cand_enc), F(rx_cand_cmd),
 };
 const uint16_t rwc_layout_len = (uint16_t)(sizeof rwc_layout / sizeof rwc_layout[0]);
