@@ -29,6 +29,7 @@ from bus.transmitter import Transmitter
 
 Pump = Callable[[], int]
 Wait = Callable[[float], None]
+BASE_TICK_S = 0.005             # the base tick (DESIGN.md "Time"; a scenario's default tick_s)
 REMOTE_WAIT_SLICE_S = 0.05      # longest single wait for input from another process
 MAX_OVERRUN_EVENTS = 100        # overrun events kept in a report (the count has them all)
 GC_EVERY_TICKS = 200            # real time: a young-generation collection about once a second...

@@ -26,6 +26,17 @@ Bounds, so that no client can make the hub grow without limit or forward what no
   unsent output its frames are dropped and counted (``dropped``), logged when it starts and
   stops, and the receivers' alive counters then report them as skipped frames.
 Bound to loopback only.
+
+Arbitration (bus/arbitration.py, on unless ``arbitration=False`` / ``adcs bus hub --no-arbitration``):
+once a channel carries a valid SYNC (length, CRC, the next tick: the receivers' check), it is
+modelled at ``bitrate`` with ``tick_s`` ticks. Each valid SYNC ends the tick: the frames of the
+tick that won arbitration go out, in the order they came, then the SYNC itself. TICK_DONE frames
+are forwarded at once (the lockstep master needs them before it can end the tick) and charged in
+their tick; extended, remote and other frames outside the catalogue's time frames are modelled as
+standard frames of their data. Before the first SYNC, and after the client that sent the SYNCs
+left (the tick it opened is delivered then), frames are forwarded at once. No SYNC follows a
+run's last tick, so a tick holding frames that sees no new frame for ``IDLE_END_S`` of wall time
+is ended then (mid-run that only delivers a tick's frames earlier, still before the next SYNC).
 """
 from __future__ import annotations
 
@@ -34,6 +45,14 @@ import socket
 import threading
 import time
 from dataclasses import dataclass, field
+
+from bus.arbitration import TX_BACKLOG_FRAMES, Arbiter, tick_done_ids
+from bus.catalogue import default_catalogue
+from bus.clock import BASE_TICK_S
+from bus.frame import Frame
+from bus.load import NOMINAL_BITRATE
+from bus.nodes import SYNC_ID
+from bus.receiver import Receiver
 
 LOOPBACK = "127.0.0.1"
 DEFAULT_PORT = 29536
@@ -44,6 +63,7 @@ FULL_GRACE_S, FULL_GRACE_STEPS = 0.5, 10   # at the limit: wait this long for a 
 LOG_FIRST_BAD = 5               # invalid frames logged one by one per client, the rest counted
 MAX_COMMAND_BYTES = 256         # a longer command is counted as garbage and skipped
 SHUTDOWN_WAIT_S = 1.0           # stop(): how long client handlers get to finish
+IDLE_END_S = 0.05               # a tick holding frames that sees nothing new this long is ended (a run's end)
 STREAM_LIMIT_BYTES = 4 * MAX_COMMAND_BYTES   # no ">" within this many bytes: the client is disconnected
 
 
@@ -102,7 +122,9 @@ class SocketcandHub:
     """The hub; ``start()`` runs it in a background thread (tests), ``run()`` in the caller's."""
 
     def __init__(self, host: str = LOOPBACK, port: int = 0, verbose: bool = False,
-                 max_clients: int = DEFAULT_MAX_CLIENTS, max_backlog_bytes: int = MAX_BACKLOG_BYTES) -> None:
+                 max_clients: int = DEFAULT_MAX_CLIENTS, max_backlog_bytes: int = MAX_BACKLOG_BYTES,
+                 arbitration: bool = True, bitrate: int = NOMINAL_BITRATE, tick_s: float = BASE_TICK_S,
+                 tx_backlog_frames: int = TX_BACKLOG_FRAMES) -> None:
         if host not in (LOOPBACK, "localhost"):
             raise ValueError(f"the hub binds to loopback only ({LOOPBACK}), not {host!r}")
         if max_clients < 1 or max_backlog_bytes < 1:
@@ -113,6 +135,17 @@ class SocketcandHub:
         self.max_clients = max_clients
         self.max_backlog_bytes = max_backlog_bytes
         self.stats = HubStats()
+        self.arbitration = arbitration
+        Arbiter(bitrate, tick_s, frozenset(), tx_backlog_frames)          # checks the arguments
+        self._model_args = (bitrate, tick_s, tx_backlog_frames)
+        cat = default_catalogue()
+        self._handshake = tick_done_ids(cat)
+        self._sync_spec = cat.by_id[SYNC_ID]
+        self.arbiters: dict[str, Arbiter] = {}              # channel -> its model, once it has SYNCs
+        self._sync_checks: dict[str, object] = {}
+        self._sync_sender: dict[str, _Client] = {}
+        self._last_queued: dict[str, float] = {}           # channel -> when it last held a new frame
+        self._idle_timers: dict[str, asyncio.TimerHandle] = {}
         self._channels: dict[str, list[_Client]] = {}
         self._loop: asyncio.AbstractEventLoop | None = None
         self._server: asyncio.base_events.Server | None = None
@@ -272,6 +305,11 @@ class SocketcandHub:
             self._tasks.discard(task)
             self._writers.discard(writer)
             if raw:
+                if self._sync_sender.get(client.channel) is client:     # the time master left
+                    del self._sync_sender[client.channel]
+                    self._end_tick(client.channel)
+                    self.arbiters.pop(client.channel, None)
+                    self._sync_checks.pop(client.channel, None)
                 self._channels[client.channel].remove(client)
                 self.stats.clients -= 1
             counts = [f"{n} {what}" for n, what in ((client.bad_frames, "invalid frames not forwarded"),
@@ -293,7 +331,53 @@ class SocketcandHub:
         line = b"< frame " + can_id + f"{time.time():.6f} ".encode("ascii") + data + b" >"
         stats = self.stats
         stats.frames_in += 1
-        stats.per_channel[sender.channel] = stats.per_channel.get(sender.channel, 0) + 1
+        channel = sender.channel
+        stats.per_channel[channel] = stats.per_channel.get(channel, 0) + 1
+        if self.arbitration:
+            frame_id, payload = int(can_id, 16), bytes.fromhex(data.decode("ascii"))
+            if frame_id == SYNC_ID and len(can_id) == 4 and self._is_next_sync(channel, payload):
+                self._end_tick(channel)
+                self._sync_sender[channel] = sender
+                self.arbiters[channel].open_tick(frame_id, payload)
+            elif channel in self.arbiters:
+                exempt = frame_id in self._handshake and len(can_id) == 4
+                self.arbiters[channel].queue(frame_id & 0x7FF, payload, None if exempt else (sender, line), exempt)
+                self._last_queued[channel] = time.monotonic()
+                if channel not in self._idle_timers:
+                    self._idle_timers[channel] = self._loop.call_later(IDLE_END_S, self._idle_check, channel)
+                if not exempt:
+                    return
+        self._deliver(sender, line)
+
+    def _is_next_sync(self, channel: str, payload: bytes) -> bool:
+        """A SYNC that passes the receivers' checks on this channel (it then ends the tick)."""
+        check = self._sync_checks.get(channel)
+        if check is None:
+            check = self._sync_checks[channel] = Receiver(default_catalogue()).checker(self._sync_spec)
+        if check(Frame(SYNC_ID, payload)) is None:
+            return False
+        if channel not in self.arbiters:
+            self.arbiters[channel] = Arbiter(*self._model_args[:2], self._handshake, self._model_args[2])
+        return True
+
+    def _idle_check(self, channel: str) -> None:
+        left = self._last_queued.get(channel, 0.0) + IDLE_END_S - time.monotonic()
+        if left > 0 and channel in self.arbiters:
+            self._idle_timers[channel] = self._loop.call_later(left, self._idle_check, channel)
+            return
+        self._idle_timers.pop(channel, None)
+        self._end_tick(channel)
+
+    def _end_tick(self, channel: str) -> None:
+        arbiter = self.arbiters.get(channel)
+        if arbiter is None:
+            return
+        for item in arbiter.end_tick():
+            if item is not None:
+                self._deliver(*item)
+
+    def _deliver(self, sender: _Client, line: bytes) -> None:
+        stats = self.stats
         for client in self._channels[sender.channel]:
             if client is sender:
                 continue
@@ -316,12 +400,13 @@ class SocketcandHub:
             transport.write(line)
 
 
-def serve(port: int = DEFAULT_PORT, verbose: bool = True, max_clients: int = DEFAULT_MAX_CLIENTS) -> None:
+def serve(port: int = DEFAULT_PORT, verbose: bool = True, max_clients: int = DEFAULT_MAX_CLIENTS,
+          arbitration: bool = True) -> None:
     """Run a hub until interrupted (``adcs bus hub``); OSError if the port cannot be had.
 
     The banner is printed once the port is bound, so it never announces a hub that is not there.
     """
-    hub = SocketcandHub(LOOPBACK, port, verbose=verbose, max_clients=max_clients)
+    hub = SocketcandHub(LOOPBACK, port, verbose=verbose, max_clients=max_clients, arbitration=arbitration)
     port = hub.start()
     print(f"socketcand hub on {LOOPBACK}:{port} (python-can: interface=socketcand, host={LOOPBACK}, "
           f"port={port}, channel=<any>); at most {max_clients} clients, {hub.max_backlog_bytes} bytes of "
@@ -337,3 +422,7 @@ def serve(port: int = DEFAULT_PORT, verbose: bool = True, max_clients: int = DEF
     print(f"hub stopped: {s.connections} connections ({s.refused} refused), {s.frames_in} frames in, "
           f"{s.frames_out} out, {s.dropped} dropped, {s.to_leaving} to leaving clients, {s.bad_frames} invalid "
           f"frames, {s.bad_commands} bad commands", flush=True)
+    for channel, arbiter in hub.arbiters.items():
+        m = arbiter.summary()
+        print(f"hub: channel {channel}: bus load {m['bus_load_pct']} % of {m['bitrate']} bit/s over {m['ticks']} "
+              f"ticks, {m['frames_delayed']} frames delayed, {m['frames_dropped']} dropped at their sender", flush=True)

@@ -45,6 +45,9 @@ def register(sub) -> None:
     h.add_argument("--max-clients", type=positive_int, default=DEFAULT_MAX_CLIENTS,
                    help=f"connections served at once; more are refused (default {DEFAULT_MAX_CLIENTS})")
     h.add_argument("--quiet", action="store_true", help="do not log connections")
+    h.add_argument("--no-arbitration", action="store_true",
+                   help="forward every frame at once instead of modelling arbitration and bit time per tick "
+                        "(bus/arbitration.py; the model: 1 Mbit/s, 5 ms ticks)")
     h.set_defaults(func=hub)
 
 
@@ -144,7 +147,8 @@ def stats(args: argparse.Namespace) -> int:
 def hub(args: argparse.Namespace) -> int:
     from bus.socketcand_hub import serve
     try:
-        serve(args.port, verbose=not args.quiet, max_clients=args.max_clients)
+        serve(args.port, verbose=not args.quiet, max_clients=args.max_clients,
+              arbitration=not args.no_arbitration)
     except OSError as exc:
         raise ValueError(f"--port {args.port}: cannot listen on 127.0.0.1:{args.port} ({exc.strerror or exc}); "
                          "expected a free port (is another hub running? --port 0 picks a free one)") from None

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from bus.arbitration import TX_BACKLOG_FRAMES
+from bus.clock import BASE_TICK_S
 from bus.load import NOMINAL_BITRATE
 
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
@@ -28,7 +29,7 @@ SCENARIO_DIR = Path(__file__).with_name("scenarios")
 REQUIRED = object()
 SCHEMA: dict[str, dict[str, tuple]] = {
     "scenario": {"name": (str, None, None, REQUIRED), "kind": (str, None, None, "wheel-step"), "seed": (int, 0, 2**63 - 1, 0),
-                 "tick_s": (float, 1e-4, 0.1, 0.005), "duration_s": (float, 0.005, 1e7, REQUIRED),
+                 "tick_s": (float, 1e-4, 0.1, BASE_TICK_S), "duration_s": (float, 0.005, 1e7, REQUIRED),
                  "description": (str, None, None, "")},
     "bus": {"interface": (str, None, None, "lockstep"), "channel": (str, None, None, "adcs"),
             "bitrate": (int, 10_000, 1_000_000, NOMINAL_BITRATE),
