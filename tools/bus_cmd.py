@@ -1,7 +1,10 @@
 """`adcs bus`: read a bus log (any format python-can's LogReader knows: candump .log, .asc, .blf, ...).
 
     adcs bus decode FILE   every frame by name and signal (scaled by the DBC, via cantools)
-    adcs bus stats FILE    counts and rates per frame, bus load, frames rejected by reason
+    adcs bus stats FILE    counts and rates per frame, frames rejected by reason, and the arbitration
+                           model's figures (bus/arbitration.py): bus load with the frames' actual
+                           bit stuffing, worst latency per id, ticks that would overflow; each
+                           valid SYNC in the log starts a tick whose frames contend at its instant
     adcs bus hub [--port P]   a socketcand-protocol hub on 127.0.0.1 (a bus between processes)
 """
 from __future__ import annotations
@@ -14,8 +17,11 @@ from pathlib import Path
 
 import can
 
+from bus.arbitration import Arbiter, tick_done_ids
 from bus.catalogue import default_catalogue
-from bus.load import BusLoad
+from bus.clock import BASE_TICK_S
+from bus.load import NOMINAL_BITRATE, BusLoad
+from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
 from bus.socketcand_hub import DEFAULT_MAX_CLIENTS, DEFAULT_PORT
 from tools.cli import port_number, positive_int
@@ -36,8 +42,8 @@ def register(sub) -> None:
     s = bsub.add_parser("stats", help="counts, rates, load, rejects by reason")
     s.add_argument("file", type=Path)
     s.add_argument("--json", action="store_true")
-    s.add_argument("--bitrate", type=positive_int, default=1_000_000,
-                   help="nominal bit rate for the load figure, bit/s > 0 (default 1000000)")
+    s.add_argument("--bitrate", type=positive_int, default=NOMINAL_BITRATE,
+                   help=f"nominal bit rate for the load figure, bit/s > 0 (default {NOMINAL_BITRATE})")
     s.set_defaults(func=stats)
     h = bsub.add_parser("hub", help="run a socketcand-protocol hub on 127.0.0.1 until Ctrl-C")
     h.add_argument("--port", type=port_number, default=DEFAULT_PORT,
@@ -116,19 +122,33 @@ def stats(args: argparse.Namespace) -> int:
     cat = default_catalogue()
     receiver = Receiver(cat)
     load = BusLoad(args.bitrate)
+    model = Arbiter(args.bitrate, BASE_TICK_S, tick_done_ids(cat))
+    sync_check = Receiver(cat).checker(cat.by_id[SYNC_ID])
     names: Counter = Counter()
     first = last = None
     for msg in _reader(args.file):
         first = msg.timestamp if first is None else first
         last = msg.timestamp
         load.add(msg.arbitration_id, min(msg.dlc, 8))
+        data = bytes(msg.data[:8]) if not msg.is_remote_frame else b""
+        if msg.arbitration_id == SYNC_ID and not msg.is_extended_id and sync_check(msg) is not None:
+            model.end_tick()
+            model.open_tick(SYNC_ID, data)
+        else:
+            model.queue(msg.arbitration_id & 0x7FF, data, None)
         spec = cat.by_id.get(msg.arbitration_id)
         names[spec.name if spec else f"0x{msg.arbitration_id:03X}"] += 1
         receiver.accept(msg)
     duration = (last - first) if first is not None else 0.0
+    model.end_tick()
+    figures = model.summary()
     result = {
         "file": str(args.file), "frames": sum(names.values()), "duration_s": round(duration, 6),
-        "bus_load_pct": round(load.load_pct(duration), 3),
+        "bus_load_pct": figures["bus_load_pct"],
+        "bus_load_worst_case_pct": round(load.load_pct(duration), 3),
+        "arbitration": {k: v for k, v in figures.items() if k != "per_id"},
+        "latency_us_max": {(cat.by_id[int(k, 16)].name if int(k, 16) in cat.by_id else k): v["latency_us_max"]
+                           for k, v in figures["per_id"].items()},
         "per_frame": {n: {"count": c, "rate_hz": round(c / duration, 3) if duration else None}
                       for n, c in sorted(names.items())},
         "rejected": {r: receiver.rejects.get(r, 0) for r in sorted(receiver.rejects)},
@@ -136,10 +156,15 @@ def stats(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        print(f"{result['frames']} frames over {duration:.3f} s, bus load {result['bus_load_pct']} % "
-              f"of {args.bitrate} bit/s (worst-case stuffing)")
+        a = result["arbitration"]
+        print(f"{result['frames']} frames over {duration:.3f} s, bus load {result['bus_load_pct']} % of "
+              f"{args.bitrate} bit/s with the frames' actual bit stuffing ({result['bus_load_worst_case_pct']} % "
+              f"worst case); {a['ticks']} ticks of {BASE_TICK_S * 1e3:g} ms, {a['overflow_ticks']} would overflow, "
+              f"{a['frames_delayed']} frames delayed")
         for n, v in result["per_frame"].items():
-            print(f"  {n:<18} {v['count']:>9}  {v['rate_hz'] or 0:>10.3f} Hz")
+            lat = result["latency_us_max"].get(n)
+            print(f"  {n:<18} {v['count']:>9}  {v['rate_hz'] or 0:>10.3f} Hz"
+                  + (f"  worst latency {lat:8.1f} us" if lat is not None else ""))
         print("rejected: " + (", ".join(f"{k} {v}" for k, v in result["rejected"].items()) or "none"))
     return 0
 

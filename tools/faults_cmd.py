@@ -236,7 +236,9 @@ def _setup(fault: dict | None, start: float, tick_s: float, seen: dict):
             rule = FaultRule(fault["fault"], fault["probability"], frozenset(cat[n].frame_id for n in fault["frames"]),
                              hold=fault.get("hold", 8))
             for k, host in enumerate(system.hosts):
-                injector = FaultInjectorBus(host.bus, [rule], seed=1 + k, echo=host.deliver_locally)
+                modelled = getattr(host.bus, "arbiter", None) is not None     # it hands our frames back itself
+                injector = FaultInjectorBus(host.bus, [rule], seed=1 + k,
+                                            echo=None if modelled else host.deliver_locally)
                 system.buses[system.buses.index(host.bus)] = host.bus = injector
                 host.keep_local = False
                 injectors.append(injector)
