@@ -9,15 +9,17 @@ from tools.plant_system import PlantSystem
 FLOOD = 50          # frames per 5 ms tick: more than the 5000 bits of a tick hold (about 40 of them)
 
 
-def run_with_babbler(frame_id: int, seconds: float = 12.0):
+def run_with_babbler(frame_id: int | None, seconds: float = 12.0):
     over = {k: dict(v) for k, v in QUIET.items()}
     over["scenario"] = {"duration_s": seconds}
     scn = scenario.load("mission", over)
     scn.windows.clear()
     nodes, app = build_flight(default_catalogue(), scn)
     ps = PlantSystem(scn, flight_nodes=nodes)       # the scenario's bus: lockstep, modelled
-    ps.plant.nodes.append(Babbler(frame_id, FLOOD))
+    if frame_id is not None:
+        ps.plant.nodes.append(Babbler(frame_id, FLOOD))
     ps.run()
+    app.truth = (list(ps.truth.q_bi), list(ps.truth.w_bi_sbc))
     return app, ps.bus_model()
 
 
@@ -29,6 +31,8 @@ def test_babbler_on_the_lowest_priority_id_costs_nothing():
     assert model["per_id"]["0x7FF"]["dropped"] > 0
     assert app.modes.mode == "NOMINAL"
     assert not [e for e in app.events if e.severity in ("WARNING", "ERROR")]
+    clean, _ = run_with_babbler(None)
+    assert app.truth == clean.truth                          # the spacecraft flew exactly as without it
 
 
 def test_babbler_on_id_0_starves_the_bus_and_fdir_sees_it():
