@@ -37,6 +37,11 @@ standard frames of their data. Before the first SYNC, and after the client that 
 left (the tick it opened is delivered then), frames are forwarded at once. No SYNC follows a
 run's last tick, so a tick holding frames that sees no new frame for ``IDLE_END_S`` of wall time
 is ended then (mid-run that only delivers a tick's frames earlier, still before the next SYNC).
+The hub sees ticks through TCP: in real time a process that lags sends several ticks' frames in a
+burst, and asyncio reads one connection's buffered commands before the time master's SYNCs
+(measured: 127 frames in one tick of a 2 s real-time pair), so the hub carries up to
+``HUB_BACKLOG_FRAMES`` per id (one second of the 5 ms encoder frames) before it drops, instead of
+a controller's 3: such a burst is delayed, in order, never lost.
 """
 from __future__ import annotations
 
@@ -46,7 +51,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from bus.arbitration import TX_BACKLOG_FRAMES, Arbiter, tick_done_ids
+from bus.arbitration import Arbiter, tick_done_ids
 from bus.catalogue import default_catalogue
 from bus.clock import BASE_TICK_S
 from bus.frame import Frame
@@ -63,6 +68,7 @@ FULL_GRACE_S, FULL_GRACE_STEPS = 0.5, 10   # at the limit: wait this long for a 
 LOG_FIRST_BAD = 5               # invalid frames logged one by one per client, the rest counted
 MAX_COMMAND_BYTES = 256         # a longer command is counted as garbage and skipped
 SHUTDOWN_WAIT_S = 1.0           # stop(): how long client handlers get to finish
+HUB_BACKLOG_FRAMES = 200       # frames per id carried into the next tick before the hub drops (see below)
 IDLE_END_S = 0.05               # a tick holding frames that sees nothing new this long is ended (a run's end)
 STREAM_LIMIT_BYTES = 4 * MAX_COMMAND_BYTES   # no ">" within this many bytes: the client is disconnected
 
@@ -124,7 +130,7 @@ class SocketcandHub:
     def __init__(self, host: str = LOOPBACK, port: int = 0, verbose: bool = False,
                  max_clients: int = DEFAULT_MAX_CLIENTS, max_backlog_bytes: int = MAX_BACKLOG_BYTES,
                  arbitration: bool = True, bitrate: int = NOMINAL_BITRATE, tick_s: float = BASE_TICK_S,
-                 tx_backlog_frames: int = TX_BACKLOG_FRAMES) -> None:
+                 tx_backlog_frames: int = HUB_BACKLOG_FRAMES) -> None:
         if host not in (LOOPBACK, "localhost"):
             raise ValueError(f"the hub binds to loopback only ({LOOPBACK}), not {host!r}")
         if max_clients < 1 or max_backlog_bytes < 1:
@@ -141,7 +147,7 @@ class SocketcandHub:
         cat = default_catalogue()
         self._handshake = tick_done_ids(cat)
         self._sync_spec = cat.by_id[SYNC_ID]
-        self.arbiters: dict[str, Arbiter] = {}              # channel -> its model, once it has SYNCs
+        self.arbiters: dict[str, Arbiter] = {}              # channel -> its model, once it had SYNCs
         self._sync_checks: dict[str, object] = {}
         self._sync_sender: dict[str, _Client] = {}
         self._last_queued: dict[str, float] = {}           # channel -> when it last held a new frame
@@ -306,9 +312,8 @@ class SocketcandHub:
             self._writers.discard(writer)
             if raw:
                 if self._sync_sender.get(client.channel) is client:     # the time master left
-                    del self._sync_sender[client.channel]
                     self._end_tick(client.channel)
-                    self.arbiters.pop(client.channel, None)
+                    del self._sync_sender[client.channel]          # unmodelled until a SYNC again
                     self._sync_checks.pop(client.channel, None)
                 self._channels[client.channel].remove(client)
                 self.stats.clients -= 1
@@ -339,7 +344,7 @@ class SocketcandHub:
                 self._end_tick(channel)
                 self._sync_sender[channel] = sender
                 self.arbiters[channel].open_tick(frame_id, payload)
-            elif channel in self.arbiters:
+            elif channel in self._sync_sender:
                 exempt = frame_id in self._handshake and len(can_id) == 4
                 self.arbiters[channel].queue(frame_id & 0x7FF, payload, None if exempt else (sender, line), exempt)
                 self._last_queued[channel] = time.monotonic()
@@ -362,7 +367,7 @@ class SocketcandHub:
 
     def _idle_check(self, channel: str) -> None:
         left = self._last_queued.get(channel, 0.0) + IDLE_END_S - time.monotonic()
-        if left > 0 and channel in self.arbiters:
+        if left > 0 and channel in self._sync_sender:
             self._idle_timers[channel] = self._loop.call_later(left, self._idle_check, channel)
             return
         self._idle_timers.pop(channel, None)
