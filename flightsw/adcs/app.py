@@ -106,8 +106,8 @@ class AdcsApp(Component):
         Param("KNOWN_GG", 1, 0, 1, "gravity-gradient torque in the estimator's known torque"),
         Param("CTRL_FAST", 1, 0, 1, "1: attitude control at 10 Hz in its own rate group, the rate propagated "
               "from momentum between estimates; 0: in the 1 Hz estimator cycle"),
-        Param("CTRL_DIST_FF", 0, 0, 1, "1: the wheels cancel the known and estimated external torque "
-              "(the EKF's torque states), 0: the PD term balances it with an attitude offset"),
+        Param("CTRL_DIST_FF", 1, 0, 1, "1: the wheels cancel the known and estimated external torque "
+              "(the EKF's dipole and torque states), 0: the PD term balances it with an attitude offset"),
         Param("CTRL_FF_LEAD_S", 1.0, 0.0, 5.0, "the tracking feed-forward takes the reference acceleration this "
               "far ahead (never past the window): the wheels' torque mode lags the command by 0.97 s (the "
               "speed loop's ramp lag, flightsw/wheel/speed_loop.py); seed 1, imaging / target pointing p95: "
@@ -117,12 +117,15 @@ class AdcsApp(Component):
         Param("WHEEL_TLM_LAG_S", 0.0975, 0.0, 0.5, "lag of the wheels' filtered speed telemetry behind the "
               "rotor (95 % recursive average at 5 ms: 19 ticks, plus half a tick)"),
         Param("EKF_RATE_NOISE", 1e-5, 1e-8, 1e-2, "EKF rate random walk, rad/s/sqrt(s) (unmodelled torque / J)"),
-        Param("EKF_RATE_NOISE_POINTING", 3e-6, 1e-8, 1e-2,
-              "the same in IMAGING and TARGET, where the wheels move slowly and the torquers are off"),
-        Param("EKF_TORQUE_NOISE", 2e-8, 0.0, 1e-5, "random walk of the EKF's unmodelled-torque states, N m/sqrt(s) "
-              "(0: no torque states); a 0.05 A m^2 residual dipole's torque turns with the field over minutes"),
-        Param("EKF_DIPOLE_NOISE", 0.0, 0.0, 1e-2, "random walk of the EKF's residual-dipole states, A m^2/sqrt(s) "
-              "(0: none); their torque m x B follows the onboard field model in body axes"),
+        Param("EKF_RATE_NOISE_POINTING", 1e-7, 1e-8, 1e-2,
+              "the same in IMAGING and TARGET, where the wheels move slowly, the torquers are off and the "
+              "dipole and torque states carry the external torque"),
+        Param("EKF_TORQUE_NOISE", 2e-9, 0.0, 1e-5, "random walk of the EKF's unmodelled-torque states, N m/sqrt(s) "
+              "(0: no torque states): what the dipole states do not explain (drag, solar pressure: 1e-7 N m, "
+              "changing with the attitude over minutes)"),
+        Param("EKF_DIPOLE_NOISE", 1e-6, 0.0, 1e-2, "random walk of the EKF's residual-dipole states, A m^2/sqrt(s) "
+              "(0: none; a constant dipole, 3e-5 A m^2 of drift allowed per 1000 s); their torque m x B "
+              "follows the onboard field model in body axes"),
         Param("USE_MAG", 1, 0, 1, "magnetometer in estimation"),
         Param("USE_CSS", 1, 0, 1, "coarse sun sensor in estimation"),
         Param("USE_FSS", 1, 0, 1, "fine sun sensor in estimation"),
