@@ -23,6 +23,3 @@ RWC_NODES = {"X": 0x11, "Y": 0x12, "Z": 0x13}   # wheel controller firmware (fli
 RW_NODES = {"X": 0x21, "Y": 0x22, "Z": 0x23}    # wheel hardware: motor driver + encoder (plant side)
 AXES = ("X", "Y", "Z")
 MAG, CSS, FSS, STR, MTQ = 0x31, 0x32, 0x33, 0x34, 0x35
-
-# heartbeat states (CANopen NMT)
-HB_BOOT, HB_STOPPED, HB_OPERATIONAL, HB_PREOPERATIONAL = 0, 4, 5, 127

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from bus.contract import TICK_S
 from plant.dynamics import Gyrostat, GyrostatParameters
 from plant.wheel_disturbances import (
     DYNAMIC_IMBALANCE_KGM2,
@@ -61,7 +62,7 @@ from plant.wheel_disturbances import (
 # Arcseconds per radian.
 ARCSEC_PER_RAD: float = 180.0 * 3600.0 / math.pi
 # Wheel speed-loop / encoder tick used for the speed-step pulse, s (REFERENCE.md: encoder every 5 ms).
-SPEED_STEP_PULSE_S: float = 0.005
+SPEED_STEP_PULSE_S: float = TICK_S
 # Forcing periods simulated per oscillating source, and samples per forcing period [chosen].
 FIT_PERIODS: int = 20
 SAMPLES_PER_PERIOD: int = 8

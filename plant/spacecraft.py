@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from bus.contract import TICK_S
 from plant import disturbances as dist
 from plant.devices.torquer import TorquerNode
 from plant.devices.wheel import COUNTS_PER_RAD, ENCODER_COUNTS, PWM_FULL_SCALE, WheelNode
@@ -234,7 +235,7 @@ class SpacecraftNode:
                                                         else "fraction x max_torque_nm"),
                                           "max_torque_nm": cfg.max_torque_nm, "forcing": forcing}
         out["encoder_quantisation"] = {"counts_per_rev": ENCODER_COUNTS,
-                                       "speed_quantum_rad_s_per_5ms": 1.0 / COUNTS_PER_RAD / 0.005}
+                                       "speed_quantum_rad_s_per_5ms": 1.0 / COUNTS_PER_RAD / TICK_S}
         out["pwm_quantisation"] = {"levels_per_sign": PWM_FULL_SCALE}
         return out
 

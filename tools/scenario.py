@@ -19,13 +19,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from bus.contract import TICK_S, check_tick_s
+
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
 
 # section -> key -> (type, minimum, maximum, default or REQUIRED); bounds inclusive, None = open
 REQUIRED = object()
 SCHEMA: dict[str, dict[str, tuple]] = {
     "scenario": {"name": (str, None, None, REQUIRED), "kind": (str, None, None, "wheel-step"), "seed": (int, 0, 2**63 - 1, 0),
-                 "tick_s": (float, 1e-4, 0.1, 0.005), "duration_s": (float, 0.005, 1e7, REQUIRED),
+                 "tick_s": (float, None, None, TICK_S), "duration_s": (float, 0.005, 1e7, REQUIRED),
                  "description": (str, None, None, "")},
     "bus": {"interface": (str, None, None, "lockstep"), "channel": (str, None, None, "adcs"),
             "bitrate": (int, 10_000, 1_000_000, 1_000_000)},
@@ -221,6 +223,7 @@ def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) 
             raise ValueError(f"{path.name} [{name}]: expected a table, got {type(value).__name__}")
     sections = {name: _section(f"{path.name} [{name}]", raw.get(name, {}), schema)
                 for name, schema in SCHEMA.items()}
+    check_tick_s(sections["scenario"]["tick_s"], f"{path.name} [scenario].tick_s")
     if sections["scenario"]["kind"] not in KINDS:
         raise ValueError(f"{path.name} [scenario].kind: {sections['scenario']['kind']!r}, "
                          f"expected one of {', '.join(KINDS)}")

@@ -37,6 +37,7 @@ import numpy as np
 from flightsw.adcs import quaternion as quat
 from flightsw.adcs.control import reference as ref
 from flightsw.adcs.control.attitude_control import AttitudeControlParams, QuaternionFeedback
+from bus.contract import MAGNETIC_PERIOD_TICKS, MAX_ON_COUNTS, TICK_S, WHEEL_COMMAND_TICKS
 from flightsw.adcs.control.bdot import BdotController, BdotParams
 from flightsw.adcs.control.momentum_dump import MomentumDumpParams, dump_dipole
 from flightsw.adcs.estimation.ekf import Ekf, EkfParams, VectorMeasurement
@@ -50,16 +51,15 @@ from flightsw.adcs.onboard.field import OnboardField
 from flightsw.adcs.onboard.gravity_gradient import gravity_gradient_torque
 from flightsw.adcs.onboard.orbit import OnboardOrbit
 from flightsw.adcs.onboard.sun import OnboardSun
-from flightsw.drivers.wheel import COMMAND_TICKS as WHEEL_COMMAND_TICKS
 from flightsw.component import Arg, Channel, CommandRefused, CommandType, Component, EventType, Param
 from flightsw.mtq.on_time import OnTimeParams, dipole_to_on_times, effective_dipole
 from flightsw.scheduler import Scheduler
 
 DEG = math.pi / 180.0
 RPM = 2.0 * math.pi / 60.0
-PERIOD_TICKS = 200            # 1 s magnetic control period of 5 ms ticks
+PERIOD_TICKS = MAGNETIC_PERIOD_TICKS     # 1 s magnetic control period (bus/contract.py)
 CYCLE_PHASE = 190             # after the coil-free magnetometer sample of tick 180 has arrived
-CYCLE_DEADLINE = 199          # its commands must be set when the drivers send them (tick 199)
+CYCLE_DEADLINE = PERIOD_TICKS - 1        # its commands must be set when the drivers send them (tick 199)
 CONTROL_TICKS = WHEEL_COMMAND_TICKS      # attitude control once per wheel command (100 ms)
 CONTROL_PHASE = CONTROL_TICKS - 2        # a tick before the wheel driver sends RW_CMD
 WHEEL_TORQUE_MAX_NM = 5e-3    # the wheel torque commanded at most (REFERENCE.md: 5 mN m)
@@ -169,11 +169,11 @@ class AdcsApp(Component):
         CommandType("SET_TARGET", (Arg("lat_deg", -90, 90), Arg("lon_deg", -180, 180)), "cmd_set_target"),
         CommandType("WHEEL_TEST", (Arg("axis", 0, 2), Arg("rpm", -3000, 3000)), "cmd_wheel_test",
                     modes=(SAFE,), doc="spin one wheel in SAFE"),
-        CommandType("TORQUER_TEST", (Arg("axis", 0, 2), Arg("counts", -80, 80)), "cmd_torquer_test",
+        CommandType("TORQUER_TEST", (Arg("axis", 0, 2), Arg("counts", -MAX_ON_COUNTS, MAX_ON_COUNTS)), "cmd_torquer_test",
                     modes=(SAFE,), doc="fire one coil for counts x 10 ms in the next period, instead of B-dot"),
     )
 
-    def __init__(self, catalogue, config: AdcsConfig, drivers: dict, tick_s: float = 0.005,
+    def __init__(self, catalogue, config: AdcsConfig, drivers: dict, tick_s: float = TICK_S,
                  params: dict[str, float] | None = None) -> None:
         super().__init__(params)
         self.name = "OBC ADCS"

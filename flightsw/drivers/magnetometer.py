@@ -23,14 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.contract import COIL_FREE_START_TICKS, MAGNETIC_PERIOD_TICKS, cycle_ticks
 from flightsw.drivers.freshness import Freshness
 
 FRAME = "MAG_DATA"
 NOISE_SIGMA_NT = 500.0              # seed: 0.5 uT per axis (1 sigma), for the estimator
 MAX_FIELD_NT = 100_000.0            # absurd-value limit (assumed: 2x the largest surface field)
-MAGNETIC_PERIOD_TICKS = 200         # 1 s magnetic control period at the 5 ms tick (seed)
-COIL_FREE_START_TICKS = 160         # torquers on at most 80 % of the period (seed)
-DEFAULT_STALE_TICKS = 60            # three missed samples at 10 Hz
+DEFAULT_STALE_TICKS = 3 * cycle_ticks(FRAME)   # three missed samples at 10 Hz (60)
 
 
 def _int_param(name: str, value, lo: int, hi: int | None = None) -> int:

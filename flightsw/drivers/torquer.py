@@ -23,14 +23,14 @@ import math
 from dataclasses import dataclass
 
 from bus.catalogue import Catalogue
+from bus.contract import MAGNETIC_PERIOD_TICKS, MAX_ON_COUNTS, ON_TIME_LSB_MS, cycle_ticks
 from bus.transmitter import Transmitter
 
 CMD_FRAME, TLM_FRAME = "MTQ_CMD", "MTQ_TLM"
 AXES = ("X", "Y", "Z")
-ON_TIME_LSB_MS = 10.0               # seed: 10 ms on-time resolution (checked against the DBC)
-MAX_COUNTS = 80                     # seed: at most 80 % of a 1 s period
-PERIOD_TICKS = 200                  # 1 s magnetic control period at the 5 ms tick
-DEFAULT_STALE_TICKS = 400           # two missed telemetry frames
+MAX_COUNTS = MAX_ON_COUNTS           # at most 80 % of a 1 s period (MTQ_CMD range, bus/contract.py)
+PERIOD_TICKS = MAGNETIC_PERIOD_TICKS  # 1 s magnetic control period (MTQ_CMD cycle)
+DEFAULT_STALE_TICKS = 2 * cycle_ticks(TLM_FRAME)   # two missed telemetry frames (400)
 OPEN_COIL_BITS = (1, 2, 4)          # MTQ_TLM STATUS, per axis (bus/adcs.dbc CM_ of BO_ 693)
 
 

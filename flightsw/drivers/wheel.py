@@ -11,11 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from bus.catalogue import Catalogue
+from bus.contract import PWM_FULL_SCALE, WHEEL_COMMAND_TICKS, cycle_ticks
 from bus.nodes import AXES
 from bus.transmitter import Transmitter
 
 MODES = {"idle": 0, "duty": 1, "speed": 2, "torque": 3}
-COMMAND_TICKS = 20
+COMMAND_TICKS = WHEEL_COMMAND_TICKS          # 100 ms (RW_CMD cycle, bus/contract.py)
+DEFAULT_STALE_TICKS = 3 * cycle_ticks("RW_TLM_X")   # three missed telemetry frames (60)
 
 
 @dataclass
@@ -43,7 +45,7 @@ class WheelTelemetry:
     @property
     def duty_fraction(self) -> float:
         """Duty in [-1, 1] (RW_TLM DUTY, 1/1023 LSB)."""
-        return self.duty / 1023
+        return self.duty / PWM_FULL_SCALE
 
 
 def setpoint_raw(mode: str, value: float) -> int:
@@ -52,7 +54,7 @@ def setpoint_raw(mode: str, value: float) -> int:
         raise ValueError(f"wheel mode must be one of {sorted(MODES)}, got {mode!r}")
     if value != value:
         raise ValueError(f"wheel {mode} setpoint is NaN")
-    scale = {"idle": 0.0, "duty": 1023.0, "speed": 2.0, "torque": 1e6}[mode]
+    scale = {"idle": 0.0, "duty": float(PWM_FULL_SCALE), "speed": 2.0, "torque": 1e6}[mode]
     return round(value * scale)
 
 
@@ -72,7 +74,7 @@ def tlm_scales_rpm(catalogue: Catalogue, axis: str) -> tuple[float, float]:
 class WheelDriver:
     """The OBC's view of the wheels."""
 
-    def __init__(self, catalogue: Catalogue, axes: tuple[str, ...] = AXES, stale_ticks: int = 60) -> None:
+    def __init__(self, catalogue: Catalogue, axes: tuple[str, ...] = AXES, stale_ticks: int = DEFAULT_STALE_TICKS) -> None:
         self.name = "OBC wheel driver"
         self.axes = axes
         self._cmd = {a: Transmitter(catalogue[f"RW_CMD_{a}"]) for a in axes}

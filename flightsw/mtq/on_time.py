@@ -37,8 +37,10 @@ from typing import Sequence
 
 import numpy as np
 
-#: MTQ_CMD signal range (bus/adcs.dbc: -800..800 ms at 10 ms per count).
-FRAME_MAX_COUNTS = 80
+from bus.contract import MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_MS, ON_TIME_LSB_S
+
+#: MTQ_CMD signal range (bus/adcs.dbc: -800..800 ms at 10 ms per count; bus/contract.py).
+FRAME_MAX_COUNTS = MAX_ON_COUNTS
 
 
 def _finite_positive(name: str, value: float) -> float:
@@ -63,9 +65,9 @@ class OnTimeParams:
     """
 
     max_dipole_am2: float = 2.0
-    period_s: float = 1.0
-    lsb_s: float = 0.010
-    max_on_fraction: float = 0.8
+    period_s: float = MAGNETIC_PERIOD_S
+    lsb_s: float = ON_TIME_LSB_S
+    max_on_fraction: float = MAX_ON_COUNTS * ON_TIME_LSB_MS / (MAGNETIC_PERIOD_S * 1000.0)   # 0.8
 
     def __post_init__(self) -> None:
         _finite_positive("max_dipole_am2", self.max_dipole_am2)

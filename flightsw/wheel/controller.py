@@ -27,6 +27,7 @@ in 0.5 rpm, the unit of the RW_CMD speed setpoint it comes from.
 from __future__ import annotations
 
 from bus.catalogue import Catalogue
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, TICKS_PER_S, WHEEL_LOOP_TICKS
 from bus.transmitter import Transmitter
 from flightsw.fixedpoint import saturate_sym, shift_round, div_round
 from flightsw.wheel.encoder import Encoder
@@ -37,9 +38,8 @@ MODE_IDLE, MODE_DUTY, MODE_SPEED, MODE_TORQUE = 0, 1, 2, 3
 STATUS_SATURATED, STATUS_CMD_TIMEOUT, STATUS_ENCODER_FAULT, STATUS_CMD_REJECTED = 1, 2, 4, 8
 SETPOINT_LIMIT = {MODE_IDLE: 0, MODE_DUTY: DUTY_MAX, MODE_SPEED: 12000, MODE_TORQUE: 5000}
 
-SPEED_LOOP_TICKS = 20         # 100 ms of 5 ms ticks
-HEARTBEAT_TICKS = 200         # 1 s
-CMD_TIMEOUT_TICKS = 200       # 1 s without a valid command
+SPEED_LOOP_TICKS = WHEEL_LOOP_TICKS   # 100 ms (RW_PWM / RW_TLM cycle, bus/contract.py)
+CMD_TIMEOUT_TICKS = TICKS_PER_S       # 1 s without a valid command
 ENCODER_TIMEOUT_TICKS = 4     # 20 ms without an encoder sample
 
 HALF_RPM_TO_Q16_NUM, HALF_RPM_TO_Q16_DEN = 1 << 22, 375    # q16 = sp * 2**22 / 375
@@ -105,7 +105,7 @@ class WheelController:
         if tick % SPEED_LOOP_TICKS == self._phase:
             self._speed_task(send)
         if tick % HEARTBEAT_TICKS == self._phase:
-            send(self._hb.frame(5))
+            send(self._hb.frame(HB_OPERATIONAL))
 
     def _encoder_task(self) -> None:
         sample, self._enc_pending = self._enc_pending, None

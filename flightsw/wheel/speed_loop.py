@@ -28,12 +28,13 @@ Large steps are torque limited: at full duty the wheel accelerates at (K - w)/ta
 """
 from __future__ import annotations
 
+from bus.contract import PWM_FULL_SCALE
 from flightsw.fixedpoint import saturate_sym, shift_round
 
 KP_Q8 = 2797
 KI_Q8 = 227
 GAIN_Q = 8
-DUTY_MAX = 1023          # 10-bit PWM magnitude
+DUTY_MAX = PWM_FULL_SCALE    # 10-bit PWM magnitude (RW_PWM DUTY, bus/contract.py)
 U_Q = 16
 U_MAX_Q16 = DUTY_MAX << U_Q
 

@@ -35,8 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
 from plant.devices.checks import check_node, finite
-from bus.nodes import HB_OPERATIONAL
 from bus.transmitter import Transmitter
 
 # Facet normals, body frame, in CSS_DATA order (bus/adcs.dbc BO_ 818 comment; seed: one diode per facet).
@@ -49,7 +49,6 @@ NOISE_SIGMA = 0.036
 ALBEDO_FRACTION = 0.3
 # CSS_DATA readings: 8 bits unsigned, 1/255 of full scale (bus/adcs.dbc, BO_ 818).
 FULL_SCALE_COUNTS = 255
-HEARTBEAT_TICKS = 200            # 1 s at the 5 ms base tick (as the wheel node)
 
 _READING_NAMES = ("I_PX", "I_MX", "I_PY", "I_MY", "I_PZ", "I_MZ")
 

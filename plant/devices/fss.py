@@ -27,8 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
 from plant.devices.checks import check_node, finite
-from bus.nodes import HB_OPERATIONAL
 from bus.transmitter import Transmitter
 
 # Boresight, body frame: the -Y facet (thesis Sec. 4.4.2, seed).
@@ -40,7 +40,6 @@ NOISE_BANDS_DEG = ((40.0, 0.1), (60.0, 0.3), (90.0, 0.5))
 MIN_SUNLIT_FRACTION = 0.5
 # FSS_DATA components: 16-bit signed, raw = round(30000 x), range [-1, 1] (bus/adcs.dbc, BO_ 819).
 RAW_PER_UNIT = 30000
-HEARTBEAT_TICKS = 200            # 1 s at the 5 ms base tick (as the wheel node)
 
 _RAD = math.pi / 180.0
 

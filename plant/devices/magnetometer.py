@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
 from plant.devices.checks import check_node, finite
-from bus.nodes import HB_OPERATIONAL
 from bus.transmitter import Transmitter
 
 # Noise 0.5 uT (1-sigma) per axis: thesis Sec. 4.4.1 (seed).
@@ -36,7 +36,6 @@ LEAKAGE_NT_PER_AM2 = 2000.0
 # MAG_DATA field: 16-bit signed, 5 nT LSB (bus/adcs.dbc, BO_ 817).
 LSB_NT = 5.0
 RAW_MIN, RAW_MAX = -32768, 32767
-HEARTBEAT_TICKS = 200            # 1 s at the 5 ms base tick (as the wheel node)
 
 
 

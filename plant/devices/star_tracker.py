@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
 from bus.star_catalogue import StarCatalogue, default_star_catalogue
 from bus.transmitter import Transmitter
 
@@ -66,8 +67,7 @@ INV_SQRT2 = 1.0 / math.sqrt(2.0)
 EARTH_RADIUS_M = 6378137.0
 STAR_FRAMES = ("STR_STAR1", "STR_STAR2", "STR_STAR3")     # bus/adcs.dbc
 HEARTBEAT_FRAME = "HB_STR"
-HEARTBEAT_STATE_OPERATIONAL = 5                           # CANopen NMT "operational", as the wheel node
-DEFAULT_HEARTBEAT_TICKS = 200                             # 1 s at the 5 ms base tick
+DEFAULT_HEARTBEAT_TICKS = HEARTBEAT_TICKS                 # 1 s (HB_* cycle, bus/contract.py)
 _AXIS_FALLBACK_DEG = 1.0                                  # sensor X from body Y when b is this near body X
 
 STAR_CHOICES = ("spread", "brightest")
@@ -360,5 +360,5 @@ class StarTrackerNode:
                 for tx in self._tx:
                     send(tx.frame(0, 0, 0, 0))
         if tick % self._hb_ticks == 0:
-            send(self._hb.frame(HEARTBEAT_STATE_OPERATIONAL))
+            send(self._hb.frame(HB_OPERATIONAL))
 

@@ -17,23 +17,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_S
 from bus.transmitter import Transmitter
 
-ON_TIME_LSB_S = 0.010       # seed: 10 ms resolution
-MAX_ON_COUNTS = 80          # seed: 80 % of a 1 s period
 
 
 @dataclass(frozen=True)
 class TorquerParams:
     max_dipole_am2: float = 2.0            # assumed: the seed's example commands 2 A m^2
-    period_s: float = 1.0                  # seed: magnetic control period
+    period_s: float = MAGNETIC_PERIOD_S    # seed: magnetic control period (MTQ_CMD cycle)
     open_coil: tuple[bool, bool, bool] = (False, False, False)   # fault injection
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_dipole_am2) and 0 < self.max_dipole_am2 <= 100):
             raise ValueError(f"torquer.max_dipole_am2: {self.max_dipole_am2!r}, expected 0 < m <= 100 A m^2")
-        if not (math.isfinite(self.period_s) and self.period_s >= MAX_ON_COUNTS * ON_TIME_LSB_S / 0.8 - 1e-9):
-            raise ValueError(f"torquer.period_s: {self.period_s!r}, expected >= 1.0 s (80 steps of 10 ms are 80 %)")
+        if not (math.isfinite(self.period_s) and self.period_s >= MAGNETIC_PERIOD_S - 1e-9):
+            raise ValueError(f"torquer.period_s: {self.period_s!r}, expected >= {MAGNETIC_PERIOD_S} s ({MAX_ON_COUNTS} "
+                             f"steps of {ON_TIME_LSB_S * 1000:g} ms are 80 %)")
         if len(self.open_coil) != 3:
             raise ValueError(f"torquer.open_coil: expected three booleans, got {self.open_coil!r}")
 
@@ -74,8 +74,8 @@ class TorquerNode:
             self._pending = None
             self.period_start = tick
             self._longest = max(abs(n) for n in self.applied)
-        if tick % 200 == 0:
-            send(self._hb.frame(5))
+        if tick % HEARTBEAT_TICKS == 0:
+            send(self._hb.frame(HB_OPERATIONAL))
 
     def coils_on(self, tick: int) -> bool:
         """Whether a coil is on at ``tick`` or has just switched off (its dipole must be refreshed)."""

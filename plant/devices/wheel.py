@@ -38,13 +38,13 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from bus.catalogue import Catalogue
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE
 from bus.transmitter import Transmitter
 from plant.wheel_disturbances import ROTOR_INERTIA_KG_M2
 
 TWO_PI = 2.0 * math.pi
 ENCODER_COUNTS = 4096
 COUNTS_PER_RAD = ENCODER_COUNTS / TWO_PI
-PWM_FULL_SCALE = 1023
 
 
 @dataclass(frozen=True)
@@ -141,7 +141,7 @@ class WheelNode:
     """CAN node RW_<axis>: applies RW_PWM frames, sends RW_ENC every tick and HB_RW each second."""
 
     def __init__(self, catalogue: Catalogue, axis: str, params: WheelParams, tick_s: float,
-                 heartbeat_ticks: int = 200) -> None:
+                 heartbeat_ticks: int = HEARTBEAT_TICKS) -> None:
         self.axis = axis
         self.name = f"RW_{axis}"
         self.motor = WheelMotor(params, seized=axis in params.seized_axes)
@@ -185,7 +185,7 @@ class WheelNode:
             self.motor.duty = 0.0
         send(self._enc.frame(encoder_counts(self.angle_rad(tick * self.tick_s)), 1))
         if tick % self._hb_ticks == 0:
-            send(self._hb.frame(5))
+            send(self._hb.frame(HB_OPERATIONAL))
 
 
 class WheelStandNode:

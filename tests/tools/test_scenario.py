@@ -33,6 +33,8 @@ def test_the_shipped_scenario_loads():
     (BASE + '[[timeline]]\nt_s = 0.0\naxis = "X"\nmode = "duty"\nvalue = 1.5\n',
      r"timeline\[0\]\.value: 1.5 is out of range for mode duty"),
     ('[scenario\n', r"not valid TOML"),
+    (BASE + 'tick_s = 0.0025\n', r"tick_s: 0.0025, expected 0.005 \(the DBC's SYNC tick\): the wheel firmware"),
+    (BASE + 'tick_s = 0.01\n', r"tick_s: 0.01, expected 0.005"),
 ])
 def test_bad_scenarios_name_the_field(tmp_path, text, match):
     with pytest.raises(ValueError, match=match):

@@ -48,6 +48,8 @@ from datetime import datetime, timedelta, timezone
 import numpy as np
 from sgp4.api import SGP4_ERRORS, WGS72, Satrec
 
+from bus.contract import TICK_S
+
 # --- constants -------------------------------------------------------------------------------
 ARCSEC = math.pi / (180.0 * 3600.0)           # rad per arcsecond
 TWO_PI = 2.0 * math.pi
@@ -57,7 +59,7 @@ JD_UNIX_EPOCH = 2440587.5                     # 1970-01-01 00:00 UTC
 DAYS_PER_CENTURY = 36525.0
 TT_MINUS_TAI_S = 32.184
 KM = 1000.0
-DEFAULT_TICK_S = 0.005                        # SYNC base tick (bus/adcs.dbc, CM_ of SYNC)
+DEFAULT_TICK_S = TICK_S                       # SYNC base tick (bus/contract.py)
 DEFAULT_FRAME_HOLD_S = 600.0
 DUT1_LIMIT_S = 0.9
 
