@@ -11,6 +11,11 @@ in as constants:
     make_frame(tx)(*payload) -> Frame    # a transmitter's next frame, in one call (bus/transmitter.py)
     make_check(rx)(msg) -> tuple | None  # every reception check, in one call (bus/receiver.py)
 
+Fields by name, never by position: a handler gets the decoded tuple and reads it through
+``spec.getter("MODE", "SETPOINT")`` (an ``operator.itemgetter`` of those signals' positions, made once
+from the DBC: one C call on the hot path, and a DBC reorder moves the positions with it); a sender
+states the payload order it passes with ``spec.expect_payload(...)`` at construction.
+
 Layout rules checked at load (a clear error if the DBC breaks them): Intel byte order,
 classic frames (DLC <= 8), a ``CRC`` signal when present is the 8-bit last byte, the alive
 counter is the ``COUNTER`` signal (or ``TICK`` for SYNC and tick-done frames).
@@ -19,6 +24,7 @@ tests/bus/test_catalogue.py proves the generated codecs agree with cantools bit 
 from __future__ import annotations
 
 import functools
+import operator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,6 +79,27 @@ class FrameSpec:
     @property
     def payload_names(self) -> tuple[str, ...]:
         return tuple(s.name for i, s in enumerate(self.signals) if i != self.counter_index)
+
+    def index(self, name: str) -> int:
+        """Position of signal ``name`` in the decoded tuple (``unpack``, ``decode``, a check's result)."""
+        for i, s in enumerate(self.signals):
+            if s.name == name:
+                return i
+        raise KeyError(f"{self.name} has no signal {name!r} (it has {', '.join(self.field_names)})")
+
+    def getter(self, *names: str):
+        """The named fields of a decoded tuple, in the order named, in one call: one name gives the
+        value, several a tuple (``operator.itemgetter`` of their positions, from the DBC)."""
+        if not names:
+            raise ValueError(f"{self.name}: getter() needs at least one signal name")
+        return operator.itemgetter(*(self.index(n) for n in names))
+
+    def expect_payload(self, *names: str) -> None:
+        """Refuse a DBC whose payload (counter and CRC excluded) is not ``names`` in this order: a
+        sender passes ``Transmitter.frame(*payload)`` positionally and says here what it passes."""
+        if self.payload_names != names:
+            raise ValueError(f"{self.name}: the sender passes {', '.join(names)}; the DBC's payload is "
+                             f"{', '.join(self.payload_names)}")
 
     def signal(self, name: str) -> SignalSpec:
         """The signal ``name`` (CRC excluded): its layout, raw limits, scale and unit from the DBC."""

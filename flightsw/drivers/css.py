@@ -60,11 +60,10 @@ class CssDriver(Freshness):
         self.min_sum = float(min_sum)
         self.sigma_rad = math.radians(sigma_deg)
         spec = catalogue[FRAME]
-        names = spec.field_names
         sig = {s.name: s for s in spec.signals}
-        self._idx = tuple(names.index(n) for n in READINGS)
+        self._readings = spec.getter(*READINGS)
+        self._valid_field = spec.getter("VALID")
         self._scale = tuple(sig[n].scale for n in READINGS)
-        self._valid_idx = names.index("VALID")
         self.tick = -1
         self.latest: CssSample | None = None           # latest frame, valid or not
         self.sample: CssSample | None = None           # latest valid sample
@@ -79,11 +78,12 @@ class CssDriver(Freshness):
         arrival = self.tick + 1
         self.frames += 1
         self.last_frame_tick = arrival
-        i = tuple(fields[k] * s for k, s in zip(self._idx, self._scale))
+        raw = self._readings(fields)
+        i = tuple(r * s for r, s in zip(raw, self._scale))
         total = sum(i)
         d = np.array([i[0] - i[1], i[2] - i[3], i[4] - i[5]])
         norm = math.sqrt(float(d @ d))
-        flag = fields[self._valid_idx] == 1
+        flag = self._valid_field(fields) == 1
         ok = flag and total >= self.min_sum and norm > 0.0
         if not flag:
             self.not_valid += 1
@@ -92,7 +92,7 @@ class CssDriver(Freshness):
         s = CssSample(i, d / norm if ok else None, ok, total, arrival - 1, arrival)
         self.latest = s
         if ok:
-            self.note_sample(tuple(fields[k] for k in self._idx))
+            self.note_sample(raw)
             self.keep(s)
             self.last_tick = arrival
 

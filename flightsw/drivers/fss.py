@@ -83,11 +83,10 @@ class FssDriver(Freshness):
         self.sigma_bands_deg = tuple(bands)
         self.max_norm_error = float(max_norm_error)
         spec = catalogue[FRAME]
-        names = spec.field_names
         sig = {s.name: s for s in spec.signals}
-        self._idx = tuple(names.index(n) for n in ("SX", "SY", "SZ"))
+        self._s_fields = spec.getter("SX", "SY", "SZ")
+        self._valid_field = spec.getter("VALID")
         self._scale = tuple(sig[n].scale for n in ("SX", "SY", "SZ"))
-        self._valid_idx = names.index("VALID")
         self.tick = -1
         self.sample: FssSample | None = None           # latest valid sample
         self.latest_valid = False
@@ -103,10 +102,11 @@ class FssDriver(Freshness):
         self.frames += 1
         self.last_frame_tick = arrival
         self.latest_valid = False
-        if fields[self._valid_idx] != 1:
+        if self._valid_field(fields) != 1:
             self.not_valid += 1
             return
-        s = np.array([fields[k] * c for k, c in zip(self._idx, self._scale)], dtype=float)
+        raw = self._s_fields(fields)
+        s = np.array([r * c for r, c in zip(raw, self._scale)], dtype=float)
         norm = math.sqrt(float(s @ s))
         if not abs(norm - 1.0) <= self.max_norm_error:
             self.rejected += 1
@@ -118,7 +118,7 @@ class FssDriver(Freshness):
         if sigma is None:
             self.rejected += 1
             return
-        self.note_sample(tuple(fields[k] for k in self._idx))
+        self.note_sample(raw)
         self.keep(FssSample(s, beta, sigma, arrival - 1, arrival))
         self.latest_valid = True
         self.last_tick = arrival

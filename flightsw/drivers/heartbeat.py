@@ -8,8 +8,7 @@ class HeartbeatMonitor:
     def __init__(self, catalogue: Catalogue, nodes: tuple[str, ...]) -> None:
         self.name = "OBC heartbeat monitor"
         self.nodes = nodes
-        for n in nodes:
-            catalogue[f"HB_{n}"]                     # refuses a node the catalogue does not know
+        self._state = {n: catalogue[f"HB_{n}"].getter("STATE") for n in nodes}   # KeyError: a node the DBC lacks
         self.last_tick: dict[str, int] = {n: -1 for n in nodes}
         self.state: dict[str, int] = {n: 0 for n in nodes}
         self.tick = 0
@@ -18,9 +17,11 @@ class HeartbeatMonitor:
         return {f"HB_{n}": self._handler(n) for n in self.nodes}
 
     def _handler(self, node: str):
+        state = self._state[node]
+
         def handle(fields: tuple) -> None:
             self.last_tick[node] = self.tick
-            self.state[node] = fields[0]
+            self.state[node] = state(fields)
         return handle
 
     def silent(self, node: str, timeout_ticks: int) -> bool:

@@ -70,13 +70,12 @@ class MagnetometerDriver(Freshness):
         self.max_field_nt = float(max_field_nt)
         self.noise_sigma_nt = float(noise_sigma_nt)
         spec = catalogue[FRAME]
-        names = spec.field_names
         sig = {s.name: s for s in spec.signals}
         if any(sig[a].unit != "nT" for a in ("BX", "BY", "BZ")):
             raise ValueError(f"{FRAME}: BX, BY, BZ must be in nT in the DBC")
-        self._idx = tuple(names.index(a) for a in ("BX", "BY", "BZ"))
+        self._b_fields = spec.getter("BX", "BY", "BZ")
+        self._valid_field = spec.getter("VALID")
         self._scale = tuple(sig[a].scale for a in ("BX", "BY", "BZ"))
-        self._valid_idx = names.index("VALID")
         self.tick = -1
         self.sample: MagSample | None = None           # latest valid sample
         self.clean_sample: MagSample | None = None     # latest valid sample from the coil-free window
@@ -92,17 +91,18 @@ class MagnetometerDriver(Freshness):
         arrival = self.tick + 1
         self.frames += 1
         self.last_frame_tick = arrival
-        if fields[self._valid_idx] != 1:
+        if self._valid_field(fields) != 1:
             self.not_valid += 1
             self.latest_valid = False
             return
-        b = np.array([fields[i] * s for i, s in zip(self._idx, self._scale)], dtype=float)
+        raw = self._b_fields(fields)
+        b = np.array([r * s for r, s in zip(raw, self._scale)], dtype=float)
         norm = math.sqrt(float(b @ b))
         if not math.isfinite(norm) or norm == 0.0 or norm > self.max_field_nt:
             self.absurd += 1
             self.latest_valid = False
             return
-        self.note_sample(tuple(fields[i] for i in self._idx))
+        self.note_sample(raw)
         sample_tick = arrival - 1
         s = MagSample(b, sample_tick, arrival,
                       in_coil_free_window(sample_tick, self.period_ticks, self.window_start_ticks))

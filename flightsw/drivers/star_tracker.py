@@ -100,8 +100,8 @@ class StarTrackerDriver(Freshness):
         sig = {s.name: s for s in specs[0].signals}
         if sig["X"].unit != "mm" or sig["Y"].unit != "mm":
             raise ValueError(f"{FRAMES[0]}: X and Y must be in mm in the DBC")
-        self._i_id, self._i_valid, self._i_x, self._i_y, self._i_c = (
-            names.index(n) for n in ("STAR_ID", "VALID", "X", "Y", specs[0].signals[specs[0].counter_index].name))
+        counter = specs[0].signals[specs[0].counter_index].name
+        self._star_fields = specs[0].getter("STAR_ID", "VALID", "X", "Y", counter)   # (id, valid, x, y, counter)
         self._sx, self._sy = sig["X"].scale, sig["Y"].scale
         self._slots: list[tuple[int, tuple] | None] = [None, None, None]
         self.tick = -1
@@ -127,7 +127,7 @@ class StarTrackerDriver(Freshness):
             if slots[slot] is not None:                 # a second frame of one slot in a tick
                 self.incomplete += 1
                 self.latest_valid = False
-            slots[slot] = (arrival, fields)
+            slots[slot] = (arrival, self._star_fields(fields))
             if all(s is not None for s in slots):
                 group = [s[1] for s in slots]
                 slots[:] = [None, None, None]
@@ -137,19 +137,19 @@ class StarTrackerDriver(Freshness):
     def _complete(self, group: list[tuple], arrival: int) -> None:
         self.samples += 1
         self.latest_valid = False
-        if len({f[self._i_c] for f in group}) != 1:
+        if len({counter for _id, _valid, _x, _y, counter in group}) != 1:
             self.incomplete += 1
             return
-        if any(f[self._i_valid] != 1 for f in group):
+        if any(valid != 1 for _id, valid, _x, _y, _c in group):
             self.not_valid += 1
             return
-        ids = tuple(int(f[self._i_id]) for f in group)
+        ids = tuple(int(star_id) for star_id, _v, _x, _y, _c in group)
         if len(set(ids)) != 3 or max(ids) >= len(self.stars):
             self.bad_ids += 1
             return
-        self.note_sample(tuple(g[i] for g in group for i in (self._i_id, self._i_x, self._i_y)))
+        self.note_sample(tuple(v for star_id, _v, x, y, _c in group for v in (star_id, x, y)))
         f = self.focal_length_mm
-        v = np.array([[g[self._i_x] * self._sx, g[self._i_y] * self._sy, f] for g in group])
+        v = np.array([[x * self._sx, y * self._sy, f] for _id, _v, x, y, _c in group])
         v /= np.linalg.norm(v, axis=1, keepdims=True)
         self.keep(StarSample(ids, v @ self.m_sb, self.stars.directions_eci[list(ids)].copy(),
                              arrival - 1, arrival))

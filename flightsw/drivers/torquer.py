@@ -65,11 +65,8 @@ class TorquerDriver:
                 if max_counts > min(s.raw_max, -s.raw_min):
                     raise ValueError(f"max_counts: {max_counts} exceeds the DBC range of {spec.name}.ON_{a} "
                                      f"([{s.raw_min}, {s.raw_max}])")
-        if cmd.payload_names != ("ON_X", "ON_Y", "ON_Z"):
-            raise ValueError(f"{CMD_FRAME}: expected payload ON_X, ON_Y, ON_Z in the DBC, found {cmd.payload_names}")
-        names = tlm.field_names
-        self._tlm_idx = tuple(names.index(f"ON_{a}") for a in AXES)
-        self._status_idx = names.index("STATUS")
+        cmd.expect_payload(*(f"ON_{a}" for a in AXES))
+        self._tlm_fields = tlm.getter(*(f"ON_{a}" for a in AXES), "STATUS")
         self.stale_ticks = stale_ticks
         self.period_ticks = period_ticks
         self.max_counts = max_counts
@@ -106,8 +103,8 @@ class TorquerDriver:
     def _on_tlm(self, fields: tuple) -> None:
         arrival = self.tick + 1
         self.tlm_frames += 1
-        applied = tuple(int(fields[i]) for i in self._tlm_idx)
-        status = fields[self._status_idx]
+        nx, ny, nz, status = self._tlm_fields(fields)
+        applied = (int(nx), int(ny), int(nz))
         open_coils = tuple(bool(status & bit) for bit in OPEN_COIL_BITS)
         start = arrival - 1 - self.period_ticks
         commanded = self._sent.get(start)

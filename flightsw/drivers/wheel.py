@@ -78,6 +78,9 @@ class WheelDriver:
         self.name = "OBC wheel driver"
         self.axes = axes
         self._cmd = {a: Transmitter(catalogue[f"RW_CMD_{a}"]) for a in axes}
+        for tx in self._cmd.values():
+            tx.spec.expect_payload("MODE", "SETPOINT")
+        self._tlm_fields = {a: catalogue[f"RW_TLM_{a}"].getter("SPEED", "DUTY", "MODE", "STATUS", "REF") for a in axes}
         self.command = {a: (0, 0) for a in axes}
         self.telemetry = {a: WheelTelemetry(*tlm_scales_rpm(catalogue, a)) for a in axes}
         self.stale_ticks = stale_ticks
@@ -88,9 +91,10 @@ class WheelDriver:
 
     def _tlm_handler(self, axis: str):
         tlm = self.telemetry[axis]
+        named = self._tlm_fields[axis]
 
         def handle(fields: tuple) -> None:
-            (tlm.speed_raw, tlm.duty, tlm.mode, tlm.status, _c, tlm.ref_raw) = fields
+            tlm.speed_raw, tlm.duty, tlm.mode, tlm.status, tlm.ref_raw = named(fields)
             tlm.tick = self.tick
         return handle
 

@@ -60,6 +60,10 @@ class WheelController:
         self.name = f"RWC_{axis}"
         self._pwm = Transmitter(catalogue[f"RW_PWM_{axis}"])
         self._tlm = Transmitter(catalogue[f"RW_TLM_{axis}"])
+        self._pwm.spec.expect_payload("DUTY", "DIR")
+        self._tlm.spec.expect_payload("SPEED", "DUTY", "MODE", "STATUS", "REF")
+        self._enc_fields = catalogue[f"RW_ENC_{axis}"].getter("ANGLE", "VALID", "COUNTER")
+        self._cmd_fields = catalogue[f"RW_CMD_{axis}"].getter("MODE", "SETPOINT")
         self._hb = Transmitter(catalogue[f"HB_RWC_{axis}"])
         self._ramp_den = TORQUE_RAMP_DEN_PER_NKGM2 * rotor_inertia_nkgm2
         self._phase = loop_phase
@@ -83,10 +87,10 @@ class WheelController:
 
     # --- frame handlers ---------------------------------------------------------------------
     def _on_encoder(self, fields: tuple) -> None:
-        self._enc_pending = fields          # (ANGLE, VALID, COUNTER)
+        self._enc_pending = fields          # read by the encoder task on the next SYNC
 
     def _on_command(self, fields: tuple) -> None:
-        mode, _counter, setpoint = fields
+        mode, setpoint = self._cmd_fields(fields)
         if setpoint > SETPOINT_LIMIT[mode] or setpoint < -SETPOINT_LIMIT[mode]:
             self.rejected_commands += 1
             self.status |= STATUS_CMD_REJECTED
@@ -109,11 +113,15 @@ class WheelController:
 
     def _encoder_task(self) -> None:
         sample, self._enc_pending = self._enc_pending, None
-        if sample is None or not sample[1]:
+        if sample is None:
+            self._enc_age += 1
+            return
+        angle, valid, counter = self._enc_fields(sample)
+        if not valid:
             self._enc_age += 1
             return
         self._enc_age = 0
-        delta = self.encoder.update(sample[0], sample[2])
+        delta = self.encoder.update(angle, counter)
         if delta is not None:
             self.filter.update(delta)
 

@@ -321,9 +321,7 @@ class StarTrackerNode:
                 or not 0 <= phase_ticks < period_ticks:
             raise ValueError(f"phase_ticks: {phase_ticks!r} must be an integer in [0, period_ticks)")
         for spec_name in STAR_FRAMES:
-            if catalogue[spec_name].payload_names != ("STAR_ID", "VALID", "X", "Y"):
-                raise ValueError(f"{spec_name}: expected payload STAR_ID, VALID, X, Y in the DBC, found "
-                                 f"{catalogue[spec_name].payload_names}")
+            catalogue[spec_name].expect_payload("STAR_ID", "VALID", "X", "Y")
         sig = _xy_signal(catalogue)
         self.params = params
         self.truth = truth

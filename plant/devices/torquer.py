@@ -51,6 +51,8 @@ class TorquerNode:
             raise ValueError(f"tick_s {tick_s} must divide the 10 ms on-time resolution")
         self._tlm = Transmitter(catalogue["MTQ_TLM"])
         self._hb = Transmitter(catalogue["HB_MTQ"])
+        self._tlm.spec.expect_payload("ON_X", "ON_Y", "ON_Z", "STATUS")
+        self._cmd_fields = catalogue["MTQ_CMD"].getter("ON_X", "ON_Y", "ON_Z")
         self._pending: tuple[int, int, int] | None = None
         self.applied = (0, 0, 0)               # signed counts in the current period
         self.period_start = 0
@@ -61,7 +63,7 @@ class TorquerNode:
         return {"MTQ_CMD": self._on_command}
 
     def _on_command(self, fields: tuple) -> None:
-        self._pending = fields[:3]
+        self._pending = self._cmd_fields(fields)
         self.commands += 1
 
     def on_sync(self, tick: int, send) -> None:

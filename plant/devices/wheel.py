@@ -150,6 +150,8 @@ class WheelNode:
         self.index = "XYZ".index(axis)
         self._enc = Transmitter(catalogue[f"RW_ENC_{axis}"])
         self._hb = Transmitter(catalogue[f"HB_RW_{axis}"])
+        self._enc.spec.expect_payload("ANGLE", "VALID")
+        self._pwm_fields = catalogue[f"RW_PWM_{axis}"].getter("DUTY", "DIR")
         self._pwm_timeout_ticks = max(1, round(params.pwm_timeout_s / tick_s))
         self._hb_ticks = heartbeat_ticks
         self._ticks_since_pwm = 0
@@ -174,7 +176,7 @@ class WheelNode:
         return {f"RW_PWM_{self.axis}": self._on_pwm}
 
     def _on_pwm(self, fields: tuple) -> None:
-        duty, direction, _counter = fields
+        duty, direction = self._pwm_fields(fields)
         self.motor.duty = (-duty if direction else duty) / PWM_FULL_SCALE
         self._ticks_since_pwm = 0
         self.pwm_frames += 1

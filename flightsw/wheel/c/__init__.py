@@ -80,7 +80,8 @@ class WheelControllerC:
         self.axis = axis
         self.name = f"RWC_{axis}"
         self._enc_name, self._cmd_name = f"RW_ENC_{axis}", f"RW_CMD_{axis}"
-        catalogue[self._enc_name], catalogue[self._cmd_name]      # KeyError for an axis the DBC lacks
+        self._enc_fields = catalogue[self._enc_name].getter("ANGLE", "VALID", "COUNTER")   # rwc_on_encoder's order
+        self._cmd_fields = catalogue[self._cmd_name].getter("MODE", "COUNTER", "SETPOINT")  # rwc_on_command's order
         self.st = State()
         self._p = ctypes.pointer(self.st)
         self._out = (FrameC * MAX_FRAMES)()
@@ -92,10 +93,10 @@ class WheelControllerC:
         return {self._enc_name: self._on_encoder, self._cmd_name: self._on_command}
 
     def _on_encoder(self, fields: tuple) -> None:
-        self._enc(self._p, *fields)          # (ANGLE, VALID, COUNTER)
+        self._enc(self._p, *self._enc_fields(fields))
 
     def _on_command(self, fields: tuple) -> None:
-        self._cmd(self._p, *fields)          # (MODE, COUNTER, SETPOINT)
+        self._cmd(self._p, *self._cmd_fields(fields))
 
     def on_sync(self, tick: int, send: Callable[[Frame], None]) -> None:
         out = self._out
