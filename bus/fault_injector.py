@@ -17,13 +17,14 @@ no fault. Nothing that matters is silent.
 from __future__ import annotations
 
 import copy
-import math
 from collections import Counter
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import can
 import numpy as np
+
+from bus.checks import is_finite_real
 
 KINDS = ("drop", "corrupt", "duplicate", "delay", "reorder")
 
@@ -38,8 +39,7 @@ class FaultRule:
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"fault kind {self.kind!r}, expected one of {', '.join(KINDS)}")
-        if not (isinstance(self.probability, (int, float)) and math.isfinite(self.probability)
-                and 0.0 <= self.probability <= 1.0):
+        if not is_finite_real(self.probability, 0.0, 1.0):
             raise ValueError(f"fault probability {self.probability!r}, expected 0 .. 1")
         if not isinstance(self.hold, int) or self.hold < 1:
             raise ValueError(f"fault hold {self.hold!r}, expected an integer >= 1")

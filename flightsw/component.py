@@ -9,10 +9,11 @@ The ground link (issue 5: MAVLink) exposes exactly these; nothing else is reacha
 """
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 from typing import Any, Callable
+
+from bus.checks import is_finite_real
 
 SEVERITIES = ("DEBUG", "INFO", "WARNING", "ERROR", "FATAL")
 
@@ -95,7 +96,7 @@ class Component:
         p = self._param_types.get(name)
         if p is None:
             raise CommandRefused(f"unknown parameter {name!r}")
-        if not isinstance(value, (int, float)) or not math.isfinite(value) or not p.minimum <= value <= p.maximum:
+        if not is_finite_real(value, p.minimum, p.maximum):
             raise CommandRefused(f"parameter {name} = {value!r} out of range, expected {p.minimum} .. {p.maximum}")
         self.params[name] = float(value)
 
@@ -118,7 +119,7 @@ class Component:
             raise CommandRefused(f"{name} takes {len(c.args)} argument(s) "
                                  f"({', '.join(a.name for a in c.args)}), got {len(args)}")
         for a, v in zip(c.args, args):
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or not a.minimum <= v <= a.maximum:
+            if not is_finite_real(v, a.minimum, a.maximum):
                 raise CommandRefused(f"{name}: {a.name} = {v!r} out of range, expected {a.minimum} .. {a.maximum}")
         if c.modes and mode not in c.modes:
             raise CommandRefused(f"{name} is not allowed in mode {mode}; allowed in {', '.join(c.modes)}")

@@ -73,6 +73,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
+from bus.checks import is_finite_real
 from plant.wheel_disturbances import (
     ROTOR_INERTIA_KG_M2,
     WHEEL_LEVER_ARM_M,
@@ -237,7 +238,7 @@ class GyrostatParameters:
         _mat3("wheel_positions_sbc_m", self.wheel_positions_sbc_m)
         for name in ("step_s", "max_wheel_angle_per_substep_rad"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
+            if not is_finite_real(v, 0.0, lo_open=True):
                 raise ValueError(f"{name} must be a positive finite number, got {v!r}")
         if not _positive_definite(self.effective_inertia_sbc_kgm2()):
             raise ValueError("inertia_sbc_kgm2 minus the rotors' axial inertia is not positive definite")

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from bus.checks import is_finite_real
 from bus.contract import TICK_S
 from plant.dynamics import Gyrostat, GyrostatParameters
 from plant.wheel_disturbances import (
@@ -120,7 +121,7 @@ class JitterParameters:
                 if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                     raise ValueError(f"motor_poles must be a positive integer, got {v!r}")
                 continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            if not is_finite_real(v):
                 raise ValueError(f"{f.name} must be a finite number, got {v!r}")
             if f.name in self._POSITIVE and v <= 0.0:
                 raise ValueError(f"{f.name} must be > 0, got {v!r}")

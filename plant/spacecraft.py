@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from bus.checks import is_finite_real
 from bus.contract import TICK_S
 from plant import disturbances as dist
 from plant.devices.torquer import TorquerNode
@@ -65,7 +66,7 @@ class SpacecraftParams:
         for name in ("inertia_kg_m2", "initial_q_bi", "initial_rate_orc_deg_s", "initial_wheel_speed_rpm",
                      "residual_dipole_am2", "cp_offset_m"):
             v = getattr(self, name)
-            if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):
+            if not all(is_finite_real(x) for x in v):
                 raise ValueError(f"spacecraft.{name}: {v!r}, expected finite numbers")
         if min(self.inertia_kg_m2) <= 0:
             raise ValueError(f"spacecraft.inertia_kg_m2: {self.inertia_kg_m2!r}, expected positive moments")

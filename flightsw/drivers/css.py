@@ -50,13 +50,11 @@ class CssDriver(Freshness):
 
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS, min_sum: float = MIN_SUM,
                  sigma_deg: float = SIGMA_DEG) -> None:
-        if isinstance(stale_ticks, bool) or not isinstance(stale_ticks, int) or stale_ticks < 1:
-            raise ValueError(f"stale_ticks: {stale_ticks!r} must be an integer >= 1")
+        self.start_freshness(stale_ticks)
         if isinstance(min_sum, bool) or not isinstance(min_sum, (int, float)) or not 0.0 < min_sum <= 6.0:
             raise ValueError(f"min_sum: {min_sum!r} must be a reading sum in (0, 6]")
         if isinstance(sigma_deg, bool) or not isinstance(sigma_deg, (int, float)) or not 0.0 < sigma_deg < 90.0:
             raise ValueError(f"sigma_deg: {sigma_deg!r} must be an angle in (0, 90) deg")
-        self.stale_ticks = stale_ticks
         self.min_sum = float(min_sum)
         self.sigma_rad = math.radians(sigma_deg)
         spec = catalogue[FRAME]
@@ -64,20 +62,15 @@ class CssDriver(Freshness):
         self._readings = spec.getter(*READINGS)
         self._valid_field = spec.getter("VALID")
         self._scale = tuple(sig[n].scale for n in READINGS)
-        self.tick = -1
         self.latest: CssSample | None = None           # latest frame, valid or not
         self.sample: CssSample | None = None           # latest valid sample
-        self.last_tick = -1                            # arrival tick of the latest valid frame
-        self.last_frame_tick = -1                      # arrival tick of the latest frame of any kind
-        self.frames = self.not_valid = self.dark = 0
+        self.not_valid = self.dark = 0
 
     def subscriptions(self):
         return {FRAME: self._on_frame}
 
     def _on_frame(self, fields: tuple) -> None:
-        arrival = self.tick + 1
-        self.frames += 1
-        self.last_frame_tick = arrival
+        arrival = self.frame_arrived()
         raw = self._readings(fields)
         i = tuple(r * s for r, s in zip(raw, self._scale))
         total = sum(i)

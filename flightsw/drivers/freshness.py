@@ -1,5 +1,10 @@
 """What every OBC sensor driver answers the same way: how fresh its data is.
 
+``start_freshness(stale_ticks)`` (in the constructor) checks ``stale_ticks`` and sets the state below
+to "nothing yet"; ``frame_arrived()`` starts every frame handler: it counts the frame, stamps
+``last_frame_tick`` and returns the arrival tick, ``tick + 1`` (bus/host.py: a frame sent on SYNC k
+reaches the OBC after it ran tick k, so the flight software first uses it at k + 1).
+
 A driver sets ``tick`` on SYNC, ``last_frame_tick`` when any frame of its device arrives,
 ``latest_valid`` for the newest frame and ``sample`` (with ``sample_tick``) for the newest valid one,
 and passes each valid sample's raw measurement fields to ``note_sample``: ``repeats`` counts the
@@ -14,6 +19,8 @@ from __future__ import annotations
 
 from collections import deque
 
+import numpy as np
+
 RECENT_SAMPLES = 32          # more than one 1 s estimator cycle of the fastest (10 Hz) sensor
 
 
@@ -25,6 +32,25 @@ class Freshness:
     sample: object
     repeats: int = 0
     _last_key: tuple | None = None
+
+    def start_freshness(self, stale_ticks: int) -> None:
+        """The state every sensor driver starts with; ValueError unless ``stale_ticks`` is an integer >= 1."""
+        if isinstance(stale_ticks, bool) or not isinstance(stale_ticks, (int, np.integer)) or stale_ticks < 1:
+            raise ValueError(f"stale_ticks: {stale_ticks!r} must be an integer >= 1")
+        self.stale_ticks = int(stale_ticks)
+        self.tick = -1
+        self.sample = None                 # latest valid sample
+        self.latest_valid = False          # was the newest frame a valid sample?
+        self.last_tick = -1                # arrival tick of the latest valid sample
+        self.last_frame_tick = -1          # arrival tick of the latest frame of any kind
+        self.frames = 0
+
+    def frame_arrived(self) -> int:
+        """The start of a frame handler: the frame counted and stamped; returns its arrival tick."""
+        arrival = self.tick + 1
+        self.frames += 1
+        self.last_frame_tick = arrival
+        return arrival
 
     def note_sample(self, key: tuple) -> None:
         """A valid sample's raw measurement fields (for the frozen-output count)."""

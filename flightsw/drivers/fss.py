@@ -57,8 +57,7 @@ class FssDriver(Freshness):
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS,
                  boresight_sbc=BORESIGHT_SBC, sigma_bands_deg=SIGMA_BANDS_DEG,
                  max_norm_error: float = MAX_NORM_ERROR) -> None:
-        if isinstance(stale_ticks, bool) or not isinstance(stale_ticks, int) or stale_ticks < 1:
-            raise ValueError(f"stale_ticks: {stale_ticks!r} must be an integer >= 1")
+        self.start_freshness(stale_ticks)
         b = np.asarray(boresight_sbc, dtype=float)
         if b.shape != (3,) or not np.all(np.isfinite(b)) or not np.linalg.norm(b) > 0:
             raise ValueError(f"boresight_sbc: {boresight_sbc!r} must be a finite non-zero 3-vector")
@@ -78,7 +77,6 @@ class FssDriver(Freshness):
         if isinstance(max_norm_error, bool) or not isinstance(max_norm_error, (int, float)) \
                 or not 0.0 < max_norm_error < 1.0:
             raise ValueError(f"max_norm_error: {max_norm_error!r} must be in (0, 1)")
-        self.stale_ticks = stale_ticks
         self.boresight_sbc = b / np.linalg.norm(b)
         self.sigma_bands_deg = tuple(bands)
         self.max_norm_error = float(max_norm_error)
@@ -87,20 +85,14 @@ class FssDriver(Freshness):
         self._s_fields = spec.getter("SX", "SY", "SZ")
         self._valid_field = spec.getter("VALID")
         self._scale = tuple(sig[n].scale for n in ("SX", "SY", "SZ"))
-        self.tick = -1
         self.sample: FssSample | None = None           # latest valid sample
-        self.latest_valid = False
-        self.last_tick = -1                            # arrival tick of the latest valid frame
-        self.last_frame_tick = -1
-        self.frames = self.not_valid = self.rejected = 0
+        self.not_valid = self.rejected = 0
 
     def subscriptions(self):
         return {FRAME: self._on_frame}
 
     def _on_frame(self, fields: tuple) -> None:
-        arrival = self.tick + 1
-        self.frames += 1
-        self.last_frame_tick = arrival
+        arrival = self.frame_arrived()
         self.latest_valid = False
         if self._valid_field(fields) != 1:
             self.not_valid += 1

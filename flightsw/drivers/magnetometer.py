@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.checks import is_finite_real
 from bus.contract import COIL_FREE_START_TICKS, MAGNETIC_PERIOD_TICKS, cycle_ticks
 from flightsw.drivers.freshness import Freshness
 
@@ -61,11 +62,11 @@ class MagnetometerDriver(Freshness):
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS,
                  period_ticks: int = MAGNETIC_PERIOD_TICKS, window_start_ticks: int = COIL_FREE_START_TICKS,
                  max_field_nt: float = MAX_FIELD_NT, noise_sigma_nt: float = NOISE_SIGMA_NT) -> None:
-        self.stale_ticks = _int_param("stale_ticks", stale_ticks, 1)
+        self.start_freshness(stale_ticks)
         self.period_ticks = _int_param("period_ticks", period_ticks, 1)
         self.window_start_ticks = _int_param("window_start_ticks", window_start_ticks, 0, self.period_ticks - 1)
         for pname, v in (("max_field_nt", max_field_nt), ("noise_sigma_nt", noise_sigma_nt)):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            if not is_finite_real(v, 0.0, lo_open=True):
                 raise ValueError(f"{pname}: {v!r} must be a positive number of nT")
         self.max_field_nt = float(max_field_nt)
         self.noise_sigma_nt = float(noise_sigma_nt)
@@ -76,21 +77,15 @@ class MagnetometerDriver(Freshness):
         self._b_fields = spec.getter("BX", "BY", "BZ")
         self._valid_field = spec.getter("VALID")
         self._scale = tuple(sig[a].scale for a in ("BX", "BY", "BZ"))
-        self.tick = -1
         self.sample: MagSample | None = None           # latest valid sample
         self.clean_sample: MagSample | None = None     # latest valid sample from the coil-free window
-        self.latest_valid = False                      # was the latest frame valid?
-        self.last_tick = -1                            # arrival tick of the latest valid frame
-        self.last_frame_tick = -1                      # arrival tick of the latest frame of any kind
-        self.frames = self.not_valid = self.absurd = 0
+        self.not_valid = self.absurd = 0
 
     def subscriptions(self):
         return {FRAME: self._on_frame}
 
     def _on_frame(self, fields: tuple) -> None:
-        arrival = self.tick + 1
-        self.frames += 1
-        self.last_frame_tick = arrival
+        arrival = self.frame_arrived()
         if self._valid_field(fields) != 1:
             self.not_valid += 1
             self.latest_valid = False

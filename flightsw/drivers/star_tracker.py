@@ -74,8 +74,7 @@ class StarTrackerDriver(Freshness):
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS,
                  focal_length_mm: float = FOCAL_LENGTH_MM, boresight_sbc=BORESIGHT_SBC, m_sb=None,
                  sigma_deg: float = SIGMA_DEG, stars: StarCatalogue | None = None) -> None:
-        if isinstance(stale_ticks, bool) or not isinstance(stale_ticks, int) or stale_ticks < 1:
-            raise ValueError(f"stale_ticks: {stale_ticks!r} must be an integer >= 1")
+        self.start_freshness(stale_ticks)
         if isinstance(focal_length_mm, bool) or not isinstance(focal_length_mm, (int, float)) \
                 or not 0.0 < focal_length_mm < 1000.0:
             raise ValueError(f"focal_length_mm: {focal_length_mm!r} must be in (0, 1000) mm")
@@ -88,7 +87,6 @@ class StarTrackerDriver(Freshness):
             if m.shape != (3, 3) or not np.allclose(m @ m.T, np.eye(3), atol=ORTHONORMAL_TOL) \
                     or not np.linalg.det(m) > 0:
                 raise ValueError("m_sb: must be a proper orthonormal 3x3 matrix (rows X_s, Y_s, Z_s in body)")
-        self.stale_ticks = stale_ticks
         self.focal_length_mm = float(focal_length_mm)
         self.m_sb = m
         self.sigma_rad = math.radians(sigma_deg)
@@ -104,21 +102,15 @@ class StarTrackerDriver(Freshness):
         self._star_fields = specs[0].getter("STAR_ID", "VALID", "X", "Y", counter)   # (id, valid, x, y, counter)
         self._sx, self._sy = sig["X"].scale, sig["Y"].scale
         self._slots: list[tuple[int, tuple] | None] = [None, None, None]
-        self.tick = -1
         self.sample: StarSample | None = None          # latest valid sample
-        self.latest_valid = False
-        self.last_tick = -1                            # arrival tick of the latest valid sample
-        self.last_frame_tick = -1
-        self.frames = self.samples = self.not_valid = self.incomplete = self.bad_ids = 0
+        self.samples = self.not_valid = self.incomplete = self.bad_ids = 0
 
     def subscriptions(self):
         return {name: self._handler(i) for i, name in enumerate(FRAMES)}
 
     def _handler(self, slot: int):
         def handle(fields: tuple) -> None:
-            arrival = self.tick + 1
-            self.frames += 1
-            self.last_frame_tick = arrival
+            arrival = self.frame_arrived()
             slots = self._slots
             if any(s is not None and s[0] != arrival for s in slots):
                 self.incomplete += 1

@@ -37,6 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
+from bus.checks import is_finite_real
 from bus.contract import MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_MS, ON_TIME_LSB_S
 
 #: MTQ_CMD signal range (bus/adcs.dbc: -800..800 ms at 10 ms per count; bus/contract.py).
@@ -44,13 +45,9 @@ FRAME_MAX_COUNTS = MAX_ON_COUNTS
 
 
 def _finite_positive(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}") from None
-    if isinstance(value, bool) or not math.isfinite(v) or v <= 0.0:
+    if not is_finite_real(value, 0.0, lo_open=True):
         raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-    return v
+    return float(value)
 
 
 @dataclass(frozen=True)

@@ -1,24 +1,13 @@
-"""Argument checks shared by the sensor emulators: finite parameters, and the schedule of a sampled
-node (it acts on SYNC ticks with ``tick % period_ticks == phase_ticks``, heartbeat every
-``heartbeat_ticks``). Each raises ValueError naming the argument."""
+"""Argument checks shared by the sensor emulators: finite parameters (``finite``, bus/checks.py), and
+the schedule of a sampled node (it acts on SYNC ticks with ``tick % period_ticks == phase_ticks``,
+heartbeat every ``heartbeat_ticks``). Each raises ValueError naming the argument."""
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
-REAL = (int, float, np.integer, np.floating)
+from bus.checks import finite
 
-
-def finite(name: str, value, minimum: float | None = None, maximum: float | None = None) -> float:
-    """``value`` as a float if it is a finite real number within the bounds given."""
-    if isinstance(value, bool) or not isinstance(value, REAL) or not math.isfinite(value):
-        raise ValueError(f"{name}: {value!r} must be a finite real number")
-    if maximum is None and minimum is not None and value < minimum:
-        raise ValueError(f"{name}: {value!r} must be >= {minimum}")
-    if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
-        raise ValueError(f"{name}: {value!r} must be in [{minimum}, {maximum}]")
-    return float(value)
+__all__ = ["finite", "check_schedule", "check_node"]
 
 
 def check_schedule(period_ticks: int, phase_ticks: int, heartbeat_ticks: int) -> None:

@@ -34,10 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bus.catalogue import Catalogue
-from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
-from plant.devices.checks import check_node, finite
-from bus.transmitter import Transmitter
+from plant.devices.checks import finite
+from plant.devices.sampled_sensor import SampledSensorNode
 
 # Facet normals, body frame, in CSS_DATA order (bus/adcs.dbc BO_ 818 comment; seed: one diode per facet).
 FACET_NORMALS_SBC = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0],
@@ -98,55 +96,41 @@ def readings_to_raw(readings) -> tuple[int, ...]:
 
 
 
-class CssNode:
-    """CAN node CSS: CSS_DATA on ticks with ``tick % period_ticks == phase_ticks``, HB_CSS each second.
+class CssNode(SampledSensorNode):
+    """CAN node CSS: CSS_DATA on ticks with ``tick % period_ticks == phase_ticks``, HB_CSS each second
+    (plant/devices/sampled_sensor.py).
 
     Reads ``truth.world.sun_eci``, ``sunlit_fraction``, ``r_eci_m`` (albedo only) and ``truth.dcm_bi``.
     With no world state yet it sends zeros with VALID = 0.
     """
 
     name = "CSS"
+    data_frame = "CSS_DATA"
+    payload = (*_READING_NAMES, "VALID")
+    params_cls = CssParams
+    last_readings: np.ndarray | None = None     # last readings before quantisation
 
-    def __init__(self, catalogue: Catalogue, params: CssParams, truth, rng: np.random.Generator,
-                 period_ticks: int, phase_ticks: int = 0, heartbeat_ticks: int = HEARTBEAT_TICKS) -> None:
-        check_node(params, CssParams, rng, period_ticks, phase_ticks, heartbeat_ticks)
-        spec = catalogue["CSS_DATA"]
+    def check_frame(self, spec) -> None:
         for s in spec.signals:
             if s.name in _READING_NAMES and (s.raw_min, s.raw_max, s.length) != (0, FULL_SCALE_COUNTS, 8):
                 raise ValueError(f"CSS_DATA.{s.name}: raw range [{s.raw_min}, {s.raw_max}] ({s.length} bits) "
                                  f"in the DBC; this emulator expects [0, {FULL_SCALE_COUNTS}] in 8 bits")
-        self.params = params
-        self.truth = truth
-        self.rng = rng
-        self._period, self._phase, self._hb_ticks = int(period_ticks), int(phase_ticks), int(heartbeat_ticks)
-        self._data = Transmitter(spec)
-        self._hb = Transmitter(catalogue["HB_CSS"])
-        self.samples = 0
-        self.last_readings: np.ndarray | None = None     # last readings before quantisation
 
-    def subscriptions(self):
-        return {}
-
-    def on_sync(self, tick: int, send) -> None:
-        if tick % self._period == self._phase:
-            truth = self.truth
-            world = truth.world
-            if world is None:
-                self.rng.standard_normal(6)              # keep the draw count per sample constant
-                self.last_readings = None
-                send(self._data.frame(0, 0, 0, 0, 0, 0, 0))
-            else:
-                dcm = truth.dcm_bi
-                f = float(world.sunlit_fraction)
-                nadir, cos_sub = None, 0.0
-                if self.params.albedo_enabled:
-                    r = np.asarray(world.r_eci_m, dtype=float)
-                    r_hat = r / np.linalg.norm(r)
-                    nadir = -(dcm @ r_hat)
-                    cos_sub = float(r_hat @ world.sun_eci)
-                readings = measure_readings(self.params, dcm @ world.sun_eci, f, self.rng, nadir, cos_sub)
-                self.last_readings = readings
-                send(self._data.frame(*readings_to_raw(readings), 1 if f > 0.0 else 0))
-            self.samples += 1
-        if tick % self._hb_ticks == 0:
-            send(self._hb.frame(HB_OPERATIONAL))
+    def measure(self) -> tuple[int, ...]:
+        truth = self.truth
+        world = truth.world
+        if world is None:
+            self.rng.standard_normal(6)              # keep the draw count per sample constant
+            self.last_readings = None
+            return (0, 0, 0, 0, 0, 0, 0)
+        dcm = truth.dcm_bi
+        f = float(world.sunlit_fraction)
+        nadir, cos_sub = None, 0.0
+        if self.params.albedo_enabled:
+            r = np.asarray(world.r_eci_m, dtype=float)
+            r_hat = r / np.linalg.norm(r)
+            nadir = -(dcm @ r_hat)
+            cos_sub = float(r_hat @ world.sun_eci)
+        readings = measure_readings(self.params, dcm @ world.sun_eci, f, self.rng, nadir, cos_sub)
+        self.last_readings = readings
+        return (*readings_to_raw(readings), 1 if f > 0.0 else 0)

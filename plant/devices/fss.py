@@ -26,10 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bus.catalogue import Catalogue
-from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
-from plant.devices.checks import check_node, finite
-from bus.transmitter import Transmitter
+from plant.devices.checks import finite
+from plant.devices.sampled_sensor import SampledSensorNode
 
 # Boresight, body frame: the -Y facet (thesis Sec. 4.4.2, seed).
 BORESIGHT_SBC = (0.0, -1.0, 0.0)
@@ -139,51 +137,33 @@ def sun_to_raw(sun_sbc) -> tuple[int, int, int]:
 
 
 
-class FssNode:
-    """CAN node FSS: FSS_DATA on ticks with ``tick % period_ticks == phase_ticks``, HB_FSS each second.
+class FssNode(SampledSensorNode):
+    """CAN node FSS: FSS_DATA on ticks with ``tick % period_ticks == phase_ticks``, HB_FSS each second
+    (plant/devices/sampled_sensor.py).
 
     Reads ``truth.world.sun_eci``, ``truth.world.sunlit_fraction`` and ``truth.dcm_bi``.  With no
     world state yet it sends a zero vector with VALID = 0.
     """
 
     name = "FSS"
+    data_frame = "FSS_DATA"
+    payload = ("SX", "SY", "SZ", "VALID")
+    params_cls = FssParams
+    last_sun_sbc: np.ndarray | None = None      # last valid-or-None measurement before quantisation
 
-    def __init__(self, catalogue: Catalogue, params: FssParams, truth, rng: np.random.Generator,
-                 period_ticks: int, phase_ticks: int = 0, heartbeat_ticks: int = HEARTBEAT_TICKS) -> None:
-        check_node(params, FssParams, rng, period_ticks, phase_ticks, heartbeat_ticks)
-        spec = catalogue["FSS_DATA"]
+    def check_frame(self, spec) -> None:
         for s in spec.signals:
             if s.name in ("SX", "SY", "SZ") and (s.raw_min, s.raw_max) != (-RAW_PER_UNIT, RAW_PER_UNIT):
                 raise ValueError(f"FSS_DATA.{s.name}: raw range [{s.raw_min}, {s.raw_max}] in the DBC; this "
                                  f"emulator expects [{-RAW_PER_UNIT}, {RAW_PER_UNIT}] (LSB 1/{RAW_PER_UNIT})")
-        self.params = params
-        self.truth = truth
-        self.rng = rng
-        self._period, self._phase, self._hb_ticks = int(period_ticks), int(phase_ticks), int(heartbeat_ticks)
-        self._data = Transmitter(spec)
-        self._hb = Transmitter(catalogue["HB_FSS"])
-        self.samples = 0
-        self.last_sun_sbc: np.ndarray | None = None      # last valid-or-None measurement before quantisation
 
-    def subscriptions(self):
-        return {}
-
-    def on_sync(self, tick: int, send) -> None:
-        if tick % self._period == self._phase:
-            truth = self.truth
-            world = truth.world
-            if world is None:
-                self.rng.standard_normal(2)              # keep the draw count per sample constant
-                s = None
-            else:
-                s = measure_sun_sbc(self.params, truth.dcm_bi @ world.sun_eci, float(world.sunlit_fraction),
-                                    self.rng)
-            self.last_sun_sbc = s
-            if s is None:
-                send(self._data.frame(0, 0, 0, 0))
-            else:
-                sx, sy, sz = sun_to_raw(s)
-                send(self._data.frame(sx, sy, sz, 1))
-            self.samples += 1
-        if tick % self._hb_ticks == 0:
-            send(self._hb.frame(HB_OPERATIONAL))
+    def measure(self) -> tuple[int, int, int, int]:
+        truth = self.truth
+        world = truth.world
+        if world is None:
+            self.rng.standard_normal(2)              # keep the draw count per sample constant
+            s = None
+        else:
+            s = measure_sun_sbc(self.params, truth.dcm_bi @ world.sun_eci, float(world.sunlit_fraction), self.rng)
+        self.last_sun_sbc = s
+        return (0, 0, 0, 0) if s is None else (*sun_to_raw(s), 1)

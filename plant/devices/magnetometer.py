@@ -21,10 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bus.catalogue import Catalogue
-from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
-from plant.devices.checks import check_node, finite
-from bus.transmitter import Transmitter
+from plant.devices.checks import finite
+from plant.devices.sampled_sensor import SampledSensorNode
 
 # Noise 0.5 uT (1-sigma) per axis: thesis Sec. 4.4.1 (seed).
 NOISE_SIGMA_NT = 500.0
@@ -90,46 +88,30 @@ def _check_frame(spec, lsb: float, raw_range: tuple[int, int], names: tuple[str,
                              f"in the DBC; this emulator expects {lsb} and {list(raw_range)}")
 
 
-class MagnetometerNode:
-    """CAN node MAG: MAG_DATA on ticks with ``tick % period_ticks == phase_ticks``, HB_MAG each second.
+class MagnetometerNode(SampledSensorNode):
+    """CAN node MAG: MAG_DATA on ticks with ``tick % period_ticks == phase_ticks``, HB_MAG each second
+    (plant/devices/sampled_sensor.py).
 
     Reads ``truth.world.b_eci_nt``, ``truth.dcm_bi`` and ``truth.coil_dipole_sbc_am2``.  With no
     world state yet (``truth.world is None``) it sends a zero field with VALID = 0.
     """
 
     name = "MAG"
+    data_frame = "MAG_DATA"
+    payload = ("BX", "BY", "BZ", "VALID")
+    params_cls = MagnetometerParams
+    last_b_sbc_nt: np.ndarray | None = None     # last measured field before quantisation
 
-    def __init__(self, catalogue: Catalogue, params: MagnetometerParams, truth, rng: np.random.Generator,
-                 period_ticks: int, phase_ticks: int = 0, heartbeat_ticks: int = HEARTBEAT_TICKS) -> None:
-        check_node(params, MagnetometerParams, rng, period_ticks, phase_ticks, heartbeat_ticks)
-        spec = catalogue["MAG_DATA"]
+    def check_frame(self, spec) -> None:
         _check_frame(spec, LSB_NT, (RAW_MIN, RAW_MAX), ("BX", "BY", "BZ"))
-        self.params = params
-        self.truth = truth
-        self.rng = rng
-        self._period, self._phase, self._hb_ticks = int(period_ticks), int(phase_ticks), int(heartbeat_ticks)
-        self._data = Transmitter(spec)
-        self._hb = Transmitter(catalogue["HB_MAG"])
-        self.samples = 0
-        self.last_b_sbc_nt: np.ndarray | None = None     # last measured field before quantisation
 
-    def subscriptions(self):
-        return {}
-
-    def on_sync(self, tick: int, send) -> None:
-        if tick % self._period == self._phase:
-            truth = self.truth
-            world = truth.world
-            if world is None:
-                self.rng.standard_normal(3)              # keep the draw count per sample constant
-                self.last_b_sbc_nt = None
-                send(self._data.frame(0, 0, 0, 0))
-            else:
-                b = measure_field_sbc_nt(self.params, truth.dcm_bi @ world.b_eci_nt,
-                                         truth.coil_dipole_sbc_am2, self.rng)
-                self.last_b_sbc_nt = b
-                bx, by, bz = field_to_raw(b)
-                send(self._data.frame(bx, by, bz, 1))
-            self.samples += 1
-        if tick % self._hb_ticks == 0:
-            send(self._hb.frame(HB_OPERATIONAL))
+    def measure(self) -> tuple[int, int, int, int]:
+        truth = self.truth
+        world = truth.world
+        if world is None:
+            self.rng.standard_normal(3)              # keep the draw count per sample constant
+            self.last_b_sbc_nt = None
+            return 0, 0, 0, 0
+        b = measure_field_sbc_nt(self.params, truth.dcm_bi @ world.b_eci_nt, truth.coil_dipole_sbc_am2, self.rng)
+        self.last_b_sbc_nt = b
+        return (*field_to_raw(b), 1)

@@ -14,11 +14,11 @@ Heartbeats pass untouched (the device is alive, its output is wrong).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import can
 
+from bus.checks import is_finite_real
 from bus.catalogue import Catalogue, FrameSpec, SignalSpec
 
 MODES = ("stuck", "nan")
@@ -41,8 +41,7 @@ class SensorFaultParams:
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"sensor fault mode {self.mode!r}, expected one of {', '.join(MODES)}")
-        if isinstance(self.at_s, bool) or not isinstance(self.at_s, (int, float)) or not math.isfinite(self.at_s) \
-                or self.at_s < 0:
+        if not is_finite_real(self.at_s, 0.0):
             raise ValueError(f"sensor fault at_s {self.at_s!r}, expected a time >= 0 s")
 
 

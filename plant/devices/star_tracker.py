@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.checks import is_finite_real
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
 from bus.star_catalogue import StarCatalogue, default_star_catalogue
 from bus.transmitter import Transmitter
@@ -109,9 +110,7 @@ class StarTrackerParams:
     def __post_init__(self) -> None:
         def real(name: str, lo: float, hi: float, lo_open: bool = False) -> None:
             v = getattr(self, name)
-            ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) \
-                and (lo < v if lo_open else lo <= v) and v <= hi
-            if not ok:
+            if not is_finite_real(v, lo, hi, lo_open=lo_open):
                 raise ValueError(f"{name}: {v!r} must be a finite number in "
                                  f"{'(' if lo_open else '['}{lo}, {hi}]")
         real("focal_length_mm", 0.0, 1e3, lo_open=True)

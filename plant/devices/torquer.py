@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.checks import is_finite_real
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_S
 from bus.transmitter import Transmitter
 
@@ -29,9 +30,9 @@ class TorquerParams:
     open_coil: tuple[bool, bool, bool] = (False, False, False)   # fault injection
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.max_dipole_am2) and 0 < self.max_dipole_am2 <= 100):
+        if not is_finite_real(self.max_dipole_am2, 0.0, 100.0, lo_open=True):
             raise ValueError(f"torquer.max_dipole_am2: {self.max_dipole_am2!r}, expected 0 < m <= 100 A m^2")
-        if not (math.isfinite(self.period_s) and self.period_s >= MAGNETIC_PERIOD_S - 1e-9):
+        if not is_finite_real(self.period_s, MAGNETIC_PERIOD_S - 1e-9):
             raise ValueError(f"torquer.period_s: {self.period_s!r}, expected >= {MAGNETIC_PERIOD_S} s ({MAX_ON_COUNTS} "
                              f"steps of {ON_TIME_LSB_S * 1000:g} ms are 80 %)")
         if len(self.open_coil) != 3:

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from bus.catalogue import Catalogue
+from bus.checks import is_finite_real
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE
 from bus.transmitter import Transmitter
 from plant.wheel_disturbances import ROTOR_INERTIA_KG_M2
@@ -67,7 +68,7 @@ class WheelParams:
     def __post_init__(self) -> None:
         for name, (lo, hi) in self._RANGES.items():
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
+            if not is_finite_real(v, lo, hi):
                 raise ValueError(f"wheel.{name}: {v!r} is out of range, expected {lo} .. {hi}")
         if not isinstance(self.seized_axes, str) or set(self.seized_axes) - set("XYZ"):
             raise ValueError(f"wheel.seized_axes: {self.seized_axes!r}, expected letters of XYZ (or empty)")

@@ -31,6 +31,7 @@ from datetime import datetime
 import numpy as np
 from sgp4.api import SGP4_ERRORS
 
+from bus.checks import is_finite_real
 from plant.world import frames
 from plant.world.atmosphere import density_kg_m3
 from plant.world.eclipse import sunlit_fraction_xyz
@@ -117,7 +118,7 @@ class World:
 
     def precompute(self, duration_s: float, t0_s: float = 0.0) -> None:
         """Fill the field cache for [t0_s, t0_s + duration_s] now (for real-time runs)."""
-        if not (isinstance(duration_s, _REAL_TYPES) and duration_s >= 0.0 and math.isfinite(duration_s)):
+        if not is_finite_real(duration_s, 0.0):
             raise ValueError(f"duration_s: {duration_s!r} must be a non-negative number of seconds")
         self.field.precompute(t0_s, t0_s + duration_s)
 
@@ -135,7 +136,7 @@ class World:
         """The world state at t_s seconds after the start (see module docstring for frames and cost)."""
         if t_s == self._last_t:
             return self._last
-        if not (isinstance(t_s, _REAL_TYPES) and math.isfinite(t_s)):
+        if not is_finite_real(t_s):
             raise ValueError(f"t_s: {t_s!r} is not a finite number of seconds")
         t_s = float(t_s)
         fr = self._fr0 + t_s / SECONDS_PER_DAY

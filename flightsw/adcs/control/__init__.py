@@ -23,21 +23,18 @@ naming the field.  The helpers below are that validation, shared by the modules 
 """
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
 import numpy as np
 
+from bus.checks import is_finite_real
+
 
 def check_finite(name: str, value: float) -> float:
     """``value`` as a float; ValueError naming ``name`` if it is not a finite real number."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}") from None
-    if isinstance(value, bool) or not math.isfinite(v):
+    if not is_finite_real(value):
         raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    return v
+    return float(value)
 
 
 def check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:

@@ -41,13 +41,13 @@ Cost per call on this machine (2 shared cores): ``state`` 11 us, ``eci`` 4.5 us,
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
 
 import numpy as np
 from sgp4.api import SGP4_ERRORS, WGS72, Satrec
 
+from bus.checks import is_finite_real
 from bus.contract import TICK_S
 
 # --- constants -------------------------------------------------------------------------------
@@ -239,9 +239,7 @@ def parse_tle(line1: str, line2: str) -> Satrec:
 
 
 def _real(name: str, value, lo: float, hi: float, lo_open: bool = False) -> float:
-    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value) \
-        and (value > lo if lo_open else value >= lo) and value <= hi
-    if not ok:
+    if not is_finite_real(value, lo, hi, lo_open=lo_open):
         raise ValueError(f"{name}: {value!r} must be a finite number in {'(' if lo_open else '['}{lo}, {hi}]")
     return float(value)
 

@@ -37,6 +37,7 @@ import math
 
 import numpy as np
 
+from bus.checks import is_finite_real
 from flightsw.adcs.onboard.orbit import DAYS_PER_CENTURY, OnboardOrbit, precession_matrix
 
 DEG = math.pi / 180.0
@@ -80,8 +81,7 @@ class OnboardSun:
     """Sun direction and eclipse on the OBC, on the times of an ``OnboardOrbit``."""
 
     def __init__(self, orbit: OnboardOrbit, margin_deg: float = 0.0) -> None:
-        if isinstance(margin_deg, bool) or not isinstance(margin_deg, (int, float)) \
-                or not math.isfinite(margin_deg) or not -5.0 <= margin_deg <= 5.0:
+        if not is_finite_real(margin_deg, -5.0, 5.0):
             raise ValueError(f"margin_deg: {margin_deg!r} must be a number of degrees in [-5, 5]")
         self.orbit = orbit
         self.margin_rad = float(margin_deg) * DEG

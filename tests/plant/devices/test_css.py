@@ -111,21 +111,12 @@ def make_truth(sun_eci=(0.6, 0.0, 0.8), sunlit=1.0, r_eci=(0.0, 0.0, -6_878e3), 
     return Truth(dcm_bi=np.array(dcm), world=world)
 
 
-def run(node, ticks):
-    out = []
-    for t in ticks:
-        sent = []
-        node.on_sync(t, sent.append)
-        out += [(t, m) for m in sent]
-    return out
-
-
-def test_node_sends_readings_on_its_period_and_phase():
+def test_node_sends_readings_on_its_period_and_phase(run_sync):
     cat = default_catalogue()
     node = CssNode(cat, CssParams(noise_sigma=0.0), make_truth(), np.random.default_rng(1),
                    period_ticks=20, phase_ticks=3)
     assert node.name == "CSS" and node.subscriptions() == {}
-    frames = run(node, range(401))
+    frames = run_sync(node, range(401))
     spec, hb_spec = cat["CSS_DATA"], cat["HB_CSS"]
     data = [(t, m) for t, m in frames if m.arbitration_id == spec.frame_id]
     hb = [(t, m) for t, m in frames if m.arbitration_id == hb_spec.frame_id]
@@ -172,12 +163,12 @@ def test_node_albedo_uses_the_orbit_geometry():
     assert cat["CSS_DATA"].unpack(sent[0].data)[:7] == (221, 0, 0, 0, 38, 128, 1)   # 0.866, 0.15, 0.5
 
 
-def test_node_is_reproducible_from_its_generator():
+def test_node_is_reproducible_from_its_generator(run_sync):
     cat = default_catalogue()
 
     def frames(seed):
         node = CssNode(cat, CssParams(), make_truth(), np.random.default_rng(seed), 1)
-        return [bytes(m.data) for _, m in run(node, range(1, 50))]
+        return [bytes(m.data) for _, m in run_sync(node, range(1, 50))]
 
     assert frames(5) == frames(5) and frames(5) != frames(6)
 

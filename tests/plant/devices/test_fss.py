@@ -94,21 +94,12 @@ def make_truth(sun_eci, sunlit=1.0, dcm=np.eye(3)):
     return Truth(dcm_bi=np.array(dcm), world=world)
 
 
-def run(node, ticks):
-    out = []
-    for t in ticks:
-        sent = []
-        node.on_sync(t, sent.append)
-        out += [(t, m) for m in sent]
-    return out
-
-
-def test_node_sends_the_sun_vector_on_its_period_and_phase():
+def test_node_sends_the_sun_vector_on_its_period_and_phase(run_sync):
     cat = default_catalogue()
     s = sun_at(30.0)
     node = FssNode(cat, NOISELESS, make_truth(s), np.random.default_rng(1), period_ticks=20, phase_ticks=19)
     assert node.name == "FSS" and node.subscriptions() == {}
-    frames = run(node, range(401))
+    frames = run_sync(node, range(401))
     spec, hb_spec = cat["FSS_DATA"], cat["HB_FSS"]
     data = [(t, m) for t, m in frames if m.arbitration_id == spec.frame_id]
     hb = [(t, m) for t, m in frames if m.arbitration_id == hb_spec.frame_id]
@@ -150,12 +141,12 @@ def test_node_is_invalid_in_eclipse():
     assert cat["FSS_DATA"].unpack(sent[0].data)[:3] == (0, 0, 0)
 
 
-def test_node_is_reproducible_from_its_generator():
+def test_node_is_reproducible_from_its_generator(run_sync):
     cat = default_catalogue()
 
     def frames(seed):
         node = FssNode(cat, FssParams(), make_truth(sun_at(50.0)), np.random.default_rng(seed), 1)
-        return [bytes(m.data) for _, m in run(node, range(1, 50))]
+        return [bytes(m.data) for _, m in run_sync(node, range(1, 50))]
 
     assert frames(5) == frames(5) and frames(5) != frames(6)
 

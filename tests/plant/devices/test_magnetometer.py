@@ -79,22 +79,13 @@ def make_truth(b_eci=(10_000.0, 20_000.0, -30_000.0), dcm=DCM_Z90):
     return Truth(dcm_bi=np.array(dcm), world=world)
 
 
-def run(node, ticks):
-    out = []
-    for t in ticks:
-        sent = []
-        node.on_sync(t, sent.append)
-        out += [(t, m) for m in sent]
-    return out
-
-
-def test_node_sends_rotated_field_on_its_period_and_phase():
+def test_node_sends_rotated_field_on_its_period_and_phase(run_sync):
     cat = default_catalogue()
     truth = make_truth()
     node = MagnetometerNode(cat, MagnetometerParams(noise_sigma_nt=0.0), truth, np.random.default_rng(1),
                             period_ticks=40, phase_ticks=7)
     assert node.name == "MAG" and node.subscriptions() == {}
-    frames = run(node, range(401))
+    frames = run_sync(node, range(401))
     data = [(t, m) for t, m in frames if m.arbitration_id == cat["MAG_DATA"].frame_id]
     hb = [(t, m) for t, m in frames if m.arbitration_id == cat["HB_MAG"].frame_id]
     assert len(frames) == len(data) + len(hb)
@@ -136,12 +127,12 @@ def test_node_field_saturates_in_the_frame():
     assert cat["MAG_DATA"].unpack(sent[0].data)[:3] == (0, 32767, -32768)
 
 
-def test_node_is_reproducible_from_its_generator():
+def test_node_is_reproducible_from_its_generator(run_sync):
     cat = default_catalogue()
 
     def frames(seed):
         node = MagnetometerNode(cat, MagnetometerParams(), make_truth(), np.random.default_rng(seed), 1)
-        return [bytes(m.data) for _, m in run(node, range(1, 50))]
+        return [bytes(m.data) for _, m in run_sync(node, range(1, 50))]
 
     assert frames(5) == frames(5)
     assert frames(5) != frames(6)
