@@ -51,6 +51,7 @@ from flightsw.adcs.onboard.field import OnboardField
 from flightsw.adcs.onboard.gravity_gradient import gravity_gradient_torque
 from flightsw.adcs.onboard.orbit import OnboardOrbit
 from flightsw.adcs.onboard.sun import OnboardSun
+from flightsw.adcs.telemetry import DERIVED_CHANNELS, AdcsTelemetry
 from flightsw.component import Arg, Channel, CommandRefused, CommandType, Component, EventType, Param
 from flightsw.mtq.on_time import OnTimeParams, dipole_to_on_times, effective_dipole
 from flightsw.scheduler import Scheduler
@@ -80,7 +81,7 @@ class AdcsConfig:
     windows: tuple[Window, ...] = ()
 
 
-class AdcsApp(Component):
+class AdcsApp(AdcsTelemetry, Component):
     PARAMS = (
         Param("CTRL_WN", 0.15, 0.01, 1.0, "attitude loop natural frequency, rad/s"),
         Param("CTRL_ZETA", 0.8, 0.3, 2.0, "attitude loop damping ratio"),
@@ -137,14 +138,18 @@ class AdcsApp(Component):
         Param("TARGET_LON_DEG", 0.0, -180.0, 180.0, "ground target longitude"),
     )
     CHANNELS = (
-        Channel("MODE"), Channel("SUBMODE"), Channel("Q_EST"), Channel("W_EST", "rad/s"),
-        Channel("SIGMA_ATT_DEG", "deg"), Channel("SIGMA_RATE_DEG_S", "deg/s"), Channel("Q_TARGET"),
-        Channel("W_TARGET", "rad/s"), Channel("ATT_ERROR_DEG", "deg"), Channel("WHEEL_RPM", "rpm"),
-        Channel("WHEEL_CMD_RPM", "rpm"), Channel("MTQ_COUNTS", "10 ms"), Channel("DIPOLE_AM2", "A m^2"),
-        Channel("ECLIPSE"), Channel("RATE_BO_DEG_S", "deg/s"), Channel("SENSORS_USED"),
-        Channel("GATED"), Channel("EKF_NIS"), Channel("EKF_HEALTH"), Channel("H_WHEELS_MNMS", "mNms"),
-        Channel("WHEEL_FRICTION_MNM", "mN m"),
-    )
+        Channel("MODE", type="i32"), Channel("SUBMODE", type="text"), Channel("Q_EST", type="f32[4]"),
+        Channel("W_EST", "rad/s", type="f32[3]"),
+        Channel("SIGMA_ATT_DEG", "deg"), Channel("SIGMA_RATE_DEG_S", "deg/s"), Channel("Q_TARGET", type="f32[4]"),
+        Channel("W_TARGET", "rad/s", type="f32[3]"), Channel("ATT_ERROR_DEG", "deg"),
+        Channel("WHEEL_RPM", "rpm", type="f32[3]"),
+        Channel("WHEEL_CMD_RPM", "rpm", type="f32[3]"), Channel("MTQ_COUNTS", "10 ms", type="i32[3]"),
+        Channel("DIPOLE_AM2", "A m^2", type="f32[3]"),
+        Channel("ECLIPSE", type="bool"), Channel("RATE_BO_DEG_S", "deg/s"), Channel("SENSORS_USED", type="text"),
+        Channel("GATED", type="i32"), Channel("EKF_NIS"), Channel("EKF_HEALTH", type="text"),
+        Channel("H_WHEELS_MNMS", "mNms"),
+        Channel("WHEEL_FRICTION_MNM", "mN m", type="f32[3]"),
+    ) + DERIVED_CHANNELS
     EVENTS = (
         EventType("MODE_CHANGE", "INFO", "mode {mode} ({reason})"),
         EventType("EST_INIT", "INFO", "estimator started from {source}"),

@@ -5,7 +5,10 @@ work per tick) reads the datagrams that arrived, answers them, and sends the tel
 at this tick. Streams therefore run on simulation time: in lockstep as fast as the run goes, in real
 time on the wall clock.
 
-What it offers (the declarations of the applications, flightsw/component.py, and nothing else):
+What it offers (the declarations of the applications, flightsw/component.py, and nothing else:
+every stream is built from typed channels read with ``app.channel(name)``, events arrive through
+``app.add_event_listener``, parameters and commands through ``PARAMS`` / ``set_param`` and
+``COMMANDS`` / ``command``; the flight host, when given, adds its bus counters to ADCS_BUS):
 
     HEARTBEAT            type MAV_TYPE_SPACECRAFT_ORBITER, autopilot GENERIC, base_mode
                          CUSTOM_MODE_ENABLED, custom_mode = ADCS mode id (the dialect's ADCS_MODE
@@ -49,7 +52,7 @@ import time
 from collections import Counter, deque
 
 import flightsw.tmtc  # noqa: F401  (MAVLINK20 before pymavlink)
-from flightsw.adcs.modes import COARSE, MODE_IDS
+from bus.contract import TICK_S, TICKS_PER_S
 from flightsw.component import CommandRefused, Component, Param
 from flightsw.tmtc import dialect, endpoint as ep
 from flightsw.tmtc.commands import COMMAND_IDS, COMMAND_NAMES, MAV_CMD_SET_MESSAGE_INTERVAL, SEVERITY, param_id
@@ -106,12 +109,6 @@ def bind_socket(end: ep.Endpoint) -> socket.socket:
         raise ValueError(f"MAVLink endpoint {end}: cannot bind ({exc.strerror})") from None
     sock.setblocking(False)
     return sock
-
-
-def _vec(v, n: int = 3) -> list[float]:
-    if v is None:
-        return [NAN] * n
-    return [float(x) for x in list(v)[:n]]
 
 
 class LinkParams(Component):
@@ -187,7 +184,7 @@ class MavlinkLink:
         self.host = host                      # the flight NodeHost, for bus statistics (optional)
         self.endpoint = end
         self.mod = dialect.load()
-        self.tick_s = app.tick_s
+        self.tick_s = TICK_S
         self.link_params = LinkParams()
         self.stats: Counter = Counter()       # rx/tx counts
         self.malformed: Counter = Counter()   # input dropped, by reason
@@ -213,8 +210,7 @@ class MavlinkLink:
         self._param_queue: deque[int] = deque()
         self._text_queue: deque[tuple[int, str]] = deque(maxlen=STATUSTEXT_QUEUE)
         self._text_id = 0
-        self._chain = app.on_event
-        app.on_event = self._on_event
+        app.add_event_listener(self._on_event)
         self.tick = 0
         self._handlers = {"PARAM_REQUEST_LIST": self._param_list, "PARAM_REQUEST_READ": self._param_read,
                           "PARAM_SET": self._param_set, "COMMAND_LONG": self._command_long}
@@ -248,7 +244,7 @@ class MavlinkLink:
                 break
             self.stats["rx_datagrams"] += 1
             self.receive(data, addr)
-        if tick % round(1.0 / self.tick_s) == 0:
+        if tick % TICKS_PER_S == 0:
             self.peers.expire()
         if not self.peers.any:
             return                  # nobody listens: keep the latest events for the next ground station
@@ -412,8 +408,6 @@ class MavlinkLink:
     # ------------------------------------------------------------------ events -> STATUSTEXT
     def _on_event(self, ev) -> None:
         self.statustext(SEVERITY.get(ev.severity, 6), f"{ev.name}: {ev.text}")
-        if self._chain is not None:
-            self._chain(ev)
 
     def statustext(self, severity: int, text: str) -> None:
         """Queue a STATUSTEXT (sent within the next ticks; the oldest is dropped when full)."""
@@ -446,64 +440,49 @@ class MavlinkLink:
         mod = self.mod
         return mod.MAVLink_heartbeat_message(mod.MAV_TYPE_SPACECRAFT_ORBITER, mod.MAV_AUTOPILOT_GENERIC,
                                              mod.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                                             MODE_IDS[self.app.modes.mode], mod.MAV_STATE_ACTIVE, 3)
+                                             self.app.channel("ADCS_MODE"), mod.MAV_STATE_ACTIVE, 3)
 
     def _attitude(self):
-        q, w = self.app.tlm.get("Q_EST"), self.app.tlm.get("W_EST")
-        if not isinstance(q, list) or not isinstance(w, list):
+        ch = self.app.channel
+        q, w = ch("Q_EST"), ch("W_EST")
+        if any(math.isnan(x) for x in q + w):        # no estimate yet
             return None
         return self.mod.MAVLink_attitude_quaternion_message(
             self.time_boot_ms, q[3], q[0], q[1], q[2], w[0], w[1], w[2], (0.0, 0.0, 0.0, 0.0))
 
     def _wheels(self):
-        drv = self.app.d["wheel"]
-        tl = [drv.telemetry[a] for a in drv.axes]
-        cmd = self.app.tlm.get("WHEEL_CMD_RPM")
-        h = self.app.tlm.get("H_WHEELS_MNMS")
+        ch = self.app.channel
         return self.mod.MAVLink_adcs_wheels_message(
-            self.time_boot_ms, [t.speed_rpm for t in tl], _vec(cmd if isinstance(cmd, list) else None),
-            [max(-32768, min(32767, int(t.duty))) for t in tl], [int(t.mode) & 0xFF for t in tl],
-            [int(t.status) & 0xFF for t in tl], float(h) if isinstance(h, (int, float)) else NAN)
+            self.time_boot_ms, ch("WHEEL_SPEED_RPM"), ch("WHEEL_CMD_RPM"),
+            [max(-32768, min(32767, d)) for d in ch("WHEEL_DUTY")], [m & 0xFF for m in ch("WHEEL_MODE")],
+            [s & 0xFF for s in ch("WHEEL_STATUS")], ch("H_WHEELS_MNMS"))
 
     def _torquers(self):
-        counts = self.app.tlm.get("MTQ_COUNTS")
-        dip = self.app.tlm.get("DIPOLE_AM2")
-        counts = [max(-128, min(127, int(c))) for c in counts] if isinstance(counts, list) else [0, 0, 0]
-        return self.mod.MAVLink_adcs_torquers_message(self.time_boot_ms, counts,
-                                                      _vec(dip if isinstance(dip, list) else None))
+        ch = self.app.channel
+        return self.mod.MAVLink_adcs_torquers_message(self.time_boot_ms,
+                                                      [max(-128, min(127, c)) for c in ch("MTQ_COUNTS")],
+                                                      ch("DIPOLE_AM2"))
+
+    @staticmethod
+    def _sensor_bits(names: str) -> int:
+        return sum(bit for name, bit in SENSOR_BITS.items() if name in names.split("+"))
 
     def _sensors(self):
-        d = self.app.d
-        mag = d["mag"].clean_sample
-        css, fss, st = d["css"].sample, d["fss"].sample, d["str"].sample
-        valid = ((SENSOR_BITS["MAG"] if d["mag"].valid else 0) | (SENSOR_BITS["CSS"] if d["css"].valid else 0)
-                 | (SENSOR_BITS["FSS"] if d["fss"].valid else 0) | (SENSOR_BITS["STR"] if d["str"].valid else 0))
-        used_names = str(self.app.tlm.get("SENSORS_USED") or "")
-        used = sum(bit for name, bit in SENSOR_BITS.items() if name in used_names.split("+"))
+        ch = self.app.channel
         return self.mod.MAVLink_adcs_sensors_message(
-            self.time_boot_ms, _vec(None if mag is None else mag.b_sbc_nt),
-            _vec(None if css is None else css.sun_sbc), _vec(None if fss is None else fss.sun_sbc),
-            _vec(None if st is None else st.body_sbc[0]), valid, used)
+            self.time_boot_ms, ch("MAG_CLEAN_NT"), ch("CSS_SUN"), ch("FSS_SUN"), ch("STR_STAR1_SBC"),
+            self._sensor_bits(ch("SENSORS_VALID")), self._sensor_bits(ch("SENSORS_USED")))
 
     def _estimator(self):
-        app = self.app
-        ekf = app.ekf
-        tlm = app.tlm
-        init = bool(ekf.initialised)
-        q = tlm.get("Q_EST") if init else None
-        w = tlm.get("W_EST") if init else None
-        cov = [float(ekf.P[i, i]) for i in range(6)] if init else [NAN] * 6
-        g = tlm.get("GATED")
-        gated = max(0, min(255, int(g))) if init and isinstance(g, (int, float)) and math.isfinite(g) else 0
-
-        def num(key):
-            v = tlm.get(key)
-            return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else NAN
+        ch = self.app.channel
+        init = ch("EKF_INIT")
+        q = ch("Q_EST") if init else [NAN] * 4
+        w = ch("W_EST") if init else [NAN] * 3
+        cov = ch("EKF_COV_DIAG")
+        gated = max(0, min(255, ch("GATED"))) if init else 0
         return self.mod.MAVLink_adcs_estimator_message(
-            self.time_boot_ms, _vec(q if isinstance(q, list) else None, 4), _vec(w if isinstance(w, list) else None),
-            cov, num("SIGMA_ATT_DEG") if init else NAN, num("EKF_NIS") if init else NAN, num("ATT_ERROR_DEG"),
-            num("RATE_BO_DEG_S"), int(init), int(init and ekf.healthy), gated,
-            0 if app.modes.submode == COARSE else 1)
+            self.time_boot_ms, q, w, cov, ch("SIGMA_ATT_DEG") if init else NAN, ch("EKF_NIS") if init else NAN,
+            ch("ATT_ERROR_DEG"), ch("RATE_BO_DEG_S"), int(init), int(ch("EKF_HEALTHY")), gated, int(ch("FINE")))
 
     def _bus(self):
         h = self.host

@@ -45,3 +45,34 @@ def test_events_are_formatted_logged_and_forwarded():
     d = Demo(on_event=seen.append)
     d.emit(1.5, "HELLO", who="ground")
     assert d.events[-1].text == "hello ground" and seen[0].severity == "INFO" and d.event_count == 1
+
+
+class Typed(Component):
+    CHANNELS = (Channel("Q", type="f32[4]"), Channel("N", type="i32"), Channel("OK", type="bool"),
+                Channel("WHO", type="text"), Channel("X"), Channel("TWICE", type="f32", source="twice"))
+
+    def twice(self):
+        return 2 * self.tlm["X"]
+
+
+def test_channels_are_read_in_their_declared_type():
+    t = Typed()
+    assert all(v != v for v in t.channel("Q")) and t.channel("N") == 0 and t.channel("OK") is False
+    assert t.channel("WHO") == "" and t.channel("X") == 0.0 and t.channel_problems() == []
+    t.tlm.update(Q=[0.0, 0.0, 0.6, 0.8], N=3, OK=True, WHO="ground", X=1.25)
+    assert t.channel("Q") == [0.0, 0.0, 0.6, 0.8] and t.channel("N") == 3 and t.channel("OK") is True
+    assert t.channel("WHO") == "ground" and t.channel("TWICE") == 2.5       # derived: computed when read
+    assert "TWICE" not in t.tlm
+    t.tlm.update(Q=[1.0, 2.0], N="three")
+    assert t.channel_problems() == ["Q: [1.0, 2.0] is not f32[4]", "N: 'three' is not i32"]
+    assert all(v != v for v in t.channel("Q")) and t.channel("N") == 0   # the type's "no value"
+    with pytest.raises(ValueError, match="channel type 'f64'"):
+        Channel("BAD", type="f64")
+
+
+def test_event_listeners_hear_every_event_beside_on_event():
+    seen, heard = [], []
+    d = Demo(on_event=seen.append)
+    d.add_event_listener(heard.append)
+    d.emit(2.0, "HELLO", who="link")
+    assert seen == heard and heard[0].text == "hello link"

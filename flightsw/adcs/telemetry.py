@@ -1,0 +1,94 @@
+"""The ADCS application's derived telemetry channels: what the ground sees of its drivers, modes and
+estimator, declared with a type and computed only when read (flightsw/component.py ``source``).
+
+The stored channels (``tlm[name]``, written by the 1 Hz cycle) are declared in app.py; these read
+the application's own state at the moment the link asks, so a 10 Hz stream sees the live value:
+
+    ADCS_MODE      i32     the mode id now (flightsw/adcs/modes.py MODE_IDS: 0 SAFE .. 3 TARGET)
+    FINE           bool    NOMINAL's sub-mode is FINE (FSS), not COARSE
+    WHEEL_SPEED_RPM, WHEEL_DUTY, WHEEL_MODE, WHEEL_STATUS   the last RW_TLM of each wheel (X, Y, Z):
+                   f32[3] rpm, i32[3] PWM counts (1/1023), mode id, status flags
+    MAG_CLEAN_NT   f32[3]  the latest coil-free magnetometer sample, body, nT
+    CSS_SUN, FSS_SUN       f32[3]  the latest valid coarse / fine Sun vector, body, unit
+    STR_STAR1_SBC  f32[3]  the latest star tracker sample's first star, body, unit
+    SENSORS_VALID  text    the sensors whose newest frame is a valid sample and not stale, e.g. "CSS+MAG"
+    EKF_INIT, EKF_HEALTHY  bool
+    EKF_COV_DIAG   f32[6]  the diagonal of the EKF covariance: attitude error (rad^2), rate (rad/s)^2
+"""
+from __future__ import annotations
+
+from flightsw.adcs.modes import COARSE, MODE_IDS
+from flightsw.component import Channel
+
+SENSORS = (("MAG", "mag"), ("CSS", "css"), ("FSS", "fss"), ("STR", "str"))
+
+DERIVED_CHANNELS = (
+    Channel("ADCS_MODE", "", "the mode id now", "i32", "_tlm_mode"),
+    Channel("FINE", "", "NOMINAL sub-mode FINE", "bool", "_tlm_fine"),
+    Channel("WHEEL_SPEED_RPM", "rpm", "wheel speeds, RW_TLM", "f32[3]", "_tlm_wheel_speed"),
+    Channel("WHEEL_DUTY", "1/1023", "wheel PWM duty, RW_TLM", "i32[3]", "_tlm_wheel_duty"),
+    Channel("WHEEL_MODE", "", "wheel controller modes, RW_TLM", "i32[3]", "_tlm_wheel_mode"),
+    Channel("WHEEL_STATUS", "", "wheel controller status flags, RW_TLM", "i32[3]", "_tlm_wheel_status"),
+    Channel("MAG_CLEAN_NT", "nT", "latest coil-free field sample, body", "f32[3]", "_tlm_mag"),
+    Channel("CSS_SUN", "", "latest valid coarse Sun vector, body", "f32[3]", "_tlm_css"),
+    Channel("FSS_SUN", "", "latest valid fine Sun vector, body", "f32[3]", "_tlm_fss"),
+    Channel("STR_STAR1_SBC", "", "latest star tracker sample, first star, body", "f32[3]", "_tlm_str"),
+    Channel("SENSORS_VALID", "", "sensors valid and fresh, '+'-joined", "text", "_tlm_sensors_valid"),
+    Channel("EKF_INIT", "", "the estimator is initialised", "bool", "_tlm_ekf_init"),
+    Channel("EKF_HEALTHY", "", "the estimator is initialised and healthy", "bool", "_tlm_ekf_healthy"),
+    Channel("EKF_COV_DIAG", "rad^2, (rad/s)^2", "EKF covariance diagonal", "f32[6]", "_tlm_ekf_cov"),
+)
+
+
+class AdcsTelemetry:
+    """The sources of DERIVED_CHANNELS (a mixin of AdcsApp: ``modes``, ``ekf`` and the drivers ``d``)."""
+
+    def _wheel_tlm(self, field: str) -> list:
+        drv = self.d["wheel"]
+        return [getattr(drv.telemetry[a], field) for a in drv.axes]
+
+    def _tlm_mode(self) -> int:
+        return MODE_IDS[self.modes.mode]
+
+    def _tlm_fine(self) -> bool:
+        return self.modes.submode != COARSE
+
+    def _tlm_wheel_speed(self) -> list[float]:
+        return self._wheel_tlm("speed_rpm")
+
+    def _tlm_wheel_duty(self) -> list[int]:
+        return self._wheel_tlm("duty")
+
+    def _tlm_wheel_mode(self) -> list[int]:
+        return self._wheel_tlm("mode")
+
+    def _tlm_wheel_status(self) -> list[int]:
+        return self._wheel_tlm("status")
+
+    def _tlm_mag(self):
+        s = self.d["mag"].clean_sample
+        return None if s is None else s.b_sbc_nt.tolist()
+
+    def _tlm_css(self):
+        s = self.d["css"].sample
+        return None if s is None or s.sun_sbc is None else s.sun_sbc.tolist()
+
+    def _tlm_fss(self):
+        s = self.d["fss"].sample
+        return None if s is None else s.sun_sbc.tolist()
+
+    def _tlm_str(self):
+        s = self.d["str"].sample
+        return None if s is None else s.body_sbc[0].tolist()
+
+    def _tlm_sensors_valid(self) -> str:
+        return "+".join(name for name, key in SENSORS if self.d[key].valid)
+
+    def _tlm_ekf_init(self) -> bool:
+        return bool(self.ekf.initialised)
+
+    def _tlm_ekf_healthy(self) -> bool:
+        return bool(self.ekf.initialised and self.ekf.healthy)
+
+    def _tlm_ekf_cov(self):
+        return [float(self.ekf.P[i, i]) for i in range(6)] if self.ekf.initialised else None
