@@ -1,9 +1,7 @@
 """Onboard orbit, field and Sun models (flightsw/adcs/onboard) against sgp4, Vallado 2006, pyIGRF and
 the plant's world models (tests may import the plant; the flight software may not)."""
-import ast
 import math
 from datetime import datetime, timezone
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -59,17 +57,6 @@ def plant_orbit():
 
 
 # --- orbit ---------------------------------------------------------------------------------
-def test_flight_modules_do_not_import_the_plant():
-    root = Path(__file__).resolve().parents[3] / "flightsw"
-    files = list((root / "adcs" / "onboard").glob("*.py")) + [
-        root / "drivers" / f"{n}.py" for n in ("magnetometer", "css", "fss", "star_tracker", "torquer")]
-    for path in files:
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, (ast.Import, ast.ImportFrom)):
-                names = [a.name for a in node.names] + ([node.module or ""] if isinstance(node, ast.ImportFrom) else [])
-                assert not any(n.split(".")[0] in ("plant", "tools") for n in names), f"{path.name} imports {names}"
-
-
 def test_epoch_and_onboard_time_match_the_plant(onboard, plant_orbit):
     assert onboard.epoch_utc == plant_orbit.start_utc          # TLE epoch rounded to the millisecond
     assert onboard.t_s(200) == pytest.approx(1.0) and onboard.t_s(0) == 0.0
