@@ -20,7 +20,7 @@ give the full tensor ``J`` the gyrostat's Euler equation and the gravity gradien
 Crassidis 2014, Ch. 3: ``J dw/dt = tau - w x (J w + h)`` holds in any body axes, principal or not).
 It is checked for a rigid body: positive definite, each principal moment at most the sum of the
 other two. This is the plant's truth only: the flight software has its own inertia parameter
-(tools/flight_system.py, the diagonal ``AdcsConfig.inertia_kgm2``), so products of inertia, or
+(tools/composition/flight_system.py, the diagonal ``AdcsConfig.inertia_kgm2``), so products of inertia, or
 moments dispersed in a Monte Carlo run, are a model mismatch the flight software must cope with, by
 design (as in flight, where the mass properties are known to a few per cent).
 

@@ -35,7 +35,7 @@ from pathlib import Path
 import can
 
 from tools import scenario
-from tools.wheel_system import WheelSystem
+from tools.composition.wheel_system import WheelSystem
 
 
 def register(sub) -> None:
@@ -117,10 +117,10 @@ def firmware_bench(ticks: int = 100_000, loop_seconds: float = 20.0) -> dict:
 
 def plant_run(seconds: float | None) -> dict:
     """The plant alone (no flight software), every sensor on the bus, default dynamics step."""
-    from tools.plant_system import PlantSystem
+    from tools.composition.plant_system import PlantSystem
     scn = scenario.load("sensors")
     if seconds is None:
-        from tools.plant_system import make_world
+        from tools.composition.plant_system import make_world
         seconds = round(make_world(scn).period_s, 1)
     scn = scenario.load("sensors", {"scenario": {"duration_s": seconds}})
     system = PlantSystem(scn)
@@ -134,8 +134,8 @@ def plant_run(seconds: float | None) -> dict:
 def mission_bench(seconds: float) -> dict:
     """The default mission scenario: flight software and plant in lockstep, no bus log."""
     from bus.catalogue import default_catalogue
-    from tools.flight_system import build_flight
-    from tools.plant_system import PlantSystem
+    from tools.composition.flight_system import build_flight
+    from tools.composition.plant_system import PlantSystem
     scn = scenario.load("mission", {"scenario": {"duration_s": seconds}})
     nodes, app = build_flight(default_catalogue(), scn)
     system = PlantSystem(scn, flight_nodes=nodes)
@@ -151,7 +151,7 @@ def mission_bench(seconds: float) -> dict:
 
 def user_mission_bench(seconds: float) -> dict:
     """The default mission as ``adcs sim`` runs it: bus.log.gz, telemetry.csv, plots, summary."""
-    from tools import mission_run
+    from tools.composition import mission_run
     scn = scenario.load("mission", {"scenario": {"duration_s": seconds}})
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
@@ -184,8 +184,8 @@ def link_run(seconds: float, case: str, tmp: Path) -> dict:
     from bus.catalogue import default_catalogue
     from flightsw.tmtc import keys
     from flightsw.tmtc.link import STREAMS, MavlinkLink
-    from tools.flight_system import build_flight
-    from tools.plant_system import PlantSystem
+    from tools.composition.flight_system import build_flight
+    from tools.composition.plant_system import PlantSystem
     scn = scenario.load("mission", {"scenario": {"duration_s": seconds}})
     nodes, app = build_flight(default_catalogue(), scn)
     link = recorder = None
@@ -261,7 +261,7 @@ def two_process_bench(seconds: float) -> dict:
 
 def realtime_run(seconds: float, speed: float, busy_wait: bool = True) -> dict:
     """The default mission from its start, SYNC paced by the wall clock at ``speed`` (bus/clock.py)."""
-    from tools import mission_run
+    from tools.composition import mission_run
     scn = scenario.load("mission", {"scenario": {"duration_s": seconds}})
     with tempfile.TemporaryDirectory() as tmp:
         summary = mission_run.run(scn, Path(tmp), None, None, None, realtime=True, speed=speed, busy_wait=busy_wait)

@@ -33,15 +33,15 @@ import sys
 import tomllib
 from pathlib import Path
 
-import can
-
+from bus.babbler import Babbler
 from bus.catalogue import default_catalogue
-from bus.fault_injector import KINDS, FaultInjectorBus, FaultRule
+from bus.fault_injector import KINDS, FaultRule
 from bus.receiver import total_rejects
 from plant.devices.sensor_fault import SensorFaultParams
-from tools import mission_run, scenario
+from tools import scenario
+from tools.composition import mission_run
 from tools.montecarlo.progress import CampaignProgress
-from tools.plant_system import SENSOR_FRAMES
+from tools.composition.plant_system import SENSOR_FRAMES
 
 SENSOR_SECTIONS = tuple(SENSOR_FRAMES)
 
@@ -124,8 +124,8 @@ def _integer(value, lo: int, hi: int) -> bool:
 @functools.lru_cache(maxsize=8)
 def node_names(scn_name: str = "mission") -> tuple[str, ...]:
     """The named nodes a silence fault can stop: the flight host's and the plant's, as built for a run."""
-    from tools.flight_system import build_flight
-    from tools.plant_system import PlantSystem
+    from tools.composition.flight_system import build_flight
+    from tools.composition.plant_system import PlantSystem
     scn = scenario.load(scn_name, {"scenario": {"duration_s": 1.0}})
     nodes, _app = build_flight(default_catalogue(), scn)
     plant = PlantSystem(scn)
@@ -203,22 +203,6 @@ def load_campaign(path: Path | None, scn_name: str = "mission") -> list[dict]:
     return faults
 
 
-class Babbler:
-    """A node that floods one identifier (a babbling idiot)."""
-
-    def __init__(self, frame_id: int, per_tick: int) -> None:
-        self.name = f"BABBLER_{frame_id:03X}"
-        self.msg = can.Message(arbitration_id=frame_id, data=b"\xff" * 8, is_extended_id=False)
-        self.per_tick = per_tick
-
-    def subscriptions(self):
-        return {}
-
-    def on_sync(self, tick: int, send) -> None:
-        for _ in range(self.per_tick):
-            send(self.msg)
-
-
 def _start_s(fault: dict | None, quick: bool) -> float:
     """When the fault starts (0: from the start)."""
     if fault is None or fault["kind"] not in ("silence", "sensor"):
@@ -235,13 +219,9 @@ def _setup(fault: dict | None, start: float, tick_s: float, seen: dict):
             cat = default_catalogue()
             rule = FaultRule(fault["fault"], fault["probability"], frozenset(cat[n].frame_id for n in fault["frames"]),
                              hold=fault.get("hold", 8))
-            for k, host in enumerate(system.hosts):
-                injector = FaultInjectorBus(host.bus, [rule], seed=1 + k, echo=host.deliver_locally)
-                system.buses[system.buses.index(host.bus)] = host.bus = injector
-                host.keep_local = False
-                injectors.append(injector)
+            injectors = system.inject_faults([rule], seed=1)
         elif fault is not None and fault["kind"] == "babble":
-            system.plant.nodes.append(Babbler(fault["id"], fault["per_tick"]))
+            system.add_nodes("plant", [Babbler(fault["id"], fault["per_tick"])])
         seen["injected"] = lambda: sum(sum(i.injected.values()) for i in injectors)
         seen["drivers"] = lambda: {"star samples incomplete": app.d["str"].incomplete,
                                    "magnetometer samples absurd": app.d["mag"].absurd}
@@ -249,13 +229,7 @@ def _setup(fault: dict | None, start: float, tick_s: float, seen: dict):
 
         def hook(tick: int) -> None:
             if tick == silence_tick:
-                for host in system.hosts:
-                    victim = next((n for n in host.nodes if getattr(n, "name", "") == fault["node"]), None)
-                    if victim is not None:
-                        host.nodes.remove(victim)
-                        break
-                else:
-                    raise ValueError(f"silence: no node named {fault['node']!r} in the run")
+                system.silence(fault["node"])
             if "rejected_s" not in seen and tick % 20 == 0 and sum(total_rejects(system.rejects()).values()):
                 seen["rejected_s"] = tick * tick_s
         return hook

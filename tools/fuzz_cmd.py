@@ -229,8 +229,8 @@ class Fuzzer:
         from bus.nodes import SYNC_ID
         from bus.transmitter import Transmitter
         from tools import scenario
-        from tools.flight_system import build_flight
-        from tools.plant_system import PlantSystem
+        from tools.composition.flight_system import build_flight
+        from tools.composition.plant_system import PlantSystem
 
         scn = scenario.load("mission", {"scenario": {"duration_s": 10.0}})
         done = 0

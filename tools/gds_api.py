@@ -21,9 +21,9 @@ from typing import Any, Callable
 from bus.catalogue import default_catalogue
 from flightsw.tmtc.link import MavlinkLink
 from tools import scenario
-from tools.flight_system import build_flight
+from tools.composition.flight_system import build_flight
 from tools.ground import GroundLink
-from tools.plant_system import PlantSystem
+from tools.composition.plant_system import PlantSystem
 
 _FIELD = re.compile(r"^([A-Z0-9_]+)\.([a-z0-9_]+)(?:\[(\d+)\])?$")
 

@@ -2,7 +2,7 @@
 
 Writes to --out DIR: summary.json, bus.log.gz (candump format, simulation time; --bus-log), and PNG plots;
 a mission also telemetry.csv (each ADCS cycle) and truth.csv (the pass windows' truth, reference and
-estimate at 20 Hz: tools/mission_run.py).
+estimate at 20 Hz: tools/composition/mission_run.py).
 """
 from __future__ import annotations
 
@@ -15,10 +15,11 @@ from pathlib import Path
 from bus import buslog
 from bus.receiver import total_rejects
 from flightsw.tmtc import keys
-from tools import mission_run, outdir, plots, progress, scenario, sensors_run
+from tools.composition import mission_run, sensors_run
+from tools import outdir, plots, progress, scenario
 from tools.cli import finite_positive
 from tools.wheel_analysis import analyse
-from tools.wheel_system import WheelSystem
+from tools.composition.wheel_system import WheelSystem
 
 DEFAULT_SCENARIO = "mission"
 

@@ -4,7 +4,7 @@ import pytest
 from bus.catalogue import default_catalogue
 from bus.fault_injector import FaultInjectorBus, FaultRule
 from tools import scenario
-from tools.wheel_system import WheelSystem
+from tools.composition.wheel_system import WheelSystem
 
 ENC = frozenset(default_catalogue()[f"RW_ENC_{a}"].frame_id for a in "XYZ")
 
@@ -12,8 +12,7 @@ ENC = frozenset(default_catalogue()[f"RW_ENC_{a}"].frame_id for a in "XYZ")
 def run_with(rules, seconds=5.0, seed=3):
     scn = scenario.load("wheel-step", {"scenario": {"duration_s": seconds}})
     system = WheelSystem(scn)
-    injector = FaultInjectorBus(system.plant.bus, rules, seed)
-    system.plant.bus = system.buses[1] = injector       # the plant's frames go through the faults
+    injector, = system.inject_faults(rules, seed, hosts=["plant"])     # the plant's frames go through the faults
     data = system.run()
     return data, injector
 

@@ -21,9 +21,9 @@ from bus.receiver import Receiver
 from bus.transmitter import Transmitter
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from tools import scenario
-from tools.flight_system import build_flight
+from tools.composition.flight_system import build_flight
 from tools.fuzz_cmd import NullBus
-from tools.plant_system import PlantSystem
+from tools.composition.plant_system import PlantSystem
 
 CAT = default_catalogue()
 IDS = sorted(CAT.by_id)

@@ -10,8 +10,8 @@ import pytest
 
 from bus.catalogue import default_catalogue
 from tools import scenario
-from tools.flight_system import build_flight
-from tools.plant_system import PlantSystem
+from tools.composition.flight_system import build_flight
+from tools.composition.plant_system import PlantSystem
 
 DURATION_S = 10.0
 

@@ -5,8 +5,8 @@ import pytest
 
 from bus.catalogue import default_catalogue
 from tools import scenario
-from tools.flight_system import build_flight
-from tools.plant_system import PlantSystem
+from tools.composition.flight_system import build_flight
+from tools.composition.plant_system import PlantSystem
 
 QUIET = {"spacecraft": {"initial_rate_orc_deg_s": [0.0, 0.0, 0.0]},
          "adcs": {"DETUMBLE_HOLD_S": 5.0, "STALE_S": 2.0, "HB_TIMEOUT_S": 2.0}}

@@ -8,7 +8,8 @@ import json
 import pytest
 
 from bus.catalogue import default_catalogue
-from tools import mission_run, scenario
+from tools.composition import mission_run
+from tools import scenario
 from tools.cli import main
 
 

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from flightsw.adcs import quaternion as quat
-from tools import mission_run, scenario, sim
+from tools.composition import mission_run
+from tools import scenario, sim
 
 EPOCH = datetime(2014, 8, 1, 3, 1, 16)
 QUIET = {"spacecraft": {"initial_rate_orc_deg_s": [0.0, 0.0, 0.0]}, "adcs": {"DETUMBLE_HOLD_S": 5.0}}

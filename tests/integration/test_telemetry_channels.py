@@ -6,7 +6,8 @@ from bus.contract import TICKS_PER_S
 from flightsw.adcs.app import AdcsApp
 from flightsw.component import Component
 from flightsw.tmtc.link import STREAMS, MavlinkLink
-from tools import mission_run, scenario
+from tools.composition import mission_run
+from tools import scenario
 
 
 def test_channels_keep_their_types_through_a_mission_start(tmp_path, can_bus_options):

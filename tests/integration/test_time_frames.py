@@ -12,8 +12,8 @@ from bus.catalogue import default_catalogue
 from bus.lockstep_bus import LockstepBus
 from bus.receiver import total_rejects
 from tools import scenario
-from tools.flight_system import build_flight
-from tools.plant_system import PlantSystem
+from tools.composition.flight_system import build_flight
+from tools.composition.plant_system import PlantSystem
 
 SCENARIO = Path(__file__).with_name("quiet_start.toml")
 CAT = default_catalogue()
@@ -24,7 +24,7 @@ def run(inject: dict[int, list[can.Message]]) -> tuple[PlantSystem, object]:
     scn = scenario.load(str(SCENARIO), {"scenario": {"duration_s": 20.0}})
     nodes, app = build_flight(CAT, scn)
     system = PlantSystem(scn, "lockstep", "time-frames", flight_nodes=nodes)
-    rogue = LockstepBus(channel=system.buses[0].channel_id)
+    rogue = LockstepBus(channel=system.buses["master"].channel_id)
     try:
         system.run(on_tick=lambda tick: [rogue.send(m) for m in inject.get(tick, ())])
     finally:

@@ -26,8 +26,8 @@ import pytest
 from bus.catalogue import default_catalogue
 from bus.socketcand_hub import LOOPBACK, SocketcandHub
 from tools import scenario
-from tools.flight_system import build_flight
-from tools.plant_system import PlantSystem
+from tools.composition.flight_system import build_flight
+from tools.composition.plant_system import PlantSystem
 
 pytestmark = pytest.mark.two_process
 

@@ -12,7 +12,7 @@ import pytest
 from bus.clock import LockstepTimeout
 from tools import scenario
 from tools.wheel_analysis import analyse
-from tools.wheel_system import WheelSystem
+from tools.composition.wheel_system import WheelSystem
 
 
 def run(can_bus_options, tmp_path, name="bus.log", **overrides):
@@ -88,7 +88,7 @@ def test_same_scenario_and_seed_give_identical_bus_log(can_bus_options, tmp_path
 def test_bad_frames_on_the_bus_are_counted_and_harmless(can_bus_options, tmp_path, catalogue):
     scn = scenario.load("wheel-step", {"scenario": {"duration_s": 2.0}})
     system = WheelSystem(scn, can_bus_options["interface"], can_bus_options["channel"])
-    intruder = system.buses[0].__class__(channel=system.buses[0].channel_id)
+    intruder = system.buses["master"].__class__(channel=system.buses["master"].channel_id)
     good = catalogue["RW_ENC_X"].message(10, 1, 7)
     bad = [can.Message(arbitration_id=0x7EE, data=b"\x00", is_extended_id=False),          # unknown
            can.Message(arbitration_id=good.arbitration_id, data=good.data[:3], is_extended_id=False),

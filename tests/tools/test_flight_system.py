@@ -5,8 +5,8 @@ import pytest
 from bus.catalogue import default_catalogue
 from plant.world.tle import REFERENCE_TLE_LINE1, REFERENCE_TLE_LINE2
 from tools import scenario
-from tools.flight_system import build_flight, onboard_tle
-from tools.plant_system import make_world
+from tools.composition.flight_system import build_flight, onboard_tle
+from tools.composition.plant_system import make_world
 
 TIMES_S = (0.0, 1500.0, 3000.0)
 

@@ -13,7 +13,7 @@ from bus.catalogue import default_catalogue
 from flightsw.tmtc.keys import write_new_key
 from flightsw.tmtc.link import MavlinkLink
 from tools import cli, scenario
-from tools.flight_system import build_flight
+from tools.composition.flight_system import build_flight
 
 RETURN_WITHIN_S = 20.0
 

@@ -29,7 +29,7 @@ from flightsw.tmtc import dialect
 from flightsw.tmtc.keys import key_from_passphrase
 from flightsw.tmtc.link import MavlinkLink
 from tools import scenario
-from tools.flight_system import build_flight
+from tools.composition.flight_system import build_flight
 from tools.tlm_cmd import record
 
 try:

@@ -1,4 +1,4 @@
-"""The mission metrics (tools/mission_run.py) on synthetic attitudes whose answer is known analytically."""
+"""The mission metrics (tools/composition/mission_run.py) on synthetic attitudes whose answer is known analytically."""
 import math
 from types import SimpleNamespace
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from flightsw.adcs import quaternion as quat
-from tools import mission_run as mr
+from tools.composition import mission_run as mr
 
 ARCSEC_RAD = math.radians(1.0 / 3600.0)
 

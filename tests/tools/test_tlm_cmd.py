@@ -14,9 +14,9 @@ from bus.catalogue import default_catalogue
 from flightsw.tmtc.keys import write_new_key
 from flightsw.tmtc.link import MavlinkLink
 from tools import cli, scenario
-from tools.flight_system import build_flight
+from tools.composition.flight_system import build_flight
 from tools.ground import GroundLink
-from tools.plant_system import PlantSystem
+from tools.composition.plant_system import PlantSystem
 
 QUIET = {"spacecraft": {"initial_rate_orc_deg_s": [0.0, 0.0, 0.0]}, "adcs": {"DETUMBLE_HOLD_S": 5.0}}
 SIM_S = 45.0

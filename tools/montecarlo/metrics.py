@@ -1,4 +1,4 @@
-"""A run's summary (tools/mission_run.py) as flat metrics, and the requirements they are judged by.
+"""A run's summary (tools/composition/mission_run.py) as flat metrics, and the requirements they are judged by.
 
 Metric names: the mission figures (``detumble_time_s``, ``sun_tracking_error_deg_p95``, ...) and,
 per pass window, ``<mode>.<figure>`` (``imaging.stability_arcsec_s_p95``; a second window of the

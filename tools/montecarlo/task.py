@@ -19,7 +19,8 @@ from tools.montecarlo import metrics
 def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     """{"run", "seed", "status" ("ok" / "failed"), "error", "metrics", "summary", "wall_s"}; never raises
     for a failing run (the failure is the result)."""
-    from tools import mission_run, scenario
+    from tools.composition import mission_run
+    from tools import scenario
     t0 = time.monotonic()
     result: dict[str, Any] = {"run": spec["run"], "seed": spec["seed"], "status": "ok", "error": "",
                               "metrics": {}, "summary": None}

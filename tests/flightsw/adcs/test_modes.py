@@ -82,7 +82,7 @@ def test_a_commanded_safe_is_not_left_on_the_next_cycle():
 def test_parameters_set_in_flight_reach_the_mode_logic():
     from bus.catalogue import default_catalogue
     from tools import scenario
-    from tools.flight_system import build_flight
+    from tools.composition.flight_system import build_flight
     _, app = build_flight(default_catalogue(), scenario.load("mission"))
     app.set_param("DETUMBLE_HOLD_S", 7.0)
     app.set_param("WHEEL_SAT_RPM", 2000.0)

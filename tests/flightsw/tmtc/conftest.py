@@ -11,7 +11,7 @@ from flightsw.tmtc import dialect
 from flightsw.tmtc.link import MavlinkLink
 from flightsw.tmtc.signing import make_parser, reset_parser
 from tools import scenario
-from tools.flight_system import build_flight
+from tools.composition.flight_system import build_flight
 
 KEY = bytes(range(32))
 OTHER_KEY = bytes(range(1, 33))

@@ -10,7 +10,7 @@ import numpy as np
 from bus import buslog
 from bus.receiver import total_rejects
 from tools import plots
-from tools.plant_system import SENSOR_FRAMES, PlantSystem
+from tools.composition.plant_system import SENSOR_FRAMES, PlantSystem
 from tools.scenario import Scenario
 
 TRUTH_EVERY_S = 0.1

@@ -64,8 +64,8 @@ from flightsw.adcs import quaternion as quat
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from flightsw.adcs.modes import MODES, NOMINAL
 from tools import plots
-from tools.flight_system import build_flight
-from tools.plant_system import PlantSystem
+from tools.composition.flight_system import build_flight
+from tools.composition.plant_system import PlantSystem
 from tools.scenario import Scenario
 
 ARCSEC = 180.0 / math.pi * 3600.0

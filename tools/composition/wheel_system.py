@@ -4,22 +4,19 @@ time master and the bus recorder. Only tools/ may import both flightsw/ and plan
 from __future__ import annotations
 
 import itertools
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from bus.buslog import REALTIME_BATCH_FRAMES, BusRecorder
 from bus.catalogue import Catalogue, default_catalogue
-from bus.clock import RealtimeReport, TimeMaster
-from bus.host import NodeHost
+from bus.contract import TICKS_PER_S
 from bus.nodes import AXES
-from bus.transport import open_bus
 from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel.c import wheel_controller
 from flightsw.wheel_test import WheelCommand, WheelTestSequence
 from plant.devices.wheel import WheelStandNode, WheelNode
+from tools.composition.system import Composition
 from tools.scenario import Scenario
 
 _run_ids = itertools.count()
@@ -39,7 +36,10 @@ class WheelRun:
     realtime: dict | None = None
 
 
-class WheelSystem:
+class WheelSystem(Composition):
+    """The wheel slice on named buses (tools/composition/system.py): the plant host (wheels on a stand)
+    and the flight host (test sequence, OBC wheel driver, wheel controllers)."""
+
     def __init__(self, scn: Scenario, interface: str | None = None, channel: str | None = None,
                  log_path: Path | None = None, catalogue: Catalogue | None = None,
                  record_truth: bool = True) -> None:
@@ -49,29 +49,24 @@ class WheelSystem:
         channel = channel or scn["bus"]["channel"]
         if interface in ("lockstep", "virtual"):      # in-process: a private channel per run
             channel = f"{channel}-{next(_run_ids)}"
-        self.buses = [open_bus(interface, channel) for _ in range(4)]
-        master_bus, plant_bus, fsw_bus, log_bus = self.buses
         tick_s = scn.tick_s
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
         self.stand = WheelStandNode(self.wheels, tick_s)     # the rotors' owner (body held)
         self.driver = WheelDriver(cat)
-        ticks_per_s = round(1.0 / tick_s)
-        timeline = [WheelCommand(round(e["t_s"] * ticks_per_s), e["axis"], e["mode"], e["value"])
+        timeline = [WheelCommand(round(e["t_s"] * TICKS_PER_S), e["axis"], e["mode"], e["value"])
                     for e in scn.timeline]
         self.controllers = {a: wheel_controller(cat, a, scn["wheel"]["firmware"]) for a in AXES}
-        self.plant = NodeHost(plant_bus, cat, [self.stand, *self.wheels.values()], "TICK_DONE_PLANT", "plant")
-        self.fsw = NodeHost(fsw_bus, cat, [WheelTestSequence(self.driver, timeline), self.driver,
-                                           *self.controllers.values()], "TICK_DONE_OBC", "flightsw")
-        self.master = TimeMaster(master_bus, cat, ["TICK_DONE_PLANT", "TICK_DONE_OBC"], tick_s)
-        self.recorder = BusRecorder(log_bus, tick_s, log_path, bitrate=scn["bus"]["bitrate"])
+        hosts = {"plant": ([self.stand, *self.wheels.values()], "TICK_DONE_PLANT"),
+                 "flightsw": ([WheelTestSequence(self.driver, timeline), self.driver, *self.controllers.values()],
+                              "TICK_DONE_OBC")}
+        super().__init__(cat, tick_s, scn["bus"]["bitrate"], interface, channel, hosts,
+                         ["master", "plant", "flightsw", "recorder"], log_path)
+        self.plant, self.fsw = self.hosts["plant"], self.hosts["flightsw"]
         self.record_truth = record_truth
         n = scn.n_ticks
         self.run_data = WheelRun(tick_s, {a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
                                  {a: np.zeros(n) for a in AXES})
-
-    def _pump(self) -> int:
-        return self.plant.poll() + self.fsw.poll() + self.recorder.poll()
 
     def _sample(self, tick: int) -> None:
         d = self.run_data
@@ -83,35 +78,13 @@ class WheelSystem:
     def run(self, n_ticks: int | None = None, realtime: bool = False, speed: float = 1.0,
             progress=None, busy_wait: bool = False) -> WheelRun:
         n = self.scn.n_ticks if n_ticks is None else n_ticks
-        sample = self._sample if self.record_truth else None
-
-        def on_tick(tick: int) -> None:
-            if sample is not None:
-                sample(tick)
-            if progress is not None and tick % 2000 == 0:
-                progress(tick, n)
-
-        if realtime:
-            self.recorder.batch_frames = REALTIME_BATCH_FRAMES
-        start = time.perf_counter()
         try:
-            if realtime:
-                report: RealtimeReport = self.master.run_realtime(0, n, speed, self._pump, on_tick, busy_wait)
-                self.run_data.realtime = report.summary()
-            else:
-                self.master.run_lockstep(0, n, self._pump, on_tick)
-            self._pump()
+            super().run(n, self._sample if self.record_truth else None, progress, realtime, speed, busy_wait)
         finally:
-            self.run_data.wall_s = time.perf_counter() - start
-            self.close()
+            self.run_data.wall_s = self.wall_s
         d = self.run_data
+        d.realtime = self.realtime
         d.frames = self.recorder.frames
         d.bus_load_pct = self.recorder.load.load_pct(n * self.scn.tick_s)
-        d.rejects = {"plant": dict(self.plant.rejects), "flightsw": dict(self.fsw.rejects),
-                     "time_master": dict(self.master.rejects)}
+        d.rejects = self.rejects()
         return d
-
-    def close(self) -> None:
-        self.recorder.close()
-        for bus in self.buses:
-            bus.shutdown()

@@ -34,8 +34,8 @@ from bus.transport import open_bus
 from flightsw.tmtc import keys
 from tools import outdir, progress, scenario
 from tools.cli import finite_positive, port_number
-from tools.flight_system import build_flight
-from tools.plant_system import PlantSystem
+from tools.composition.flight_system import build_flight
+from tools.composition.plant_system import PlantSystem
 
 DEFAULT_SCENARIO = "mission"
 START_TIMEOUT_S = 60.0       # flight side: longest wait for the first SYNC

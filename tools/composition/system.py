@@ -1,0 +1,144 @@
+"""The one composed run: node hosts on python-can buses chosen by name, one time master, one bus
+recorder, and the run loop (lockstep, or SYNC paced by the wall clock) every composition shares.
+
+Buses by name: ``buses["master"]`` (the time master's), ``buses["recorder"]``, one per host under the
+host's name (``"plant"``, ``"flightsw"``), ``buses["frame_log"]`` when a frame log is kept. They are
+opened in the order given (the lockstep bus delivers in that order, so a composition keeps its own).
+
+Options a run can take instead of reaching into the composition:
+    ``inject_faults(rules, seed)``  every host's (or the named hosts') traffic through a
+                                    bus/fault_injector.py FaultInjectorBus (host k's seed: seed + k)
+    ``add_nodes(host, nodes)``      more nodes on a host (a babbling node, bus/babbler.py)
+    ``silence(node_name)``          the node of that name leaves its host (a dead device)
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Callable, Iterable
+
+from bus.buslog import REALTIME_BATCH_FRAMES, BusRecorder
+from bus.catalogue import Catalogue
+from bus.clock import TimeMaster
+from bus.fault_injector import FaultInjectorBus, FaultRule
+from bus.host import Node, NodeHost
+from bus.transport import open_bus, wait_readable
+
+SETTLE_QUIET_S = 0.1        # after the last tick: the bus is quiet this long when other processes are done
+PROGRESS_TICKS = 2000       # progress(tick, n) every this many ticks
+
+
+class Composition:
+    """Hosts of nodes (``hosts``: name -> (nodes, tick-done frame)) on named buses, run by a time master."""
+
+    def __init__(self, catalogue: Catalogue, tick_s: float, bitrate: int, interface: str, channel: str,
+                 hosts: dict[str, tuple[list[Node], str]], bus_order: Iterable[str], log_path: Path | None = None,
+                 bus_options: dict | None = None, remote_participants: Iterable[str] = ()) -> None:
+        order = list(bus_order)
+        expected = {"master", "recorder", *hosts}
+        if not expected <= set(order):
+            raise ValueError(f"bus_order {order}: must name {', '.join(sorted(expected))}")
+        self.catalogue = catalogue
+        self.tick_s = tick_s
+        self.buses = {name: open_bus(interface, channel, **dict(bus_options or {})) for name in order}
+        self.hosts: dict[str, NodeHost] = {name: NodeHost(self.buses[name], catalogue, list(nodes), done, name)
+                                           for name, (nodes, done) in hosts.items()}
+        self.remote_participants = list(remote_participants)
+        participants = [done for _, done in hosts.values()] + self.remote_participants
+        self.master = TimeMaster(self.buses["master"], catalogue, participants, tick_s)
+        self.recorder = BusRecorder(self.buses["recorder"], tick_s, log_path, bitrate=bitrate)
+        self.frame_log = None               # a FrameLog on buses["frame_log"], set by the composition
+        self.wall_s = 0.0
+        self.realtime: dict | None = None      # RealtimeReport.summary() of a real-time run
+
+    # ------------------------------------------------------------------ options of a run
+    def inject_faults(self, rules: list[FaultRule], seed: int = 1, hosts: Iterable[str] | None = None) -> list:
+        """Route the named hosts' (default: every host's) traffic through a fault injector; the host's
+        own nodes get its frames from the injector too (what they send is what the bus carries)."""
+        names = list(self.hosts) if hosts is None else list(hosts)
+        injectors = []
+        for k, (name, host) in enumerate(self.hosts.items()):
+            if name not in names:
+                continue
+            injector = FaultInjectorBus(host.bus, rules, seed=seed + k, echo=host.deliver_locally)
+            self.buses[name] = host.bus = injector
+            host.keep_local = False
+            injectors.append(injector)
+        return injectors
+
+    def add_nodes(self, host: str, nodes: Iterable[Node]) -> None:
+        """More nodes on host ``host`` from the next tick on."""
+        self.hosts[host].nodes.extend(nodes)
+
+    def node(self, name: str) -> Node | None:
+        """The node called ``name`` on any host (None if there is none)."""
+        return next((n for h in self.hosts.values() for n in h.nodes if getattr(n, "name", "") == name), None)
+
+    def silence(self, name: str) -> None:
+        """The node called ``name`` leaves its host: it sends nothing from now on."""
+        for host in self.hosts.values():
+            victim = next((n for n in host.nodes if getattr(n, "name", "") == name), None)
+            if victim is not None:
+                host.nodes.remove(victim)
+                return
+        raise ValueError(f"silence: no node named {name!r} in the run")
+
+    # ------------------------------------------------------------------ the run loop
+    def pump(self) -> int:
+        n = 0
+        for host in self.hosts.values():
+            n += host.poll()
+        if self.frame_log is not None:
+            self.frame_log.poll()
+        return n + self.recorder.poll()
+
+    def wait(self, max_s: float) -> None:
+        """Block until one of this process's buses has input (participants in other processes)."""
+        wait_readable(list(self.buses.values()), max_s)
+
+    def settle(self, quiet_s: float = SETTLE_QUIET_S) -> None:
+        """Record what other processes still send after the last tick, until the bus is quiet."""
+        deadline = time.monotonic() + quiet_s
+        while time.monotonic() < deadline:
+            if self.pump() + self.master.collect(0.0):
+                deadline = time.monotonic() + quiet_s
+            else:
+                self.wait(quiet_s)
+
+    def run(self, n_ticks: int, on_tick: Callable[[int], None] | None = None, progress=None,
+            realtime: bool = False, speed: float = 1.0, busy_wait: bool = False) -> None:
+        """Ticks 0 .. n_ticks - 1 in lockstep (default) or, with ``realtime``, SYNC paced by the wall
+        clock at ``speed`` (``busy_wait``: TimeMaster.run_realtime); the buses are closed after."""
+        def tick_hook(tick: int) -> None:
+            if on_tick is not None:
+                on_tick(tick)
+            if progress is not None and tick % PROGRESS_TICKS == 0:
+                progress(tick, n_ticks)
+
+        if realtime:
+            self.recorder.batch_frames = REALTIME_BATCH_FRAMES
+        start = time.perf_counter()
+        try:
+            if realtime:
+                self.realtime = self.master.run_realtime(0, n_ticks, speed, self.pump, tick_hook, busy_wait).summary()
+            elif self.remote_participants:
+                self.master.run_lockstep(0, n_ticks, self.pump, tick_hook, wait=self.wait)
+            else:
+                self.master.run_lockstep(0, n_ticks, self.pump, tick_hook)
+            if self.remote_participants:
+                self.settle()
+            else:
+                self.pump()
+        finally:
+            self.wall_s = time.perf_counter() - start
+            self.close()
+
+    def rejects(self) -> dict[str, dict[str, int]]:
+        out = {name: dict(h.rejects) for name, h in self.hosts.items()}
+        out["time_master"] = dict(self.master.rejects)
+        return out
+
+    def close(self) -> None:
+        self.recorder.close()
+        for bus in self.buses.values():
+            bus.shutdown()
