@@ -38,7 +38,7 @@ def test_every_module_is_checked():
 
 
 def test_the_reader_sees_every_kind_of_import():
-    src = ("import os\nfrom plant.world import tle\ndef f():\n    import tools.cli\n"
+    src = ("import os\nfrom plant.world import tle\ndef f():\n    import tools.commands.cli\n"
            "from . import sibling\nimportlib.import_module('flightsw.adcs')\n__import__('numpy')\n")
     assert imported_packages(src) == {"os", "plant", "tools", "flightsw", "numpy"}
 

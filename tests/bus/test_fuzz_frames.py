@@ -22,7 +22,7 @@ from bus.transmitter import Transmitter
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from tools import scenario
 from tools.composition.flight_system import build_flight
-from tools.fuzz_cmd import NullBus
+from tools.commands.fuzz_cmd import NullBus
 from tools.composition.plant_system import PlantSystem
 
 CAT = default_catalogue()

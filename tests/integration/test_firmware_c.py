@@ -10,7 +10,7 @@ import pytest
 from bus.catalogue import default_catalogue
 from tools.composition import mission_run
 from tools import scenario
-from tools.cli import main
+from tools.commands.cli import main
 
 
 def _sim(tmp_path, firmware: str, *args: str) -> tuple[bytes, dict]:

@@ -11,7 +11,8 @@ import pytest
 
 from flightsw.adcs import quaternion as quat
 from tools.composition import mission_run
-from tools import scenario, sim
+from tools import scenario
+from tools.commands import sim
 
 EPOCH = datetime(2014, 8, 1, 3, 1, 16)
 QUIET = {"spacecraft": {"initial_rate_orc_deg_s": [0.0, 0.0, 0.0]}, "adcs": {"DETUMBLE_HOLD_S": 5.0}}
@@ -133,7 +134,7 @@ def _rows(out):
 
 def test_the_mission_runs_in_real_time_in_one_process(tmp_path):
     """`adcs sim --realtime`: SYNC paced by the wall clock (here 4x), the lateness summary in summary.json."""
-    from tools.cli import main
+    from tools.commands.cli import main
     assert main(["sim", "--duration", "2", "--realtime", "--speed", "4", "--busy-wait", "--out", str(tmp_path)]) == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     rt = s["realtime"]

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from tools.cli import main
+from tools.commands.cli import main
 
 
 @pytest.fixture(scope="module")

@@ -40,7 +40,7 @@ SYNC, TICK_DONE_OBC, TICK_DONE_PLANT = "SYNC", "TICK_DONE_OBC", "TICK_DONE_PLANT
 
 
 def adcs(side: str, port: int, *extra: str) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "tools.cli", side, "--scenario", str(SCENARIO), "--interface", "socketcand",
+    cmd = [sys.executable, "-m", "tools.commands.cli", side, "--scenario", str(SCENARIO), "--interface", "socketcand",
            "--channel", CHANNEL, "--host", LOOPBACK, "--port", str(port), *extra]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

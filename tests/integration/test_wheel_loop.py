@@ -11,7 +11,7 @@ import pytest
 
 from bus.clock import LockstepTimeout
 from tools import scenario
-from tools.wheel_analysis import analyse
+from tools.analysis.wheel_analysis import analyse
 from tools.composition.wheel_system import WheelSystem
 
 

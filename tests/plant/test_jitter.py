@@ -1,4 +1,4 @@
-"""Tests of plant.jitter and tools/jitter_cmd.py against the thesis' published jitter table."""
+"""Tests of plant.jitter and tools/commands/jitter_cmd.py against the thesis' published jitter table."""
 from __future__ import annotations
 
 import argparse
@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-import tools.jitter_cmd as jitter_cmd
+import tools.commands.jitter_cmd as jitter_cmd
 from plant.jitter import (
     BUDGET_KEYS,
     JitterParameters,

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from tools.cli import SUBCOMMANDS, build_parser, main
+from tools.commands.cli import SUBCOMMANDS, build_parser, main
 
 
 @pytest.fixture(scope="module")

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from tools import outdir, scenario
-from tools.cli import main
+from tools import scenario
+from tools.analysis import outdir
+from tools.commands.cli import main
 
 WHEEL = ["sim", "--scenario", "wheel-step", "--duration", "1"]
 
@@ -152,6 +153,6 @@ def test_the_output_lock_is_released_after_a_run(tmp_path):
 def test_a_second_process_is_refused_while_the_first_owns_the_folder(tmp_path):
     import sys
     with outdir.claim(tmp_path / "o"):
-        done = subprocess.run([sys.executable, "-m", "tools.cli", *WHEEL, "--out", str(tmp_path / "o")],
+        done = subprocess.run([sys.executable, "-m", "tools.commands.cli", *WHEEL, "--out", str(tmp_path / "o")],
                               capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and f"pid {os.getpid()}" in done.stderr, done.stderr

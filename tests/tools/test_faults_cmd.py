@@ -3,8 +3,8 @@ import csv
 
 import pytest
 
-from tools.cli import main
-from tools.faults_cmd import DEFAULT_CAMPAIGN, load_campaign
+from tools.commands.cli import main
+from tools.commands.faults_cmd import DEFAULT_CAMPAIGN, load_campaign
 
 CAMPAIGN = '''
 [[fault]]

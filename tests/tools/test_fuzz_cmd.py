@@ -1,8 +1,8 @@
 """`adcs fuzz`: a small budget over every target finds nothing, and the harness does find a planted bug."""
 import json
 
-from tools import fuzz_cmd
-from tools.cli import main
+from tools.commands import fuzz_cmd
+from tools.commands.cli import main
 
 
 def test_a_small_budget_over_every_target_finds_no_crash(capsys):

@@ -1,7 +1,7 @@
-"""The F Prime style integration API (tools/gds_api.py): timeouts in simulation time."""
+"""The F Prime style integration API (tools/ground/gds_api.py): timeouts in simulation time."""
 import pytest
 
-from tools.gds_api import FlightTestApi
+from tools.ground.gds_api import FlightTestApi
 
 QUIET = {"spacecraft": {"initial_rate_orc_deg_s": [0.0, 0.0, 0.0]}, "adcs": {"DETUMBLE_HOLD_S": 5.0},
          "scenario": {"duration_s": 40.0}}

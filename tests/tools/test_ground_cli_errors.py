@@ -12,7 +12,8 @@ import pytest
 from bus.catalogue import default_catalogue
 from flightsw.tmtc.keys import write_new_key
 from flightsw.tmtc.link import MavlinkLink
-from tools import cli, scenario
+from tools import scenario
+from tools.commands import cli
 from tools.composition.flight_system import build_flight
 
 RETURN_WITHIN_S = 20.0
@@ -210,7 +211,7 @@ def _leaves(parser, path=()):
 
 def test_every_ground_subcommand_has_every_ground_flag():
     """Issue 14: `param list --key K` was refused; now every subcommand that talks to the link takes
-    the same flags (tools/ground.py add_link_args)."""
+    the same flags (tools/ground/station.py add_link_args)."""
     flags = {"--link", "--timeout", "--key", "--passphrase", "--passphrase-file", "--json"}
     ground = {}
     for path, p in _leaves(cli.build_parser()):

@@ -12,7 +12,7 @@ import pytest
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupted_run_leaves_a_complete_bus_log(tmp_path, sig):
-    proc = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--scenario", "wheel-step",
+    proc = subprocess.Popen([sys.executable, "-m", "tools.commands.cli", "sim", "--scenario", "wheel-step",
                              "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         log = tmp_path / "bus.log.gz"
@@ -35,7 +35,7 @@ def test_interrupted_run_leaves_a_complete_bus_log(tmp_path, sig):
 def test_interrupted_mission_leaves_complete_bus_and_telemetry_logs(tmp_path):
     """The mission's telemetry.csv gets each 1 Hz row as it is taken: killed mid-run, both logs are
     readable to the end and cover the same stretch of simulated time."""
-    proc = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--scenario", "mission", "--duration", "600",
+    proc = subprocess.Popen([sys.executable, "-m", "tools.commands.cli", "sim", "--scenario", "mission", "--duration", "600",
                              "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         tlm = tmp_path / "telemetry.csv"

@@ -30,7 +30,7 @@ from flightsw.tmtc.keys import key_from_passphrase
 from flightsw.tmtc.link import MavlinkLink
 from tools import scenario
 from tools.composition.flight_system import build_flight
-from tools.tlm_cmd import record
+from tools.commands.tlm_cmd import record
 
 try:
     import MAVProxy  # noqa: F401

@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tools.cli import main
-from tools.montecarlo import campaign, stats, task
-from tools.montecarlo.metrics import Requirement
+from tools.commands.cli import main
+from tools.campaigns import campaign, stats, task
+from tools.campaigns.metrics import Requirement
 
 RUNS, DURATION = 4, "20"
-ADCS = [sys.executable, "-m", "tools.cli"]
+ADCS = [sys.executable, "-m", "tools.commands.cli"]
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -250,7 +250,7 @@ def test_resume_refuses_another_campaign(local_run, tmp_path, capsys):
 
 
 def test_a_run_past_its_time_limit_is_a_failed_result_and_the_others_complete():
-    from tools.montecarlo.engine import Engine
+    from tools.campaigns.engine import Engine
     got: dict[int, object] = {}
     t0 = time.monotonic()
     with Engine(workers=2) as engine:

@@ -1,7 +1,7 @@
 """The progress display: plain periodic lines off a terminal, a bar on one, both ending at 100 %."""
 import io
 
-from tools.progress import Progress
+from tools.analysis.progress import Progress
 
 
 class Clock:

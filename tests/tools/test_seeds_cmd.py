@@ -3,7 +3,7 @@ import argparse
 
 import pytest
 
-from tools.seeds_cmd import override, seed_list, table
+from tools.commands.seeds_cmd import override, seed_list, table
 
 
 def test_seed_lists():

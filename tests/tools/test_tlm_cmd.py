@@ -13,9 +13,10 @@ import pytest
 from bus.catalogue import default_catalogue
 from flightsw.tmtc.keys import write_new_key
 from flightsw.tmtc.link import MavlinkLink
-from tools import cli, scenario
+from tools import scenario
+from tools.commands import cli
 from tools.composition.flight_system import build_flight
-from tools.ground import GroundLink
+from tools.ground.station import GroundLink
 from tools.composition.plant_system import PlantSystem
 
 QUIET = {"spacecraft": {"initial_rate_orc_deg_s": [0.0, 0.0, 0.0]}, "adcs": {"DETUMBLE_HOLD_S": 5.0}}
@@ -134,7 +135,7 @@ def test_tlog_opens_in_pymavlink_mavutil(mission, tmp_path):
     from pymavlink import mavutil
 
     from flightsw.tmtc import dialect
-    from tools.tlm_cmd import record
+    from tools.commands.tlm_cmd import record
     _app, _link, _key, url = mission
     tlog = tmp_path / "x.tlog"
     out = record(url, tlog, 1.0, 5.0)

@@ -63,7 +63,7 @@ from bus.receiver import total_rejects
 from flightsw.adcs import quaternion as quat
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from flightsw.adcs.modes import MODES, NOMINAL
-from tools import plots
+from tools.analysis import plots
 from tools.composition.flight_system import build_flight
 from tools.composition.plant_system import PlantSystem
 from tools.scenario import Scenario

@@ -20,7 +20,7 @@ from plant.spacecraft import SpacecraftNode
 from plant.truth import Truth
 from plant.world.environment import World
 from tools.composition.system import Composition
-from tools.frame_log import FrameLog
+from tools.analysis.frame_log import FrameLog
 from tools.scenario import Scenario
 
 SENSORS = (  # section, module, node class, node id (seeds the device's own generator), data frames

@@ -32,8 +32,9 @@ from bus.host import NodeHost
 from bus.socketcand_hub import DEFAULT_PORT, LOOPBACK
 from bus.transport import open_bus
 from flightsw.tmtc import keys
-from tools import outdir, progress, scenario
-from tools.cli import finite_positive, port_number
+from tools import scenario
+from tools.analysis import outdir, progress
+from tools.commands.cli import finite_positive, port_number
 from tools.composition.flight_system import build_flight
 from tools.composition.plant_system import PlantSystem
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from bus import buslog
 from bus.receiver import total_rejects
-from tools import plots
+from tools.analysis import plots
 from tools.composition.plant_system import SENSOR_FRAMES, PlantSystem
 from tools.scenario import Scenario
 

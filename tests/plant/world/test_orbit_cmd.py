@@ -1,4 +1,4 @@
-"""The ``adcs orbit`` subcommand (tools/orbit_cmd.py)."""
+"""The ``adcs orbit`` subcommand (tools/commands/orbit_cmd.py)."""
 import argparse
 import json
 import math
@@ -8,7 +8,7 @@ import pytest
 from sgp4.api import WGS72, Satrec, jday
 from sgp4.propagation import gstime
 
-import tools.orbit_cmd as orbit_cmd
+import tools.commands.orbit_cmd as orbit_cmd
 from plant.world.tle import REFERENCE_TLE_LINE1 as L1, REFERENCE_TLE_LINE2 as L2
 
 KEYS = {"t_s", "r_eci_km", "v_eci_km_s", "r_ecef_km", "lat_deg", "lon_deg", "alt_km", "sun_eci", "eclipse",

@@ -196,7 +196,7 @@ def link_run(seconds: float, case: str, tmp: Path) -> dict:
         port = _free_udp_port()
         if case != "idle":                            # the ground station listens; the vehicle sends to it
             recorder = subprocess.Popen(
-                [sys.executable, "-m", "tools.cli", "tlm", "record", str(tmp / f"{case}.tlog"), "--json",
+                [sys.executable, "-m", "tools.commands.cli", "tlm", "record", str(tmp / f"{case}.tlog"), "--json",
                  "--link", f"udpin:127.0.0.1:{port}", "--key", str(key_file), "--duration", "3600",
                  "--timeout", "5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
             deadline = time.monotonic() + 30
@@ -242,11 +242,11 @@ def two_process_bench(seconds: float) -> dict:
               "--channel", "can0", "--host", LOOPBACK, "--port", str(port)]
     procs: list[subprocess.Popen] = []
     try:
-        procs.append(subprocess.Popen([sys.executable, "-m", "tools.cli", "fsw", *common],
+        procs.append(subprocess.Popen([sys.executable, "-m", "tools.commands.cli", "fsw", *common],
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
         if not hub.wait_clients(1, 30.0):
             raise RuntimeError("two-process bench: adcs fsw did not connect to the hub")
-        procs.append(subprocess.Popen([sys.executable, "-m", "tools.cli", "plant", *common],
+        procs.append(subprocess.Popen([sys.executable, "-m", "tools.commands.cli", "plant", *common],
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
         outs = [p.communicate(timeout=max(120.0, seconds * 2)) for p in reversed(procs)]
     finally:

@@ -5,7 +5,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from tools.montecarlo.store import number
+from tools.campaigns.store import number
 
 
 def _fmt(x: Any) -> str:

@@ -28,7 +28,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from tools.ground import (EXIT_OK, EXIT_TIMEOUT, GroundLink, TlogWriter, add_link_args, args_key, default_link,
+from tools.ground.station import (EXIT_OK, EXIT_TIMEOUT, GroundLink, TlogWriter, add_link_args, args_key, default_link,
                           read_tlog, seconds)
 
 
@@ -226,7 +226,7 @@ def run_watch(args: argparse.Namespace) -> int:
 
 
 def _field(latest: dict, field: str):
-    from tools.gds_api import FlightTestApi
+    from tools.ground.gds_api import FlightTestApi
     m = latest.get(field.split(".", 1)[0])
     if m is None:
         return None

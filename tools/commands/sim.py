@@ -16,9 +16,10 @@ from bus import buslog
 from bus.receiver import total_rejects
 from flightsw.tmtc import keys
 from tools.composition import mission_run, sensors_run
-from tools import outdir, plots, progress, scenario
-from tools.cli import finite_positive
-from tools.wheel_analysis import analyse
+from tools import scenario
+from tools.analysis import outdir, plots, progress
+from tools.commands.cli import finite_positive
+from tools.analysis.wheel_analysis import analyse
 from tools.composition.wheel_system import WheelSystem
 
 DEFAULT_SCENARIO = "mission"

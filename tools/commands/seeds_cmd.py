@@ -5,8 +5,8 @@ every disturbance on, seeds 1-10 by default (each seed draws the sensor noise an
 tumble). ``--set SECTION.KEY=VALUE`` changes a scenario parameter for every run (an ablation:
 ``--set adcs.CTRL_FAST=0``, ``--set star_tracker.roll_sigma_deg=0.1``, ``--set window.1.approach_s=120``
 for the first [[window]]). Runs on the campaign
-engine (Dask, tools/montecarlo/engine.py). Writes into OUT: seeds.csv (one row per seed, every
-metric of tools/montecarlo/metrics.py), summaries.jsonl and seeds.md (the per-seed table of the
+engine (Dask, tools/campaigns/engine.py). Writes into OUT: seeds.csv (one row per seed, every
+metric of tools/campaigns/metrics.py), summaries.jsonl and seeds.md (the per-seed table of the
 window figures, with the median and the worst over the seeds, and the requirement limits).
 Exit 0 when every run ran, 1 when one failed.
 """
@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from tools.cli import finite_positive
-from tools.montecarlo_cmd import add_engine_args
+from tools.commands.cli import finite_positive
+from tools.commands.montecarlo_cmd import add_engine_args
 
 PROG = "adcs seeds"
 # the figures of the table, per window: (metric suffix, column title, requirement limit or None)
@@ -101,9 +101,10 @@ def table(rows: list[dict[str, Any]], prefixes: list[str]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tools import outdir, scenario
-    from tools.montecarlo import metrics, task
-    from tools.montecarlo.engine import Engine
+    from tools import scenario
+    from tools.analysis import outdir
+    from tools.campaigns import metrics, task
+    from tools.campaigns.engine import Engine
     overrides: dict[str, dict[str, Any]] = {}
     for section, key, value in args.set:
         overrides.setdefault(section, {})[key] = value

@@ -40,7 +40,7 @@ from bus.receiver import total_rejects
 from plant.devices.sensor_fault import SensorFaultParams
 from tools import scenario
 from tools.composition import mission_run
-from tools.montecarlo.progress import CampaignProgress
+from tools.campaigns.progress import CampaignProgress
 from tools.composition.plant_system import SENSOR_FRAMES
 
 SENSOR_SECTIONS = tuple(SENSOR_FRAMES)
@@ -105,7 +105,7 @@ def register(sub) -> None:
                         f"by {QUICK_AT_S:g} s, {QUICK_DURATION_S:g} s per run")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds per run (default: the scenario's, 120 with --quick)")
-    from tools.montecarlo_cmd import add_engine_args
+    from tools.commands.montecarlo_cmd import add_engine_args
     add_engine_args(p)
     p.add_argument("--jobs", type=int, default=None, dest="jobs", help="the same as --workers (kept for old scripts)")
     p.add_argument("--run-timeout", type=float, default=None,
@@ -299,7 +299,7 @@ def _error_row(fault: dict | None, error: str) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tools.montecarlo.engine import Engine
+    from tools.campaigns.engine import Engine
     if args.duration is not None and not args.duration > 0:
         raise ValueError(f"--duration must be > 0, got {args.duration}")
     if args.jobs is not None:

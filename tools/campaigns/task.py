@@ -13,7 +13,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from tools.montecarlo import metrics
+from tools.campaigns import metrics
 
 
 def run_one(spec: dict[str, Any]) -> dict[str, Any]:

@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tools.wheel_analysis import RAD_S_TO_RPM  # noqa: E402
+from tools.analysis.wheel_analysis import RAD_S_TO_RPM  # noqa: E402
 
 
 def wheel_steps(path: Path, open_loop: list[dict], closed_loop: list[dict],

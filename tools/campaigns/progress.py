@@ -1,6 +1,6 @@
 """Campaign progress on stderr: runs done of total, failed, rate (runs/h) and ETA.
 
-A tqdm bar on a terminal, otherwise a plain line every ``period_s`` (as tools/progress.py does for
+A tqdm bar on a terminal, otherwise a plain line every ``period_s`` (as tools/analysis/progress.py does for
 one run) and one at the end.
 """
 from __future__ import annotations
@@ -9,7 +9,7 @@ import sys
 import time
 from typing import Callable, TextIO
 
-from tools.progress import PLAIN_PERIOD_S, _clock_text
+from tools.analysis.progress import PLAIN_PERIOD_S, _clock_text
 
 
 class CampaignProgress:

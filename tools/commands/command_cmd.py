@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from tools.ground import add_link_args, command_id, open_link, print_reply
+from tools.ground.station import add_link_args, command_id, open_link, print_reply
 
 
 def register(sub) -> None:

@@ -8,11 +8,11 @@ A campaign file (TOML)::
     runs = 50                     # default for --runs
     duration_s = 7800.0           # optional: cut each run short (default: the scenario's)
 
-    [dispersions]                 # parameter path = distribution (tools/montecarlo/distributions.py)
+    [dispersions]                 # parameter path = distribution (tools/campaigns/distributions.py)
     "spacecraft.inertia_kg_m2" = { dist = "normal", sigma = [0.013, 0.015, 0.010] }
     "world.start_utc" = { dist = "uniform", low = 0.0, high = 86400.0 }   # seconds after the base start
 
-    [requirements]                # metric = limit (tools/montecarlo/metrics.py); default: DEFAULT_REQUIREMENTS
+    [requirements]                # metric = limit (tools/campaigns/metrics.py); default: DEFAULT_REQUIREMENTS
     "imaging.stability_arcsec_s_p95" = { max = 72.8, source = "seed" }
 
 Run k's seeds are ``SeedSequence(seed).spawn(n)[k]`` for any n > k: its two children give the
@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from tools import scenario as scenario_mod
-from tools.montecarlo import distributions, metrics, params
+from tools.campaigns import distributions, metrics, params
 
 CAMPAIGN_KEYS = {"scenario", "seed", "runs", "duration_s", "description"}
 DEFAULT_RUNS = 50

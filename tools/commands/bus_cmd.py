@@ -18,7 +18,7 @@ from bus.catalogue import default_catalogue
 from bus.load import BusLoad
 from bus.receiver import Receiver
 from bus.socketcand_hub import DEFAULT_MAX_CLIENTS, DEFAULT_PORT
-from tools.cli import port_number, positive_int
+from tools.commands.cli import port_number, positive_int
 
 CANDUMP_SUFFIXES = (".log", ".candump")
 

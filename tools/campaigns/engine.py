@@ -15,7 +15,7 @@ import time
 import uuid
 from typing import Any, Callable
 
-from tools.montecarlo import lifeline
+from tools.campaigns import lifeline
 
 CONNECT_TIMEOUT_S = 20.0
 CLOSE_TIMEOUT_S = 20.0
@@ -60,7 +60,7 @@ class Engine:
                 os.environ[lifeline.PARENT_ENV] = str(os.getpid())
                 self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                             host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                                            silence_logs=logging.ERROR, preload=["tools.montecarlo.lifeline"])
+                                            silence_logs=logging.ERROR, preload=["tools.campaigns.lifeline"])
                 self.client = Client(self.cluster, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
         except (OSError, TimeoutError) as exc:
             self.close()

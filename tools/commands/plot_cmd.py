@@ -14,7 +14,7 @@ import argparse
 import re
 from pathlib import Path
 
-from tools.ground import read_tlog
+from tools.ground.station import read_tlog
 
 EXIT_NO_DATA = 1
 _FIELD = re.compile(r"^([A-Z0-9_]+)\.([a-z0-9_]+)(?:\[(\d+)\])?$")
@@ -54,7 +54,7 @@ def field_unit(field: str) -> str:
 
 def series(path: Path, fields: list[str]) -> dict[str, tuple[list[float], list[float]]]:
     """(times, values) of each field in the tlog."""
-    from tools.gds_api import FlightTestApi
+    from tools.ground.gds_api import FlightTestApi
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such tlog")
     for f in fields:

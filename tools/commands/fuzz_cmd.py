@@ -12,7 +12,7 @@ stream, one bus log line or one whole file):
                 forwards a frame with an invalid id
     bus_log     candump lines (mutated) through `adcs bus decode|stats`' reader: frames or ValueError
     scenario    mutated scenario files through tools/scenario.py: a Scenario or ValueError
-    campaign    mutated campaign files through tools/faults_cmd.py: faults or ValueError
+    campaign    mutated campaign files through tools/commands/faults_cmd.py: faults or ValueError
 
 A crash is an exception other than the refusal a target documents, or a broken property. Inputs
 come from ``random.Random(seed)``: the same budget and seed give the same inputs. MAVLink input is
@@ -67,7 +67,7 @@ class Crash(Exception):
 def register(sub) -> None:
     p = sub.add_parser("fuzz", help="fuzz every parser of outside input with a stated budget",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    from tools.cli import positive_int
+    from tools.commands.cli import positive_int
     p.add_argument("--budget", type=positive_int, default=1_000_000, help="inputs in all (default 1000000)")
     p.add_argument("--seed", type=int, default=1, help="seed of the input generator (default 1)")
     p.add_argument("--only", action="append", choices=sorted(SHARES), default=None,
@@ -363,7 +363,7 @@ class Fuzzer:
 
     # files ----------------------------------------------------------------------------------------
     def bus_log(self, rng: random.Random, n: int) -> None:
-        from tools.bus_cmd import _reader
+        from tools.commands.bus_cmd import _reader
         base = ["(0.000000) can0 080#0000000027", "(0.005000) can0 121#01F40A00D7", "(0.010000) can0 7A0#0200000000",
                 "(1.000000) can0 335#R", "(2.000000) can0 12345678#00", "(3.0) can0 123##1001", "(4.0) 1 123#00 R"]
         done = 0
@@ -399,7 +399,7 @@ class Fuzzer:
             self.guarded("scenario", text, load, (ValueError, FileNotFoundError))
 
     def campaign(self, rng: random.Random, n: int) -> None:
-        from tools.faults_cmd import DEFAULT_CAMPAIGN, FAULT_KEYS, load_campaign
+        from tools.commands.faults_cmd import DEFAULT_CAMPAIGN, FAULT_KEYS, load_campaign
         base = "\n".join(_toml_fault(f) for f in DEFAULT_CAMPAIGN)
         path = self.tmp / "campaign.toml"
         for _ in range(n):

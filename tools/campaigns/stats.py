@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from tools.montecarlo.metrics import Requirement
-from tools.montecarlo.store import number
+from tools.campaigns.metrics import Requirement
+from tools.campaigns.store import number
 
 CONFIDENCE = 0.95
 MIN_PAIRS = 8            # fewer runs with both values: no rank correlation (with 4, rho = +-1 by chance)

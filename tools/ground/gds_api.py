@@ -22,7 +22,7 @@ from bus.catalogue import default_catalogue
 from flightsw.tmtc.link import MavlinkLink
 from tools import scenario
 from tools.composition.flight_system import build_flight
-from tools.ground import GroundLink
+from tools.ground.station import GroundLink
 from tools.composition.plant_system import PlantSystem
 
 _FIELD = re.compile(r"^([A-Z0-9_]+)\.([a-z0-9_]+)(?:\[(\d+)\])?$")

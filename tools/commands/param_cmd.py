@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from tools.ground import EXIT_OK, add_link_args, check_param_id, open_link, print_reply
+from tools.ground.station import EXIT_OK, add_link_args, check_param_id, open_link, print_reply
 
 
 def register(sub) -> None:

@@ -1,6 +1,6 @@
 """``adcs orbit``: print the plant's orbit and environment (position, Sun, shadow, field) over time.
 
-Registered by ``tools/cli.py`` through ``register(subparsers)``; ``run(args)`` returns the exit code.
+Registered by ``tools/commands/cli.py`` through ``register(subparsers)``; ``run(args)`` returns the exit code.
 """
 from __future__ import annotations
 

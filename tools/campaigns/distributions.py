@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from tools.montecarlo.params import Param
+from tools.campaigns.params import Param
 
 KEYS = {"normal": {"mean", "sigma", "scale"}, "uniform": {"low", "high", "scale"}, "choice": {"values"},
         "fixed": {"value"}, "rotation": {"max_deg"}}

@@ -15,21 +15,21 @@ import threading
 
 # subcommand name -> module under tools/
 SUBCOMMANDS = {
-    "sim": "tools.sim",
-    "bus": "tools.bus_cmd",
-    "bench": "tools.bench",
-    "orbit": "tools.orbit_cmd",
-    "jitter": "tools.jitter_cmd",
-    "fsw": "tools.fsw_cmd",
-    "plant": "tools.plant_cmd",
-    "faults": "tools.faults_cmd",
-    "tlm": "tools.tlm_cmd",
-    "param": "tools.param_cmd",
-    "cmd": "tools.command_cmd",
-    "plot": "tools.plot_cmd",
-    "fuzz": "tools.fuzz_cmd",
-    "montecarlo": "tools.montecarlo_cmd",
-    "seeds": "tools.seeds_cmd",
+    "sim": "tools.commands.sim",
+    "bus": "tools.commands.bus_cmd",
+    "bench": "tools.commands.bench",
+    "orbit": "tools.commands.orbit_cmd",
+    "jitter": "tools.commands.jitter_cmd",
+    "fsw": "tools.commands.fsw_cmd",
+    "plant": "tools.commands.plant_cmd",
+    "faults": "tools.commands.faults_cmd",
+    "tlm": "tools.commands.tlm_cmd",
+    "param": "tools.commands.param_cmd",
+    "cmd": "tools.commands.command_cmd",
+    "plot": "tools.commands.plot_cmd",
+    "fuzz": "tools.commands.fuzz_cmd",
+    "montecarlo": "tools.commands.montecarlo_cmd",
+    "seeds": "tools.commands.seeds_cmd",
 }
 
 

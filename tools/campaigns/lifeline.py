@@ -49,7 +49,7 @@ def arm(parent: int) -> None:
 
 
 def dask_setup(worker=None) -> None:
-    """Dask preload hook (``preload=["tools.montecarlo.lifeline"]``)."""
+    """Dask preload hook (``preload=["tools.campaigns.lifeline"]``)."""
     parent = os.environ.get(PARENT_ENV)
     if parent and parent.isdigit():
         arm(int(parent))

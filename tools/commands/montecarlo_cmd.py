@@ -1,7 +1,7 @@
 """`adcs montecarlo`: a Monte Carlo campaign of the mission on Dask (a LocalCluster, or a cluster).
 
 Each run is the campaign's base scenario with its own seed and dispersed parameters (a campaign
-file, or the default campaign: the default mission dispersed, 50 runs; tools/montecarlo/campaign.py
+file, or the default campaign: the default mission dispersed, 50 runs; tools/campaigns/campaign.py
 says what and why). The flight software keeps the nominal mass model while the plant's is
 dispersed. Writes into OUT, as runs complete: runs.csv (one row per run: run, seed, status, the
 dispersed values, every metric) and summaries.jsonl; at the end runs.parquet, stats.json,
@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tools.cli import finite_positive, positive_int
+from tools.commands.cli import finite_positive, positive_int
 
 PROG = "adcs montecarlo"
 
@@ -62,10 +62,10 @@ def _row(result: dict[str, Any], seed: int, values: dict[str, Any]) -> dict[str,
 
 
 def run(args: argparse.Namespace) -> int:
-    from tools import outdir
-    from tools.montecarlo import campaign as campaign_mod, report, stats, store, task
-    from tools.montecarlo.engine import Engine
-    from tools.montecarlo.progress import CampaignProgress
+    from tools.analysis import outdir
+    from tools.campaigns import campaign as campaign_mod, report, stats, store, task
+    from tools.campaigns.engine import Engine
+    from tools.campaigns.progress import CampaignProgress
     if args.bus_log != "none" and not args.keep_runs:
         raise ValueError(f"--bus-log {args.bus_log}: needs --keep-runs (otherwise nothing of a run is kept)")
     camp = campaign_mod.load(args.campaign, args.runs, args.duration)
