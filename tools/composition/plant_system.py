@@ -59,6 +59,9 @@ class PlantSystem(Composition):
             channel = f"{channel}-plant-{next(_run_ids)}"
         flight_nodes = list(flight_nodes or [])
         tick_s = scn.tick_s
+        order = ["master", "plant", "recorder"] + (["flightsw"] if flight_nodes else []) + \
+            (["frame_log"] if frame_log else [])
+        super().__init__(cat, tick_s, interface, channel, order, bus_options)
         seed = scn["scenario"]["seed"]
         self.world = make_world(scn)
         self.world.precompute(scn.n_ticks * tick_s)
@@ -84,14 +87,9 @@ class PlantSystem(Composition):
             self.sensors[section] = node
         plant_nodes = [self.torquer, self.spacecraft, *self.wheels.values(), *self.sensors.values()]
         hosts = {"plant": (plant_nodes, "TICK_DONE_PLANT")}
-        order = ["master", "plant", "recorder"]
         if flight_nodes:
             hosts["flightsw"] = (flight_nodes, "TICK_DONE_OBC")
-            order.append("flightsw")
-        if frame_log:
-            order.append("frame_log")
-        super().__init__(cat, tick_s, scn["bus"]["bitrate"], interface, channel, hosts, order, log_path,
-                         bus_options, remote_participants)
+        self.compose(hosts, scn["bus"]["bitrate"], log_path, remote_participants)
         self.plant = self.hosts["plant"]
         self.fsw = self.hosts.get("flightsw")
         if frame_log:

@@ -2,8 +2,11 @@
 recorder, and the run loop (lockstep, or SYNC paced by the wall clock) every composition shares.
 
 Buses by name: ``buses["master"]`` (the time master's), ``buses["recorder"]``, one per host under the
-host's name (``"plant"``, ``"flightsw"``), ``buses["frame_log"]`` when a frame log is kept. They are
-opened in the order given (the lockstep bus delivers in that order, so a composition keeps its own).
+host's name (``"plant"``, ``"flightsw"``), ``buses["frame_log"]`` when a frame log is kept. The
+constructor opens them, in the order given, before the composition builds its nodes; ``compose``
+then puts the hosts, the time master and the recorder on them. (Opened first on purpose: a
+socketcand client may miss frames sent right after it connects, and building the plant takes long
+enough that SYNC 0 never comes that early.)
 
 Options a run can take instead of reaching into the composition:
     ``inject_faults(rules, seed)``  every host's (or the named hosts') traffic through a
@@ -31,18 +34,22 @@ PROGRESS_TICKS = 2000       # progress(tick, n) every this many ticks
 class Composition:
     """Hosts of nodes (``hosts``: name -> (nodes, tick-done frame)) on named buses, run by a time master."""
 
-    def __init__(self, catalogue: Catalogue, tick_s: float, bitrate: int, interface: str, channel: str,
-                 hosts: dict[str, tuple[list[Node], str]], bus_order: Iterable[str], log_path: Path | None = None,
-                 bus_options: dict | None = None, remote_participants: Iterable[str] = ()) -> None:
-        order = list(bus_order)
-        expected = {"master", "recorder", *hosts}
-        if not expected <= set(order):
-            raise ValueError(f"bus_order {order}: must name {', '.join(sorted(expected))}")
+    def __init__(self, catalogue: Catalogue, tick_s: float, interface: str, channel: str,
+                 bus_order: Iterable[str], bus_options: dict | None = None) -> None:
         self.catalogue = catalogue
         self.tick_s = tick_s
-        self.buses = {name: open_bus(interface, channel, **dict(bus_options or {})) for name in order}
-        self.hosts: dict[str, NodeHost] = {name: NodeHost(self.buses[name], catalogue, list(nodes), done, name)
-                                           for name, (nodes, done) in hosts.items()}
+        self.buses = {name: open_bus(interface, channel, **dict(bus_options or {})) for name in bus_order}
+        self.hosts: dict[str, NodeHost] = {}
+
+    def compose(self, hosts: dict[str, tuple[list[Node], str]], bitrate: int, log_path: Path | None = None,
+                remote_participants: Iterable[str] = ()) -> None:
+        """The hosts (name -> (nodes, tick-done frame)) on their buses, the time master, the recorder."""
+        expected = {"master", "recorder", *hosts}
+        if not expected <= set(self.buses):
+            raise ValueError(f"buses {list(self.buses)}: must include {', '.join(sorted(expected))}")
+        catalogue, tick_s = self.catalogue, self.tick_s
+        self.hosts = {name: NodeHost(self.buses[name], catalogue, list(nodes), done, name)
+                      for name, (nodes, done) in hosts.items()}
         self.remote_participants = list(remote_participants)
         participants = [done for _, done in hosts.values()] + self.remote_participants
         self.master = TimeMaster(self.buses["master"], catalogue, participants, tick_s)

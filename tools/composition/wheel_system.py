@@ -50,6 +50,7 @@ class WheelSystem(Composition):
         if interface in ("lockstep", "virtual"):      # in-process: a private channel per run
             channel = f"{channel}-{next(_run_ids)}"
         tick_s = scn.tick_s
+        super().__init__(cat, tick_s, interface, channel, ["master", "plant", "flightsw", "recorder"])
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
         self.stand = WheelStandNode(self.wheels, tick_s)     # the rotors' owner (body held)
@@ -60,8 +61,7 @@ class WheelSystem(Composition):
         hosts = {"plant": ([self.stand, *self.wheels.values()], "TICK_DONE_PLANT"),
                  "flightsw": ([WheelTestSequence(self.driver, timeline), self.driver, *self.controllers.values()],
                               "TICK_DONE_OBC")}
-        super().__init__(cat, tick_s, scn["bus"]["bitrate"], interface, channel, hosts,
-                         ["master", "plant", "flightsw", "recorder"], log_path)
+        self.compose(hosts, scn["bus"]["bitrate"], log_path)
         self.plant, self.fsw = self.hosts["plant"], self.hosts["flightsw"]
         self.record_truth = record_truth
         n = scn.n_ticks
