@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 
 from bus.arbitration import Arbiter, tick_done_ids
 from bus.catalogue import default_catalogue
-from bus.clock import BASE_TICK_S
+from bus.contract import TICK_S
 from bus.frame import Frame
 from bus.load import NOMINAL_BITRATE
 from bus.nodes import SYNC_ID
@@ -129,7 +129,7 @@ class SocketcandHub:
 
     def __init__(self, host: str = LOOPBACK, port: int = 0, verbose: bool = False,
                  max_clients: int = DEFAULT_MAX_CLIENTS, max_backlog_bytes: int = MAX_BACKLOG_BYTES,
-                 arbitration: bool = True, bitrate: int = NOMINAL_BITRATE, tick_s: float = BASE_TICK_S,
+                 arbitration: bool = True, bitrate: int = NOMINAL_BITRATE, tick_s: float = TICK_S,
                  tx_backlog_frames: int = HUB_BACKLOG_FRAMES) -> None:
         if host not in (LOOPBACK, "localhost"):
             raise ValueError(f"the hub binds to loopback only ({LOOPBACK}), not {host!r}")

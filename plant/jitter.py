@@ -44,6 +44,8 @@ from typing import Any
 
 import numpy as np
 
+from bus.checks import is_finite_real
+from bus.contract import TICK_S
 from plant.dynamics import Gyrostat, GyrostatParameters
 from plant.wheel_disturbances import (
     DYNAMIC_IMBALANCE_KGM2,
@@ -61,7 +63,7 @@ from plant.wheel_disturbances import (
 # Arcseconds per radian.
 ARCSEC_PER_RAD: float = 180.0 * 3600.0 / math.pi
 # Wheel speed-loop / encoder tick used for the speed-step pulse, s (REFERENCE.md: encoder every 5 ms).
-SPEED_STEP_PULSE_S: float = 0.005
+SPEED_STEP_PULSE_S: float = TICK_S
 # Forcing periods simulated per oscillating source, and samples per forcing period [chosen].
 FIT_PERIODS: int = 20
 SAMPLES_PER_PERIOD: int = 8
@@ -119,7 +121,7 @@ class JitterParameters:
                 if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                     raise ValueError(f"motor_poles must be a positive integer, got {v!r}")
                 continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            if not is_finite_real(v):
                 raise ValueError(f"{f.name} must be a finite number, got {v!r}")
             if f.name in self._POSITIVE and v <= 0.0:
                 raise ValueError(f"{f.name} must be > 0, got {v!r}")

@@ -20,7 +20,7 @@ give the full tensor ``J`` the gyrostat's Euler equation and the gravity gradien
 Crassidis 2014, Ch. 3: ``J dw/dt = tau - w x (J w + h)`` holds in any body axes, principal or not).
 It is checked for a rigid body: positive definite, each principal moment at most the sum of the
 other two. This is the plant's truth only: the flight software has its own inertia parameter
-(tools/flight_system.py, the diagonal ``AdcsConfig.inertia_kgm2``), so products of inertia, or
+(tools/composition/flight_system.py, the diagonal ``AdcsConfig.inertia_kgm2``), so products of inertia, or
 moments dispersed in a Monte Carlo run, are a model mismatch the flight software must cope with, by
 design (as in flight, where the mass properties are known to a few per cent).
 
@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from bus.checks import is_finite_real
+from bus.contract import TICK_S
 from plant import disturbances as dist
 from plant.devices.torquer import TorquerNode
 from plant.devices.wheel import COUNTS_PER_RAD, ENCODER_COUNTS, PWM_FULL_SCALE, WheelNode
@@ -77,7 +79,7 @@ class SpacecraftParams:
         for name in ("inertia_kg_m2", "inertia_products_kg_m2", "initial_q_bi", "initial_rate_orc_deg_s", "initial_wheel_speed_rpm",
                      "residual_dipole_am2", "cp_offset_m"):
             v = getattr(self, name)
-            if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):
+            if not all(is_finite_real(x) for x in v):
                 raise ValueError(f"spacecraft.{name}: {v!r}, expected finite numbers")
         if min(self.inertia_kg_m2) <= 0:
             raise ValueError(f"spacecraft.inertia_kg_m2: {self.inertia_kg_m2!r}, expected positive moments")
@@ -286,7 +288,7 @@ class SpacecraftNode:
                                                         else "fraction x max_torque_nm"),
                                           "max_torque_nm": cfg.max_torque_nm, "forcing": forcing}
         out["encoder_quantisation"] = {"counts_per_rev": ENCODER_COUNTS,
-                                       "speed_quantum_rad_s_per_5ms": 1.0 / COUNTS_PER_RAD / 0.005}
+                                       "speed_quantum_rad_s_per_5ms": 1.0 / COUNTS_PER_RAD / TICK_S}
         out["pwm_quantisation"] = {"levels_per_sign": PWM_FULL_SCALE}
         return out
 

@@ -40,6 +40,7 @@ import numpy as np
 from flightsw.adcs import quaternion as quat
 from flightsw.adcs.control import reference as ref
 from flightsw.adcs.control.attitude_control import AttitudeControlParams, QuaternionFeedback
+from bus.contract import MAGNETIC_PERIOD_TICKS, MAX_ON_COUNTS, TICK_S, WHEEL_COMMAND_TICKS
 from flightsw.adcs.control.bdot import BdotController, BdotParams
 from flightsw.adcs.control.momentum_dump import MomentumDumpParams, dump_dipole
 from flightsw.adcs.estimation.ekf import Ekf, EkfParams, VectorMeasurement
@@ -53,16 +54,16 @@ from flightsw.adcs.onboard.field import OnboardField
 from flightsw.adcs.onboard.gravity_gradient import gravity_gradient_torque
 from flightsw.adcs.onboard.orbit import OnboardOrbit
 from flightsw.adcs.onboard.sun import OnboardSun
-from flightsw.drivers.wheel import COMMAND_TICKS as WHEEL_COMMAND_TICKS
+from flightsw.adcs.telemetry import DERIVED_CHANNELS, AdcsTelemetry
 from flightsw.component import Arg, Channel, CommandRefused, CommandType, Component, EventType, Param
 from flightsw.mtq.on_time import OnTimeParams, dipole_to_on_times, effective_dipole
 from flightsw.scheduler import Scheduler
 
 DEG = math.pi / 180.0
 RPM = 2.0 * math.pi / 60.0
-PERIOD_TICKS = 200            # 1 s magnetic control period of 5 ms ticks
+PERIOD_TICKS = MAGNETIC_PERIOD_TICKS     # 1 s magnetic control period (bus/contract.py)
 CYCLE_PHASE = 190             # after the coil-free magnetometer sample of tick 180 has arrived
-CYCLE_DEADLINE = 199          # its commands must be set when the drivers send them (tick 199)
+CYCLE_DEADLINE = PERIOD_TICKS - 1        # its commands must be set when the drivers send them (tick 199)
 CONTROL_TICKS = WHEEL_COMMAND_TICKS      # attitude control once per wheel command (100 ms)
 CONTROL_PHASE = CONTROL_TICKS - 2        # a tick before the wheel driver sends RW_CMD
 WHEEL_TORQUE_MAX_NM = 5e-3    # the wheel torque commanded at most (REFERENCE.md: 5 mN m)
@@ -83,7 +84,7 @@ class AdcsConfig:
     windows: tuple[Window, ...] = ()
 
 
-class AdcsApp(Component):
+class AdcsApp(AdcsTelemetry, Component):
     PARAMS = (
         Param("CTRL_WN", 0.15, 0.01, 1.0, "attitude loop natural frequency, rad/s"),
         Param("CTRL_ZETA", 0.8, 0.3, 2.0, "attitude loop damping ratio"),
@@ -147,14 +148,18 @@ class AdcsApp(Component):
         Param("TARGET_LON_DEG", 0.0, -180.0, 180.0, "ground target longitude"),
     )
     CHANNELS = (
-        Channel("MODE"), Channel("SUBMODE"), Channel("Q_EST"), Channel("W_EST", "rad/s"),
-        Channel("SIGMA_ATT_DEG", "deg"), Channel("SIGMA_RATE_DEG_S", "deg/s"), Channel("Q_TARGET"),
-        Channel("W_TARGET", "rad/s"), Channel("ATT_ERROR_DEG", "deg"), Channel("WHEEL_RPM", "rpm"),
-        Channel("WHEEL_CMD_RPM", "rpm"), Channel("MTQ_COUNTS", "10 ms"), Channel("DIPOLE_AM2", "A m^2"),
-        Channel("ECLIPSE"), Channel("RATE_BO_DEG_S", "deg/s"), Channel("SENSORS_USED"),
-        Channel("GATED"), Channel("EKF_NIS"), Channel("EKF_HEALTH"), Channel("H_WHEELS_MNMS", "mNms"),
-        Channel("WHEEL_FRICTION_MNM", "mN m"),
-    )
+        Channel("MODE", type="i32"), Channel("SUBMODE", type="text"), Channel("Q_EST", type="f32[4]"),
+        Channel("W_EST", "rad/s", type="f32[3]"),
+        Channel("SIGMA_ATT_DEG", "deg"), Channel("SIGMA_RATE_DEG_S", "deg/s"), Channel("Q_TARGET", type="f32[4]"),
+        Channel("W_TARGET", "rad/s", type="f32[3]"), Channel("ATT_ERROR_DEG", "deg"),
+        Channel("WHEEL_RPM", "rpm", type="f32[3]"),
+        Channel("WHEEL_CMD_RPM", "rpm", type="f32[3]"), Channel("MTQ_COUNTS", "10 ms", type="i32[3]"),
+        Channel("DIPOLE_AM2", "A m^2", type="f32[3]"),
+        Channel("ECLIPSE", type="bool"), Channel("RATE_BO_DEG_S", "deg/s"), Channel("SENSORS_USED", type="text"),
+        Channel("GATED", type="i32"), Channel("EKF_NIS"), Channel("EKF_HEALTH", type="text"),
+        Channel("H_WHEELS_MNMS", "mNms"),
+        Channel("WHEEL_FRICTION_MNM", "mN m", type="f32[3]"),
+    ) + DERIVED_CHANNELS
     EVENTS = (
         EventType("MODE_CHANGE", "INFO", "mode {mode} ({reason})"),
         EventType("EST_INIT", "INFO", "estimator started from {source}"),
@@ -179,11 +184,11 @@ class AdcsApp(Component):
         CommandType("SET_TARGET", (Arg("lat_deg", -90, 90), Arg("lon_deg", -180, 180)), "cmd_set_target"),
         CommandType("WHEEL_TEST", (Arg("axis", 0, 2), Arg("rpm", -3000, 3000)), "cmd_wheel_test",
                     modes=(SAFE,), doc="spin one wheel in SAFE"),
-        CommandType("TORQUER_TEST", (Arg("axis", 0, 2), Arg("counts", -80, 80)), "cmd_torquer_test",
+        CommandType("TORQUER_TEST", (Arg("axis", 0, 2), Arg("counts", -MAX_ON_COUNTS, MAX_ON_COUNTS)), "cmd_torquer_test",
                     modes=(SAFE,), doc="fire one coil for counts x 10 ms in the next period, instead of B-dot"),
     )
 
-    def __init__(self, catalogue, config: AdcsConfig, drivers: dict, tick_s: float = 0.005,
+    def __init__(self, catalogue, config: AdcsConfig, drivers: dict, tick_s: float = TICK_S,
                  params: dict[str, float] | None = None) -> None:
         super().__init__(params)
         self.name = "OBC ADCS"

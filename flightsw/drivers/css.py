@@ -50,40 +50,33 @@ class CssDriver(Freshness):
 
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS, min_sum: float = MIN_SUM,
                  sigma_deg: float = SIGMA_DEG) -> None:
-        if isinstance(stale_ticks, bool) or not isinstance(stale_ticks, int) or stale_ticks < 1:
-            raise ValueError(f"stale_ticks: {stale_ticks!r} must be an integer >= 1")
+        self.start_freshness(stale_ticks)
         if isinstance(min_sum, bool) or not isinstance(min_sum, (int, float)) or not 0.0 < min_sum <= 6.0:
             raise ValueError(f"min_sum: {min_sum!r} must be a reading sum in (0, 6]")
         if isinstance(sigma_deg, bool) or not isinstance(sigma_deg, (int, float)) or not 0.0 < sigma_deg < 90.0:
             raise ValueError(f"sigma_deg: {sigma_deg!r} must be an angle in (0, 90) deg")
-        self.stale_ticks = stale_ticks
         self.min_sum = float(min_sum)
         self.sigma_rad = math.radians(sigma_deg)
         spec = catalogue[FRAME]
-        names = spec.field_names
         sig = {s.name: s for s in spec.signals}
-        self._idx = tuple(names.index(n) for n in READINGS)
+        self._readings = spec.getter(*READINGS)
+        self._valid_field = spec.getter("VALID")
         self._scale = tuple(sig[n].scale for n in READINGS)
-        self._valid_idx = names.index("VALID")
-        self.tick = -1
         self.latest: CssSample | None = None           # latest frame, valid or not
         self.sample: CssSample | None = None           # latest valid sample
-        self.last_tick = -1                            # arrival tick of the latest valid frame
-        self.last_frame_tick = -1                      # arrival tick of the latest frame of any kind
-        self.frames = self.not_valid = self.dark = 0
+        self.not_valid = self.dark = 0
 
     def subscriptions(self):
         return {FRAME: self._on_frame}
 
     def _on_frame(self, fields: tuple) -> None:
-        arrival = self.tick + 1
-        self.frames += 1
-        self.last_frame_tick = arrival
-        i = tuple(fields[k] * s for k, s in zip(self._idx, self._scale))
+        arrival = self.frame_arrived()
+        raw = self._readings(fields)
+        i = tuple(r * s for r, s in zip(raw, self._scale))
         total = sum(i)
         d = np.array([i[0] - i[1], i[2] - i[3], i[4] - i[5]])
         norm = math.sqrt(float(d @ d))
-        flag = fields[self._valid_idx] == 1
+        flag = self._valid_field(fields) == 1
         ok = flag and total >= self.min_sum and norm > 0.0
         if not flag:
             self.not_valid += 1
@@ -92,7 +85,7 @@ class CssDriver(Freshness):
         s = CssSample(i, d / norm if ok else None, ok, total, arrival - 1, arrival)
         self.latest = s
         if ok:
-            self.note_sample(tuple(fields[k] for k in self._idx))
+            self.note_sample(raw)
             self.keep(s)
             self.last_tick = arrival
 

@@ -57,8 +57,7 @@ class FssDriver(Freshness):
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS,
                  boresight_sbc=BORESIGHT_SBC, sigma_bands_deg=SIGMA_BANDS_DEG,
                  max_norm_error: float = MAX_NORM_ERROR) -> None:
-        if isinstance(stale_ticks, bool) or not isinstance(stale_ticks, int) or stale_ticks < 1:
-            raise ValueError(f"stale_ticks: {stale_ticks!r} must be an integer >= 1")
+        self.start_freshness(stale_ticks)
         b = np.asarray(boresight_sbc, dtype=float)
         if b.shape != (3,) or not np.all(np.isfinite(b)) or not np.linalg.norm(b) > 0:
             raise ValueError(f"boresight_sbc: {boresight_sbc!r} must be a finite non-zero 3-vector")
@@ -78,35 +77,28 @@ class FssDriver(Freshness):
         if isinstance(max_norm_error, bool) or not isinstance(max_norm_error, (int, float)) \
                 or not 0.0 < max_norm_error < 1.0:
             raise ValueError(f"max_norm_error: {max_norm_error!r} must be in (0, 1)")
-        self.stale_ticks = stale_ticks
         self.boresight_sbc = b / np.linalg.norm(b)
         self.sigma_bands_deg = tuple(bands)
         self.max_norm_error = float(max_norm_error)
         spec = catalogue[FRAME]
-        names = spec.field_names
         sig = {s.name: s for s in spec.signals}
-        self._idx = tuple(names.index(n) for n in ("SX", "SY", "SZ"))
+        self._s_fields = spec.getter("SX", "SY", "SZ")
+        self._valid_field = spec.getter("VALID")
         self._scale = tuple(sig[n].scale for n in ("SX", "SY", "SZ"))
-        self._valid_idx = names.index("VALID")
-        self.tick = -1
         self.sample: FssSample | None = None           # latest valid sample
-        self.latest_valid = False
-        self.last_tick = -1                            # arrival tick of the latest valid frame
-        self.last_frame_tick = -1
-        self.frames = self.not_valid = self.rejected = 0
+        self.not_valid = self.rejected = 0
 
     def subscriptions(self):
         return {FRAME: self._on_frame}
 
     def _on_frame(self, fields: tuple) -> None:
-        arrival = self.tick + 1
-        self.frames += 1
-        self.last_frame_tick = arrival
+        arrival = self.frame_arrived()
         self.latest_valid = False
-        if fields[self._valid_idx] != 1:
+        if self._valid_field(fields) != 1:
             self.not_valid += 1
             return
-        s = np.array([fields[k] * c for k, c in zip(self._idx, self._scale)], dtype=float)
+        raw = self._s_fields(fields)
+        s = np.array([r * c for r, c in zip(raw, self._scale)], dtype=float)
         norm = math.sqrt(float(s @ s))
         if not abs(norm - 1.0) <= self.max_norm_error:
             self.rejected += 1
@@ -118,7 +110,7 @@ class FssDriver(Freshness):
         if sigma is None:
             self.rejected += 1
             return
-        self.note_sample(tuple(fields[k] for k in self._idx))
+        self.note_sample(raw)
         self.keep(FssSample(s, beta, sigma, arrival - 1, arrival))
         self.latest_valid = True
         self.last_tick = arrival

@@ -37,18 +37,17 @@ from typing import Sequence
 
 import numpy as np
 
-#: MTQ_CMD signal range (bus/adcs.dbc: -800..800 ms at 10 ms per count).
-FRAME_MAX_COUNTS = 80
+from bus.checks import is_finite_real
+from bus.contract import MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_MS, ON_TIME_LSB_S
+
+#: MTQ_CMD signal range (bus/adcs.dbc: -800..800 ms at 10 ms per count; bus/contract.py).
+FRAME_MAX_COUNTS = MAX_ON_COUNTS
 
 
 def _finite_positive(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}") from None
-    if isinstance(value, bool) or not math.isfinite(v) or v <= 0.0:
+    if not is_finite_real(value, 0.0, lo_open=True):
         raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-    return v
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -63,9 +62,9 @@ class OnTimeParams:
     """
 
     max_dipole_am2: float = 2.0
-    period_s: float = 1.0
-    lsb_s: float = 0.010
-    max_on_fraction: float = 0.8
+    period_s: float = MAGNETIC_PERIOD_S
+    lsb_s: float = ON_TIME_LSB_S
+    max_on_fraction: float = MAX_ON_COUNTS * ON_TIME_LSB_MS / (MAGNETIC_PERIOD_S * 1000.0)   # 0.8
 
     def __post_init__(self) -> None:
         _finite_positive("max_dipole_am2", self.max_dipole_am2)

@@ -27,6 +27,7 @@ in 0.5 rpm, the unit of the RW_CMD speed setpoint it comes from.
 from __future__ import annotations
 
 from bus.catalogue import Catalogue
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, TICKS_PER_S, WHEEL_LOOP_TICKS
 from bus.transmitter import Transmitter
 from flightsw.fixedpoint import saturate_sym, shift_round, div_round
 from flightsw.wheel.encoder import Encoder
@@ -37,9 +38,8 @@ MODE_IDLE, MODE_DUTY, MODE_SPEED, MODE_TORQUE = 0, 1, 2, 3
 STATUS_SATURATED, STATUS_CMD_TIMEOUT, STATUS_ENCODER_FAULT, STATUS_CMD_REJECTED = 1, 2, 4, 8
 SETPOINT_LIMIT = {MODE_IDLE: 0, MODE_DUTY: DUTY_MAX, MODE_SPEED: 12000, MODE_TORQUE: 5000}
 
-SPEED_LOOP_TICKS = 20         # 100 ms of 5 ms ticks
-HEARTBEAT_TICKS = 200         # 1 s
-CMD_TIMEOUT_TICKS = 200       # 1 s without a valid command
+SPEED_LOOP_TICKS = WHEEL_LOOP_TICKS   # 100 ms (RW_PWM / RW_TLM cycle, bus/contract.py)
+CMD_TIMEOUT_TICKS = TICKS_PER_S       # 1 s without a valid command
 ENCODER_TIMEOUT_TICKS = 4     # 20 ms without an encoder sample
 
 HALF_RPM_TO_Q16_NUM, HALF_RPM_TO_Q16_DEN = 1 << 22, 375    # q16 = sp * 2**22 / 375
@@ -60,6 +60,10 @@ class WheelController:
         self.name = f"RWC_{axis}"
         self._pwm = Transmitter(catalogue[f"RW_PWM_{axis}"])
         self._tlm = Transmitter(catalogue[f"RW_TLM_{axis}"])
+        self._pwm.spec.expect_payload("DUTY", "DIR")
+        self._tlm.spec.expect_payload("SPEED", "DUTY", "MODE", "STATUS", "REF")
+        self._enc_fields = catalogue[f"RW_ENC_{axis}"].getter("ANGLE", "VALID", "COUNTER")
+        self._cmd_fields = catalogue[f"RW_CMD_{axis}"].getter("MODE", "SETPOINT")
         self._hb = Transmitter(catalogue[f"HB_RWC_{axis}"])
         self._ramp_den = TORQUE_RAMP_DEN_PER_NKGM2 * rotor_inertia_nkgm2
         self._phase = loop_phase
@@ -83,10 +87,10 @@ class WheelController:
 
     # --- frame handlers ---------------------------------------------------------------------
     def _on_encoder(self, fields: tuple) -> None:
-        self._enc_pending = fields          # (ANGLE, VALID, COUNTER)
+        self._enc_pending = fields          # read by the encoder task on the next SYNC
 
     def _on_command(self, fields: tuple) -> None:
-        mode, _counter, setpoint = fields
+        mode, setpoint = self._cmd_fields(fields)
         if setpoint > SETPOINT_LIMIT[mode] or setpoint < -SETPOINT_LIMIT[mode]:
             self.rejected_commands += 1
             self.status |= STATUS_CMD_REJECTED
@@ -105,15 +109,19 @@ class WheelController:
         if tick % SPEED_LOOP_TICKS == self._phase:
             self._speed_task(send)
         if tick % HEARTBEAT_TICKS == self._phase:
-            send(self._hb.frame(5))
+            send(self._hb.frame(HB_OPERATIONAL))
 
     def _encoder_task(self) -> None:
         sample, self._enc_pending = self._enc_pending, None
-        if sample is None or not sample[1]:
+        if sample is None:
+            self._enc_age += 1
+            return
+        angle, valid, counter = self._enc_fields(sample)
+        if not valid:
             self._enc_age += 1
             return
         self._enc_age = 0
-        delta = self.encoder.update(sample[0], sample[2])
+        delta = self.encoder.update(angle, counter)
         if delta is not None:
             self.filter.update(delta)
 

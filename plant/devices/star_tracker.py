@@ -58,6 +58,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.checks import is_finite_real
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
 from bus.star_catalogue import StarCatalogue, default_star_catalogue
 from bus.transmitter import Transmitter
 
@@ -66,8 +68,7 @@ INV_SQRT2 = 1.0 / math.sqrt(2.0)
 EARTH_RADIUS_M = 6378137.0
 STAR_FRAMES = ("STR_STAR1", "STR_STAR2", "STR_STAR3")     # bus/adcs.dbc
 HEARTBEAT_FRAME = "HB_STR"
-HEARTBEAT_STATE_OPERATIONAL = 5                           # CANopen NMT "operational", as the wheel node
-DEFAULT_HEARTBEAT_TICKS = 200                             # 1 s at the 5 ms base tick
+DEFAULT_HEARTBEAT_TICKS = HEARTBEAT_TICKS                 # 1 s (HB_* cycle, bus/contract.py)
 _AXIS_FALLBACK_DEG = 1.0                                  # sensor X from body Y when b is this near body X
 
 STAR_CHOICES = ("spread", "brightest")
@@ -109,9 +110,7 @@ class StarTrackerParams:
     def __post_init__(self) -> None:
         def real(name: str, lo: float, hi: float, lo_open: bool = False) -> None:
             v = getattr(self, name)
-            ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) \
-                and (lo < v if lo_open else lo <= v) and v <= hi
-            if not ok:
+            if not is_finite_real(v, lo, hi, lo_open=lo_open):
                 raise ValueError(f"{name}: {v!r} must be a finite number in "
                                  f"{'(' if lo_open else '['}{lo}, {hi}]")
         real("focal_length_mm", 0.0, 1e3, lo_open=True)
@@ -321,9 +320,7 @@ class StarTrackerNode:
                 or not 0 <= phase_ticks < period_ticks:
             raise ValueError(f"phase_ticks: {phase_ticks!r} must be an integer in [0, period_ticks)")
         for spec_name in STAR_FRAMES:
-            if catalogue[spec_name].payload_names != ("STAR_ID", "VALID", "X", "Y"):
-                raise ValueError(f"{spec_name}: expected payload STAR_ID, VALID, X, Y in the DBC, found "
-                                 f"{catalogue[spec_name].payload_names}")
+            catalogue[spec_name].expect_payload("STAR_ID", "VALID", "X", "Y")
         sig = _xy_signal(catalogue)
         self.params = params
         self.truth = truth
@@ -360,5 +357,5 @@ class StarTrackerNode:
                 for tx in self._tx:
                     send(tx.frame(0, 0, 0, 0))
         if tick % self._hb_ticks == 0:
-            send(self._hb.frame(HEARTBEAT_STATE_OPERATIONAL))
+            send(self._hb.frame(HB_OPERATIONAL))
 

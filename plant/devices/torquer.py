@@ -17,23 +17,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.checks import is_finite_real
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_S
 from bus.transmitter import Transmitter
 
-ON_TIME_LSB_S = 0.010       # seed: 10 ms resolution
-MAX_ON_COUNTS = 80          # seed: 80 % of a 1 s period
 
 
 @dataclass(frozen=True)
 class TorquerParams:
     max_dipole_am2: float = 2.0            # assumed: the seed's example commands 2 A m^2
-    period_s: float = 1.0                  # seed: magnetic control period
+    period_s: float = MAGNETIC_PERIOD_S    # seed: magnetic control period (MTQ_CMD cycle)
     open_coil: tuple[bool, bool, bool] = (False, False, False)   # fault injection
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.max_dipole_am2) and 0 < self.max_dipole_am2 <= 100):
+        if not is_finite_real(self.max_dipole_am2, 0.0, 100.0, lo_open=True):
             raise ValueError(f"torquer.max_dipole_am2: {self.max_dipole_am2!r}, expected 0 < m <= 100 A m^2")
-        if not (math.isfinite(self.period_s) and self.period_s >= MAX_ON_COUNTS * ON_TIME_LSB_S / 0.8 - 1e-9):
-            raise ValueError(f"torquer.period_s: {self.period_s!r}, expected >= 1.0 s (80 steps of 10 ms are 80 %)")
+        if not is_finite_real(self.period_s, MAGNETIC_PERIOD_S - 1e-9):
+            raise ValueError(f"torquer.period_s: {self.period_s!r}, expected >= {MAGNETIC_PERIOD_S} s ({MAX_ON_COUNTS} "
+                             f"steps of {ON_TIME_LSB_S * 1000:g} ms are 80 %)")
         if len(self.open_coil) != 3:
             raise ValueError(f"torquer.open_coil: expected three booleans, got {self.open_coil!r}")
 
@@ -51,6 +52,8 @@ class TorquerNode:
             raise ValueError(f"tick_s {tick_s} must divide the 10 ms on-time resolution")
         self._tlm = Transmitter(catalogue["MTQ_TLM"])
         self._hb = Transmitter(catalogue["HB_MTQ"])
+        self._tlm.spec.expect_payload("ON_X", "ON_Y", "ON_Z", "STATUS")
+        self._cmd_fields = catalogue["MTQ_CMD"].getter("ON_X", "ON_Y", "ON_Z")
         self._pending: tuple[int, int, int] | None = None
         self.applied = (0, 0, 0)               # signed counts in the current period
         self.period_start = 0
@@ -61,7 +64,7 @@ class TorquerNode:
         return {"MTQ_CMD": self._on_command}
 
     def _on_command(self, fields: tuple) -> None:
-        self._pending = fields[:3]
+        self._pending = self._cmd_fields(fields)
         self.commands += 1
 
     def on_sync(self, tick: int, send) -> None:
@@ -74,8 +77,8 @@ class TorquerNode:
             self._pending = None
             self.period_start = tick
             self._longest = max(abs(n) for n in self.applied)
-        if tick % 200 == 0:
-            send(self._hb.frame(5))
+        if tick % HEARTBEAT_TICKS == 0:
+            send(self._hb.frame(HB_OPERATIONAL))
 
     def coils_on(self, tick: int) -> bool:
         """Whether a coil is on at ``tick`` or has just switched off (its dipole must be refreshed)."""

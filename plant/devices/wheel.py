@@ -38,13 +38,14 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from bus.catalogue import Catalogue
+from bus.checks import is_finite_real
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE
 from bus.transmitter import Transmitter
 from plant.wheel_disturbances import ROTOR_INERTIA_KG_M2
 
 TWO_PI = 2.0 * math.pi
 ENCODER_COUNTS = 4096
 COUNTS_PER_RAD = ENCODER_COUNTS / TWO_PI
-PWM_FULL_SCALE = 1023
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,7 @@ class WheelParams:
     def __post_init__(self) -> None:
         for name, (lo, hi) in self._RANGES.items():
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
+            if not is_finite_real(v, lo, hi):
                 raise ValueError(f"wheel.{name}: {v!r} is out of range, expected {lo} .. {hi}")
         if not isinstance(self.seized_axes, str) or set(self.seized_axes) - set("XYZ"):
             raise ValueError(f"wheel.seized_axes: {self.seized_axes!r}, expected letters of XYZ (or empty)")
@@ -141,7 +142,7 @@ class WheelNode:
     """CAN node RW_<axis>: applies RW_PWM frames, sends RW_ENC every tick and HB_RW each second."""
 
     def __init__(self, catalogue: Catalogue, axis: str, params: WheelParams, tick_s: float,
-                 heartbeat_ticks: int = 200) -> None:
+                 heartbeat_ticks: int = HEARTBEAT_TICKS) -> None:
         self.axis = axis
         self.name = f"RW_{axis}"
         self.motor = WheelMotor(params, seized=axis in params.seized_axes)
@@ -150,6 +151,8 @@ class WheelNode:
         self.index = "XYZ".index(axis)
         self._enc = Transmitter(catalogue[f"RW_ENC_{axis}"])
         self._hb = Transmitter(catalogue[f"HB_RW_{axis}"])
+        self._enc.spec.expect_payload("ANGLE", "VALID")
+        self._pwm_fields = catalogue[f"RW_PWM_{axis}"].getter("DUTY", "DIR")
         self._pwm_timeout_ticks = max(1, round(params.pwm_timeout_s / tick_s))
         self._hb_ticks = heartbeat_ticks
         self._ticks_since_pwm = 0
@@ -174,7 +177,7 @@ class WheelNode:
         return {f"RW_PWM_{self.axis}": self._on_pwm}
 
     def _on_pwm(self, fields: tuple) -> None:
-        duty, direction, _counter = fields
+        duty, direction = self._pwm_fields(fields)
         self.motor.duty = (-duty if direction else duty) / PWM_FULL_SCALE
         self._ticks_since_pwm = 0
         self.pwm_frames += 1
@@ -185,7 +188,7 @@ class WheelNode:
             self.motor.duty = 0.0
         send(self._enc.frame(encoder_counts(self.angle_rad(tick * self.tick_s)), 1))
         if tick % self._hb_ticks == 0:
-            send(self._hb.frame(5))
+            send(self._hb.frame(HB_OPERATIONAL))
 
 
 class WheelStandNode:

@@ -2,9 +2,10 @@
 costs the mission nothing; on 0x000 it starves every other frame, and FDIR sees it."""
 from bus.catalogue import default_catalogue
 from tools import scenario
-from tools.faults_cmd import QUIET, Babbler
-from tools.flight_system import build_flight
-from tools.plant_system import PlantSystem
+from bus.babbler import Babbler
+from tools.commands.faults_cmd import QUIET
+from tools.composition.flight_system import build_flight
+from tools.composition.plant_system import PlantSystem
 
 FLOOD = 50          # frames per 5 ms tick: more than the 5000 bits of a tick hold (about 40 of them)
 

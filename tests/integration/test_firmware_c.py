@@ -8,8 +8,9 @@ import json
 import pytest
 
 from bus.catalogue import default_catalogue
-from tools import mission_run, scenario
-from tools.cli import main
+from tools.composition import mission_run
+from tools import scenario
+from tools.commands.cli import main
 
 
 def _sim(tmp_path, firmware: str, *args: str) -> tuple[bytes, dict]:

@@ -26,8 +26,8 @@ import pytest
 from bus.catalogue import default_catalogue
 from bus.socketcand_hub import LOOPBACK, SocketcandHub
 from tools import scenario
-from tools.flight_system import build_flight
-from tools.plant_system import PlantSystem
+from tools.composition.flight_system import build_flight
+from tools.composition.plant_system import PlantSystem
 
 pytestmark = pytest.mark.two_process
 
@@ -40,7 +40,7 @@ SYNC, TICK_DONE_OBC, TICK_DONE_PLANT = "SYNC", "TICK_DONE_OBC", "TICK_DONE_PLANT
 
 
 def adcs(side: str, port: int, *extra: str) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "tools.cli", side, "--scenario", str(SCENARIO), "--interface", "socketcand",
+    cmd = [sys.executable, "-m", "tools.commands.cli", side, "--scenario", str(SCENARIO), "--interface", "socketcand",
            "--channel", CHANNEL, "--host", LOOPBACK, "--port", str(port), *extra]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -29,8 +29,8 @@ from flightsw.tmtc import dialect
 from flightsw.tmtc.keys import key_from_passphrase
 from flightsw.tmtc.link import MavlinkLink
 from tools import scenario
-from tools.flight_system import build_flight
-from tools.tlm_cmd import record
+from tools.composition.flight_system import build_flight
+from tools.commands.tlm_cmd import record
 
 try:
     import MAVProxy  # noqa: F401
