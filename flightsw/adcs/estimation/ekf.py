@@ -109,9 +109,9 @@ Residual dipole states (optional, ``dipole_random_walk_am2_sqrt_s > 0``)
     a free torque state must then follow ``m x B`` as a random walk, which costs knowledge.  With
     dipole states ``m`` is estimated as a constant (a slow random walk of density ``sigma_m``) and
     its torque ``m x B = -[B x] m`` is added to the known one, ``B`` the onboard field model in body
-    axes given to :meth:`Ekf.propagate` (Markley & Crassidis 2014, "Fundamentals of Spacecraft
-    Attitude Determination and Control", Sec. 7.2 on disturbance states; the dipole model of
-    Wertz 1978, Sec. 17.2)::
+    axes given to :meth:`Ekf.propagate` (the magnetic disturbance torque ``m x B``: Wertz 1978,
+    "Spacecraft Attitude Determination and Control", Ch. 17; the error dynamics below follow from
+    the rate equation as for the torque states)::
 
         d(dw)/dt = ... + J^-1 (-[B x]) dm,   d(dm)/dt = n_m
 
