@@ -14,6 +14,10 @@ in as constants:
 Layout rules checked at load (a clear error if the DBC breaks them): Intel byte order,
 classic frames (DLC <= 8), a ``CRC`` signal when present is the 8-bit last byte, the alive
 counter is the ``COUNTER`` signal (or ``TICK`` for SYNC and tick-done frames).
+Authenticated frames (bus/secoc.py) end in ``FRESHNESS`` (8 bits, their counter) then ``MAC`` (the
+24-bit last three bytes, left out of the fields as the CRC is); the codecs here pack and unpack
+them (``pack`` gives every byte before the MAC), but their sequence check and their MAC are
+bus/secoc.py's (it holds the key and the full freshness value), and a Transmitter cannot send them.
 tests/bus/test_catalogue.py proves the generated codecs agree with cantools bit for bit.
 """
 from __future__ import annotations
@@ -29,7 +33,8 @@ from bus.frame import Frame
 from bus.integrity import CRC8_TABLE, CRC8_XOR_OUT, crc_seed
 
 DBC_PATH = Path(__file__).with_name("adcs.dbc")
-COUNTER_NAMES = ("COUNTER", "TICK")
+COUNTER_NAMES = ("COUNTER", "TICK", "FRESHNESS")
+MAC_BYTES = 3                     # SecOC truncated MAC: the last 24 bits of an authenticated frame
 WRONG_LENGTH, BAD_CRC = 1, 2      # decode() results that are not fields
 
 
@@ -55,6 +60,7 @@ class FrameSpec:
     length: int
     signals: tuple[SignalSpec, ...]     # all but CRC, DBC order (= unpack order)
     has_crc: bool
+    has_mac: bool                      # an authenticated frame (bus/secoc.py): FRESHNESS then MAC last
     counter_index: int | None          # index of the alive counter in unpack()'s tuple
     counter_modulo: int
     range_checks: tuple[tuple[int, int, int], ...]   # (index, raw_min, raw_max) narrower than the field
@@ -98,7 +104,7 @@ def _compile(msg) -> FrameSpec:
     where = f"{DBC_PATH.name}: message {msg.name} (0x{msg.frame_id:03X})"
     if msg.is_extended_frame or msg.length > 8:
         raise ValueError(f"{where}: must be a classic 11-bit frame of at most 8 bytes")
-    sigs, has_crc = [], False
+    sigs, has_crc, has_mac = [], False, False
     for s in msg.signals:
         if s.byte_order != "little_endian":
             raise ValueError(f"{where}: signal {s.name} must be Intel (little endian)")
@@ -107,18 +113,31 @@ def _compile(msg) -> FrameSpec:
                 raise ValueError(f"{where}: CRC must be the 8-bit last byte, found start {s.start} length {s.length}")
             has_crc = True
             continue
+        if s.name == "MAC":
+            if s.start != 8 * (msg.length - MAC_BYTES) or s.length != 8 * MAC_BYTES or s.is_signed:
+                raise ValueError(f"{where}: MAC must be the unsigned 24-bit last three bytes, found start "
+                                 f"{s.start} length {s.length}")
+            has_mac = True
+            continue
         lo, hi = _raw_bounds(s)
         sigs.append(SignalSpec(s.name, s.start, s.length, s.is_signed, lo, hi, s.scale, s.offset, s.unit or ""))
     counter_index = next((i for i, s in enumerate(sigs) if s.name in COUNTER_NAMES), None)
     if counter_index is None:
         raise ValueError(f"{where}: needs an alive counter signal named COUNTER (or TICK)")
-    modulo = 1 << sigs[counter_index].length
+    counter = sigs[counter_index]
+    if has_mac and (has_crc or counter.name != "FRESHNESS" or counter.start != 8 * (msg.length - MAC_BYTES - 1)
+                    or counter.length != 8):
+        raise ValueError(f"{where}: an authenticated frame carries no CRC and an 8-bit FRESHNESS in the byte "
+                         "before its MAC (bus/secoc.py)")
+    if counter.name == "FRESHNESS" and not has_mac:
+        raise ValueError(f"{where}: FRESHNESS belongs to an authenticated frame, which ends in a MAC")
+    modulo = 1 << counter.length
     range_checks = tuple(
         (i, s.raw_min, s.raw_max) for i, s in enumerate(sigs)
         if (s.raw_min, s.raw_max) != ((-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1) if s.signed
                                       else (0, (1 << s.length) - 1)))
     names = [f"f{i}" for i in range(len(sigs))]
-    payload_len = msg.length - 1 if has_crc else msg.length
+    payload_len = msg.length - 1 if has_crc else msg.length - MAC_BYTES if has_mac else msg.length
     seed = crc_seed(msg.frame_id)
 
     def crc_expr(var: str, n: int) -> str:          # the CRC table walk, unrolled
@@ -153,6 +172,11 @@ def _compile(msg) -> FrameSpec:
     for maker, args, first in (("make_frame", payload_names, f"        {cname} = tx.counter = (tx.counter + 1) {mod}"),
                                ("make_frame_with_counter", [cname] + payload_names,
                                 f"        {cname} = tx.counter = {cname} {mod}")):
+        if has_mac:             # the MAC needs the key: bus/secoc.py Authenticator builds these frames
+            src += [f"def {maker}(tx):", f"    def frame(*payload):",
+                    f"        raise TypeError('{msg.name} is authenticated: send it with bus/secoc.py Authenticator')",
+                    "    return frame", ""]
+            continue
         src += [f"def {maker}(tx):", f"    def frame({', '.join(args)}):", first, *packed,
                 f"        return Frame({msg.frame_id}, {last})", "    return frame", ""]
     # the receiving side, one call a frame: every check of bus/receiver.py in its order, the
@@ -169,19 +193,20 @@ def _compile(msg) -> FrameSpec:
                 "            rejects['bad_crc'] += 1", "            return None"]
     src += [f"        if msg.dlc != {msg.length}:", "            rejects['wrong_length'] += 1", "            return None"]
     src += ["    " + line for line in unpack[:-1]]
-    src += [f"        last = last_counter.get({msg.frame_id})",
-            f"        if last is not None and ({cname} - last) {mod} != 1:",
-            f"            if {cname} == last:", "                rejects['counter_repeated'] += 1", "                return None"]
-    # a jump (a lost frame's successor, a stale, replayed or forged frame) is dropped and held as a
-    # candidate; the sequence moves only when the next frame follows the candidate (two in a row:
-    # a sender that restarted, or frames lost), so one stale frame never moves it (bus/integrity.py)
-    reason = "tick_out_of_window" if sigs[counter_index].name == "TICK" else "counter_skipped"
-    src += [f"            if ({cname} - pending_tick.get({msg.frame_id}, {cname})) {mod} != 1:",
-            f"                pending_tick[{msg.frame_id}] = {cname}",
-            f"                rejects['{reason}'] += 1", "                return None",
-            f"            del pending_tick[{msg.frame_id}]      # two in a row: re-synchronised",
-            "        elif pending_tick:", f"            pending_tick.pop({msg.frame_id}, None)     # in sequence again"]
-    src += [f"        last_counter[{msg.frame_id}] = {cname}     # intact and in sequence, even if its content is bad"]
+    if not has_mac:             # an authenticated frame's freshness is bus/secoc.py's (the full value)
+        src += [f"        last = last_counter.get({msg.frame_id})",
+                f"        if last is not None and ({cname} - last) {mod} != 1:",
+                f"            if {cname} == last:", "                rejects['counter_repeated'] += 1", "                return None"]
+        # a jump (a lost frame's successor, a stale, replayed or forged frame) is dropped and held as a
+        # candidate; the sequence moves only when the next frame follows the candidate (two in a row:
+        # a sender that restarted, or frames lost), so one stale frame never moves it (bus/integrity.py)
+        reason = "tick_out_of_window" if sigs[counter_index].name == "TICK" else "counter_skipped"
+        src += [f"            if ({cname} - pending_tick.get({msg.frame_id}, {cname})) {mod} != 1:",
+                f"                pending_tick[{msg.frame_id}] = {cname}",
+                f"                rejects['{reason}'] += 1", "                return None",
+                f"            del pending_tick[{msg.frame_id}]      # two in a row: re-synchronised",
+                "        elif pending_tick:", f"            pending_tick.pop({msg.frame_id}, None)     # in sequence again"]
+        src += [f"        last_counter[{msg.frame_id}] = {cname}     # intact and in sequence, even if its content is bad"]
     for index, lo, hi in range_checks:
         src += [f"        if not {lo} <= {names[index]} <= {hi}:", "            rejects['out_of_range'] += 1",
                 "            return None"]
@@ -189,7 +214,7 @@ def _compile(msg) -> FrameSpec:
     namespace = {"T": CRC8_TABLE, "BYTE": [bytes((i,)) for i in range(256)], "Frame": Frame,
                  "WRONG_LENGTH": WRONG_LENGTH, "BAD_CRC": BAD_CRC}
     exec(compile("\n".join(src), f"<codec {msg.name}>", "exec"), namespace)  # generated from the DBC above
-    return FrameSpec(msg.name, msg.frame_id, msg.length, tuple(sigs), has_crc, counter_index, modulo,
+    return FrameSpec(msg.name, msg.frame_id, msg.length, tuple(sigs), has_crc, has_mac, counter_index, modulo,
                      range_checks, namespace["pack"], namespace["pack_c"], namespace["unpack"],
                      namespace["decode"], namespace["make_frame"], namespace["make_frame_with_counter"],
                      namespace["make_check"])

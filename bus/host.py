@@ -12,6 +12,10 @@ itself, after its nodes ran: the same timing as across the bus). After
 every node ran, the host sends its TICK_DONE(k) frame, which the lockstep time master waits for
 (in real time the master only measures it). So the same nodes run unchanged in lockstep or real
 time, in one process or many.
+
+With SecOC on (``secoc_config``, bus/secoc.py), a node that subscribes to a secured command frame
+(RW_CMD, RW_PWM, MTQ_CMD) gets the fields of its authenticated twin once freshness and MAC are
+verified, in the plain frame's order; the plain frame itself is refused (``unauthenticated``).
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ from typing import Callable, Iterable, Protocol
 
 import can
 
+from bus import secoc
 from bus.catalogue import Catalogue
 from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
@@ -41,17 +46,25 @@ class NodeHost:
     """Dispatches received frames to its nodes and runs them on SYNC."""
 
     def __init__(self, bus: can.BusABC, catalogue: Catalogue, nodes: Iterable[Node],
-                 tick_done: str | None = None, name: str = "host") -> None:
+                 tick_done: str | None = None, name: str = "host",
+                 secoc_config: secoc.SecOcConfig | None = None) -> None:
         self.bus = bus
         self.name = name
         self.nodes = list(nodes)
         self.catalogue = catalogue
         self.rejects: Counter = Counter()
-        self.receiver = Receiver(catalogue, self.rejects)
+        self.receiver = Receiver(catalogue, self.rejects, secoc_config)
         handlers: dict[int, list[Callable[[tuple], None]]] = {SYNC_ID: [self._on_sync_frame]}
         for node in self.nodes:
             for frame_name, handler in node.subscriptions().items():
-                handlers.setdefault(catalogue[frame_name].frame_id, []).append(handler)
+                if frame_name.endswith(secoc.AUTH_SUFFIX):
+                    raise ValueError(f"{getattr(node, 'name', node)}: subscribes to {frame_name}; subscribe to "
+                                     f"the plain frame (the host verifies its authenticated twin when SecOC is on)")
+                spec = catalogue[frame_name]
+                handlers.setdefault(spec.frame_id, []).append(handler)
+                twin = secoc.secured_spec(catalogue, spec) if secoc_config is not None else None
+                if twin is not None:
+                    handlers.setdefault(twin.frame_id, []).append(handler)
         # frame id -> (check, handlers): what this host validates and hands to its nodes
         self._routes = {i: (self.receiver.checker(catalogue.by_id[i]), tuple(h)) for i, h in handlers.items()}
         self._known = frozenset(catalogue.by_id)

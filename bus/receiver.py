@@ -15,6 +15,11 @@ Checks, in order, each with its reason key:
                       replayed, forged or after a loss; dropped; two in a row that follow each
                       other re-synchronise (bus/integrity.py)
     out_of_range      a field outside its DBC [min|max]
+With SecOC on (bus/secoc.py; a receiver given its key), for the secured command frames:
+    unauthenticated   the plain frame of a secured id (no MAC: whoever sent it had no key)
+    stale_freshness   the authenticated frame's freshness is not ahead of the last accepted one
+                      within the window (a replay of the newest frame, or too many frames lost)
+    bad_mac           its MAC does not match (a forgery, corruption, or an older frame replayed)
 """
 from __future__ import annotations
 
@@ -23,10 +28,12 @@ from typing import Callable
 
 import can
 
+from bus import secoc
 from bus.catalogue import Catalogue, FrameSpec
 
 REASONS = ("not_classic", "unknown_id", "wrong_length", "bad_crc",
-           "counter_repeated", "counter_skipped", "tick_out_of_window", "out_of_range")
+           "counter_repeated", "counter_skipped", "tick_out_of_window", "out_of_range",
+           "unauthenticated", "stale_freshness", "bad_mac")
 
 
 def total_rejects(per_listener: dict[str, dict[str, int]]) -> dict[str, int]:
@@ -38,15 +45,21 @@ def total_rejects(per_listener: dict[str, dict[str, int]]) -> dict[str, int]:
 
 
 class Receiver:
-    """Validates frames for one listener; keeps the last alive counter per frame id."""
+    """Validates frames for one listener; keeps the last alive counter per frame id.
 
-    def __init__(self, catalogue: Catalogue, rejects: Counter | None = None) -> None:
+    With ``secoc`` (the run's key, bus/secoc.py) it verifies the authenticated frames and refuses
+    the plain frames they secure; without it, it checks an authenticated frame's layout only (a bus
+    monitor's view: it has no key)."""
+
+    def __init__(self, catalogue: Catalogue, rejects: Counter | None = None,
+                 secoc_config: secoc.SecOcConfig | None = None) -> None:
         self.catalogue = catalogue
         self.rejects: Counter = rejects if rejects is not None else Counter()
         self.accepted = 0
         self._last_counter: dict[int, int] = {}
         self._pending_tick: dict[int, int] = {}       # the last counter rejected as a jump, per frame id
         self._checks: dict[int, Callable[[can.Message], tuple | None]] = {}
+        self.verifier = None if secoc_config is None else secoc.Verifier(secoc_config)
 
     def reset_counter(self, frame_id: int) -> None:
         """Forget the last counter of ``frame_id`` (the sender restarted)."""
@@ -58,8 +71,19 @@ class Receiver:
         DBC with the frame's constants (bus/catalogue.py ``make_check``); fields or None."""
         check = self._checks.get(spec.frame_id)
         if check is None:
-            check = self._checks[spec.frame_id] = spec.make_check(self)
+            check = self._checks[spec.frame_id] = self._make_check(spec)
         return check
+
+    def _make_check(self, spec: FrameSpec) -> Callable[[can.Message], tuple | None]:
+        if self.verifier is None:
+            return spec.make_check(self)
+        if spec.has_mac and spec.name.endswith(secoc.AUTH_SUFFIX):
+            plain = self.catalogue[spec.name[:-len(secoc.AUTH_SUFFIX)]]
+            secoc.secured_spec(self.catalogue, plain)       # the pair is checked once, with a clear error
+            return secoc.make_check(spec, plain, self.verifier, spec.make_check(self), self.rejects)
+        if secoc.secured_spec(self.catalogue, spec) is not None:
+            return secoc.refuse_unauthenticated(self.rejects)
+        return spec.make_check(self)
 
     def accept(self, msg: can.Message, spec: FrameSpec | None = None) -> tuple | None:
         """The frame's raw fields if it passes every check, else None with the reason counted."""

@@ -46,8 +46,9 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
                              world["tle_line2"] or REFERENCE_TLE_LINE2).epoch_utc  # epoch, not the old TLE's
     config = AdcsConfig(line1, line2, start, tuple(scn.flight_model.get("inertia_kg_m2", scn.params("spacecraft").inertia_kg_m2)),
                         scn.flight_model.get("max_dipole_am2", scn.params("torquer").max_dipole_am2), windows)
-    drivers = {"wheel": WheelDriver(catalogue), "mag": MagnetometerDriver(catalogue), "css": CssDriver(catalogue),
-               "fss": FssDriver(catalogue), "str": StarTrackerDriver(catalogue), "mtq": TorquerDriver(catalogue),
+    drivers = {"wheel": WheelDriver(catalogue, secoc_config=scn.secoc), "mag": MagnetometerDriver(catalogue),
+               "css": CssDriver(catalogue), "fss": FssDriver(catalogue), "str": StarTrackerDriver(catalogue),
+               "mtq": TorquerDriver(catalogue, secoc_config=scn.secoc),
                "hb": HeartbeatMonitor(catalogue, MONITORED)}
     try:
         app = AdcsApp(catalogue, config, drivers, scn.tick_s, scn["adcs"])
@@ -55,5 +56,5 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
         raise ValueError(f"{scn.path.name} [adcs]: {exc}") from None
     nodes = [drivers["hb"], drivers["mag"], drivers["css"], drivers["fss"], drivers["str"], app,
              drivers["mtq"], drivers["wheel"], 
-             *(wheel_controller(catalogue, a, scn["wheel"]["firmware"]) for a in AXES)]
+             *(wheel_controller(catalogue, a, scn["wheel"]["firmware"], scn.secoc) for a in AXES)]
     return nodes, app

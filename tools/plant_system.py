@@ -95,11 +95,11 @@ class PlantSystem:
                                     SensorFaultParams(scn[section]["fault"], scn[section]["fault_at_s"]), tick_s)
             self.sensors[section] = node
         plant_nodes = [self.torquer, self.spacecraft, *self.wheels.values(), *self.sensors.values()]
-        self.plant = NodeHost(self.buses[1], cat, plant_nodes, "TICK_DONE_PLANT", "plant")
+        self.plant = NodeHost(self.buses[1], cat, plant_nodes, "TICK_DONE_PLANT", "plant", scn.secoc)
         self.hosts = [self.plant]
         participants = ["TICK_DONE_PLANT"]
         if flight_nodes:
-            self.fsw = NodeHost(self.buses[3], cat, flight_nodes, "TICK_DONE_OBC", "flightsw")
+            self.fsw = NodeHost(self.buses[3], cat, flight_nodes, "TICK_DONE_OBC", "flightsw", scn.secoc)
             self.hosts.append(self.fsw)
             participants.append("TICK_DONE_OBC")
         self.remote_participants = list(remote_participants)

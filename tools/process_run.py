@@ -155,7 +155,7 @@ def run_fsw(args: argparse.Namespace) -> int:
         nodes.append(link)
     interface, channel, options = _bus(args, scn)
     bus = open_bus(interface, channel, **options)
-    host = NodeHost(bus, cat, nodes, "TICK_DONE_OBC", "flightsw")
+    host = NodeHost(bus, cat, nodes, "TICK_DONE_OBC", "flightsw", scn.secoc)
     host.measure_busy = True
     if link is not None:
         link.host = host

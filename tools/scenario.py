@@ -22,6 +22,7 @@ from typing import Any
 from bus.arbitration import TX_BACKLOG_FRAMES
 from bus.clock import BASE_TICK_S
 from bus.load import NOMINAL_BITRATE
+from bus.secoc import DEFAULT_WINDOW as SECOC_DEFAULT_WINDOW, MAX_WINDOW as SECOC_MAX_WINDOW
 from plant.world.tle_age import MAX_AGE_DAYS
 
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
@@ -35,7 +36,10 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "bus": {"interface": (str, None, None, "lockstep"), "channel": (str, None, None, "adcs"),
             "bitrate": (int, 10_000, 1_000_000, NOMINAL_BITRATE),
             # the in-process bus models arbitration and bit time (bus/arbitration.py)
-            "arbitration": (bool, None, None, True), "tx_backlog_frames": (int, 0, 64, TX_BACKLOG_FRAMES)},
+            "arbitration": (bool, None, None, True), "tx_backlog_frames": (int, 0, 64, TX_BACKLOG_FRAMES),
+            # authenticated command frames (bus/secoc.py): off by default; the key as hex or a file of hex
+            "secoc": (bool, None, None, False), "secoc_key": (str, None, None, ""),
+            "secoc_key_file": (str, None, None, ""), "secoc_window": (int, 1, SECOC_MAX_WINDOW, SECOC_DEFAULT_WINDOW)},
     "analysis": {"steady_window_s": (float, 0.1, 100.0, 5.0), "settle_band_rpm": (float, 0.01, 100.0, 1.0)},
     "world": {"tle_line1": (str, None, None, None), "tle_line2": (str, None, None, None),
               "start_utc": (str, None, None, ""), "field_step_s": (float, 1.0, 600.0, 10.0),
@@ -118,6 +122,7 @@ class Scenario:
     # what the flight software assumes where it differs from the plant's truth: "inertia_kg_m2",
     # "max_dipole_am2" (a Monte Carlo run keeps the nominal model while the plant is dispersed)
     flight_model: dict[str, Any] = field(default_factory=dict)
+    secoc: Any = None               # bus/secoc.py SecOcConfig when [bus] secoc = true, else None
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.sections[section]
@@ -273,4 +278,26 @@ def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) 
             raise ValueError(f"{where}: start_s + approach_s must be before end_s")
         checked_windows.append(w)
     sections["adcs"] = dict(adcs)
-    return Scenario(path, sections, checked, checked_windows)
+    return Scenario(path, sections, checked, checked_windows, secoc=_secoc(path, sections))
+
+
+def _secoc(path: Path, sections: dict[str, dict[str, Any]]):
+    """[bus] secoc: the key (exactly one of secoc_key, secoc_key_file: relative to the scenario's
+    folder) and window as a bus/secoc.py SecOcConfig; None when off."""
+    from bus.secoc import SecOcConfig, load_key_file, parse_key_hex
+    bus = sections["bus"]
+    if not bus["secoc"]:
+        return None
+    where = f"{path.name} [bus]"
+    if bool(bus["secoc_key"]) == bool(bus["secoc_key_file"]):
+        raise ValueError(f"{where}: secoc = true needs exactly one of secoc_key (hex) and secoc_key_file, "
+                         f"got {'both' if bus['secoc_key'] else 'neither'}")
+    if sections["wheel"]["firmware"] == "c":
+        from flightsw.wheel.c import C_FIRMWARE_NO_SECOC
+        raise ValueError(f"{path.name}: {C_FIRMWARE_NO_SECOC}")
+    if bus["secoc_key"]:
+        key = parse_key_hex(bus["secoc_key"], f"{where}.secoc_key")
+    else:
+        key_path = Path(bus["secoc_key_file"]).expanduser()
+        key = load_key_file(key_path if key_path.is_absolute() else path.parent / key_path, f"{where}.secoc_key_file")
+    return SecOcConfig(key, bus["secoc_window"])

@@ -56,14 +56,15 @@ class WheelSystem:
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
         self.stand = WheelStandNode(self.wheels, tick_s)     # the rotors' owner (body held)
-        self.driver = WheelDriver(cat)
+        self.driver = WheelDriver(cat, secoc_config=scn.secoc)
         ticks_per_s = round(1.0 / tick_s)
         timeline = [WheelCommand(round(e["t_s"] * ticks_per_s), e["axis"], e["mode"], e["value"])
                     for e in scn.timeline]
-        self.controllers = {a: wheel_controller(cat, a, scn["wheel"]["firmware"]) for a in AXES}
-        self.plant = NodeHost(plant_bus, cat, [self.stand, *self.wheels.values()], "TICK_DONE_PLANT", "plant")
+        self.controllers = {a: wheel_controller(cat, a, scn["wheel"]["firmware"], scn.secoc) for a in AXES}
+        self.plant = NodeHost(plant_bus, cat, [self.stand, *self.wheels.values()], "TICK_DONE_PLANT", "plant",
+                              scn.secoc)
         self.fsw = NodeHost(fsw_bus, cat, [WheelTestSequence(self.driver, timeline), self.driver,
-                                           *self.controllers.values()], "TICK_DONE_OBC", "flightsw")
+                                           *self.controllers.values()], "TICK_DONE_OBC", "flightsw", scn.secoc)
         self.master = TimeMaster(master_bus, cat, ["TICK_DONE_PLANT", "TICK_DONE_OBC"], tick_s)
         self.recorder = BusRecorder(log_bus, tick_s, log_path, bitrate=scn["bus"]["bitrate"])
         self.record_truth = record_truth

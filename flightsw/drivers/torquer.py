@@ -11,6 +11,8 @@ commanding leaves the coils off (as the torquer does when no command arrives); a
 every period (zeros), which also tells the torquer the OBC is alive.  Call ``command`` before the
 driver's ``on_sync`` of tick period_ticks - 1, or it applies one period later.
 
+With SecOC on (``secoc_config``, bus/secoc.py) the command goes out as the authenticated MTQ_CMD_AUTH.
+
 Telemetry (BO_ 693): at each period start the torquer reports the on-times applied in the period
 that just ended and a STATUS bit per open coil (1 X, 2 Y, 4 Z).  The driver pairs it with the command
 it sent for that period: ``mismatch`` is True when an axis without an open-coil bit applied something
@@ -22,8 +24,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from bus import secoc
 from bus.catalogue import Catalogue
-from bus.transmitter import Transmitter
 
 CMD_FRAME, TLM_FRAME = "MTQ_CMD", "MTQ_TLM"
 AXES = ("X", "Y", "Z")
@@ -50,7 +52,8 @@ class TorquerDriver:
     name = "OBC torquer driver"
 
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS,
-                 period_ticks: int = PERIOD_TICKS, max_counts: int = MAX_COUNTS) -> None:
+                 period_ticks: int = PERIOD_TICKS, max_counts: int = MAX_COUNTS,
+                 secoc_config: secoc.SecOcConfig | None = None) -> None:
         for pname, v in (("stale_ticks", stale_ticks), ("period_ticks", period_ticks), ("max_counts", max_counts)):
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{pname}: {v!r} must be an integer >= 1")
@@ -73,7 +76,7 @@ class TorquerDriver:
         self.stale_ticks = stale_ticks
         self.period_ticks = period_ticks
         self.max_counts = max_counts
-        self._tx = Transmitter(cmd)
+        self._tx = secoc.sender(catalogue, CMD_FRAME, secoc_config)
         self.pending: tuple[int, int, int] = (0, 0, 0)       # for the next period
         self._sent: dict[int, tuple[int, int, int]] = {}     # period start tick -> counts sent for it
         self.tick = -1

@@ -1,7 +1,8 @@
 """OBC driver of the three wheel controllers: RW_CMD out every 100 ms, RW_TLM in.
 
 The command is repeated every speed-loop period: it doubles as the controller's keep-alive
-(the controller idles after 1 s without one). Telemetry is kept as received, raw, with the tick it
+(the controller idles after 1 s without one). With SecOC on (``secoc_config``, bus/secoc.py) it is
+sent as the authenticated RW_CMD_<axis>_AUTH. Telemetry is kept as received, raw, with the tick it
 arrived; ``speed_rpm`` and ``ref_rpm`` convert with the RW_TLM SPEED and REF scales of the DBC
 (read once from the catalogue; today 0.0114 rpm and 0.5 rpm LSB). A wheel whose telemetry is older
 than ``stale_ticks`` is reported stale.
@@ -10,9 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from bus import secoc
 from bus.catalogue import Catalogue
 from bus.nodes import AXES
-from bus.transmitter import Transmitter
 
 MODES = {"idle": 0, "duty": 1, "speed": 2, "torque": 3}
 COMMAND_TICKS = 20
@@ -72,10 +73,11 @@ def tlm_scales_rpm(catalogue: Catalogue, axis: str) -> tuple[float, float]:
 class WheelDriver:
     """The OBC's view of the wheels."""
 
-    def __init__(self, catalogue: Catalogue, axes: tuple[str, ...] = AXES, stale_ticks: int = 60) -> None:
+    def __init__(self, catalogue: Catalogue, axes: tuple[str, ...] = AXES, stale_ticks: int = 60,
+                 secoc_config: secoc.SecOcConfig | None = None) -> None:
         self.name = "OBC wheel driver"
         self.axes = axes
-        self._cmd = {a: Transmitter(catalogue[f"RW_CMD_{a}"]) for a in axes}
+        self._cmd = {a: secoc.sender(catalogue, f"RW_CMD_{a}", secoc_config) for a in axes}
         self.command = {a: (0, 0) for a in axes}
         self.telemetry = {a: WheelTelemetry(*tlm_scales_rpm(catalogue, a)) for a in axes}
         self.stale_ticks = stale_ticks

@@ -2,6 +2,8 @@
 
 Frames: receives RW_ENC_<axis> (12-bit angle, every 5 ms) and RW_CMD_<axis> (from the OBC);
 sends RW_PWM_<axis> (10-bit duty + direction) and RW_TLM_<axis> every 100 ms, HB_RWC_<axis> every 1 s.
+With SecOC on (``secoc_config``, bus/secoc.py) RW_PWM goes out as RW_PWM_<axis>_AUTH; the host checks
+the RW_CMD_<axis>_AUTH it receives and hands over the same fields.
 
 Modes (RW_CMD MODE, SETPOINT raw units):
     idle    0 duty, the wheel coasts
@@ -26,6 +28,7 @@ in 0.5 rpm, the unit of the RW_CMD speed setpoint it comes from.
 """
 from __future__ import annotations
 
+from bus import secoc
 from bus.catalogue import Catalogue
 from bus.transmitter import Transmitter
 from flightsw.fixedpoint import saturate_sym, shift_round, div_round
@@ -55,10 +58,10 @@ class WheelController:
     """Firmware of one wheel controller. ``on_sync`` runs the 5 ms and 100 ms tasks."""
 
     def __init__(self, catalogue: Catalogue, axis: str, rotor_inertia_nkgm2: int = ROTOR_INERTIA_NKGM2,
-                 loop_phase: int = 0) -> None:
+                 loop_phase: int = 0, secoc_config: secoc.SecOcConfig | None = None) -> None:
         self.axis = axis
         self.name = f"RWC_{axis}"
-        self._pwm = Transmitter(catalogue[f"RW_PWM_{axis}"])
+        self._pwm = secoc.sender(catalogue, f"RW_PWM_{axis}", secoc_config)
         self._tlm = Transmitter(catalogue[f"RW_TLM_{axis}"])
         self._hb = Transmitter(catalogue[f"HB_RWC_{axis}"])
         self._ramp_den = TORQUE_RAMP_DEN_PER_NKGM2 * rotor_inertia_nkgm2

@@ -18,6 +18,8 @@ from bus.frame import Frame
 from flightsw.wheel.controller import ROTOR_INERTIA_NKGM2, WheelController
 
 FIRMWARES = ("python", "c")
+C_FIRMWARE_NO_SECOC = ('[wheel] firmware = "c" does not implement SecOC ([bus] secoc = true): it cannot '
+                       'authenticate RW_PWM nor verify RW_CMD; use firmware = "python" or secoc = false')
 AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 MAX_FRAMES = 3
 RX_REASONS = ("wrong_length", "bad_crc", "counter_repeated", "counter_skipped", "out_of_range",
@@ -145,11 +147,15 @@ def python_state(c: WheelController) -> dict[str, int | bool | tuple | None]:
             "phase": c._phase}
 
 
-def wheel_controller(catalogue: Catalogue, axis: str, firmware: str = "python") -> WheelController | WheelControllerC:
-    """The wheel controller node of ``axis`` running the ``firmware`` a scenario chose."""
+def wheel_controller(catalogue: Catalogue, axis: str, firmware: str = "python",
+                     secoc_config=None) -> WheelController | WheelControllerC:
+    """The wheel controller node of ``axis`` running the ``firmware`` a scenario chose; with SecOC on
+    (``secoc_config``, bus/secoc.py) only the Python firmware, which authenticates its RW_PWM."""
     if firmware == "python":
-        return WheelController(catalogue, axis)
+        return WheelController(catalogue, axis, secoc_config=secoc_config)
     if firmware == "c":
+        if secoc_config is not None:
+            raise ValueError(C_FIRMWARE_NO_SECOC)
         from flightsw.wheel.c.build import FirmwareBuildError
         try:
             return WheelControllerC(catalogue, axis)
