@@ -1,7 +1,7 @@
 """The compiled codecs agree with cantools on random frames, both ways."""
 from hypothesis import given, settings, strategies as st
 
-from bus.catalogue import BAD_CRC, WRONG_LENGTH, Catalogue
+from bus.catalogue import BAD_CRC, MAC_BYTES, WRONG_LENGTH, Catalogue
 from bus.integrity import frame_crc
 
 import pytest
@@ -23,6 +23,10 @@ def test_pack_agrees_with_cantools(catalogue, name, data):
     raw = dict(zip(spec.field_names, values))
     if spec.has_crc:
         raw["CRC"] = frame_crc(spec.frame_id, ours[:-1])
+    if spec.has_mac:              # pack gives what precedes the MAC; bus/secoc.py appends it
+        mac = data.draw(st.binary(min_size=MAC_BYTES, max_size=MAC_BYTES))
+        raw["MAC"] = int.from_bytes(mac, "little")
+        ours += mac
     theirs = message.encode(raw, scaling=False, strict=False)
     assert ours == theirs
     decoded = message.decode(ours, scaling=False, decode_choices=False)
@@ -94,6 +98,43 @@ def test_a_dbc_breaking_the_layout_rules_is_refused(tmp_path):
     bad = tmp_path / "bad.dbc"
     bad.write_text(text)
     with pytest.raises(ValueError, match="CRC must be the 8-bit last byte"):
+        Catalogue(bad)
+
+
+def test_authenticated_twins_sit_behind_their_plain_frame(catalogue):
+    """Every secured frame's twin is at its id + 0x40: the same function code, so it arbitrates just
+    behind the plain frames of that code and ahead of the next code's (bus/secoc.py)."""
+    from bus import nodes as n
+    from bus.secoc import SECOC_ID_OFFSET, secured_spec
+    twins = {name: secured_spec(catalogue, catalogue[name]) for name in catalogue.by_name}
+    secured = sorted(name for name, twin in twins.items() if twin is not None)
+    assert secured == sorted([*(f"RW_CMD_{a}" for a in n.AXES), *(f"RW_PWM_{a}" for a in n.AXES), "MTQ_CMD"])
+    for name in secured:
+        plain, twin = catalogue[name], twins[name]
+        assert twin.frame_id == plain.frame_id + SECOC_ID_OFFSET and twin.has_mac and not twin.has_crc
+        assert (plain.frame_id & ~0x7F) == (twin.frame_id & ~0x7F)          # same function code
+        # payload, then 1 freshness byte and 3 MAC bytes in place of the counter and the CRC
+        assert (plain.length, twin.length) == {"RW_PWM": (3, 6), "RW_CMD": (4, 7), "MTQ_CMD": (5, 7)}[name[:6] if
+                                                                                            name[:3] == "RW_" else name]
+        with pytest.raises(TypeError, match="authenticated"):
+            from bus.transmitter import Transmitter
+            Transmitter(twin).frame(*([0] * len(twin.payload_names)))
+
+
+def test_a_twin_that_does_not_match_its_plain_frame_is_refused(tmp_path):
+    from bus.catalogue import DBC_PATH
+    from bus.secoc import secured_spec
+    text = DBC_PATH.read_text().replace("BO_ 593 RW_CMD_X_AUTH: 7 OBC\n SG_ MODE : 0|3@1+",
+                                        "BO_ 593 RW_CMD_X_AUTH: 7 OBC\n SG_ MODE : 0|2@1+")
+    bad = tmp_path / "bad.dbc"
+    bad.write_text(text)
+    cat = Catalogue(bad)
+    with pytest.raises(ValueError, match="RW_CMD_X_AUTH: its payload signals must be RW_CMD_X's"):
+        secured_spec(cat, cat["RW_CMD_X"])
+    text = DBC_PATH.read_text().replace(" SG_ MAC : 32|24@1+ (1,0) [0|16777215] \"\" MTQ",
+                                        " SG_ MAC : 32|16@1+ (1,0) [0|65535] \"\" MTQ")
+    bad.write_text(text)
+    with pytest.raises(ValueError, match="MAC must be the unsigned 24-bit last three bytes"):
         Catalogue(bad)
 
 

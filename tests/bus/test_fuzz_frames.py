@@ -5,7 +5,8 @@
 2. Frames that pass every integrity check (right length, counter and CRC) but carry arbitrary field
    values, mixed with SYNCs that run the ADCS cycle, into the flight host (drivers, ADCS application,
    wheel controllers) and the plant host (wheel, torquer and sensor emulators, dynamics): the data
-   is nonsense, the software on either side must survive it.
+   is nonsense, the software on either side must survive it. The authenticated command frames
+   (bus/secoc.py) are built with a key, and the hosts run with SecOC on or off.
 """
 from collections import Counter
 
@@ -18,6 +19,7 @@ from bus.catalogue import default_catalogue
 from bus.host import NodeHost
 from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
+from bus.secoc import SECOC_ID_OFFSET, Authenticator, SecOcConfig
 from bus.transmitter import Transmitter
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from tools import scenario
@@ -28,6 +30,11 @@ from tools.plant_system import PlantSystem
 CAT = default_catalogue()
 IDS = sorted(CAT.by_id)
 SPECS = [s for s in CAT.by_id.values() if s.frame_id != SYNC_ID]
+SECOC = SecOcConfig(bytes(range(16)))
+
+
+def _sender(spec):
+    return Authenticator(spec, spec.frame_id - SECOC_ID_OFFSET, SECOC) if spec.has_mac else Transmitter(spec)
 
 
 frames = st.builds(
@@ -79,17 +86,18 @@ def plant_system():
 
 
 @settings(max_examples=200, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-@given(batches=st.lists(st.lists(sound_frames(), max_size=25), min_size=1, max_size=6))
-def test_nonsense_device_data_never_breaks_the_flight_software_or_the_plant(plant_system, batches):
+@given(batches=st.lists(st.lists(sound_frames(), max_size=25), min_size=1, max_size=6), secoc_on=st.booleans())
+def test_nonsense_device_data_never_breaks_the_flight_software_or_the_plant(plant_system, batches, secoc_on):
     nodes, app = build_flight(CAT, SCN)
-    host = NodeHost(NullBus(), CAT, nodes, "TICK_DONE_OBC", "flightsw")
-    plant = NodeHost(NullBus(), CAT, plant_system.plant.nodes, "TICK_DONE_PLANT", "plant")
+    secoc = SECOC if secoc_on else None
+    host = NodeHost(NullBus(), CAT, nodes, "TICK_DONE_OBC", "flightsw", secoc)
+    plant = NodeHost(NullBus(), CAT, plant_system.plant.nodes, "TICK_DONE_PLANT", "plant", secoc)
     tx: dict[int, Transmitter] = {}
     sync = Transmitter(CAT.by_id[SYNC_ID])
     first = PERIOD_TICKS + CYCLE_PHASE - len(batches) // 2     # the ADCS 1 Hz cycle runs among these ticks
     for k, batch in enumerate(batches):
         for spec, payload in batch:
-            t = tx.setdefault(spec.frame_id, Transmitter(spec))
+            t = tx.setdefault(spec.frame_id, _sender(spec))
             msg = t.frame(*payload)
             host.handle(msg)
             plant.handle(msg)

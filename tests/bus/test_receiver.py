@@ -101,7 +101,8 @@ def test_out_of_range_field(rx, catalogue):
 
 def test_reasons_are_the_documented_set(rx, catalogue):
     assert set(REASONS) == {"not_classic", "unknown_id", "wrong_length", "bad_crc",
-                            "counter_repeated", "counter_skipped", "tick_out_of_window", "out_of_range"}
+                            "counter_repeated", "counter_skipped", "tick_out_of_window", "out_of_range",
+                            "unauthenticated", "stale_freshness", "bad_mac"}        # the last three: bus/secoc.py
 
 
 def _mag_stream(catalogue, n):
