@@ -123,6 +123,7 @@ def _mutated_frame(rng: random.Random, spec, counter: int) -> can.Message:
     fields = [_field_value(rng, s) for s in spec.signals]
     fields[spec.counter_index] = counter % spec.counter_modulo
     data = bytearray(spec.pack(*fields))
+    data += rng.randbytes(spec.length - len(data))        # an authenticated frame: a guessed MAC (bus/secoc.py)
     r = rng.random()
     if r < 0.3 and data:
         data[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
@@ -175,6 +176,7 @@ class Fuzzer:
 
                 def roundtrip(spec=spec, fields=fields):
                     data = spec.pack(*fields)
+                    data += bytes(spec.length - len(data))      # the MAC of an authenticated frame: bus/secoc.py's
                     if len(data) != spec.length or spec.unpack(data) != fields or spec.decode(data) != fields:
                         raise Crash(f"{spec.name}: {fields} does not survive pack/unpack/decode")
                 self.guarded("codecs", (spec.name, fields), roundtrip)
@@ -227,6 +229,7 @@ class Fuzzer:
     def hosts(self, rng: random.Random, n: int) -> None:
         from bus.host import NodeHost
         from bus.nodes import SYNC_ID
+        from bus.secoc import SECOC_ID_OFFSET, Authenticator, SecOcConfig
         from bus.transmitter import Transmitter
         from tools import scenario
         from tools.flight_system import build_flight
@@ -238,8 +241,9 @@ class Fuzzer:
             nodes, _app = build_flight(self.cat, scn)
             plant_system = PlantSystem(scn)
             try:
-                flight = NodeHost(NullBus(), self.cat, nodes, "TICK_DONE_OBC", "flightsw")
-                plant = NodeHost(NullBus(), self.cat, plant_system.plant.nodes, "TICK_DONE_PLANT", "plant")
+                secoc = SecOcConfig(bytes(16)) if rng.random() < 0.5 else None      # hosts with SecOC on or off
+                flight = NodeHost(NullBus(), self.cat, nodes, "TICK_DONE_OBC", "flightsw", secoc)
+                plant = NodeHost(NullBus(), self.cat, plant_system.plant.nodes, "TICK_DONE_PLANT", "plant", secoc)
                 tx: dict[int, Transmitter] = {}
                 sync = Transmitter(self.cat.by_id[SYNC_ID])
                 tick = rng.randrange(1000)
@@ -251,7 +255,10 @@ class Fuzzer:
                         msg = sync.frame_with_counter(tick)
                     elif r < 0.8:
                         spec = rng.choice(self.specs[1:] if self.specs[0].frame_id == SYNC_ID else self.specs)
-                        t = tx.setdefault(spec.frame_id, Transmitter(spec))
+                        t = tx.get(spec.frame_id)
+                        if t is None:
+                            t = tx[spec.frame_id] = Authenticator(spec, spec.frame_id - SECOC_ID_OFFSET, SecOcConfig(
+                                bytes(16))) if spec.has_mac else Transmitter(spec)
                         payload = [_field_value(rng, s) for i, s in enumerate(spec.signals) if i != spec.counter_index]
                         msg = t.frame(*payload)
                     else:
