@@ -91,7 +91,7 @@ class PlantSystem(Composition):
         hosts = {"plant": (plant_nodes, "TICK_DONE_PLANT")}
         if flight_nodes:
             hosts["flightsw"] = (flight_nodes, "TICK_DONE_OBC")
-        self.compose(hosts, scn["bus"]["bitrate"], log_path, remote_participants)
+        self.compose(hosts, scn["bus"]["bitrate"], log_path, remote_participants, scn.secoc)
         self.plant = self.hosts["plant"]
         self.fsw = self.hosts.get("flightsw")
         if frame_log:

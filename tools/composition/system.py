@@ -42,13 +42,14 @@ class Composition:
         self.hosts: dict[str, NodeHost] = {}
 
     def compose(self, hosts: dict[str, tuple[list[Node], str]], bitrate: int, log_path: Path | None = None,
-                remote_participants: Iterable[str] = ()) -> None:
-        """The hosts (name -> (nodes, tick-done frame)) on their buses, the time master, the recorder."""
+                remote_participants: Iterable[str] = (), secoc_config=None) -> None:
+        """The hosts (name -> (nodes, tick-done frame)) on their buses, the time master, the recorder;
+        ``secoc_config``: the hosts verify authenticated command frames (bus/secoc.py), None: off."""
         expected = {"master", "recorder", *hosts}
         if not expected <= set(self.buses):
             raise ValueError(f"buses {list(self.buses)}: must include {', '.join(sorted(expected))}")
         catalogue, tick_s = self.catalogue, self.tick_s
-        self.hosts = {name: NodeHost(self.buses[name], catalogue, list(nodes), done, name)
+        self.hosts = {name: NodeHost(self.buses[name], catalogue, list(nodes), done, name, secoc_config)
                       for name, (nodes, done) in hosts.items()}
         self.remote_participants = list(remote_participants)
         participants = [done for _, done in hosts.values()] + self.remote_participants

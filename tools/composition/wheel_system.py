@@ -56,14 +56,14 @@ class WheelSystem(Composition):
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
         self.stand = WheelStandNode(self.wheels, tick_s)     # the rotors' owner (body held)
-        self.driver = WheelDriver(cat)
+        self.driver = WheelDriver(cat, secoc_config=scn.secoc)
         timeline = [WheelCommand(round(e["t_s"] * TICKS_PER_S), e["axis"], e["mode"], e["value"])
                     for e in scn.timeline]
-        self.controllers = {a: wheel_controller(cat, a, scn["wheel"]["firmware"]) for a in AXES}
+        self.controllers = {a: wheel_controller(cat, a, scn["wheel"]["firmware"], scn.secoc) for a in AXES}
         hosts = {"plant": ([self.stand, *self.wheels.values()], "TICK_DONE_PLANT"),
                  "flightsw": ([WheelTestSequence(self.driver, timeline), self.driver, *self.controllers.values()],
                               "TICK_DONE_OBC")}
-        self.compose(hosts, scn["bus"]["bitrate"], log_path)
+        self.compose(hosts, scn["bus"]["bitrate"], log_path, secoc_config=scn.secoc)
         self.plant, self.fsw = self.hosts["plant"], self.hosts["flightsw"]
         self.record_truth = record_truth
         n = scn.n_ticks
