@@ -10,9 +10,9 @@ from bus.catalogue import default_catalogue
 from bus.transmitter import Transmitter
 from flightsw.wheel.controller import MODE_DUTY
 from tools import scenario
-from tools.faults_cmd import QUIET
-from tools.flight_system import build_flight
-from tools.plant_system import PlantSystem
+from tools.commands.faults_cmd import QUIET
+from tools.composition.flight_system import build_flight
+from tools.composition.plant_system import PlantSystem
 
 CAT = default_catalogue()
 KEY_HEX = "5ec0c0de" * 8
@@ -150,7 +150,7 @@ def test_the_scenario_key_is_checked_by_name(tmp_path):
 
 
 def test_a_bad_key_on_the_command_line_is_one_line_and_exit_2(tmp_path, capsys):
-    from tools.cli import main
+    from tools.commands.cli import main
     path = _scenario_file(tmp_path, 'secoc = true\nsecoc_key = "not hex"')
     assert main(["sim", "--scenario", path, "--duration", "1", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
