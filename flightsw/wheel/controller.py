@@ -27,7 +27,7 @@ in 0.5 rpm, the unit of the RW_CMD speed setpoint it comes from.
 from __future__ import annotations
 
 from bus.catalogue import Catalogue
-from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, TICKS_PER_S, WHEEL_LOOP_TICKS
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, TICK_MS, TICKS_PER_S, WHEEL_LOOP_TICKS
 from bus.transmitter import Transmitter
 from flightsw.fixedpoint import saturate_sym, shift_round, div_round
 from flightsw.wheel.encoder import Encoder
@@ -40,7 +40,8 @@ SETPOINT_LIMIT = {MODE_IDLE: 0, MODE_DUTY: DUTY_MAX, MODE_SPEED: 12000, MODE_TOR
 
 SPEED_LOOP_TICKS = WHEEL_LOOP_TICKS   # 100 ms (RW_PWM / RW_TLM cycle, bus/contract.py)
 CMD_TIMEOUT_TICKS = TICKS_PER_S       # 1 s without a valid command
-ENCODER_TIMEOUT_TICKS = 4     # 20 ms without an encoder sample
+ENCODER_TIMEOUT_MS = 20       # without an encoder sample: encoder fault
+ENCODER_TIMEOUT_TICKS = ENCODER_TIMEOUT_MS // TICK_MS   # 4
 
 HALF_RPM_TO_Q16_NUM, HALF_RPM_TO_Q16_DEN = 1 << 22, 375    # q16 = sp * 2**22 / 375
 TLM_SPEED_Q = 8               # RW_TLM SPEED: Q8 counts per 5 ms (0.0114 rpm), see above

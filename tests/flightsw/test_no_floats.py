@@ -74,10 +74,10 @@ def test_the_checker_allows_integer_arithmetic(tmp_path):
 
 # The C firmware (flightsw/wheel/c/): the same rule read from its tokens. Comments and string
 # literals are dropped first; then no float or double type, no floating literal, and no header but
-# <stdint.h>, <string.h> and the firmware's own (rwc.h, the generated adcs.h). The machine code is
+# <stdint.h>, <string.h> and the firmware's own (rwc.h, the generated adcs.h and contract.h). The machine code is
 # checked too: tests/flightsw/wheel/test_c_build.py compiles it with -mgeneral-regs-only.
 C_FIRMWARE = [ROOT / "wheel" / "c" / "rwc.c", ROOT / "wheel" / "c" / "rwc.h"]
-C_HEADERS = ("<stdint.h>", "<string.h>", '"rwc.h"', '"adcs.h"')
+C_HEADERS = ("<stdint.h>", "<string.h>", '"rwc.h"', '"adcs.h"', '"contract.h"')
 C_FLOAT_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*|\.\d+|\d+[eE][+-]?\d+)([eE][+-]?\d+)?[fFlL]?(?![\w.])")
 
 
@@ -100,6 +100,13 @@ def c_offences(path: Path) -> list[str]:
 @pytest.mark.parametrize("path", C_FIRMWARE, ids=lambda p: p.name)
 def test_no_floats_in_the_c_firmware(path):
     assert c_offences(path) == []
+
+
+def test_no_floats_in_the_generated_contract_header(tmp_path):
+    from flightsw.wheel.c import build
+    header = tmp_path / build.CONTRACT_H
+    header.write_text(build.contract_header())
+    assert "#define CONTRACT_TICK_MS" in header.read_text() and c_offences(header) == []
 
 
 @pytest.mark.parametrize("source", ["double x;", "static float f(void);", "int x = 1.5;", "int y = .5;",

@@ -6,19 +6,20 @@
 #include <string.h>
 
 #include "rwc.h"
-#include "adcs.h"   /* generated from bus/adcs.dbc by cantools (build.py) */
+#include "adcs.h"       /* generated from bus/adcs.dbc by cantools (build.py) */
+#include "contract.h"   /* generated from bus/contract.py and controller.py's timing (build.py) */
 
 /* speed_loop.py */
 #define KP_Q8 2797
 #define KI_Q8 227
-#define DUTY_MAX 1023
+#define DUTY_MAX ((int32_t)CONTRACT_PWM_FULL_SCALE)
 #define U_MAX_Q16 ((int64_t)DUTY_MAX * 65536)
 /* controller.py */
-#define SPEED_LOOP_TICKS 20u
-#define HEARTBEAT_TICKS 200u
-#define CMD_TIMEOUT_TICKS 200
-#define ENCODER_TIMEOUT_TICKS 4u
-#define HB_OPERATIONAL 5u
+#define SPEED_LOOP_TICKS ((uint32_t)RWC_SPEED_LOOP_TICKS)
+#define HEARTBEAT_TICKS ((uint32_t)CONTRACT_HEARTBEAT_TICKS)
+#define CMD_TIMEOUT_TICKS ((int64_t)RWC_CMD_TIMEOUT_TICKS)
+#define ENCODER_TIMEOUT_TICKS ((uint32_t)RWC_ENCODER_TIMEOUT_TICKS)
+#define HB_OPERATIONAL ((uint8_t)CONTRACT_HB_OPERATIONAL)
 #define HALF_RPM_TO_Q16_NUM ((int64_t)1 << 22)
 #define HALF_RPM_TO_Q16_DEN 375
 #define TORQUE_RAMP_NUM ((int64_t)2048 * 65536 * 113)

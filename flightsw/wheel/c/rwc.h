@@ -62,7 +62,7 @@ typedef struct {
     int32_t ki;
     int32_t ref;                        /* speed reference, Q16 counts per 5 ms */
     int32_t setpoint;                   /* RW_CMD SETPOINT of the mode in force */
-    int32_t duty;                       /* signed PWM counts, [-1023, 1023] */
+    int32_t duty;                       /* signed PWM counts, +-CONTRACT_PWM_FULL_SCALE (contract.h) */
     uint32_t enc_gaps;                  /* encoder samples that were not consecutive */
     uint32_t enc_age;                   /* ticks since the last valid encoder sample */
     uint32_t rejected_commands;

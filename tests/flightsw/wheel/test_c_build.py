@@ -11,9 +11,11 @@ from pathlib import Path
 
 import pytest
 
+from bus import contract
 from bus.frame import Frame
 from bus.receiver import Receiver
 from flightsw.wheel.c import RX_REASONS, RX_SYNC, build
+from flightsw.wheel import controller
 from flightsw.wheel.controller import WheelController
 
 DRIVER = Path(__file__).with_name("c") / "rwc_script.c"
@@ -168,3 +170,40 @@ def test_a_dbc_whose_axes_differ_is_refused(tmp_path):
         build.check_axis_layouts(dbc)
     build.check_axis_layouts()
 
+
+
+def test_contract_header_carries_the_contract_and_the_controller_timing():
+    header = build.contract_header()
+    for name in ("TICK_MS", "TICKS_PER_S", "WHEEL_LOOP_TICKS", "HEARTBEAT_TICKS", "HB_OPERATIONAL", "PWM_FULL_SCALE"):
+        assert f"#define CONTRACT_{name} {getattr(contract, name)}\n" in header
+    for name in build.CONTROLLER_TIMING:
+        assert f"#define RWC_{name} {getattr(controller, name)}\n" in header
+    assert "TICK_S " not in header                    # floats stay out of the integer firmware
+
+
+def test_rwc_c_writes_no_number_the_contract_header_owns():
+    """No #define in rwc.c / rwc.h with a bare number where contract.h has the name."""
+    owned = {line.split()[1].split("_", 1)[1] for line in build.contract_header().splitlines()
+             if line.startswith("#define ") and len(line.split()) == 3} | {"DUTY_MAX"}   # rwc.c's PWM full scale
+    for name in ("rwc.c", "rwc.h"):
+        for line in (build.HERE / name).read_text().splitlines():
+            parts = line.split()
+            if len(parts) >= 3 and parts[0] == "#define" and parts[1] in owned:
+                assert not parts[2].rstrip("uU").isdigit(), f"{name}: {line.strip()}"
+
+
+def test_the_firmware_follows_a_changed_contract(cc, tmp_path, monkeypatch, catalogue):
+    """A heartbeat period of 40 ticks in bus/contract.py gives a C firmware beating every 40 ticks:
+    the number reaches rwc.c only through the generated header."""
+    hb = f"{catalogue['HB_RWC_X'].frame_id:03x} "
+
+    def beats(out: Path) -> int:
+        out.mkdir()
+        exe = build.compile_sources(out, cc, ("-O0",), out / "rwc_script", ("rwc.c", "adcs.c"), extra=(str(DRIVER),))
+        done = subprocess.run([str(exe), "0"], input="".join(f"S {t}\n" for t in range(400)),
+                              capture_output=True, text=True, timeout=60, check=True)
+        return sum(line.startswith(hb) for line in done.stdout.splitlines())
+
+    assert beats(tmp_path / "as_is") == 400 // contract.HEARTBEAT_TICKS
+    monkeypatch.setattr(contract, "HEARTBEAT_TICKS", 40)
+    assert beats(tmp_path / "changed") == 10
