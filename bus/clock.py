@@ -80,8 +80,9 @@ class TimeMaster:
         self._sync = Transmitter(catalogue.by_id[SYNC_ID])
         self._done: dict[int, int] = {catalogue[name].frame_id: -1 for name in participants}
         self._names = {catalogue[name].frame_id: name for name in participants}
-        self._checks = {i: self._receiver.checker(catalogue.by_id[i]) for i in self._done}
-        self._by_id = catalogue.by_id
+        # frame id -> (decode, check, TICK getter): the tick read by name from the DBC's layout
+        self._checks = {i: (catalogue.by_id[i].decode, self._receiver.checker(catalogue.by_id[i]),
+                            catalogue.by_id[i].getter("TICK")) for i in self._done}
         if isinstance(bus, LockstepBus):   # delivery-time acceptance filter; elsewhere recv(0) could
             bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in self._done])
             bus.time_master = True         # the TICK_DONE frames at once (bus/arbitration.py)
@@ -99,15 +100,16 @@ class TimeMaster:
         msg = self.bus.recv(timeout)
         while msg is not None:
             n += 1
-            check = checks.get(msg.arbitration_id)
-            if check is not None:
-                ahead = self._by_id[msg.arbitration_id].decode(msg.data)
-                if ahead.__class__ is tuple and ahead[0] > self.tick:   # done before its SYNC went out: forged
+            route = checks.get(msg.arbitration_id)
+            if route is not None:
+                decode, check, tick_of = route
+                ahead = decode(msg.data)
+                if ahead.__class__ is tuple and tick_of(ahead) > self.tick:   # done before its SYNC went out: forged
                     self.rejects["tick_out_of_window"] += 1
                 else:
                     fields = check(msg)
                     if fields is not None:
-                        done[msg.arbitration_id] = fields[0]
+                        done[msg.arbitration_id] = tick_of(fields)
             msg = self.bus.recv(0)
         return n
 

@@ -48,6 +48,7 @@ class NodeHost:
         self.catalogue = catalogue
         self.rejects: Counter = Counter()
         self.receiver = Receiver(catalogue, self.rejects)
+        self._sync_tick = catalogue.by_id[SYNC_ID].getter("TICK")
         handlers: dict[int, list[Callable[[tuple], None]]] = {SYNC_ID: [self._on_sync_frame]}
         for node in self.nodes:
             for frame_name, handler in node.subscriptions().items():
@@ -102,7 +103,7 @@ class NodeHost:
                     handler(fields)
 
     def _on_sync_frame(self, fields: tuple) -> None:
-        self.run_tick(fields[0])
+        self.run_tick(self._sync_tick(fields))
 
     def run_tick(self, tick: int) -> None:
         start = time.perf_counter() if self.measure_busy else 0.0

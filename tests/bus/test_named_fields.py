@@ -42,3 +42,49 @@ def test_a_reordered_dbc_moves_the_positions_with_it(tmp_path):
     assert (rwc.mode, rwc.setpoint) == (MODE_SPEED, 600)
     with pytest.raises(ValueError, match="RW_CMD_X: the sender passes MODE, SETPOINT; the DBC's payload is SETPOINT, MODE"):
         WheelDriver(cat, axes=("X",))
+
+
+def _tick_second_dbc(tmp_path):
+    """bus/adcs.dbc with a spare byte before TICK in SYNC and TICK_DONE_OBC: TICK is field 1, not 0."""
+    text = DBC_PATH.read_text()
+    for head in ("BO_ 128 SYNC: 5 TIME", "BO_ 1921 TICK_DONE_OBC: 5 OBC"):
+        at = text.index(head)
+        end = text.index("\n\n", at)
+        block = text[at:end].replace(": 5 ", ": 6 ").replace("TICK : 0|32@1+", "TICK : 8|32@1+")
+        block = block.replace("CRC : 32|8@1+", "CRC : 40|8@1+")
+        receivers = block.split('"tick" ')[1].split("\n")[0]
+        block = block.replace("\n SG_ TICK", f'\n SG_ SPARE : 0|8@1+ (1,0) [0|255] "" {receivers}\n SG_ TICK', 1)
+        text = text[:at] + block + text[end:]
+    path = tmp_path / "tick_second.dbc"
+    path.write_text(text)
+    return Catalogue(path)
+
+
+class _QueueBus:
+    """Sends nowhere; receives from ``queue``."""
+
+    def __init__(self):
+        self.queue = []
+
+    def send(self, msg):
+        pass
+
+    def recv(self, timeout=None):
+        return self.queue.pop(0) if self.queue else None
+
+
+def test_sync_and_tick_done_are_read_by_name(tmp_path):
+    """bus/host.py and bus/clock.py take TICK by name: with a field before it they still read it."""
+    from bus.clock import TimeMaster
+    from bus.host import NodeHost
+    cat = _tick_second_dbc(tmp_path)
+    assert cat["SYNC"].field_names == ("SPARE", "TICK") and cat["TICK_DONE_OBC"].index("TICK") == 1
+    bus = _QueueBus()
+    host = NodeHost(bus, cat, [])
+    host.handle(cat["SYNC"].message(9, 41))
+    assert host.tick == 41
+    master = TimeMaster(bus, cat, ["TICK_DONE_OBC"], tick_s=0.005)
+    master.tick = 41
+    bus.queue = [cat["TICK_DONE_OBC"].message(200, 41)]
+    master.collect()
+    assert master._done[cat["TICK_DONE_OBC"].frame_id] == 41 and not master.rejects
