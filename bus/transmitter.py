@@ -22,3 +22,10 @@ class Transmitter:
         self.counter = 0
         self.frame: Callable[..., Frame] = spec.make_frame(self)
         self.frame_with_counter: Callable[..., Frame] = spec.make_frame_with_counter(self)
+
+
+def heartbeat_transmitter(spec: FrameSpec) -> Transmitter:
+    """The sender of a heartbeat frame HB_<node>: its payload must be ``STATE`` alone (the CANopen NMT
+    state, bus/contract.py ``HB_*``), which every node sends as ``frame(HB_OPERATIONAL)``."""
+    spec.expect_payload("STATE")
+    return Transmitter(spec)

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from bus.catalogue import Catalogue
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, TICK_MS, TICKS_PER_S, WHEEL_LOOP_TICKS
-from bus.transmitter import Transmitter
+from bus.transmitter import Transmitter, heartbeat_transmitter
 from flightsw.fixedpoint import saturate_sym, shift_round, div_round
 from flightsw.wheel.encoder import Encoder
 from flightsw.wheel.speed_filter import Q, SpeedFilter
@@ -65,7 +65,7 @@ class WheelController:
         self._tlm.spec.expect_payload("SPEED", "DUTY", "MODE", "STATUS", "REF")
         self._enc_fields = catalogue[f"RW_ENC_{axis}"].getter("ANGLE", "VALID", "COUNTER")
         self._cmd_fields = catalogue[f"RW_CMD_{axis}"].getter("MODE", "SETPOINT")
-        self._hb = Transmitter(catalogue[f"HB_RWC_{axis}"])
+        self._hb = heartbeat_transmitter(catalogue[f"HB_RWC_{axis}"])
         self._ramp_den = TORQUE_RAMP_DEN_PER_NKGM2 * rotor_inertia_nkgm2
         self._phase = loop_phase
         self.encoder = Encoder()

@@ -13,7 +13,7 @@ import numpy as np
 
 from bus.catalogue import Catalogue, FrameSpec
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
-from bus.transmitter import Transmitter
+from bus.transmitter import Transmitter, heartbeat_transmitter
 from plant.devices.checks import check_node
 
 
@@ -36,7 +36,7 @@ class SampledSensorNode:
         self.rng = rng
         self._period, self._phase, self._hb_ticks = int(period_ticks), int(phase_ticks), int(heartbeat_ticks)
         self._data = Transmitter(spec)
-        self._hb = Transmitter(catalogue[f"HB_{self.name}"])
+        self._hb = heartbeat_transmitter(catalogue[f"HB_{self.name}"])
         self.samples = 0
 
     def check_frame(self, spec: FrameSpec) -> None:

@@ -61,7 +61,7 @@ from bus.catalogue import Catalogue
 from bus.checks import is_finite_real
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
 from bus.star_catalogue import StarCatalogue, default_star_catalogue
-from bus.transmitter import Transmitter
+from bus.transmitter import Transmitter, heartbeat_transmitter
 
 INV_SQRT2 = 1.0 / math.sqrt(2.0)
 # WGS-84 equatorial radius (as plant/world/frames.py), for the Earth's apparent disc.
@@ -329,7 +329,7 @@ class StarTrackerNode:
         self.phase_ticks = int(phase_ticks)
         self.model = StarTrackerModel(params, sig.scale, sig.raw_min, sig.raw_max, stars)
         self._tx = tuple(Transmitter(catalogue[n]) for n in STAR_FRAMES)
-        self._hb = Transmitter(catalogue[HEARTBEAT_FRAME])
+        self._hb = heartbeat_transmitter(catalogue[HEARTBEAT_FRAME])
         self._hb_ticks = int(heartbeat_ticks)
         self.last_sample: StarTrackerSample | None = None
         self.samples = 0

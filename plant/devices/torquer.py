@@ -19,7 +19,7 @@ import numpy as np
 from bus.catalogue import Catalogue
 from bus.checks import is_finite_real
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_S
-from bus.transmitter import Transmitter
+from bus.transmitter import Transmitter, heartbeat_transmitter
 
 
 
@@ -51,7 +51,7 @@ class TorquerNode:
         if abs(self.ticks_per_count * tick_s - ON_TIME_LSB_S) > 1e-12 or self.ticks_per_count < 1:
             raise ValueError(f"tick_s {tick_s} must divide the 10 ms on-time resolution")
         self._tlm = Transmitter(catalogue["MTQ_TLM"])
-        self._hb = Transmitter(catalogue["HB_MTQ"])
+        self._hb = heartbeat_transmitter(catalogue["HB_MTQ"])
         self._tlm.spec.expect_payload("ON_X", "ON_Y", "ON_Z", "STATUS")
         self._cmd_fields = catalogue["MTQ_CMD"].getter("ON_X", "ON_Y", "ON_Z")
         self._pending: tuple[int, int, int] | None = None

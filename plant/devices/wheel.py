@@ -40,7 +40,7 @@ from typing import Protocol
 from bus.catalogue import Catalogue
 from bus.checks import is_finite_real
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE
-from bus.transmitter import Transmitter
+from bus.transmitter import Transmitter, heartbeat_transmitter
 from plant.wheel_disturbances import ROTOR_INERTIA_KG_M2
 
 TWO_PI = 2.0 * math.pi
@@ -150,7 +150,7 @@ class WheelNode:
         self.rotor: RotorState | None = None     # the owner of the rotor state: attach()
         self.index = "XYZ".index(axis)
         self._enc = Transmitter(catalogue[f"RW_ENC_{axis}"])
-        self._hb = Transmitter(catalogue[f"HB_RW_{axis}"])
+        self._hb = heartbeat_transmitter(catalogue[f"HB_RW_{axis}"])
         self._enc.spec.expect_payload("ANGLE", "VALID")
         self._pwm_fields = catalogue[f"RW_PWM_{axis}"].getter("DUTY", "DIR")
         self._pwm_timeout_ticks = max(1, round(params.pwm_timeout_s / tick_s))

@@ -88,3 +88,46 @@ def test_sync_and_tick_done_are_read_by_name(tmp_path):
     bus.queue = [cat["TICK_DONE_OBC"].message(200, 41)]
     master.collect()
     assert master._done[cat["TICK_DONE_OBC"].frame_id] == 41 and not master.rejects
+
+
+def _heartbeat_with_spare_dbc(tmp_path):
+    """bus/adcs.dbc with a SPARE signal after STATE and COUNTER in every HB_* frame."""
+    text = DBC_PATH.read_text()
+    out, lines = [], text.splitlines()
+    for i, line in enumerate(lines):
+        out.append(line)
+        if line.startswith(" SG_ COUNTER : 8|4@1+") and lines[i - 2].startswith("BO_ ") and " HB_" in lines[i - 2]:
+            out.append(' SG_ SPARE : 12|4@1+ (1,0) [0|15] "" OBC')
+    path = tmp_path / "hb_spare.dbc"
+    path.write_text("\n".join(out) + "\n")
+    return Catalogue(path)
+
+
+def _heartbeat_senders():
+    import numpy as np
+    from plant.devices.css import CssNode, CssParams
+    from plant.devices.fss import FssNode, FssParams
+    from plant.devices.magnetometer import MagnetometerNode, MagnetometerParams
+    from plant.devices.star_tracker import StarTrackerNode, StarTrackerParams
+    from plant.devices.torquer import TorquerNode, TorquerParams
+    from plant.devices.wheel import WheelNode, WheelParams
+    rng = np.random.default_rng(0)
+    return {
+        "RWC_X": lambda cat: WheelController(cat, "X"),
+        "RW_X": lambda cat: WheelNode(cat, "X", WheelParams(), 0.005),
+        "MTQ": lambda cat: TorquerNode(cat, TorquerParams(), 0.005),
+        "MAG": lambda cat: MagnetometerNode(cat, MagnetometerParams(), None, rng, 20),
+        "CSS": lambda cat: CssNode(cat, CssParams(), None, rng, 20),
+        "FSS": lambda cat: FssNode(cat, FssParams(), None, rng, 20),
+        "STR": lambda cat: StarTrackerNode(cat, StarTrackerParams(), None, rng, 200),
+    }
+
+
+@pytest.mark.parametrize("node", sorted(_heartbeat_senders()))
+def test_a_heartbeat_whose_payload_is_not_state_alone_is_refused(catalogue, tmp_path, node):
+    make = _heartbeat_senders()[node]
+    make(catalogue)                                     # the real DBC: built
+    cat = _heartbeat_with_spare_dbc(tmp_path)
+    assert cat[f"HB_{node}"].payload_names == ("STATE", "SPARE")
+    with pytest.raises(ValueError, match=f"HB_{node}: the sender passes STATE; the DBC's payload is STATE, SPARE"):
+        make(cat)
