@@ -105,7 +105,7 @@ class CssNode(SampledSensorNode):
     """
 
     name = "CSS"
-    data_frame = "CSS_DATA"
+    data_frames = ("CSS_DATA",)
     payload = (*_READING_NAMES, "VALID")
     params_cls = CssParams
     last_readings: np.ndarray | None = None     # last readings before quantisation
@@ -116,13 +116,13 @@ class CssNode(SampledSensorNode):
                 raise ValueError(f"CSS_DATA.{s.name}: raw range [{s.raw_min}, {s.raw_max}] ({s.length} bits) "
                                  f"in the DBC; this emulator expects [0, {FULL_SCALE_COUNTS}] in 8 bits")
 
-    def measure(self) -> tuple[int, ...]:
+    def measure(self) -> tuple[tuple[int, ...]]:
         truth = self.truth
         world = truth.world
         if world is None:
             self.rng.standard_normal(6)              # keep the draw count per sample constant
             self.last_readings = None
-            return (0, 0, 0, 0, 0, 0, 0)
+            return ((0, 0, 0, 0, 0, 0, 0),)
         dcm = truth.dcm_bi
         f = float(world.sunlit_fraction)
         nadir, cos_sub = None, 0.0
@@ -133,4 +133,4 @@ class CssNode(SampledSensorNode):
             cos_sub = float(r_hat @ world.sun_eci)
         readings = measure_readings(self.params, dcm @ world.sun_eci, f, self.rng, nadir, cos_sub)
         self.last_readings = readings
-        return (*readings_to_raw(readings), 1 if f > 0.0 else 0)
+        return ((*readings_to_raw(readings), 1 if f > 0.0 else 0),)

@@ -146,7 +146,7 @@ class FssNode(SampledSensorNode):
     """
 
     name = "FSS"
-    data_frame = "FSS_DATA"
+    data_frames = ("FSS_DATA",)
     payload = ("SX", "SY", "SZ", "VALID")
     params_cls = FssParams
     last_sun_sbc: np.ndarray | None = None      # last valid-or-None measurement before quantisation
@@ -157,7 +157,7 @@ class FssNode(SampledSensorNode):
                 raise ValueError(f"FSS_DATA.{s.name}: raw range [{s.raw_min}, {s.raw_max}] in the DBC; this "
                                  f"emulator expects [{-RAW_PER_UNIT}, {RAW_PER_UNIT}] (LSB 1/{RAW_PER_UNIT})")
 
-    def measure(self) -> tuple[int, int, int, int]:
+    def measure(self) -> tuple[tuple[int, int, int, int]]:
         truth = self.truth
         world = truth.world
         if world is None:
@@ -166,4 +166,4 @@ class FssNode(SampledSensorNode):
         else:
             s = measure_sun_sbc(self.params, truth.dcm_bi @ world.sun_eci, float(world.sunlit_fraction), self.rng)
         self.last_sun_sbc = s
-        return (0, 0, 0, 0) if s is None else (*sun_to_raw(s), 1)
+        return ((0, 0, 0, 0) if s is None else (*sun_to_raw(s), 1),)

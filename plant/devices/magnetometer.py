@@ -97,7 +97,7 @@ class MagnetometerNode(SampledSensorNode):
     """
 
     name = "MAG"
-    data_frame = "MAG_DATA"
+    data_frames = ("MAG_DATA",)
     payload = ("BX", "BY", "BZ", "VALID")
     params_cls = MagnetometerParams
     last_b_sbc_nt: np.ndarray | None = None     # last measured field before quantisation
@@ -105,13 +105,13 @@ class MagnetometerNode(SampledSensorNode):
     def check_frame(self, spec) -> None:
         _check_frame(spec, LSB_NT, (RAW_MIN, RAW_MAX), ("BX", "BY", "BZ"))
 
-    def measure(self) -> tuple[int, int, int, int]:
+    def measure(self) -> tuple[tuple[int, int, int, int]]:
         truth = self.truth
         world = truth.world
         if world is None:
             self.rng.standard_normal(3)              # keep the draw count per sample constant
             self.last_b_sbc_nt = None
-            return 0, 0, 0, 0
+            return ((0, 0, 0, 0),)
         b = measure_field_sbc_nt(self.params, truth.dcm_bi @ world.b_eci_nt, truth.coil_dipole_sbc_am2, self.rng)
         self.last_b_sbc_nt = b
-        return (*field_to_raw(b), 1)
+        return ((*field_to_raw(b), 1),)

@@ -57,18 +57,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bus.catalogue import Catalogue
+from bus.catalogue import Catalogue, FrameSpec
 from bus.checks import is_finite_real
-from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS
+from bus.contract import HEARTBEAT_TICKS
 from bus.star_catalogue import StarCatalogue, default_star_catalogue
-from bus.transmitter import Transmitter, heartbeat_transmitter
+from plant.devices.sampled_sensor import SampledSensorNode
 
 INV_SQRT2 = 1.0 / math.sqrt(2.0)
 # WGS-84 equatorial radius (as plant/world/frames.py), for the Earth's apparent disc.
 EARTH_RADIUS_M = 6378137.0
 STAR_FRAMES = ("STR_STAR1", "STR_STAR2", "STR_STAR3")     # bus/adcs.dbc
-HEARTBEAT_FRAME = "HB_STR"
-DEFAULT_HEARTBEAT_TICKS = HEARTBEAT_TICKS                 # 1 s (HB_* cycle, bus/contract.py)
 _AXIS_FALLBACK_DEG = 1.0                                  # sensor X from body Y when b is this near body X
 
 STAR_CHOICES = ("spread", "brightest")
@@ -290,72 +288,51 @@ class StarTrackerModel:
         return StarTrackerSample(True, None, tuple(ids), x, y, x_raw, y_raw, xt, yt)
 
 
-def _xy_signal(catalogue: Catalogue):
-    spec = catalogue[STAR_FRAMES[0]]
+def _xy_signal(spec: FrameSpec):
+    """The X signal of a STR_STAR frame, whose Y must share its scale and range."""
     sig = {s.name: s for s in spec.signals}
     x, y = sig["X"], sig["Y"]
     if (x.scale, x.raw_min, x.raw_max) != (y.scale, y.raw_min, y.raw_max):
-        raise ValueError(f"{STAR_FRAMES[0]}: X and Y must share scale and range")
+        raise ValueError(f"{spec.name}: X and Y must share scale and range")
     return x
 
 
-class StarTrackerNode:
+class StarTrackerNode(SampledSensorNode):
     """CAN node STR: on SYNC ticks with tick % period_ticks == phase_ticks it samples and sends
-    STR_STAR1..3 (STAR_ID, VALID, X, Y); without a solution all three carry VALID=0, STAR_ID=0,
-    X=Y=0. HB_STR (state 5) every ``heartbeat_ticks``. Subscribes to nothing."""
+    STR_STAR1..3 (STAR_ID, VALID, X, Y), one star each; without a solution all three carry VALID=0,
+    STAR_ID=0, X=Y=0. HB_STR each ``heartbeat_ticks`` (plant/devices/sampled_sensor.py). ``stars``:
+    the star catalogue (default bus/star_catalogue.py's)."""
 
     name = "STR"
+    data_frames = STAR_FRAMES
+    payload = ("STAR_ID", "VALID", "X", "Y")
+    params_cls = StarTrackerParams
+    _NO_SOLUTION = ((0, 0, 0, 0),) * len(STAR_FRAMES)
 
     def __init__(self, catalogue: Catalogue, params: StarTrackerParams, truth, rng: np.random.Generator,
-                 period_ticks: int, phase_ticks: int = 0, heartbeat_ticks: int = DEFAULT_HEARTBEAT_TICKS,
+                 period_ticks: int, phase_ticks: int = 0, heartbeat_ticks: int = HEARTBEAT_TICKS,
                  stars: StarCatalogue | None = None) -> None:
-        if not isinstance(params, StarTrackerParams):
-            raise ValueError(f"params: {params!r} must be a StarTrackerParams")
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng: {rng!r} must be a numpy.random.Generator (seeded by the scenario)")
-        for fname, v, lo in (("period_ticks", period_ticks, 1), ("heartbeat_ticks", heartbeat_ticks, 1)):
-            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < lo:
-                raise ValueError(f"{fname}: {v!r} must be an integer >= {lo}")
-        if isinstance(phase_ticks, bool) or not isinstance(phase_ticks, numbers.Integral) \
-                or not 0 <= phase_ticks < period_ticks:
-            raise ValueError(f"phase_ticks: {phase_ticks!r} must be an integer in [0, period_ticks)")
-        for spec_name in STAR_FRAMES:
-            catalogue[spec_name].expect_payload("STAR_ID", "VALID", "X", "Y")
-        sig = _xy_signal(catalogue)
-        self.params = params
-        self.truth = truth
-        self.rng = rng
-        self.period_ticks = int(period_ticks)
-        self.phase_ticks = int(phase_ticks)
-        self.model = StarTrackerModel(params, sig.scale, sig.raw_min, sig.raw_max, stars)
-        self._tx = tuple(Transmitter(catalogue[n]) for n in STAR_FRAMES)
-        self._hb = heartbeat_transmitter(catalogue[HEARTBEAT_FRAME])
-        self._hb_ticks = int(heartbeat_ticks)
+        super().__init__(catalogue, params, truth, rng, period_ticks, phase_ticks, heartbeat_ticks)
+        layouts = {(x.scale, x.raw_min, x.raw_max) for x in (_xy_signal(catalogue[n]) for n in STAR_FRAMES)}
+        if len(layouts) != 1:
+            raise ValueError(f"{', '.join(STAR_FRAMES)}: X and Y must share one scale and range in all three "
+                             f"frames (one model quantises every star), found {sorted(layouts)}")
+        lsb_mm, raw_min, raw_max = layouts.pop()
+        self.model = StarTrackerModel(params, lsb_mm, raw_min, raw_max, stars)
         self.last_sample: StarTrackerSample | None = None
-        self.samples = 0
         self.valid_samples = 0
         self.invalid_reasons: Counter = Counter()
 
-    def subscriptions(self):
-        return {}
+    def check_frame(self, spec: FrameSpec) -> None:
+        _xy_signal(spec)
 
-    def on_sync(self, tick: int, send) -> None:
-        if tick % self.period_ticks == self.phase_ticks:
-            s = self.model.sample(self.truth, self.rng)
-            self.last_sample = s
-            self.samples += 1
-            if s.valid:
-                self.valid_samples += 1
-                n = len(s.star_ids)
-                for i, tx in enumerate(self._tx):
-                    if i < n:
-                        send(tx.frame(s.star_ids[i], 1, s.x_raw[i], s.y_raw[i]))
-                    else:
-                        send(tx.frame(0, 0, 0, 0))
-            else:
-                self.invalid_reasons[s.reason] += 1
-                for tx in self._tx:
-                    send(tx.frame(0, 0, 0, 0))
-        if tick % self._hb_ticks == 0:
-            send(self._hb.frame(HB_OPERATIONAL))
-
+    def measure(self) -> tuple[tuple[int, int, int, int], ...]:
+        s = self.model.sample(self.truth, self.rng)
+        self.last_sample = s
+        if not s.valid:
+            self.invalid_reasons[s.reason] += 1
+            return self._NO_SOLUTION
+        self.valid_samples += 1
+        n = len(s.star_ids)
+        return tuple((s.star_ids[i], 1, s.x_raw[i], s.y_raw[i]) if i < n else (0, 0, 0, 0)
+                     for i in range(len(STAR_FRAMES)))
