@@ -30,8 +30,8 @@ from __future__ import annotations
 
 from bus import secoc
 from bus.catalogue import Catalogue
-from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, TICKS_PER_S, WHEEL_LOOP_TICKS
-from bus.transmitter import Transmitter
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, TICK_MS, TICKS_PER_S, WHEEL_LOOP_TICKS
+from bus.transmitter import Transmitter, heartbeat_transmitter
 from flightsw.fixedpoint import saturate_sym, shift_round, div_round
 from flightsw.wheel.encoder import Encoder
 from flightsw.wheel.speed_filter import Q, SpeedFilter
@@ -43,7 +43,8 @@ SETPOINT_LIMIT = {MODE_IDLE: 0, MODE_DUTY: DUTY_MAX, MODE_SPEED: 12000, MODE_TOR
 
 SPEED_LOOP_TICKS = WHEEL_LOOP_TICKS   # 100 ms (RW_PWM / RW_TLM cycle, bus/contract.py)
 CMD_TIMEOUT_TICKS = TICKS_PER_S       # 1 s without a valid command
-ENCODER_TIMEOUT_TICKS = 4     # 20 ms without an encoder sample
+ENCODER_TIMEOUT_MS = 20       # without an encoder sample: encoder fault
+ENCODER_TIMEOUT_TICKS = ENCODER_TIMEOUT_MS // TICK_MS   # 4
 
 HALF_RPM_TO_Q16_NUM, HALF_RPM_TO_Q16_DEN = 1 << 22, 375    # q16 = sp * 2**22 / 375
 TLM_SPEED_Q = 8               # RW_TLM SPEED: Q8 counts per 5 ms (0.0114 rpm), see above
@@ -67,7 +68,7 @@ class WheelController:
         self._tlm.spec.expect_payload("SPEED", "DUTY", "MODE", "STATUS", "REF")
         self._enc_fields = catalogue[f"RW_ENC_{axis}"].getter("ANGLE", "VALID", "COUNTER")
         self._cmd_fields = catalogue[f"RW_CMD_{axis}"].getter("MODE", "SETPOINT")
-        self._hb = Transmitter(catalogue[f"HB_RWC_{axis}"])
+        self._hb = heartbeat_transmitter(catalogue[f"HB_RWC_{axis}"])
         self._ramp_den = TORQUE_RAMP_DEN_PER_NKGM2 * rotor_inertia_nkgm2
         self._phase = loop_phase
         self.encoder = Encoder()

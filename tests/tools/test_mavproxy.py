@@ -108,14 +108,17 @@ class MavProxy:
                 self.text += chunk.decode("utf-8", "replace")
                 self._cond.notify_all()
 
-    def expect(self, pattern: str, timeout: float = WAIT_S) -> re.Match:
+    def expect(self, pattern: str, timeout: float = WAIT_S, anywhere: bool = False) -> re.Match:
+        """``anywhere``: for what MAVProxy prints on its own schedule (the parameter fetch it starts
+        on connecting), look in everything it printed and leave the position where it is."""
         rx = re.compile(pattern)
         deadline = time.monotonic() + timeout
         with self._cond:
             while True:
-                m = rx.search(self.text, self.pos)
+                m = rx.search(self.text, 0 if anywhere else self.pos)
                 if m:
-                    self.pos = m.end()
+                    if not anywhere:
+                        self.pos = m.end()
                     return m
                 left = deadline - time.monotonic()
                 if left <= 0 or self.text.endswith("<EOF>"):
@@ -185,7 +188,7 @@ def test_mavproxy_names_modes_shows_and_sets_a_parameter_signed_and_commands(mav
         mp.send("mode")
         mp.expect(r"Available modes:\s+SAFE, NOMINAL, IMAGING, TARGET")
         # the parameter protocol: MAVProxy fetches the whole table, `param show` reads it
-        mp.expect(rf"Received {len(link.param_table)} parameters")
+        mp.expect(rf"Received {len(link.param_table)} parameters", anywhere=True)
         mp.send("param show CTRL_WN")
         mp.expect(r"CTRL_WN\s+0\.1500000\d*\s")             # REAL32, printed in full
         # unsigned, the command is named and refused; the parameter is not changed
