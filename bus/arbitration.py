@@ -73,14 +73,25 @@ class Arbiter:
         self.exempt = frozenset(exempt_ids)
         self.backlog_frames = backlog_frames
         self.tick = 0                       # ticks ended so far (the open tick's index)
-        self._seq = 0
-        self._pending: list[tuple] = []     # (id, data, item, seq, queued_tick, exempt) sent in the open tick
-        self._worst = 0                     # worst-case bits of the open tick's frames
+        self._seq = 0                       # queue order of the first frame of the open tick
+        self._ids: list[int] = []           # the open tick's frames, in queue order: identifiers,
+        self._datas: list = []              # ...data,
+        self._items: list = []              # ...what end_tick hands back,
+        self._forced: list[int] = []        # ...and the indices of those queued as exempt
+        self._worst = 0                     # worst-case bits of the open tick's SYNC (its frames: at end_tick)
         self._sync: tuple | None = None     # (id, data) of the SYNC that opened the tick
-        self._carry: list[tuple] = []       # frames waiting from earlier ticks, in queue order
+        self._carry: list[tuple] = []       # (id, data, item, seq, queued_tick, exempt) waiting from earlier ticks
         self._on_wire: tuple | None = None  # (entry, bits left) crossing into the open tick
-        self._bulk: list[tuple] = []        # fast ticks: (tick, sync, entries)
+        # fast ticks kept for _flush_bulk, flat (ints and bytes only: nothing for the garbage collector
+        # to follow); a tick's rows are its SYNC, if any, then its frames in queue order
+        self._b_ids: list[int] = []
+        self._b_datas: list = []
+        self._b_ticks: list[int] = []       # per kept tick: its index,
+        self._b_rows: list[int] = []        # ...its number of rows,
+        self._b_sync: list[int] = []        # row indices of the SYNCs
+        self._b_forced: list[int] = []      # row indices of frames queued as exempt
         self._bits_of: dict[tuple, int] = {}   # (id, data) -> actual bits, for overflowing ticks
+        self._exempt_np = np.array(sorted(self.exempt), np.int64)
         self.bits = 0                       # actual bits carried by ended ticks
         self.overflow_ticks = 0             # ticks that delayed a frame
         self.frames = np.zeros(_N_IDS, np.int64)
@@ -94,9 +105,11 @@ class Arbiter:
         """A frame sent in the open tick (11-bit id, at most 8 bytes); ``item`` comes back from
         ``end_tick`` when it is delivered. ``exempt`` (or an id of ``exempt_ids``): charged first,
         never delayed."""
-        self._pending.append((frame_id, data, item, self._seq, self.tick, exempt or frame_id in self.exempt))
-        self._seq += 1
-        self._worst += WORST_BITS[len(data)]
+        if exempt:
+            self._forced.append(len(self._ids))
+        self._ids.append(frame_id)
+        self._datas.append(data)
+        self._items.append(item)
 
     def open_tick(self, frame_id: int, data: bytes) -> None:
         """The SYNC that opens the tick (exempt, first on the wire)."""
@@ -106,14 +119,40 @@ class Arbiter:
     # -- per tick -------------------------------------------------------------------------------
     def end_tick(self) -> list:
         """Arbitrate the open tick; the items delivered in it, in queue order. Opens the next tick."""
-        pending, self._pending = self._pending, []
-        if not self._carry and self._on_wire is None and self._worst <= self.budget:
-            self._bulk.append((self.tick, self._sync, pending))
-            if len(self._bulk) >= BULK_TICKS:
+        ids, datas, items = self._ids, self._datas, self._items
+        n = len(ids)
+        worst = self._worst + n * WORST_BITS[8]
+        if worst > self.budget:                     # may not fit at 8 bytes a frame: the exact bound
+            worst = self._worst + sum(map(WORST_BITS.__getitem__, map(len, datas)))
+        if not self._carry and self._on_wire is None and worst <= self.budget:
+            base = len(self._b_ids)
+            if self._sync is not None:
+                self._b_sync.append(base)
+                self._b_ids.append(self._sync[0])
+                self._b_datas.append(self._sync[1])
+                base += 1
+            if self._forced:
+                self._b_forced += [base + k for k in self._forced]
+                self._forced = []
+            self._b_ids += ids
+            self._b_datas += datas
+            self._b_ticks.append(self.tick)
+            self._b_rows.append(n + (self._sync is not None))
+            if len(self._b_ticks) >= BULK_TICKS:
                 self._flush_bulk()
-            delivered = [e[2] for e in pending]
+            delivered = items
+            ids.clear()
+            datas.clear()
+            self._items = []
         else:
+            forced = set(self._forced)
+            exempt = self.exempt
+            seq, tick = self._seq, self.tick
+            pending = [(fid, d, it, seq + k, tick, k in forced or fid in exempt)
+                       for k, (fid, d, it) in enumerate(zip(ids, datas, items))]
+            self._ids, self._datas, self._items, self._forced = [], [], [], []
             delivered = self._arbitrate(pending)
+        self._seq += n
         self.tick += 1
         self._worst = 0
         self._sync = None
@@ -205,29 +244,29 @@ class Arbiter:
 
     def _flush_bulk(self) -> None:
         """Actual bits and latencies of the kept fast ticks, at once."""
-        bulk, self._bulk = self._bulk, []
-        rows = []
-        for tick, sync, entries in bulk:
-            if sync is not None:
-                rows.append((tick, _SYNC, sync[0], -1, sync[1]))
-            for e in entries:
-                rows.append((tick, _EXEMPT if e[5] else _ARBITRATED, e[0], e[3], e[1]))
-        if not rows:
+        n = len(self._b_ids)
+        if not n:
+            self._b_ticks.clear()
+            self._b_rows.clear()
             return
-        ticks, kinds, ids, seqs, datas = zip(*rows)
-        ticks = np.array(ticks, np.int64)
-        kinds = np.array(kinds, np.int64)
-        ids = np.array(ids, np.int64) & 0x7FF
-        seqs = np.array(seqs, np.int64)
-        dlc = np.fromiter(map(len, datas), np.int64, len(datas))
-        data = np.zeros((len(datas), 8), np.uint8)
-        flat = np.frombuffer(b"".join(datas), np.uint8)
-        rows_of = np.repeat(np.arange(len(datas)), dlc)
+        raw_ids = np.fromiter(self._b_ids, np.int64, n)
+        dlc = np.fromiter(map(len, self._b_datas), np.int64, n)
+        flat = np.frombuffer(b"".join(self._b_datas), np.uint8)
+        ticks = np.repeat(np.fromiter(self._b_ticks, np.int64, len(self._b_ticks)),
+                          np.fromiter(self._b_rows, np.int64, len(self._b_rows)))
+        kinds = np.where(np.isin(raw_ids, self._exempt_np), _EXEMPT, _ARBITRATED)
+        kinds[np.fromiter(self._b_forced, np.int64, len(self._b_forced))] = _EXEMPT
+        kinds[np.fromiter(self._b_sync, np.int64, len(self._b_sync))] = _SYNC
+        for kept in (self._b_ids, self._b_datas, self._b_ticks, self._b_rows, self._b_sync, self._b_forced):
+            kept.clear()
+        ids = raw_ids & 0x7FF
+        data = np.zeros((n, 8), np.uint8)
+        rows_of = np.repeat(np.arange(n), dlc)
         data[rows_of, np.arange(len(flat)) - np.repeat(np.cumsum(dlc) - dlc, dlc)] = flat
         bits = frame_bits_many(ids, dlc, data)
         self.bits += int(bits.sum())
         # on the wire in each tick: SYNC, the exempt frames, then by identifier (ties by queue order)
-        order = np.lexsort((seqs, np.where(kinds == _ARBITRATED, ids, 0), kinds, ticks))
+        order = np.lexsort((np.arange(n), np.where(kinds == _ARBITRATED, ids, 0), kinds, ticks))
         t, b, i = ticks[order], bits[order], ids[order]
         cum = np.cumsum(b)
         first = np.r_[True, t[1:] != t[:-1]]

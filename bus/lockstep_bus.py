@@ -51,7 +51,7 @@ class LockstepBus(can.BusABC):
         ``tx_backlog_frames``: frames per id that may wait into the next tick."""
         self._accept: frozenset[int] | None = None
         self._targets: dict[int, tuple] = {}     # frame id -> the peers' queue appends (a cache)
-        self._held: dict[int, tuple] = {}        # arbitrated: frame id -> (at once, in place, echo)
+        self._held: dict[int, tuple] = {}        # arbitrated: frame id -> (at once, in place then echo)
         self.time_master = False                 # takes the TICK_DONE frames at once
         self._echo: Callable[[can.Message], None] | None = None
         self._echo_ids: frozenset[int] = frozenset()
@@ -93,7 +93,9 @@ class LockstepBus(can.BusABC):
             in_place = tuple(a for a in targets if a not in at_once)
         else:
             at_once, in_place = (), targets
-        held = self._held[frame_id] = (at_once, in_place, self._echo if frame_id in self._echo_ids else None)
+        if self._echo is not None and frame_id in self._echo_ids:
+            in_place += (self._echo,)               # our own host's nodes, after the peers
+        held = self._held[frame_id] = (at_once, in_place)
         return held
 
     def _targets_of(self, frame_id: int) -> tuple:
@@ -117,14 +119,14 @@ class LockstepBus(can.BusABC):
             raise can.CanOperationError("Cannot operate on a closed bus")
         arbiter = self.arbiter
         if arbiter is not None:
-            held = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
-            for append in held[0]:
+            at_once, in_place = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
+            for append in at_once:
                 append(msg)
             data = msg.data
             if msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
-                arbiter.queue(msg.arbitration_id & 0x7FF, bytes(data[:8]), (msg, held), True)   # not modelled
+                arbiter.queue(msg.arbitration_id & 0x7FF, bytes(data[:8]), (msg, in_place), True)   # not modelled
             else:
-                arbiter.queue(msg.arbitration_id, data, (msg, held))
+                arbiter.queue(msg.arbitration_id, data, (msg, in_place))
             return
         targets = self._targets.get(msg.arbitration_id)
         if targets is None:
@@ -138,11 +140,9 @@ class LockstepBus(can.BusABC):
             raise can.CanOperationError("Cannot operate on a closed bus")
         if self.arbiter is None:
             return
-        for frame, held in self.arbiter.end_tick():
-            for append in held[1]:
+        for frame, deliver in self.arbiter.end_tick():
+            for append in deliver:
                 append(frame)
-            if held[2] is not None:
-                held[2](frame)
 
     def send_sync(self, msg: can.Message) -> None:
         """The time master's SYNC: ends the open tick (its frames delivered as arbitrated), then
