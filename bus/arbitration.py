@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bus.frame_bits import WORST_BITS, frame_bits, frame_bits_many
+from bus.frame_bits import WORST_BITS, frame_bits, frame_bits_packed
 
 TX_BACKLOG_FRAMES = 3          # frames per identifier that may wait into the next tick (see above)
 BULK_TICKS = 4096              # fast ticks kept before their statistics are computed at once
@@ -86,8 +86,7 @@ class Arbiter:
         # to follow); a tick's rows are its SYNC, if any, then its frames in queue order
         self._b_ids: list[int] = []
         self._b_datas: list = []
-        self._b_ticks: list[int] = []       # per kept tick: its index,
-        self._b_rows: list[int] = []        # ...its number of rows,
+        self._b_rows: list[int] = []        # per kept tick: its number of rows
         self._b_sync: list[int] = []        # row indices of the SYNCs
         self._b_forced: list[int] = []      # row indices of frames queued as exempt
         self._bits_of: dict[tuple, int] = {}   # (id, data) -> actual bits, for overflowing ticks
@@ -136,9 +135,8 @@ class Arbiter:
                 self._forced = []
             self._b_ids += ids
             self._b_datas += datas
-            self._b_ticks.append(self.tick)
             self._b_rows.append(n + (self._sync is not None))
-            if len(self._b_ticks) >= BULK_TICKS:
+            if len(self._b_rows) >= BULK_TICKS:
                 self._flush_bulk()
             delivered = items
             ids.clear()
@@ -246,28 +244,27 @@ class Arbiter:
         """Actual bits and latencies of the kept fast ticks, at once."""
         n = len(self._b_ids)
         if not n:
-            self._b_ticks.clear()
             self._b_rows.clear()
             return
         raw_ids = np.fromiter(self._b_ids, np.int64, n)
         dlc = np.fromiter(map(len, self._b_datas), np.int64, n)
         flat = np.frombuffer(b"".join(self._b_datas), np.uint8)
-        ticks = np.repeat(np.fromiter(self._b_ticks, np.int64, len(self._b_ticks)),
-                          np.fromiter(self._b_rows, np.int64, len(self._b_rows)))
+        n_ticks = len(self._b_rows)
+        tick_of = np.repeat(np.arange(n_ticks, dtype=np.uint16 if n_ticks <= 0x10000 else np.int64),
+                            np.fromiter(self._b_rows, np.int64, n_ticks))     # each row's kept tick
         kinds = np.where(np.isin(raw_ids, self._exempt_np), _EXEMPT, _ARBITRATED)
         kinds[np.fromiter(self._b_forced, np.int64, len(self._b_forced))] = _EXEMPT
         kinds[np.fromiter(self._b_sync, np.int64, len(self._b_sync))] = _SYNC
-        for kept in (self._b_ids, self._b_datas, self._b_ticks, self._b_rows, self._b_sync, self._b_forced):
+        for kept in (self._b_ids, self._b_datas, self._b_rows, self._b_sync, self._b_forced):
             kept.clear()
         ids = raw_ids & 0x7FF
-        data = np.zeros((n, 8), np.uint8)
-        rows_of = np.repeat(np.arange(n), dlc)
-        data[rows_of, np.arange(len(flat)) - np.repeat(np.cumsum(dlc) - dlc, dlc)] = flat
-        bits = frame_bits_many(ids, dlc, data)
+        bits = frame_bits_packed(ids, dlc, flat)
         self.bits += int(bits.sum())
-        # on the wire in each tick: SYNC, the exempt frames, then by identifier (ties by queue order)
-        order = np.lexsort((np.arange(n), np.where(kinds == _ARBITRATED, ids, 0), kinds, ticks))
-        t, b, i = ticks[order], bits[order], ids[order]
+        # on the wire in each tick: SYNC, the exempt frames, then by identifier, ties by queue order
+        # (two stable radix sorts of 16-bit keys: by kind and identifier, then by tick)
+        order = np.argsort((kinds << 11 | np.where(kinds == _ARBITRATED, ids, 0)).astype(np.uint16), kind="stable")
+        order = order[np.argsort(tick_of[order], kind="stable")]
+        t, b, i = tick_of[order], bits[order], ids[order]
         cum = np.cumsum(b)
         first = np.r_[True, t[1:] != t[:-1]]
         start = np.maximum.accumulate(np.where(first, np.arange(len(t)), 0))

@@ -114,29 +114,62 @@ _STUFF_NP.insert(0, np.zeros(0, np.int64))
 
 def frame_bits_many(frame_ids: np.ndarray, dlcs: np.ndarray, data: np.ndarray) -> np.ndarray:
     """``frame_bits`` of many frames: ids, DLCs (0..8) and data padded to 8 bytes a row (uint8)."""
-    ids = np.asarray(frame_ids, np.int64) & 0x7FF
     dlc = np.asarray(dlcs, np.int64)
-    data = np.asarray(data, np.int64).reshape(len(ids), 8)
-    header = ids << 7 | dlc
-    crc = np.zeros(len(ids), np.int64)
+    data = np.asarray(data, np.uint8).reshape(len(dlc), 8)
+    return frame_bits_packed(frame_ids, dlc, data[np.arange(8) < dlc[:, None]])
+
+
+def _header_steps() -> tuple[np.ndarray, np.ndarray]:
+    """CRC register and stuffing state (new_state * 16 + stuff bits so far) after SOF, identifier,
+    RTR, IDE, r0 and DLC, for every ``id << 4 | dlc``: the header depends on nothing else."""
+    key = np.arange(0x800 << 4, dtype=np.int64)
+    header = (key >> 4) << 7 | (key & 15)
+    crc = np.zeros(len(key), np.int64)
     for byte in (header >> 16, (header >> 8) & 0xFF, header & 0xFF):
         crc = ((crc << 8) & 0x7FFF) ^ _CRC_NP[((crc >> 7) ^ byte) & 0xFF]
-    for j in range(8):
-        nxt = ((crc << 8) & 0x7FFF) ^ _CRC_NP[((crc >> 7) ^ data[:, j]) & 0xFF]
-        crc = np.where(j < dlc, nxt, crc)
-    header = ids << 7 | dlc
     s = _STUFF_NP[3][(header >> 16) & 0x3]
     total = s & 15
     for chunk in ((header >> 8) & 0xFF, header & 0xFF):
         s = _STUFF_NP[8][(s >> 4) * 256 + chunk]
         total += s & 15
-    for j in range(8):
-        nxt = _STUFF_NP[8][(s >> 4) * 256 + data[:, j]]
-        live = j < dlc
-        s = np.where(live, nxt, s)
-        total += np.where(live, nxt & 15, 0)
+    return crc, (s >> 4) << 4 | total
+
+
+_HEADER_CRC, _HEADER_STUFF = _header_steps()
+
+
+def frame_bits_packed(frame_ids: np.ndarray, dlcs: np.ndarray, packed: np.ndarray) -> np.ndarray:
+    """``frame_bits`` of many frames: ids, DLCs (0..8) and their data bytes end to end (uint8).
+
+    The header's CRC and stuffing come from a table per ``(id, dlc)``; rows are then taken longest
+    first, so data byte j is a step over the first ``live[j]`` rows only."""
+    ids = np.asarray(frame_ids, np.int64) & 0x7FF
+    dlc = np.asarray(dlcs, np.int64)
+    packed = np.asarray(packed, np.uint8)
+    n = len(ids)
+    if len(dlc) != n or (n and not 0 <= dlc.min() <= dlc.max() <= 8) or len(packed) != int(dlc.sum()):
+        raise ValueError(f"{n} frame ids, {len(dlc)} DLCs and {len(packed)} data bytes: expected one DLC "
+                         "(0..8) per id and as many data bytes as the DLCs add up to")
+    order = np.argsort((8 - dlc).astype(np.uint8), kind="stable")      # a radix sort
+    live = n - np.cumsum(np.bincount(dlc, minlength=9))        # live[j]: rows with more than j bytes
+    first = (np.cumsum(dlc) - dlc)[order]                        # where each row's bytes start
+    dlc = dlc[order]
+    key = ids[order] << 4 | dlc
+    crc = _HEADER_CRC[key]
+    s = _HEADER_STUFF[key]                                       # state * 16 + stuff bits so far
+    total = s & 15
+    for j, m in enumerate(live[:8].tolist()):
+        if not m:
+            break
+        col = packed[first[:m] + j].astype(np.int64)
+        c = crc[:m]
+        c[:] = ((c << 8) & 0x7FFF) ^ _CRC_NP[((c >> 7) ^ col) & 0xFF]
+        sm = s[:m] = _STUFF_NP[8][(s[:m] >> 4) * 256 + col]
+        total[:m] += sm & 15
     s = _STUFF_NP[8][(s >> 4) * 256 + (crc >> 7)]
     total += s & 15
     s = _STUFF_NP[7][(s >> 4) * 128 + (crc & 0x7F)]
     total += s & 15
-    return FIXED_BITS + 8 * dlc + total
+    out = np.empty(n, np.int64)
+    out[order] = FIXED_BITS + 8 * dlc + total
+    return out
