@@ -74,10 +74,11 @@ class Arbiter:
         self.backlog_frames = backlog_frames
         self.tick = 0                       # ticks ended so far (the open tick's index)
         self._seq = 0                       # queue order of the first frame of the open tick
-        self._ids: list[int] = []           # the open tick's frames, in queue order: identifiers,
-        self._datas: list = []              # ...data,
-        self._items: list = []              # ...what end_tick hands back,
-        self._forced: list[int] = []        # ...and the indices of those queued as exempt
+        # the open tick's frames, in queue order (these lists are kept, emptied at each end_tick):
+        self.pending_ids: list[int] = []    # identifiers,
+        self.pending_datas: list = []       # data,
+        self.pending_items: list = []       # what end_tick hands back,
+        self._forced: list[int] = []        # and the indices of those queued as exempt
         self._worst = 0                     # worst-case bits of the open tick's SYNC (its frames: at end_tick)
         self._sync: tuple | None = None     # (id, data) of the SYNC that opened the tick
         self._carry: list[tuple] = []       # (id, data, item, seq, queued_tick, exempt) waiting from earlier ticks
@@ -103,12 +104,14 @@ class Arbiter:
     def queue(self, frame_id: int, data: bytes, item, exempt: bool = False) -> None:
         """A frame sent in the open tick (11-bit id, at most 8 bytes); ``item`` comes back from
         ``end_tick`` when it is delivered. ``exempt`` (or an id of ``exempt_ids``): charged first,
-        never delayed."""
+        never delayed. For a frame not exempt by flag this is appending ``frame_id``, ``data`` and
+        ``item`` to ``pending_ids``, ``pending_datas`` and ``pending_items``, which a caller on
+        the hot path may do itself (bus/lockstep_bus.py)."""
         if exempt:
-            self._forced.append(len(self._ids))
-        self._ids.append(frame_id)
-        self._datas.append(data)
-        self._items.append(item)
+            self._forced.append(len(self.pending_ids))
+        self.pending_ids.append(frame_id)
+        self.pending_datas.append(data)
+        self.pending_items.append(item)
 
     def open_tick(self, frame_id: int, data: bytes) -> None:
         """The SYNC that opens the tick (exempt, first on the wire)."""
@@ -118,7 +121,7 @@ class Arbiter:
     # -- per tick -------------------------------------------------------------------------------
     def end_tick(self) -> list:
         """Arbitrate the open tick; the items delivered in it, in queue order. Opens the next tick."""
-        ids, datas, items = self._ids, self._datas, self._items
+        ids, datas, items = self.pending_ids, self.pending_datas, self.pending_items
         n = len(ids)
         worst = self._worst + n * WORST_BITS[8]
         if worst > self.budget:                     # may not fit at 8 bytes a frame: the exact bound
@@ -138,18 +141,18 @@ class Arbiter:
             self._b_rows.append(n + (self._sync is not None))
             if len(self._b_rows) >= BULK_TICKS:
                 self._flush_bulk()
-            delivered = items
-            ids.clear()
-            datas.clear()
-            self._items = []
+            delivered = items[:]
         else:
             forced = set(self._forced)
             exempt = self.exempt
             seq, tick = self._seq, self.tick
             pending = [(fid, d, it, seq + k, tick, k in forced or fid in exempt)
                        for k, (fid, d, it) in enumerate(zip(ids, datas, items))]
-            self._ids, self._datas, self._items, self._forced = [], [], [], []
+            self._forced = []
             delivered = self._arbitrate(pending)
+        ids.clear()
+        datas.clear()
+        items.clear()
         self._seq += n
         self.tick += 1
         self._worst = 0

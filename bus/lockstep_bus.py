@@ -52,6 +52,7 @@ class LockstepBus(can.BusABC):
         self._accept: frozenset[int] | None = None
         self._targets: dict[int, tuple] = {}     # frame id -> the peers' queue appends (a cache)
         self._held: dict[int, tuple] = {}        # arbitrated: frame id -> (at once, in place then echo)
+        self._plain: dict[int, tuple] = {}       # ...the ids of these with nobody at once -> in place
         self.time_master = False                 # takes the TICK_DONE frames at once
         self._echo: Callable[[can.Message], None] | None = None
         self._echo_ids: frozenset[int] = frozenset()
@@ -64,6 +65,10 @@ class LockstepBus(can.BusABC):
             elif (self.arbiter.bitrate, self.arbiter.tick_s) != (int(bitrate), float(tick_s)):
                 raise ValueError(f"lockstep channel {channel!r} is modelled at {self.arbiter.bitrate} bit/s and "
                                  f"{self.arbiter.tick_s} s ticks; a bus at {bitrate} bit/s, {tick_s} s joined it")
+        if self.arbiter is not None:             # Arbiter.queue of a classic frame, as three appends
+            self._queue_id = self.arbiter.pending_ids.append
+            self._queue_data = self.arbiter.pending_datas.append
+            self._queue_item = self.arbiter.pending_items.append
         self.channel_info = f"lockstep channel {channel!r}"
         self.channel_id = channel
         self.receive_own_messages = receive_own_messages
@@ -78,11 +83,13 @@ class LockstepBus(can.BusABC):
         for peer in getattr(self, "_peers", ()):
             peer._targets.clear()
             peer._held.clear()
+            peer._plain.clear()
 
     def set_echo(self, echo: Callable[[can.Message], None] | None, ids: frozenset[int] = frozenset()) -> None:
         """Hand this bus's own frames of ``ids`` to ``echo`` when the model delivers them."""
         self._echo, self._echo_ids = echo, frozenset(ids)
         self._held.clear()
+        self._plain.clear()
 
     def _held_of(self, frame_id: int) -> tuple:
         targets = self._targets.get(frame_id)
@@ -96,6 +103,8 @@ class LockstepBus(can.BusABC):
         if self._echo is not None and frame_id in self._echo_ids:
             in_place += (self._echo,)               # our own host's nodes, after the peers
         held = self._held[frame_id] = (at_once, in_place)
+        if not at_once:
+            self._plain[frame_id] = in_place
         return held
 
     def _targets_of(self, frame_id: int) -> tuple:
@@ -117,22 +126,32 @@ class LockstepBus(can.BusABC):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         if not self._open:
             raise can.CanOperationError("Cannot operate on a closed bus")
-        arbiter = self.arbiter
-        if arbiter is not None:
-            at_once, in_place = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
-            for append in at_once:
-                append(msg)
+        if self.arbiter is not None:
+            in_place = self._plain.get(msg.arbitration_id)
             data = msg.data
-            if msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
-                arbiter.queue(msg.arbitration_id & 0x7FF, bytes(data[:8]), (msg, in_place), True)   # not modelled
-            else:
-                arbiter.queue(msg.arbitration_id, data, (msg, in_place))
+            if in_place is None or msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
+                self._hold(msg)
+            else:                                    # the hot path: a classic frame nobody takes at once
+                self._queue_id(msg.arbitration_id)
+                self._queue_data(data)
+                self._queue_item((msg, in_place))
             return
         targets = self._targets.get(msg.arbitration_id)
         if targets is None:
             targets = self._targets_of(msg.arbitration_id)
         for append in targets:
             append(msg)
+
+    def _hold(self, msg: can.Message) -> None:
+        """``send`` on a modelled bus: a TICK_DONE to the time master at once, then the frame to the model."""
+        at_once, in_place = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
+        for append in at_once:
+            append(msg)
+        data = msg.data
+        if msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
+            self.arbiter.queue(msg.arbitration_id & 0x7FF, bytes(data[:8]), (msg, in_place), True)   # not modelled
+        else:
+            self.arbiter.queue(msg.arbitration_id, data, (msg, in_place))
 
     def end_tick(self) -> None:
         """End the open tick: deliver what won arbitration in it (the end of a run, or before a SYNC)."""
