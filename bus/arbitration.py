@@ -74,22 +74,21 @@ class Arbiter:
         self.backlog_frames = backlog_frames
         self.tick = 0                       # ticks ended so far (the open tick's index)
         self._seq = 0                       # queue order of the first frame of the open tick
-        # the open tick's frames, in queue order (these lists are kept, emptied at each end_tick):
-        self.pending_ids: list[int] = []    # identifiers,
-        self.pending_datas: list = []       # data,
-        self.pending_items: list = []       # what end_tick hands back,
-        self._forced: list[int] = []        # and the indices of those queued as exempt
+        # Rows, in two lists (ints and bytes only: nothing for the garbage collector to follow): the
+        # kept fast ticks' rows (_flush_bulk), then the open tick's, each tick's SYNC and frames in
+        # the order they came; the open tick's items beside them (these three lists are kept).
+        self.pending_ids: list[int] = []    # identifiers
+        self.pending_datas: list = []       # data
+        self.pending_items: list = []       # the open tick's items, one per frame (not for its SYNC)
+        self._tick_row = 0                  # the open tick's first row
+        self._sync_row = 0                  # the open tick's SYNC row, when it has one
+        self._forced: list[int] = []        # rows of frames queued as exempt
+        self._b_rows: list[int] = []        # per kept tick: its number of rows
+        self._b_sync: list[int] = []        # rows of the kept ticks' SYNCs
         self._worst = 0                     # worst-case bits of the open tick's SYNC (its frames: at end_tick)
         self._sync: tuple | None = None     # (id, data) of the SYNC that opened the tick
         self._carry: list[tuple] = []       # (id, data, item, seq, queued_tick, exempt) waiting from earlier ticks
         self._on_wire: tuple | None = None  # (entry, bits left) crossing into the open tick
-        # fast ticks kept for _flush_bulk, flat (ints and bytes only: nothing for the garbage collector
-        # to follow); a tick's rows are its SYNC, if any, then its frames in queue order
-        self._b_ids: list[int] = []
-        self._b_datas: list = []
-        self._b_rows: list[int] = []        # per kept tick: its number of rows
-        self._b_sync: list[int] = []        # row indices of the SYNCs
-        self._b_forced: list[int] = []      # row indices of frames queued as exempt
         self._bits_of: dict[tuple, int] = {}   # (id, data) -> actual bits, for overflowing ticks
         self._exempt_np = np.array(sorted(self.exempt), np.int64)
         self.bits = 0                       # actual bits carried by ended ticks
@@ -115,49 +114,58 @@ class Arbiter:
 
     def open_tick(self, frame_id: int, data: bytes) -> None:
         """The SYNC that opens the tick (exempt, first on the wire)."""
+        if self._sync is None:
+            self._sync_row = len(self.pending_ids)
+            self.pending_ids.append(frame_id)
+            self.pending_datas.append(data)
+        else:                                        # a second one in the tick stands for the first
+            self.pending_ids[self._sync_row] = frame_id
+            self.pending_datas[self._sync_row] = data
         self._sync = (frame_id, data)
         self._worst += WORST_BITS[len(data)]
 
     # -- per tick -------------------------------------------------------------------------------
     def end_tick(self) -> list:
         """Arbitrate the open tick; the items delivered in it, in queue order. Opens the next tick."""
-        ids, datas, items = self.pending_ids, self.pending_datas, self.pending_items
-        n = len(ids)
+        ids, items = self.pending_ids, self.pending_items
+        n = len(items)
         worst = self._worst + n * WORST_BITS[8]
         if worst > self.budget:                     # may not fit at 8 bytes a frame: the exact bound
-            worst = self._worst + sum(map(WORST_BITS.__getitem__, map(len, datas)))
+            worst = self._worst + sum(WORST_BITS[len(self.pending_datas[r])] for r in self._frame_rows())
         if not self._carry and self._on_wire is None and worst <= self.budget:
-            base = len(self._b_ids)
             if self._sync is not None:
-                self._b_sync.append(base)
-                self._b_ids.append(self._sync[0])
-                self._b_datas.append(self._sync[1])
-                base += 1
-            if self._forced:
-                self._b_forced += [base + k for k in self._forced]
-                self._forced = []
-            self._b_ids += ids
-            self._b_datas += datas
-            self._b_rows.append(n + (self._sync is not None))
+                self._b_sync.append(self._sync_row)
+            self._b_rows.append(len(ids) - self._tick_row)
+            self._tick_row = len(ids)
+            delivered = items[:]
+            items.clear()
             if len(self._b_rows) >= BULK_TICKS:
                 self._flush_bulk()
-            delivered = items[:]
         else:
-            forced = set(self._forced)
-            exempt = self.exempt
-            seq, tick = self._seq, self.tick
-            pending = [(fid, d, it, seq + k, tick, k in forced or fid in exempt)
-                       for k, (fid, d, it) in enumerate(zip(ids, datas, items))]
-            self._forced = []
-            delivered = self._arbitrate(pending)
-        ids.clear()
-        datas.clear()
-        items.clear()
+            delivered = self._arbitrate(self._take_open_tick())
         self._seq += n
         self.tick += 1
         self._worst = 0
         self._sync = None
         return delivered
+
+    def _frame_rows(self) -> list[int]:
+        """The open tick's frames' rows, in queue order."""
+        sync_row = self._sync_row if self._sync is not None else -1
+        return [r for r in range(self._tick_row, len(self.pending_ids)) if r != sync_row]
+
+    def _take_open_tick(self) -> list[tuple]:
+        """The open tick's frames as entries (id, data, item, seq, queued_tick, exempt), its rows removed."""
+        ids, datas, start = self.pending_ids, self.pending_datas, self._tick_row
+        forced = set()
+        while self._forced and self._forced[-1] >= start:
+            forced.add(self._forced.pop())
+        exempt, seq, tick = self.exempt, self._seq, self.tick
+        entries = [(ids[r], datas[r], item, seq + k, tick, r in forced or ids[r] in exempt)
+                   for k, (r, item) in enumerate(zip(self._frame_rows(), self.pending_items))]
+        del ids[start:], datas[start:]
+        self.pending_items.clear()
+        return entries
 
     def _record(self, entry: tuple, end_bits: int) -> None:
         fid = entry[0] & 0x7FF
@@ -245,21 +253,26 @@ class Arbiter:
 
     def _flush_bulk(self) -> None:
         """Actual bits and latencies of the kept fast ticks, at once."""
-        n = len(self._b_ids)
-        if not n:
-            self._b_rows.clear()
-            return
-        raw_ids = np.fromiter(self._b_ids, np.int64, n)
-        dlc = np.fromiter(map(len, self._b_datas), np.int64, n)
-        flat = np.frombuffer(b"".join(self._b_datas), np.uint8)
-        n_ticks = len(self._b_rows)
-        tick_of = np.repeat(np.arange(n_ticks, dtype=np.uint16 if n_ticks <= 0x10000 else np.int64),
-                            np.fromiter(self._b_rows, np.int64, n_ticks))     # each row's kept tick
+        n, rows = self._tick_row, self._b_rows
+        raw_ids = np.fromiter(self.pending_ids, np.int64, n)
+        dlc = np.fromiter(map(len, self.pending_datas), np.int64, n)
+        datas = self.pending_datas if len(self.pending_datas) == n else self.pending_datas[:n]
+        flat = np.frombuffer(b"".join(datas), np.uint8)
+        tick_of = np.repeat(np.arange(len(rows), dtype=np.uint16 if len(rows) <= 0x10000 else np.int64),
+                            np.fromiter(rows, np.int64, len(rows)))      # each row's kept tick
         kinds = np.where(np.isin(raw_ids, self._exempt_np), _EXEMPT, _ARBITRATED)
-        kinds[np.fromiter(self._b_forced, np.int64, len(self._b_forced))] = _EXEMPT
+        kept_forced = [r for r in self._forced if r < n]
+        kinds[np.fromiter(kept_forced, np.int64, len(kept_forced))] = _EXEMPT
         kinds[np.fromiter(self._b_sync, np.int64, len(self._b_sync))] = _SYNC
-        for kept in (self._b_ids, self._b_datas, self._b_rows, self._b_sync, self._b_forced):
-            kept.clear()
+        # the open tick's rows (when the figures are asked for within a tick) move to the front
+        del self.pending_ids[:n], self.pending_datas[:n]
+        self._forced = [r - n for r in self._forced if r >= n]
+        self._sync_row -= n
+        self._tick_row = 0
+        rows.clear()
+        self._b_sync.clear()
+        if not n:
+            return
         ids = raw_ids & 0x7FF
         bits = frame_bits_packed(ids, dlc, flat)
         self.bits += int(bits.sum())
