@@ -150,8 +150,10 @@ class LockstepBus(can.BusABC):
         data = msg.data
         if msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
             self.arbiter.queue(msg.arbitration_id & 0x7FF, bytes(data[:8]), (msg, in_place), True)   # not modelled
-        else:
-            self.arbiter.queue(msg.arbitration_id, data, (msg, in_place))
+        else:                                        # Arbiter.queue: a TICK_DONE is exempt by its id
+            self._queue_id(msg.arbitration_id)
+            self._queue_data(data)
+            self._queue_item((msg, in_place))
 
     def end_tick(self) -> None:
         """End the open tick: deliver what won arbitration in it (the end of a run, or before a SYNC)."""
