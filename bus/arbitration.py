@@ -31,8 +31,10 @@ listener in its place among the tick's frames (bus/lockstep_bus.py).
 
 When the tick's frames fit even at their worst-case lengths (``WORST_BITS``) and nothing waits
 from before, every frame is delivered and only the statistics need the actual lengths: those
-ticks are kept and their latencies computed in bulk with numpy (``frame_bits_many``); only a tick
-that may overflow is arbitrated frame by frame.
+ticks are kept, as identifiers and data in two flat lists (no object per frame: the garbage
+collector has nothing to follow, and the senders' messages are not kept alive), and their
+lengths and latencies computed in bulk with numpy every ``BULK_TICKS`` ticks
+(``frame_bits_packed``); only a tick that may overflow is arbitrated frame by frame.
 """
 from __future__ import annotations
 

@@ -15,10 +15,12 @@ initialised to 0, over the unstuffed SOF, arbitration, control and data fields (
 
 ``frame_bits`` is the *actual* length of one frame: its bits are built, its CRC computed and its
 stuff bits counted, with byte-wise tables (a CRC-15 table, and a table of the stuffing state over
-1- to 8-bit chunks), so one frame costs about a dozen table look-ups; ``frame_bits_many`` does
-the same for arrays of frames with numpy. ``WORST_BITS[n]`` is the worst case, 47 + 8n +
-floor((34 + 8n - 1) / 4) (Davis, Burns, Bril, Lukkien, Real-Time Systems 35, 2007, eq. 1): 135
-bits for 8 data bytes, an upper bound of every actual length (tests/bus/test_frame_bits.py).
+1- to 8-bit chunks), so one frame costs about a dozen table look-ups; ``frame_bits_packed`` (data
+bytes end to end) and ``frame_bits_many`` (data padded to 8 bytes a row) do the same for arrays
+of frames with numpy, the 19 header bits' CRC and stuffing taken from a table per (id, DLC).
+``WORST_BITS[n]`` is the worst case, 47 + 8n + floor((34 + 8n - 1) / 4) (Davis, Burns, Bril,
+Lukkien, Real-Time Systems 35, 2007, eq. 1): 135 bits for 8 data bytes, an upper bound of every
+actual length (tests/bus/test_arbitration.py).
 """
 from __future__ import annotations
 
@@ -139,13 +141,15 @@ _HEADER_CRC, _HEADER_STUFF = _header_steps()
 
 
 def frame_bits_packed(frame_ids: np.ndarray, dlcs: np.ndarray, packed: np.ndarray) -> np.ndarray:
-    """``frame_bits`` of many frames: ids, DLCs (0..8) and their data bytes end to end (uint8).
+    """``frame_bits`` of many frames: ids, DLCs (0..8) and their data bytes end to end (uint8
+    array or bytes).
 
     The header's CRC and stuffing come from a table per ``(id, dlc)``; rows are then taken longest
     first, so data byte j is a step over the first ``live[j]`` rows only."""
     ids = np.asarray(frame_ids, np.int64) & 0x7FF
     dlc = np.asarray(dlcs, np.int64)
-    packed = np.asarray(packed, np.uint8)
+    packed = (np.frombuffer(packed, np.uint8) if isinstance(packed, (bytes, bytearray, memoryview))
+              else np.asarray(packed, np.uint8))
     n = len(ids)
     if len(dlc) != n or (n and not 0 <= dlc.min() <= dlc.max() <= 8) or len(packed) != int(dlc.sum()):
         raise ValueError(f"{n} frame ids, {len(dlc)} DLCs and {len(packed)} data bytes: expected one DLC "

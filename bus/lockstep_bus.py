@@ -19,6 +19,9 @@ log); the rest wait. A TICK_DONE reaches the time master's bus (``time_master``)
 lockstep needs to end the tick, and every other listener in its place. What a bus sends to its own
 host's nodes goes through the model too: ``set_echo`` hands each of its frames back as it is
 delivered (bus/host.py). Without ``bitrate`` and ``tick_s`` the bus delivers at once, as before.
+On the hot path a classic frame is held by three appends to the Arbiter's open-tick lists (its
+``queue`` contract) with the tuple of its deliveries (the peers' queues, then the echo) cached per
+id, and delivered by running that tuple.
 
 Single-threaded use only: ``recv(timeout)`` returns None at once when nothing is queued,
 because in lockstep nobody else could send while this thread waits. Measured against
