@@ -255,13 +255,14 @@ class Arbiter:
 
     def _flush_bulk(self) -> None:
         """Actual bits and latencies of the kept fast ticks, at once."""
-        n, rows = self._tick_row, self._b_rows
+        n = self._tick_row
+        rows = np.fromiter(self._b_rows, np.int64, len(self._b_rows))
         raw_ids = np.fromiter(self.pending_ids, np.int64, n)
         dlc = np.fromiter(map(len, self.pending_datas), np.int64, n)
         datas = self.pending_datas if len(self.pending_datas) == n else self.pending_datas[:n]
         flat = np.frombuffer(b"".join(datas), np.uint8)
         tick_of = np.repeat(np.arange(len(rows), dtype=np.uint16 if len(rows) <= 0x10000 else np.int64),
-                            np.fromiter(rows, np.int64, len(rows)))      # each row's kept tick
+                            rows)                                        # each row's kept tick
         kinds = np.where(np.isin(raw_ids, self._exempt_np), _EXEMPT, _ARBITRATED)
         kept_forced = [r for r in self._forced if r < n]
         kinds[np.fromiter(kept_forced, np.int64, len(kept_forced))] = _EXEMPT
@@ -271,7 +272,7 @@ class Arbiter:
         self._forced = [r - n for r in self._forced if r >= n]
         self._sync_row -= n
         self._tick_row = 0
-        rows.clear()
+        self._b_rows.clear()
         self._b_sync.clear()
         if not n:
             return
@@ -282,11 +283,11 @@ class Arbiter:
         # (two stable radix sorts of 16-bit keys: by kind and identifier, then by tick)
         order = np.argsort((kinds << 11 | np.where(kinds == _ARBITRATED, ids, 0)).astype(np.uint16), kind="stable")
         order = order[np.argsort(tick_of[order], kind="stable")]
-        t, b, i = tick_of[order], bits[order], ids[order]
-        cum = np.cumsum(b)
-        first = np.r_[True, t[1:] != t[:-1]]
-        start = np.maximum.accumulate(np.where(first, np.arange(len(t)), 0))
-        end = cum - cum[start] + b[start]
+        b, i = bits[order], ids[order]
+        cum = np.cumsum(b)                                     # a tick's rows stay where they were:
+        rows = rows[rows > 0]
+        first = np.cumsum(rows) - rows                         # ...its first row, in either order
+        end = cum - np.repeat(cum[first] - b[first], rows)     # bits from its start to each frame's end
         self.frames += np.bincount(i, minlength=_N_IDS)
         np.maximum.at(self.latency_max_bits, i, end)
 

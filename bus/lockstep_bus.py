@@ -130,14 +130,18 @@ class LockstepBus(can.BusABC):
         if not self._open:
             raise can.CanOperationError("Cannot operate on a closed bus")
         if self.arbiter is not None:
-            in_place = self._plain.get(msg.arbitration_id)
             data = msg.data
-            if in_place is None or msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
-                self._hold(msg)
-            else:                                    # the hot path: a classic frame nobody takes at once
-                self._queue_id(msg.arbitration_id)
-                self._queue_data(data)
-                self._queue_item((msg, in_place))
+            if msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
+                self._hold_unmodelled(msg)
+                return
+            in_place = self._plain.get(msg.arbitration_id)
+            if in_place is None:                     # a TICK_DONE (or the first frame of its id)
+                at_once, in_place = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
+                for append in at_once:
+                    append(msg)
+            self._queue_id(msg.arbitration_id)       # Arbiter.queue (a TICK_DONE is exempt by its id)
+            self._queue_data(data)
+            self._queue_item((msg, in_place))
             return
         targets = self._targets.get(msg.arbitration_id)
         if targets is None:
@@ -145,18 +149,12 @@ class LockstepBus(can.BusABC):
         for append in targets:
             append(msg)
 
-    def _hold(self, msg: can.Message) -> None:
-        """``send`` on a modelled bus: a TICK_DONE to the time master at once, then the frame to the model."""
+    def _hold_unmodelled(self, msg: can.Message) -> None:
+        """An extended, remote, FD or long frame: through the model as exempt (its first 8 bytes)."""
         at_once, in_place = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
         for append in at_once:
             append(msg)
-        data = msg.data
-        if msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
-            self.arbiter.queue(msg.arbitration_id & 0x7FF, bytes(data[:8]), (msg, in_place), True)   # not modelled
-        else:                                        # Arbiter.queue: a TICK_DONE is exempt by its id
-            self._queue_id(msg.arbitration_id)
-            self._queue_data(data)
-            self._queue_item((msg, in_place))
+        self.arbiter.queue(msg.arbitration_id & 0x7FF, bytes(msg.data[:8]), (msg, in_place), True)
 
     def end_tick(self) -> None:
         """End the open tick: deliver what won arbitration in it (the end of a run, or before a SYNC)."""
