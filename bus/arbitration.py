@@ -31,14 +31,16 @@ listener in its place among the tick's frames (bus/lockstep_bus.py).
 
 When the tick's frames fit even at their worst-case lengths (``WORST_BITS``) and nothing waits
 from before, every frame is delivered and only the statistics need the actual lengths: those
-ticks are kept and their latencies computed in bulk with numpy (``frame_bits_many``); only a tick
-that may overflow is arbitrated frame by frame.
+ticks are kept, as identifiers and data in two flat lists (no object per frame: the garbage
+collector has nothing to follow, and the senders' messages are not kept alive), and their
+lengths and latencies computed in bulk with numpy every ``BULK_TICKS`` ticks
+(``frame_bits_packed``); only a tick that may overflow is arbitrated frame by frame.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from bus.frame_bits import WORST_BITS, frame_bits, frame_bits_many
+from bus.frame_bits import WORST_BITS, frame_bits, frame_bits_packed
 
 TX_BACKLOG_FRAMES = 3          # frames per identifier that may wait into the next tick (see above)
 BULK_TICKS = 4096              # fast ticks kept before their statistics are computed at once
@@ -73,14 +75,24 @@ class Arbiter:
         self.exempt = frozenset(exempt_ids)
         self.backlog_frames = backlog_frames
         self.tick = 0                       # ticks ended so far (the open tick's index)
-        self._seq = 0
-        self._pending: list[tuple] = []     # (id, data, item, seq, queued_tick, exempt) sent in the open tick
-        self._worst = 0                     # worst-case bits of the open tick's frames
+        self._seq = 0                       # queue order of the first frame of the open tick
+        # Rows, in two lists (ints and bytes only: nothing for the garbage collector to follow): the
+        # kept fast ticks' rows (_flush_bulk), then the open tick's, each tick's SYNC and frames in
+        # the order they came; the open tick's items beside them (these three lists are kept).
+        self.pending_ids: list[int] = []    # identifiers
+        self.pending_datas: list = []       # data
+        self.pending_items: list = []       # the open tick's items, one per frame (not for its SYNC)
+        self._tick_row = 0                  # the open tick's first row
+        self._sync_row = 0                  # the open tick's SYNC row, when it has one
+        self._forced: list[int] = []        # rows of frames queued as exempt
+        self._b_rows: list[int] = []        # per kept tick: its number of rows
+        self._b_sync: list[int] = []        # rows of the kept ticks' SYNCs
+        self._worst = 0                     # worst-case bits of the open tick's SYNC (its frames: at end_tick)
         self._sync: tuple | None = None     # (id, data) of the SYNC that opened the tick
-        self._carry: list[tuple] = []       # frames waiting from earlier ticks, in queue order
+        self._carry: list[tuple] = []       # (id, data, item, seq, queued_tick, exempt) waiting from earlier ticks
         self._on_wire: tuple | None = None  # (entry, bits left) crossing into the open tick
-        self._bulk: list[tuple] = []        # fast ticks: (tick, sync, entries)
         self._bits_of: dict[tuple, int] = {}   # (id, data) -> actual bits, for overflowing ticks
+        self._exempt_np = np.array(sorted(self.exempt), np.int64)
         self.bits = 0                       # actual bits carried by ended ticks
         self.overflow_ticks = 0             # ticks that delayed a frame
         self.frames = np.zeros(_N_IDS, np.int64)
@@ -93,31 +105,69 @@ class Arbiter:
     def queue(self, frame_id: int, data: bytes, item, exempt: bool = False) -> None:
         """A frame sent in the open tick (11-bit id, at most 8 bytes); ``item`` comes back from
         ``end_tick`` when it is delivered. ``exempt`` (or an id of ``exempt_ids``): charged first,
-        never delayed."""
-        self._pending.append((frame_id, data, item, self._seq, self.tick, exempt or frame_id in self.exempt))
-        self._seq += 1
-        self._worst += WORST_BITS[len(data)]
+        never delayed. For a frame not exempt by flag this is appending ``frame_id``, ``data`` and
+        ``item`` to ``pending_ids``, ``pending_datas`` and ``pending_items``, which a caller on
+        the hot path may do itself (bus/lockstep_bus.py)."""
+        if exempt:
+            self._forced.append(len(self.pending_ids))
+        self.pending_ids.append(frame_id)
+        self.pending_datas.append(data)
+        self.pending_items.append(item)
 
     def open_tick(self, frame_id: int, data: bytes) -> None:
         """The SYNC that opens the tick (exempt, first on the wire)."""
+        if self._sync is None:
+            self._sync_row = len(self.pending_ids)
+            self.pending_ids.append(frame_id)
+            self.pending_datas.append(data)
+        else:                                        # a second one in the tick stands for the first
+            self.pending_ids[self._sync_row] = frame_id
+            self.pending_datas[self._sync_row] = data
         self._sync = (frame_id, data)
         self._worst += WORST_BITS[len(data)]
 
     # -- per tick -------------------------------------------------------------------------------
     def end_tick(self) -> list:
         """Arbitrate the open tick; the items delivered in it, in queue order. Opens the next tick."""
-        pending, self._pending = self._pending, []
-        if not self._carry and self._on_wire is None and self._worst <= self.budget:
-            self._bulk.append((self.tick, self._sync, pending))
-            if len(self._bulk) >= BULK_TICKS:
+        ids, items = self.pending_ids, self.pending_items
+        n = len(items)
+        worst = self._worst + n * WORST_BITS[8]
+        if worst > self.budget:                     # may not fit at 8 bytes a frame: the exact bound
+            worst = self._worst + sum(WORST_BITS[len(self.pending_datas[r])] for r in self._frame_rows())
+        if not self._carry and self._on_wire is None and worst <= self.budget:
+            if self._sync is not None:
+                self._b_sync.append(self._sync_row)
+            self._b_rows.append(len(ids) - self._tick_row)
+            self._tick_row = len(ids)
+            delivered = items[:]
+            items.clear()
+            if len(self._b_rows) >= BULK_TICKS:
                 self._flush_bulk()
-            delivered = [e[2] for e in pending]
         else:
-            delivered = self._arbitrate(pending)
+            delivered = self._arbitrate(self._take_open_tick())
+        self._seq += n
         self.tick += 1
         self._worst = 0
         self._sync = None
         return delivered
+
+    def _frame_rows(self) -> list[int]:
+        """The open tick's frames' rows, in queue order."""
+        sync_row = self._sync_row if self._sync is not None else -1
+        return [r for r in range(self._tick_row, len(self.pending_ids)) if r != sync_row]
+
+    def _take_open_tick(self) -> list[tuple]:
+        """The open tick's frames as entries (id, data, item, seq, queued_tick, exempt), its rows removed."""
+        ids, datas, start = self.pending_ids, self.pending_datas, self._tick_row
+        forced = set()
+        while self._forced and self._forced[-1] >= start:
+            forced.add(self._forced.pop())
+        exempt, seq, tick = self.exempt, self._seq, self.tick
+        entries = [(ids[r], datas[r], item, seq + k, tick, r in forced or ids[r] in exempt)
+                   for k, (r, item) in enumerate(zip(self._frame_rows(), self.pending_items))]
+        del ids[start:], datas[start:]
+        self.pending_items.clear()
+        return entries
 
     def _record(self, entry: tuple, end_bits: int) -> None:
         fid = entry[0] & 0x7FF
@@ -205,34 +255,39 @@ class Arbiter:
 
     def _flush_bulk(self) -> None:
         """Actual bits and latencies of the kept fast ticks, at once."""
-        bulk, self._bulk = self._bulk, []
-        rows = []
-        for tick, sync, entries in bulk:
-            if sync is not None:
-                rows.append((tick, _SYNC, sync[0], -1, sync[1]))
-            for e in entries:
-                rows.append((tick, _EXEMPT if e[5] else _ARBITRATED, e[0], e[3], e[1]))
-        if not rows:
-            return
-        ticks, kinds, ids, seqs, datas = zip(*rows)
-        ticks = np.array(ticks, np.int64)
-        kinds = np.array(kinds, np.int64)
-        ids = np.array(ids, np.int64) & 0x7FF
-        seqs = np.array(seqs, np.int64)
-        dlc = np.fromiter(map(len, datas), np.int64, len(datas))
-        data = np.zeros((len(datas), 8), np.uint8)
+        n = self._tick_row
+        rows = np.fromiter(self._b_rows, np.int64, len(self._b_rows))
+        raw_ids = np.fromiter(self.pending_ids, np.int64, n)
+        dlc = np.fromiter(map(len, self.pending_datas), np.int64, n)
+        datas = self.pending_datas if len(self.pending_datas) == n else self.pending_datas[:n]
         flat = np.frombuffer(b"".join(datas), np.uint8)
-        rows_of = np.repeat(np.arange(len(datas)), dlc)
-        data[rows_of, np.arange(len(flat)) - np.repeat(np.cumsum(dlc) - dlc, dlc)] = flat
-        bits = frame_bits_many(ids, dlc, data)
+        tick_of = np.repeat(np.arange(len(rows), dtype=np.uint16 if len(rows) <= 0x10000 else np.int64),
+                            rows)                                        # each row's kept tick
+        kinds = np.where(np.isin(raw_ids, self._exempt_np), _EXEMPT, _ARBITRATED)
+        kept_forced = [r for r in self._forced if r < n]
+        kinds[np.fromiter(kept_forced, np.int64, len(kept_forced))] = _EXEMPT
+        kinds[np.fromiter(self._b_sync, np.int64, len(self._b_sync))] = _SYNC
+        # the open tick's rows (when the figures are asked for within a tick) move to the front
+        del self.pending_ids[:n], self.pending_datas[:n]
+        self._forced = [r - n for r in self._forced if r >= n]
+        self._sync_row -= n
+        self._tick_row = 0
+        self._b_rows.clear()
+        self._b_sync.clear()
+        if not n:
+            return
+        ids = raw_ids & 0x7FF
+        bits = frame_bits_packed(ids, dlc, flat)
         self.bits += int(bits.sum())
-        # on the wire in each tick: SYNC, the exempt frames, then by identifier (ties by queue order)
-        order = np.lexsort((seqs, np.where(kinds == _ARBITRATED, ids, 0), kinds, ticks))
-        t, b, i = ticks[order], bits[order], ids[order]
-        cum = np.cumsum(b)
-        first = np.r_[True, t[1:] != t[:-1]]
-        start = np.maximum.accumulate(np.where(first, np.arange(len(t)), 0))
-        end = cum - cum[start] + b[start]
+        # on the wire in each tick: SYNC, the exempt frames, then by identifier, ties by queue order
+        # (two stable radix sorts of 16-bit keys: by kind and identifier, then by tick)
+        order = np.argsort((kinds << 11 | np.where(kinds == _ARBITRATED, ids, 0)).astype(np.uint16), kind="stable")
+        order = order[np.argsort(tick_of[order], kind="stable")]
+        b, i = bits[order], ids[order]
+        cum = np.cumsum(b)                                     # a tick's rows stay where they were:
+        rows = rows[rows > 0]
+        first = np.cumsum(rows) - rows                         # ...its first row, in either order
+        end = cum - np.repeat(cum[first] - b[first], rows)     # bits from its start to each frame's end
         self.frames += np.bincount(i, minlength=_N_IDS)
         np.maximum.at(self.latency_max_bits, i, end)
 

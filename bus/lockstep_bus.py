@@ -19,6 +19,9 @@ log); the rest wait. A TICK_DONE reaches the time master's bus (``time_master``)
 lockstep needs to end the tick, and every other listener in its place. What a bus sends to its own
 host's nodes goes through the model too: ``set_echo`` hands each of its frames back as it is
 delivered (bus/host.py). Without ``bitrate`` and ``tick_s`` the bus delivers at once, as before.
+On the hot path a classic frame is held by three appends to the Arbiter's open-tick lists (its
+``queue`` contract) with the tuple of its deliveries (the peers' queues, then the echo) cached per
+id, and delivered by running that tuple.
 
 Single-threaded use only: ``recv(timeout)`` returns None at once when nothing is queued,
 because in lockstep nobody else could send while this thread waits. Measured against
@@ -51,7 +54,8 @@ class LockstepBus(can.BusABC):
         ``tx_backlog_frames``: frames per id that may wait into the next tick."""
         self._accept: frozenset[int] | None = None
         self._targets: dict[int, tuple] = {}     # frame id -> the peers' queue appends (a cache)
-        self._held: dict[int, tuple] = {}        # arbitrated: frame id -> (at once, in place, echo)
+        self._held: dict[int, tuple] = {}        # arbitrated: frame id -> (at once, in place then echo)
+        self._plain: dict[int, tuple] = {}       # ...the ids of these with nobody at once -> in place
         self.time_master = False                 # takes the TICK_DONE frames at once
         self._echo: Callable[[can.Message], None] | None = None
         self._echo_ids: frozenset[int] = frozenset()
@@ -64,6 +68,10 @@ class LockstepBus(can.BusABC):
             elif (self.arbiter.bitrate, self.arbiter.tick_s) != (int(bitrate), float(tick_s)):
                 raise ValueError(f"lockstep channel {channel!r} is modelled at {self.arbiter.bitrate} bit/s and "
                                  f"{self.arbiter.tick_s} s ticks; a bus at {bitrate} bit/s, {tick_s} s joined it")
+        if self.arbiter is not None:             # Arbiter.queue of a classic frame, as three appends
+            self._queue_id = self.arbiter.pending_ids.append
+            self._queue_data = self.arbiter.pending_datas.append
+            self._queue_item = self.arbiter.pending_items.append
         self.channel_info = f"lockstep channel {channel!r}"
         self.channel_id = channel
         self.receive_own_messages = receive_own_messages
@@ -78,11 +86,13 @@ class LockstepBus(can.BusABC):
         for peer in getattr(self, "_peers", ()):
             peer._targets.clear()
             peer._held.clear()
+            peer._plain.clear()
 
     def set_echo(self, echo: Callable[[can.Message], None] | None, ids: frozenset[int] = frozenset()) -> None:
         """Hand this bus's own frames of ``ids`` to ``echo`` when the model delivers them."""
         self._echo, self._echo_ids = echo, frozenset(ids)
         self._held.clear()
+        self._plain.clear()
 
     def _held_of(self, frame_id: int) -> tuple:
         targets = self._targets.get(frame_id)
@@ -93,7 +103,11 @@ class LockstepBus(can.BusABC):
             in_place = tuple(a for a in targets if a not in at_once)
         else:
             at_once, in_place = (), targets
-        held = self._held[frame_id] = (at_once, in_place, self._echo if frame_id in self._echo_ids else None)
+        if self._echo is not None and frame_id in self._echo_ids:
+            in_place += (self._echo,)               # our own host's nodes, after the peers
+        held = self._held[frame_id] = (at_once, in_place)
+        if not at_once:
+            self._plain[frame_id] = in_place
         return held
 
     def _targets_of(self, frame_id: int) -> tuple:
@@ -115,16 +129,19 @@ class LockstepBus(can.BusABC):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         if not self._open:
             raise can.CanOperationError("Cannot operate on a closed bus")
-        arbiter = self.arbiter
-        if arbiter is not None:
-            held = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
-            for append in held[0]:
-                append(msg)
+        if self.arbiter is not None:
             data = msg.data
             if msg.is_extended_id or msg.is_remote_frame or msg.is_fd or len(data) > 8:
-                arbiter.queue(msg.arbitration_id & 0x7FF, bytes(data[:8]), (msg, held), True)   # not modelled
-            else:
-                arbiter.queue(msg.arbitration_id, data, (msg, held))
+                self._hold_unmodelled(msg)
+                return
+            in_place = self._plain.get(msg.arbitration_id)
+            if in_place is None:                     # a TICK_DONE (or the first frame of its id)
+                at_once, in_place = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
+                for append in at_once:
+                    append(msg)
+            self._queue_id(msg.arbitration_id)       # Arbiter.queue (a TICK_DONE is exempt by its id)
+            self._queue_data(data)
+            self._queue_item((msg, in_place))
             return
         targets = self._targets.get(msg.arbitration_id)
         if targets is None:
@@ -132,17 +149,22 @@ class LockstepBus(can.BusABC):
         for append in targets:
             append(msg)
 
+    def _hold_unmodelled(self, msg: can.Message) -> None:
+        """An extended, remote, FD or long frame: through the model as exempt (its first 8 bytes)."""
+        at_once, in_place = self._held.get(msg.arbitration_id) or self._held_of(msg.arbitration_id)
+        for append in at_once:
+            append(msg)
+        self.arbiter.queue(msg.arbitration_id & 0x7FF, bytes(msg.data[:8]), (msg, in_place), True)
+
     def end_tick(self) -> None:
         """End the open tick: deliver what won arbitration in it (the end of a run, or before a SYNC)."""
         if not self._open:
             raise can.CanOperationError("Cannot operate on a closed bus")
         if self.arbiter is None:
             return
-        for frame, held in self.arbiter.end_tick():
-            for append in held[1]:
+        for frame, deliver in self.arbiter.end_tick():
+            for append in deliver:
                 append(frame)
-            if held[2] is not None:
-                held[2](frame)
 
     def send_sync(self, msg: can.Message) -> None:
         """The time master's SYNC: ends the open tick (its frames delivered as arbitrated), then
