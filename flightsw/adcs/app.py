@@ -22,9 +22,10 @@ rate groups (flightsw/scheduler.py):
   the next 100 ms RW_CMD): the attitude and rate propagated from the last estimate by the conserved
   momentum (flightsw/adcs/estimation/momentum_propagator.py), the mode's reference at that instant
   (``reference_at``), quaternion feedback, the wheels cancelling the known and estimated external
-  torque (CTRL_DIST_FF) instead of the attitude lagging until the PD term balances it.  NOMINAL tracks the Sun, IMAGING flies the forward-motion
-  compensated nadir, TARGET a ground point; in IMAGING and TARGET the slew rate is kept within what
-  the star tracker follows (APPR_RATE_DEG_S), so the estimate stays fine through the approach.
+  torque (CTRL_DIST_FF) instead of the attitude lagging until the PD term balances it.  NOMINAL
+  tracks the Sun, IMAGING flies the forward-motion compensated nadir, TARGET a ground point; in
+  IMAGING and TARGET the slew rate is kept within what the star tracker follows (APPR_RATE_DEG_S),
+  so the estimate stays fine through the approach.
   With CTRL_FAST = 0 control runs in the 1 Hz cycle instead (the earlier design, kept for comparison).
 
 Parameters, telemetry, events and commands are declared below (F Prime style, flightsw/component.py).
@@ -381,8 +382,9 @@ class AdcsApp(AdcsTelemetry, Component):
 
     def _field_sbc_t(self, t: float) -> np.ndarray | None:
         """The onboard field model at ``t`` in body axes of the estimate (T), for the EKF's dipole
-        states (None without them: nothing to compute)."""
-        if not self.params["EKF_DIPOLE_NOISE"]:
+        states (None when the EKF was built without them: nothing to compute; EKF_DIPOLE_NOISE
+        takes effect when the EKF is next built)."""
+        if not self.ekf.has_dipole_states:
             return None
         return quat.to_dcm(self.ekf.q_bi) @ self.field.b_eci_nt(t) * 1e-9
 

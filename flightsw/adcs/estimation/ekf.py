@@ -500,6 +500,11 @@ class Ekf:
         return self._b.copy()
 
     @property
+    def has_dipole_states(self) -> bool:
+        """Built with residual-dipole states: :meth:`propagate` then needs the field."""
+        return self._dipole_states
+
+    @property
     def residual_dipole_am2(self) -> np.ndarray:
         """Estimated residual dipole, body axes, A m^2 (zero without dipole states; a copy)."""
         return self._m.copy()

@@ -575,5 +575,6 @@ def test_dipole_states_learn_a_residual_dipole_and_beat_free_torque_states():
 def test_dipole_states_need_the_field():
     ekf = Ekf(EkfParams(dipole_random_walk_am2_sqrt_s=1e-6))
     ekf.initialise([0, 0, 0, 1], np.zeros(3))
+    assert ekf.has_dipole_states and not Ekf().has_dipole_states
     with pytest.raises(ValueError, match="field_sbc_t"):
         ekf.propagate(1.0, np.diag([0.4, 0.45, 0.3]), np.zeros(3), np.zeros(3))
