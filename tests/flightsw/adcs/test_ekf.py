@@ -495,31 +495,34 @@ def test_propagate_and_update_input_checks():
 
 # ----------------------------------------------------------------------------- torque states
 
-def _constant_torque_run(torque_noise, seconds=900, seed=5):
-    """A body under an unmodelled constant torque, two star-like vectors a second at 0.01 deg."""
+def _torqued_run(ekf, torque_at, seconds, seed, field_at=None):
+    """The truth under the external torque ``torque_at(t)`` (10 ms Euler steps), the EKF (built by
+    the caller) propagated each second (given ``field_at(t)`` when it has dipole states) and updated
+    with two star-like vectors at 0.01 deg; the attitude error rms over the second half (rad)."""
     from flightsw.adcs import quaternion as quat
     rng = np.random.default_rng(seed)
     j = np.diag([0.40, 0.45, 0.30])
-    tau = np.array([4e-7, -3e-7, 2e-7])
     q, w = np.array([0.0, 0.0, 0.0, 1.0]), np.radians([0.02, -0.01, 0.03])
-    ekf = Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=1e-6, torque_random_walk_nm_sqrt_s=torque_noise))
     ekf.initialise(q, w, np.diag([1e-8] * 3 + [1e-10] * 3))
     refs = [np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.6, 0.8])]
+    sigma = math.radians(0.01)
     errs = []
     for k in range(seconds):
-        for _ in range(100):                                  # truth: 10 ms Euler steps
-            w = w + 0.01 * np.linalg.solve(j, tau - np.cross(w, j @ w))
+        for i in range(100):
+            w = w + 0.01 * np.linalg.solve(j, torque_at(k + 0.01 * i) - np.cross(w, j @ w))
             q = quat.propagate(q, w, 0.01)
-        ekf.propagate(1.0, j, np.zeros(3), np.zeros(3))
-        sigma = math.radians(0.01)
-        meas = []
-        for r in refs:
-            b = quat.to_dcm(q) @ r + rng.normal(0.0, sigma, 3)
-            meas.append(VectorMeasurement(b, r, sigma))
-        ekf.update(meas)
+        ekf.propagate(1.0, j, np.zeros(3), np.zeros(3), None if field_at is None else field_at(k + 0.5))
+        ekf.update([VectorMeasurement(quat.to_dcm(q) @ r + rng.normal(0.0, sigma, 3), r, sigma) for r in refs])
         if k > seconds // 2:
             errs.append(quat.angle_rad(quat.error(ekf.q_bi, q)))
-    return ekf, tau, float(np.sqrt(np.mean(np.square(errs))))
+    return float(np.sqrt(np.mean(np.square(errs))))
+
+
+def _constant_torque_run(torque_noise, seconds=900, seed=5):
+    """A body under an unmodelled constant torque."""
+    tau = np.array([4e-7, -3e-7, 2e-7])
+    ekf = Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=1e-6, torque_random_walk_nm_sqrt_s=torque_noise))
+    return ekf, tau, _torqued_run(ekf, lambda t: tau, seconds, seed)
 
 
 def test_torque_states_learn_an_unmodelled_torque_and_remove_its_attitude_bias():
@@ -535,32 +538,15 @@ def test_torque_states_learn_an_unmodelled_torque_and_remove_its_attitude_bias()
 
 def _dipole_run(dipole_noise, seconds=1200, seed=6):
     """A body under a residual dipole's torque m x B, the field turning in body axes once in 600 s
-    (as along an orbit), two star-like vectors a second at 0.01 deg; torque states on in both runs."""
-    from flightsw.adcs import quaternion as quat
-    rng = np.random.default_rng(seed)
-    j = np.diag([0.40, 0.45, 0.30])
+    (as along an orbit); torque states on in both runs."""
     m = np.array([0.02, -0.015, 0.01])
 
     def field(t):
         a = 2 * math.pi * t / 600.0
         return 30e-6 * np.array([math.cos(a), math.sin(a) * 0.8, math.sin(a) * 0.6])
-    q, w = np.array([0.0, 0.0, 0.0, 1.0]), np.radians([0.02, -0.01, 0.03])
     ekf = Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=1e-6, torque_random_walk_nm_sqrt_s=2e-9,
                         dipole_random_walk_am2_sqrt_s=dipole_noise))
-    ekf.initialise(q, w, np.diag([1e-8] * 3 + [1e-10] * 3))
-    refs = [np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.6, 0.8])]
-    errs = []
-    for k in range(seconds):
-        for i in range(100):                                  # truth: 10 ms Euler steps
-            tau = np.cross(m, field(k + 0.01 * i))
-            w = w + 0.01 * np.linalg.solve(j, tau - np.cross(w, j @ w))
-            q = quat.propagate(q, w, 0.01)
-        ekf.propagate(1.0, j, np.zeros(3), np.zeros(3), field(k + 0.5))
-        sigma = math.radians(0.01)
-        ekf.update([VectorMeasurement(quat.to_dcm(q) @ r + rng.normal(0.0, sigma, 3), r, sigma) for r in refs])
-        if k > seconds // 2:
-            errs.append(quat.angle_rad(quat.error(ekf.q_bi, q)))
-    return ekf, m, float(np.sqrt(np.mean(np.square(errs))))
+    return ekf, m, _torqued_run(ekf, lambda t: np.cross(m, field(t)), seconds, seed, field)
 
 
 def test_dipole_states_learn_a_residual_dipole_and_beat_free_torque_states():
