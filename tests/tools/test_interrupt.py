@@ -12,8 +12,11 @@ import pytest
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupted_run_leaves_a_complete_bus_log(tmp_path, sig):
+    # paced by the wall clock (17 s for the 170 s scenario), so the signal lands mid-run on a fast
+    # machine too: in lockstep the run can end before the log reaches the size waited for
     proc = subprocess.Popen([sys.executable, "-m", "tools.commands.cli", "sim", "--scenario", "wheel-step",
-                             "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--realtime", "--speed", "10", "--out", str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         log = tmp_path / "bus.log.gz"
         deadline = time.monotonic() + 60
