@@ -13,10 +13,13 @@ import pytest
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupted_run_leaves_a_complete_bus_log(tmp_path, sig):
     # paced by the wall clock (17 s for the 170 s scenario), so the signal lands mid-run on a fast
-    # machine too: in lockstep the run can end before the log reaches the size waited for
+    # machine too: in lockstep the run can end before the log reaches the size waited for. SIGINT
+    # gets its default disposition back in the child: a shell starts background jobs with SIGINT
+    # ignored, and Python then installs no KeyboardInterrupt handler (a CI run started with `&`).
     proc = subprocess.Popen([sys.executable, "-m", "tools.commands.cli", "sim", "--scenario", "wheel-step",
                              "--realtime", "--speed", "10", "--out", str(tmp_path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         log = tmp_path / "bus.log.gz"
         deadline = time.monotonic() + 60
