@@ -1,7 +1,6 @@
 """Issue 13's reproducers against the ground tools, and issue 14's exit codes: each bad input is one
 line on stderr naming what was wrong and what was expected, with the documented exit code (2 bad
 input, 1 refused by the flight side, 3 no answer), and every call returns within a bound."""
-import contextlib
 import os
 import socket
 import threading
@@ -9,12 +8,8 @@ import time
 
 import pytest
 
-from bus.catalogue import default_catalogue
 from flightsw.tmtc.keys import write_new_key
-from flightsw.tmtc.link import MavlinkLink
-from tools import scenario
 from tools.commands import cli
-from tools.composition.flight_system import build_flight
 
 RETURN_WITHIN_S = 20.0
 
@@ -110,37 +105,11 @@ def test_version(capsys):
     assert code == 0 and out.startswith("adcs ") and out.split()[1][0].isdigit()
 
 
-@contextlib.contextmanager
-def serving(key: bytes):
-    """A flight link serviced every 5 ms in a thread (no plant: the parameter protocol needs none);
-    yields (app, ground --link)."""
-    scn = scenario.load("mission")
-    scn.windows.clear()
-    _nodes, app = build_flight(default_catalogue(), scn)
-    link = MavlinkLink(app, "udpin:127.0.0.1:0", key)
-    stop = threading.Event()
-
-    def serve():
-        tick = 0
-        while not stop.is_set():
-            link.service(tick)
-            tick += 1
-            time.sleep(0.005)
-    th = threading.Thread(target=serve, daemon=True)
-    th.start()
-    try:
-        yield app, f"udpout:127.0.0.1:{link.port}"
-    finally:
-        stop.set()
-        th.join(5)
-        link.close()
-
-
 @pytest.fixture
-def flight(tmp_path):
+def flight(tmp_path, served_link):
     key_file = tmp_path / "k.key"
-    with serving(write_new_key(key_file)) as (_app, url):
-        yield url, key_file
+    with served_link("udpin:127.0.0.1:0", write_new_key(key_file)) as (_app, link):
+        yield f"udpout:127.0.0.1:{link.port}", key_file
 
 
 @pytest.mark.parametrize("argv, text", [
@@ -156,17 +125,18 @@ def test_an_unknown_parameter_is_an_answer_exit_1_not_a_timeout(flight, capsys, 
     assert time.monotonic() - t0 < 4.0           # answered, not timed out
 
 
-def test_param_set_with_a_passphrase_keyed_link(capsys):
+def test_param_set_with_a_passphrase_keyed_link(capsys, served_link):
     """The flight side keyed by passphrase (SHA-256, MAVProxy's rule); the tools given the same one."""
     from flightsw.tmtc.keys import key_from_passphrase
-    with serving(key_from_passphrase("open sesame")) as (app, url):
+    with served_link("udpin:127.0.0.1:0", key_from_passphrase("open sesame")) as (app, link):
+        url = f"udpout:127.0.0.1:{link.port}"
         code, out, _ = run_cli(capsys, ["param", "set", "CTRL_WN", "0.2", "--link", url, "--passphrase", "open sesame"])
         assert code == 0 and app.params["CTRL_WN"] == pytest.approx(0.2)
         code, out, _ = run_cli(capsys, ["param", "set", "CTRL_WN", "0.3", "--link", url, "--passphrase", "wrong"])
         assert code == 1 and "bad signature" in out and app.params["CTRL_WN"] == pytest.approx(0.2)
 
 
-def test_a_signed_session_in_mavproxys_convention_end_to_end():
+def test_a_signed_session_in_mavproxys_convention_end_to_end(served_link):
     """What MAVProxy does for `signing key TEXT`: pymavlink's mavutil connection with
     setup_signing(SHA-256(TEXT)) and no unsigned callback, so it drops anything not validly signed.
     Against `adcs sim --passphrase TEXT`'s link: it hears the spacecraft's signed HEARTBEAT with its
@@ -180,7 +150,8 @@ def test_a_signed_session_in_mavproxys_convention_end_to_end():
     from flightsw.tmtc.keys import key_from_passphrase
     mod = dialect.register_with_mavutil()
     assert key_from_passphrase("open sesame") == hashlib.sha256(b"open sesame").digest()
-    with serving(key_from_passphrase("open sesame")) as (app, url):
+    with served_link("udpin:127.0.0.1:0", key_from_passphrase("open sesame")) as (app, link):
+        url = f"udpout:127.0.0.1:{link.port}"
         gcs = mavutil.mavlink_connection(url, source_system=255, source_component=190, dialect="adcs")
         try:
             gcs.setup_signing(hashlib.sha256(b"open sesame").digest(), sign_outgoing=True)

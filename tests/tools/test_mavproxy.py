@@ -24,12 +24,8 @@ from pathlib import Path
 import pytest
 
 import flightsw.tmtc  # noqa: F401
-from bus.catalogue import default_catalogue
 from flightsw.tmtc import dialect
 from flightsw.tmtc.keys import key_from_passphrase
-from flightsw.tmtc.link import MavlinkLink
-from tools import scenario
-from tools.composition.flight_system import build_flight
 from tools.commands.tlm_cmd import record
 
 try:
@@ -42,31 +38,6 @@ except ImportError:                                   # pragma: no cover - CI in
 PASSPHRASE = "opensesame"        # MAVProxy's `signing key` takes one word (mavproxy_signing.py: args[0])
 WAIT_S = 40.0                    # any one MAVProxy answer, on a loaded 2-core machine
 MODULES = "link,signing,param,mode,cmdlong"
-
-
-@contextlib.contextmanager
-def flight_link(endpoint: str, key: bytes):
-    """The ADCS application's link on ``endpoint``, serviced every 5 ms of wall time; yields (app, link)."""
-    scn = scenario.load("mission")
-    scn.windows.clear()
-    _nodes, app = build_flight(default_catalogue(), scn)
-    link = MavlinkLink(app, endpoint, key)
-    stop = threading.Event()
-
-    def serve():
-        tick = 0
-        while not stop.is_set():
-            link.service(tick)
-            tick += 1
-            time.sleep(0.005)
-    th = threading.Thread(target=serve, daemon=True)
-    th.start()
-    try:
-        yield app, link
-    finally:
-        stop.set()
-        th.join(5)
-        link.close()
 
 
 def wait_for(condition, timeout: float = WAIT_S) -> bool:
@@ -177,9 +148,9 @@ def mavproxy(site, home, tmp_path):
         p.close()
 
 
-def test_mavproxy_names_modes_shows_and_sets_a_parameter_signed_and_commands(mavproxy):
+def test_mavproxy_names_modes_shows_and_sets_a_parameter_signed_and_commands(mavproxy, served_link):
     key = key_from_passphrase(PASSPHRASE)
-    with flight_link("udpin:127.0.0.1:0", key) as (app, link):
+    with served_link("udpin:127.0.0.1:0", key) as (app, link):
         mp = mavproxy(f"udpout:127.0.0.1:{link.port}")
         # the HEARTBEAT's custom_mode named: the prompt and MAVProxy's own announcement
         mp.expect(r"online system 1")
@@ -222,12 +193,12 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def test_vehicle_initiated_link_to_a_listening_mavproxy(mavproxy):
+def test_vehicle_initiated_link_to_a_listening_mavproxy(mavproxy, served_link):
     """MAVProxy listens (`--master udpin:`, as on 14550); the flight side sends to it."""
     port = _free_udp_port()
     mp = mavproxy(f"udpin:127.0.0.1:{port}")
     mp.expect(r"Waiting for heartbeat")
-    with flight_link(f"udpout:127.0.0.1:{port}", key_from_passphrase(PASSPHRASE)) as (app, link):
+    with served_link(f"udpout:127.0.0.1:{port}", key_from_passphrase(PASSPHRASE)) as (app, link):
         mp.expect(r"SAFE> ")
         mp.send(f"signing key {PASSPHRASE}")
         mp.expect(r"Setup signing key")
@@ -236,12 +207,12 @@ def test_vehicle_initiated_link_to_a_listening_mavproxy(mavproxy):
         assert app.params["TARGET_LAT_DEG"] == pytest.approx(-33.9, abs=1e-4)
 
 
-def test_mavlogdump_with_mavproxys_default_dialect_reads_our_tlog_without_bad_data(site, tmp_path):
+def test_mavlogdump_with_mavproxys_default_dialect_reads_our_tlog_without_bad_data(site, tmp_path, served_link):
     """A tlog of `adcs tlm record` with every stream on and the modes requested: mavlogdump (its
     default dialect is ardupilotmega, as MAVProxy's) decodes the standard messages and names ours
     UNKNOWN_<id>; with `--dialect adcs` it decodes them all."""
     tlog = tmp_path / "run.tlog"
-    with flight_link("udpin:127.0.0.1:0", key_from_passphrase(PASSPHRASE)) as (app, link):
+    with served_link("udpin:127.0.0.1:0", key_from_passphrase(PASSPHRASE)) as (app, link):
         app.tlm.update({"Q_EST": [0.0, 0.0, 0.0, 1.0], "W_EST": [0.0, 0.0, 0.0]})   # ATTITUDE_QUATERNION's inputs
         out = record(f"udpout:127.0.0.1:{link.port}", tlog, 3.0, 3.0)
     assert {"HEARTBEAT", "ATTITUDE_QUATERNION", "CURRENT_MODE", "ADCS_WHEELS", "ADCS_BUS"} <= set(out["by_type"])
