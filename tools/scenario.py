@@ -120,7 +120,8 @@ class Scenario:
     timeline: list[dict[str, Any]] = field(default_factory=list)
     windows: list[dict[str, Any]] = field(default_factory=list)
     # what the flight software assumes where it differs from the plant's truth: "inertia_kg_m2",
-    # "max_dipole_am2" (a Monte Carlo run keeps the nominal model while the plant is dispersed)
+    # "max_dipole_am2", "star_tracker_boresight_sbc" (a Monte Carlo run keeps the nominal model, or
+    # a calibrated one, while the plant is dispersed: tools/campaigns/campaign.py); the truth otherwise
     flight_model: dict[str, Any] = field(default_factory=dict)
     secoc: Any = None               # bus/secoc.py SecOcConfig when [bus] secoc = true, else None
 

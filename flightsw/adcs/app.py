@@ -122,6 +122,9 @@ class AdcsApp(AdcsTelemetry, Component):
         Param("EKF_RATE_NOISE_POINTING", 1e-7, 1e-8, 1e-2,
               "the same in IMAGING and TARGET, where the wheels move slowly, the torquers are off and the "
               "dipole and torque states carry the external torque"),
+        Param("EKF_INERTIA_NOISE", 1e-6, 0.0, 1e-3, "random walk of the EKF's inertia states, 1/sqrt(s) (0: none): "
+              "the relative error of each principal moment of the mass model, learnt in every slew, so a body a "
+              "few per cent off the model neither lags nor diverges in quiet pointing's low rate noise"),
         Param("EKF_TORQUE_NOISE", 2e-9, 0.0, 1e-5, "random walk of the EKF's unmodelled-torque states, N m/sqrt(s) "
               "(0: no torque states): what the dipole states do not explain (drag, solar pressure: 1e-7 N m, "
               "changing with the attitude over minutes)"),
@@ -158,6 +161,7 @@ class AdcsApp(AdcsTelemetry, Component):
         Channel("DIPOLE_AM2", "A m^2", type="f32[3]"),
         Channel("ECLIPSE", type="bool"), Channel("RATE_BO_DEG_S", "deg/s"), Channel("SENSORS_USED", type="text"),
         Channel("GATED", type="i32"), Channel("EKF_NIS"), Channel("EKF_HEALTH", type="text"),
+        Channel("EKF_INERTIA_ERR", type="f32[3]"),
         Channel("H_WHEELS_MNMS", "mNms"),
         Channel("WHEEL_FRICTION_MNM", "mN m", type="f32[3]"),
     ) + DERIVED_CHANNELS
@@ -436,7 +440,8 @@ class AdcsApp(AdcsTelemetry, Component):
         p = self.params
         return Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=p["EKF_RATE_NOISE"],
                              torque_random_walk_nm_sqrt_s=p["EKF_TORQUE_NOISE"],
-                             dipole_random_walk_am2_sqrt_s=p["EKF_DIPOLE_NOISE"]))
+                             dipole_random_walk_am2_sqrt_s=p["EKF_DIPOLE_NOISE"],
+                             inertia_random_walk_sqrt_s=p["EKF_INERTIA_NOISE"]))
 
     def _fdir_and_mode(self, x: "CycleInputs") -> "ModeDecision":
         """Stage 3: FDIR, then the mode state machine on the new estimate."""
@@ -469,17 +474,26 @@ class AdcsApp(AdcsTelemetry, Component):
             self._last_mode = mode
         return ModeDecision(mode, q_est, w_est, rate_bo, faults.dump_requested)
 
+    def _mass_model(self) -> np.ndarray:
+        """The inertia the control flies (kg m^2): the configured model with the moment errors the
+        EKF's inertia states have learnt, to 0.1 % (so it changes only when they move)."""
+        if not (self.ekf.initialised and self.ekf.has_inertia_states):
+            return self.inertia
+        return self.inertia + np.diag(np.diag(self.inertia) * np.round(self.ekf.inertia_error, 3))
+
     def _controller(self, mode: str, period_s: float) -> QuaternionFeedback:
-        """The quaternion feedback of the current parameters (kept while they do not change)."""
+        """The quaternion feedback of the current parameters and mass model (kept while they do
+        not change)."""
         p = self.params
         rate = p["CTRL_MAX_RATE_DEG_S"]
         if mode in (IMAGING, TARGET):
             rate = min(rate, p["APPR_RATE_DEG_S"])
-        key = (p["CTRL_WN"], p["CTRL_ZETA"], rate, period_s)
+        j = tuple(map(tuple, self._mass_model()))
+        key = (p["CTRL_WN"], p["CTRL_ZETA"], rate, period_s, j)
         if self._ctrl is None or self._ctrl[0] != key:
             self._ctrl = (key, QuaternionFeedback(AttitudeControlParams(
                 natural_frequency_rad_s=key[0], damping_ratio=key[1], max_slew_rate_rad_s=rate * DEG,
-                period_s=period_s, inertia_sbc_kgm2=tuple(map(tuple, self.inertia)))))
+                period_s=period_s, inertia_sbc_kgm2=j)))
         return self._ctrl[1]
 
     def _attitude_control(self, tick: int, mode: str, q: np.ndarray, w: np.ndarray, w_speed: np.ndarray,
@@ -536,6 +550,9 @@ class AdcsApp(AdcsTelemetry, Component):
         if self.ekf.initialised:                 # the control stage flies from this estimate
             t_est = self._ekf_tick * self.tick_s
             b_field = self._field_sbc_t(t_est)
+            j = self._mass_model()
+            if not np.array_equal(j, self.propagator.j):
+                self.propagator.set_inertia(j)
             self.propagator.seed(t_est, self.ekf.q_bi, self.ekf.w_bi, self._h_ekf, self._known_torque + (
                 self.ekf.torque_bias_nm if b_field is None else self.ekf.unmodelled_torque_nm(b_field)))
         d = self._fdir_and_mode(x)
@@ -621,6 +638,7 @@ class AdcsApp(AdcsTelemetry, Component):
             tlm["SIGMA_ATT_DEG"] = math.degrees(self.ekf.sigma_attitude_rad)
             tlm["SIGMA_RATE_DEG_S"] = math.degrees(self.ekf.sigma_rate_rad_s)
             tlm["EKF_NIS"] = self.ekf.nis_mean
+            tlm["EKF_INERTIA_ERR"] = self.ekf.inertia_error.tolist()
         tlm["Q_TARGET"] = None if target is None else np.asarray(target.q_ti).tolist()
         tlm["W_TARGET"] = None if target is None else np.asarray(target.w_ti_t).tolist()
         if cmd is not None:

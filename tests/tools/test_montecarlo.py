@@ -44,8 +44,8 @@ def test_run_k_has_the_seeds_of_spawn_and_the_same_draws_in_any_campaign_size():
     big = campaign.load(None, runs=200, duration_s=20.0)
     children = np.random.SeedSequence(c.seed).spawn(5)
     for k in range(3):
-        seed, values, over = c.draw(k)
-        assert (seed, values) == big.draw(k)[:2]
+        seed, values, over, told = c.draw(k)
+        assert (seed, values, told) == (big.draw(k)[:2] + big.draw(k)[3:])
         expected = int(children[k].spawn(2)[1].generate_state(1, np.uint64)[0]) & (2**63 - 1)
         assert seed == expected == over["scenario"]["seed"]
     assert c.draw(0)[1] != c.draw(1)[1]
@@ -60,6 +60,49 @@ def test_the_default_campaign_disperses_at_least_the_engineers_list():
     assert {"spacecraft.inertia_kg_m2", "spacecraft.residual_dipole_am2", "magnetometer.bias_sbc_nt",
             "star_tracker.boresight_sbc", "wheel.coulomb_friction_nm", "spacecraft.initial_q_bi",
             "spacecraft.initial_rate_orc_deg_s", "world.start_utc"} <= paths
+
+
+def test_a_calibrated_parameter_reaches_the_flight_as_the_truth_plus_its_residual():
+    c = campaign.load(None)
+    residuals = []
+    for k in range(40):
+        _, values, over, told = c.draw(k)
+        true = np.array(over["star_tracker"]["boresight_sbc"])
+        residual = np.array([values[f"calibration.star_tracker.boresight_sbc[{i}]"] for i in range(3)])
+        assert np.allclose(told["star_tracker_boresight_sbc"], true + residual, rtol=0, atol=1e-15)
+        residuals.append(residual)
+    sigma = campaign.DEFAULT_CALIBRATION["star_tracker.boresight_sbc"]["sigma"]
+    assert 0.7 * sigma < np.std(residuals) < 1.3 * sigma
+    with_none = campaign.build("mission", campaign.DEFAULT_SEED, 2, None, campaign.DEFAULT_DISPERSIONS, None, "t")
+    assert with_none.draw(0)[3] == {} and with_none.draw(0)[1] == {k: v for k, v in c.draw(0)[1].items()
+                                                                  if not k.startswith("calibration.")}
+
+
+def test_the_flight_is_built_with_the_tracker_mounting_it_was_told():
+    from bus.catalogue import default_catalogue
+    from flightsw.drivers.star_tracker import sensor_from_body
+    from tools import scenario
+    from tools.composition.flight_system import build_flight
+    scn = scenario.load("mission", {"star_tracker": {"boresight_sbc": [0.001, 0.7071, -0.7071]}})
+    cat = default_catalogue()
+    _, app = build_flight(cat, scn)                        # told nothing: the scenario's (true) mounting
+    assert np.allclose(app.d["str"].m_sb, sensor_from_body([0.001, 0.7071, -0.7071]))
+    scn.flight_model["star_tracker_boresight_sbc"] = [0.0, 1.0, -1.0]
+    _, app = build_flight(cat, scn)
+    assert np.allclose(app.d["str"].m_sb, sensor_from_body([0.0, 1.0, -1.0]))
+
+
+@pytest.mark.parametrize("text, needle", [
+    ('"magnetometer.bias_sbc_nt" = { sigma = 1.0 }', "the flight software has no model of it"),
+    ('"star_tracker.boresight_sbc" = { sigma = [1e-5, 1e-5] }', "expected { sigma = a number >= 0 or a list of 3"),
+    ('"star_tracker.boresight_sbc" = { sigma = -1.0 }', "expected { sigma"),
+    ('"star_tracker.boresight_sbc" = { mean = 1.0 }', "expected { sigma")])
+def test_a_bad_calibration_is_named(tmp_path, text, needle):
+    path = tmp_path / "c.toml"
+    path.write_text(f"[calibration]\n{text}\n")
+    with pytest.raises(ValueError, match=r"\[calibration\]") as exc:
+        campaign.load(path)
+    assert needle in str(exc.value)
 
 
 def test_normal_draws_are_truncated_at_three_sigma():

@@ -15,8 +15,16 @@ A campaign file (TOML)::
     [requirements]                # metric = limit (tools/campaigns/metrics.py); default: DEFAULT_REQUIREMENTS
     "imaging.stability_arcsec_s_p95" = { max = 72.8, source = "seed" }
 
+    [calibration]                 # what the flight software is told of a dispersed parameter
+    "star_tracker.boresight_sbc" = { sigma = 4.8e-5 }    # the truth plus a residual of this 1-sigma
+
+Without ``[calibration]`` the flight software keeps the base scenario's value of every parameter it
+has a model of (``FLIGHT_MODEL``): the nominal mass model, the nominal tracker mounting. A calibrated
+parameter is given to it as the run's true (dispersed) value plus a normal residual per element (an
+in-orbit calibration's error); the residual's columns are ``calibration.<path>[i]`` in runs.csv.
+
 Run k's seeds are ``SeedSequence(seed).spawn(n)[k]`` for any n > k: its two children give the
-dispersion draws and the scenario seed, so run k is the same wherever, whenever and in however
+dispersion (then calibration) draws and the scenario seed, so run k is the same wherever, whenever and in however
 large a campaign it runs. Every key and distribution is checked (and each distribution's extremes
 loaded through the scenario schema) before anything runs; all problems are named in one error.
 """
@@ -34,6 +42,12 @@ from tools import scenario as scenario_mod
 from tools.campaigns import distributions, metrics, params
 
 CAMPAIGN_KEYS = {"scenario", "seed", "runs", "duration_s", "description"}
+SECTIONS = ("campaign", "dispersions", "requirements", "calibration")
+
+#: Scenario parameters the flight software has its own model of, and that model's name in a
+#: scenario's ``flight_model`` (tools/composition/flight_system.py reads it).
+FLIGHT_MODEL = {"spacecraft.inertia_kg_m2": "inertia_kg_m2",
+                "star_tracker.boresight_sbc": "star_tracker_boresight_sbc"}
 DEFAULT_RUNS = 50
 DEFAULT_SEED = 2024
 
@@ -66,6 +80,21 @@ DEFAULT_DISPERSIONS: dict[str, dict[str, Any]] = {
     "world.start_utc": {"dist": "uniform", "low": -30.0, "high": 30.0},
 }
 
+# What the flight is told after commissioning: the tracker's mounting, calibrated in orbit against
+# the imager's ground control points to 10 arcsec (4.8e-5 rad) per axis, 1 sigma (the dispersed
+# 0.05 deg misalignment itself is not observable by the ADCS sensors and would be pointing error).
+DEFAULT_CALIBRATION: dict[str, dict[str, Any]] = {"star_tracker.boresight_sbc": {"sigma": 4.8e-5}}
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The flight is given ``param``'s true value plus a normal residual of ``sigma`` per element."""
+    param: params.Param
+    sigma: tuple[float, ...]
+
+    def columns(self) -> list[str]:
+        return [f"calibration.{c}" for c in self.param.columns()]
+
 
 @dataclass
 class Campaign:
@@ -76,14 +105,16 @@ class Campaign:
     duration_s: float | None
     dispersions: list[distributions.Dispersion]
     requirements: list[metrics.Requirement]
+    calibrations: list[Calibration]
     base: scenario_mod.Scenario = field(repr=False)
     source: str = "default"
     scenario_duration_s: float = 0.0        # the base scenario's own duration (before --duration)
 
     @property
     def columns(self) -> list[str]:
-        """The dispersed-value columns of runs.csv (fixed ones included)."""
-        return [c for d in self.dispersions for c in d.param.columns()]
+        """The dispersed-value columns of runs.csv (fixed ones included), then the calibration residuals."""
+        return [*(c for d in self.dispersions for c in d.param.columns()),
+                *(c for k in self.calibrations for c in k.columns())]
 
     @property
     def orbit_metrics(self) -> bool:
@@ -102,13 +133,14 @@ class Campaign:
     def identity(self) -> dict[str, Any]:
         """What a resumed campaign must share with the one it continues."""
         return {"scenario": self.scenario, "seed": self.seed, "duration_s": self.duration_s,
-                "dispersions": [{"path": d.param.path, "dist": d.dist, "args": d.args} for d in self.dispersions]}
+                "dispersions": [{"path": d.param.path, "dist": d.dist, "args": d.args} for d in self.dispersions],
+                "calibration": [{"path": k.param.path, "sigma": k.sigma} for k in self.calibrations]}
 
     def identity_json(self) -> str:
         return json.dumps(self.identity(), sort_keys=True, default=list)
 
-    def draw(self, k: int) -> tuple[int, dict[str, Any], dict[str, dict[str, Any]]]:
-        """Run k: (scenario seed, {column: value}, scenario overrides)."""
+    def draw(self, k: int) -> tuple[int, dict[str, Any], dict[str, dict[str, Any]], dict[str, Any]]:
+        """Run k: (scenario seed, {column: value}, scenario overrides, the flight's calibrated models)."""
         draws_seq, sim_seq = np.random.SeedSequence(self.seed, spawn_key=(k,)).spawn(2)
         rng = np.random.default_rng(draws_seq)
         seed = int(sim_seq.generate_state(1, np.uint64)[0]) & (2**63 - 1)
@@ -121,7 +153,14 @@ class Campaign:
             params.apply(overrides, d.param, v, self.base)
             for col, x in zip(d.param.columns(), v if d.param.size else [v]):
                 values[col] = x
-        return seed, values, overrides
+        told: dict[str, Any] = {}
+        for c in self.calibrations:
+            p = c.param
+            true = overrides.get(p.section, {}).get(p.key, p.base)
+            residual = rng.normal(0.0, c.sigma)
+            told[FLIGHT_MODEL[f"{p.section}.{p.key}"]] = [float(x + e) for x, e in zip(true, residual)]
+            values.update(zip(c.columns(), residual.tolist()))
+        return seed, values, overrides, told
 
 
 def _orbit_metrics(disps: list[distributions.Dispersion], base: scenario_mod.Scenario) -> bool:
@@ -133,8 +172,31 @@ def _problems_to_error(source: str, problems: list[str]) -> ValueError:
     return ValueError(f"{source}: {len(problems)} problem(s): " + "; ".join(problems))
 
 
+def _calibrations(raw: Any, base: scenario_mod.Scenario, problems: list[str]) -> list[Calibration]:
+    """``[calibration]``: path = { sigma = number or one per element } for a FLIGHT_MODEL vector."""
+    if not isinstance(raw, dict):
+        problems.append("[calibration]: expected a table of \"section.key\" = { sigma = ... }")
+        return []
+    out = []
+    for path, spec in raw.items():
+        where = f"[calibration] {path}"
+        if path not in FLIGHT_MODEL:
+            problems.append(f"{where}: the flight software has no model of it; expected one of "
+                            f"{', '.join(FLIGHT_MODEL)}")
+            continue
+        p = params.resolve(path, base)
+        sigma = spec.get("sigma") if isinstance(spec, dict) and set(spec) == {"sigma"} else None
+        sigma = [sigma] * p.length if isinstance(sigma, (int, float)) and not isinstance(sigma, bool) else sigma
+        if not (isinstance(sigma, list) and len(sigma) == p.length and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and 0.0 <= x < 1e300 for x in sigma)):
+            problems.append(f"{where}: expected {{ sigma = a number >= 0 or a list of {p.length} }}, got {spec!r}")
+            continue
+        out.append(Calibration(p, tuple(float(x) for x in sigma)))
+    return out
+
+
 def build(scenario_name: str, seed: int, runs: int, duration_s: float | None, raw_dispersions: Any,
-          raw_requirements: Any | None, source: str) -> Campaign:
+          raw_requirements: Any | None, source: str, raw_calibration: Any = None) -> Campaign:
     """A checked campaign from its parts; ValueError naming every bad key and distribution."""
     over = {"scenario": {"duration_s": duration_s}} if duration_s is not None else None
     base = scenario_mod.load(scenario_name, over)
@@ -163,11 +225,12 @@ def build(scenario_name: str, seed: int, runs: int, duration_s: float | None, ra
     requirements = (list(metrics.DEFAULT_REQUIREMENTS) if raw_requirements is None
                     else metrics.parse_requirements(raw_requirements, metrics.names(base.windows, _orbit_metrics(disps, base)),
                                                 problems))
+    calibrations = _calibrations({} if raw_calibration is None else raw_calibration, base, problems)
     problems += _check_extremes(disps, base, scenario_name, over)
     if problems:
         raise _problems_to_error(source, problems)
     full = scenario_mod.load(scenario_name)["scenario"]["duration_s"] if over else base["scenario"]["duration_s"]
-    return Campaign(scenario_name, seed, runs, duration_s, disps, requirements, base, source, full)
+    return Campaign(scenario_name, seed, runs, duration_s, disps, requirements, calibrations, base, source, full)
 
 
 def _check_extremes(disps: list[distributions.Dispersion], base: scenario_mod.Scenario, name: str,
@@ -209,7 +272,8 @@ def _check_extremes(disps: list[distributions.Dispersion], base: scenario_mod.Sc
 def load(path: Path | None, runs: int | None = None, duration_s: float | None = None) -> Campaign:
     """The campaign in ``path`` (None: the default campaign); ``runs`` / ``duration_s`` override the file."""
     if path is None:
-        return build("mission", DEFAULT_SEED, runs or DEFAULT_RUNS, duration_s, DEFAULT_DISPERSIONS, None, "default campaign")
+        return build("mission", DEFAULT_SEED, runs or DEFAULT_RUNS, duration_s, DEFAULT_DISPERSIONS, None,
+                     "default campaign", DEFAULT_CALIBRATION)
     if not path.is_file():
         raise FileNotFoundError(f"campaign file not found: {path}")
     try:
@@ -217,9 +281,9 @@ def load(path: Path | None, runs: int | None = None, duration_s: float | None = 
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
     problems = []
-    unknown = sorted(set(raw) - {"campaign", "dispersions", "requirements"})
+    unknown = sorted(set(raw) - set(SECTIONS))
     if unknown:
-        problems.append(f"unknown section(s) {', '.join(unknown)}; expected campaign, dispersions, requirements")
+        problems.append(f"unknown section(s) {', '.join(unknown)}; expected {', '.join(SECTIONS)}")
     head = raw.get("campaign", {})
     if not isinstance(head, dict):
         head = {}
@@ -245,4 +309,4 @@ def load(path: Path | None, runs: int | None = None, duration_s: float | None = 
         scn = str((path.parent / scn).resolve())
     return build(scn, seed, runs or file_runs, duration_s if duration_s is not None else
                  (float(dur) if dur is not None else None), raw.get("dispersions", {}),
-                 raw.get("requirements"), str(path))
+                 raw.get("requirements"), str(path), raw.get("calibration"))

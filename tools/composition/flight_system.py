@@ -47,7 +47,9 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
     config = AdcsConfig(line1, line2, start, tuple(scn.flight_model.get("inertia_kg_m2", scn.params("spacecraft").inertia_kg_m2)),
                         scn.flight_model.get("max_dipole_am2", scn.params("torquer").max_dipole_am2), windows)
     drivers = {"wheel": WheelDriver(catalogue, secoc_config=scn.secoc), "mag": MagnetometerDriver(catalogue),
-               "css": CssDriver(catalogue), "fss": FssDriver(catalogue), "str": StarTrackerDriver(catalogue),
+               "css": CssDriver(catalogue), "fss": FssDriver(catalogue), "str": StarTrackerDriver(
+                   catalogue, boresight_sbc=scn.flight_model.get("star_tracker_boresight_sbc",
+                                                                 scn.params("star_tracker").boresight_sbc)),
                "mtq": TorquerDriver(catalogue, secoc_config=scn.secoc),
                "hb": HeartbeatMonitor(catalogue, MONITORED)}
     try:

@@ -119,6 +119,22 @@ Residual dipole states (optional, ``dipole_random_walk_am2_sqrt_s > 0``)
     ``B`` turns in body axes (twice an orbit when inertially fixed), a constant torque is not: the
     torque states keep the rest (aerodynamic, solar pressure).
 
+Inertia states (optional, ``inertia_random_walk_sqrt_s > 0``)
+    ``J`` is the ground's mass model; the body's principal moments may be a few per cent off.  Then
+    every rate change the model predicts (a slew, a target pass: the wheels' reaction in Euler's
+    equation) is wrong by as much, an unmodelled acceleration a filter tuned for quiet pointing
+    cannot follow (its attitude lags by hundreds of arcsec and its NIS health trips).  With inertia
+    states the filter estimates ``epsilon``, the relative error of each principal moment, and flies
+    ``J_e = J + diag(J_11 e_1, J_22 e_2, J_33 e_3)`` (inertia estimation from attitude data in an
+    augmented-state EKF: Markley & Crassidis 2014, Sec. 6.4's parameter-estimation approach; the
+    moments are observable whenever the body is accelerated).  From ``J_e dw/dt = N - w x (J_e w + h_w)``,
+    with ``D = diag(J_ii)`` and ``a = dw/dt``::
+
+        d(dw)/dt = ... - J_e^-1 (D diag(a) + [w x] D diag(w)) de,   d(de)/dt = n_e
+
+    ``epsilon`` is clamped to +-``MAX_INERTIA_ERROR`` (J_e stays positive definite).  They are the
+    last states (``P`` up to 15x15).
+
 After every propagate and update ``P`` is symmetrised and its eigenvalues are floored at
 ``covariance_eigen_floor`` so it stays positive definite.
 
@@ -149,7 +165,9 @@ CHI2_2DOF_999: float = -2.0 * math.log(1.0 - 0.999)
 # ------------------------------------------------------------------------------------ parameters
 
 #: Random walk densities whose zero leaves their states out of the filter.
-OPTIONAL_STATES = ("torque_random_walk_nm_sqrt_s", "dipole_random_walk_am2_sqrt_s")
+OPTIONAL_STATES = ("torque_random_walk_nm_sqrt_s", "dipole_random_walk_am2_sqrt_s", "inertia_random_walk_sqrt_s")
+#: Largest relative error of a principal moment the inertia states may reach.
+MAX_INERTIA_ERROR = 0.5
 
 @dataclass(frozen=True)
 class EkfParams:
@@ -193,6 +211,10 @@ class EkfParams:
         Residual dipole states (module docstring): random walk density (A m^2/sqrt(s); 0, the
         default, leaves them out) and initial per-axis sigma (default 0.05 A m^2, about 2.5 mA m^2
         per kg for 20 kg, above the 1 mA m^2/kg a magnetically clean small satellite is built to).
+    inertia_random_walk_sqrt_s, initial_sigma_inertia
+        Inertia states (module docstring): random walk density of the relative moment errors
+        (1/sqrt(s); 0, the default, leaves them out) and their initial per-axis sigma (default 0.05:
+        a 20 kg satellite's mass model from CAD and a measured mass, about 3 % 1 sigma, with margin).
     """
 
     rate_random_walk_rad_s_sqrt_s: float = 1e-5
@@ -216,6 +238,8 @@ class EkfParams:
     initial_sigma_torque_nm: float = 1e-6
     dipole_random_walk_am2_sqrt_s: float = 0.0
     initial_sigma_dipole_am2: float = 0.05
+    inertia_random_walk_sqrt_s: float = 0.0
+    initial_sigma_inertia: float = 0.05
 
     def __post_init__(self) -> None:
         ints = {"max_iterations", "max_substeps", "nis_window", "nis_min_samples"}
@@ -340,23 +364,34 @@ def vector_measurement_jacobian(q_bi: np.ndarray, r_ref: np.ndarray) -> np.ndarr
 
 def error_dynamics_matrix(w_bi: np.ndarray, inertia: np.ndarray, h_wheels_sbc: np.ndarray,
                           inertia_inv: np.ndarray | None = None, torque_states: bool = False,
-                          field_sbc_t: np.ndarray | None = None) -> np.ndarray:
+                          field_sbc_t: np.ndarray | None = None, moments_kg_m2: np.ndarray | None = None,
+                          torque_sbc: np.ndarray | None = None) -> np.ndarray:
     """Continuous error-dynamics matrix ``F`` at rate ``w_bi`` (see the module docstring): 6x6,
     plus 3 torque-state columns with ``torque_states``, plus 3 dipole-state columns when the field
-    ``field_sbc_t`` (T, body axes) is given."""
+    ``field_sbc_t`` (T, body axes) is given, plus 3 inertia-state columns when the model's principal
+    moments ``moments_kg_m2`` (``diag J``, kg m^2) and the total torque ``torque_sbc`` (N m) are.
+    ``inertia`` is then the estimated ``J_e``."""
     w = np.asarray(w_bi, dtype=float)
     j = np.asarray(inertia, dtype=float)
     jinv = np.linalg.inv(j) if inertia_inv is None else inertia_inv
     wx = quat.skew(w)
-    n = 6 + 3 * bool(torque_states) + 3 * (field_sbc_t is not None)
+    ld = j @ w + np.asarray(h_wheels_sbc, dtype=float)
+    n = 6 + 3 * bool(torque_states) + 3 * (field_sbc_t is not None) + 3 * (moments_kg_m2 is not None)
     f = np.zeros((n, n))
     f[:3, :3] = -wx
     f[0, 3] = f[1, 4] = f[2, 5] = 1.0
-    f[3:6, 3:6] = jinv @ (quat.skew(j @ w + np.asarray(h_wheels_sbc, dtype=float)) - wx @ j)
+    f[3:6, 3:6] = jinv @ (quat.skew(ld) - wx @ j)
+    k = 6
     if torque_states:
         f[3:6, 6:9] = jinv
+        k = 9
     if field_sbc_t is not None:
-        f[3:6, n - 3:n] = -jinv @ quat.skew(np.asarray(field_sbc_t, dtype=float))
+        f[3:6, k:k + 3] = -jinv @ quat.skew(np.asarray(field_sbc_t, dtype=float))
+        k += 3
+    if moments_kg_m2 is not None:
+        d = np.asarray(moments_kg_m2, dtype=float)
+        accel = jinv @ (np.asarray(torque_sbc, dtype=float) - np.cross(w, ld))
+        f[3:6, k:k + 3] = -jinv @ (np.diag(d * accel) + wx * (d * w))
     return f
 
 
@@ -447,10 +482,13 @@ class Ekf:
         self._w = np.zeros(3)
         self._b = np.zeros(3)
         self._m = np.zeros(3)
+        self._e = np.zeros(3)
         self._torque_states = p.torque_random_walk_nm_sqrt_s > 0.0
         self._dipole_states = p.dipole_random_walk_am2_sqrt_s > 0.0
-        self._n = 6 + 3 * self._torque_states + 3 * self._dipole_states
-        self._im = self._n - 3                      # first dipole state (when there are any)
+        self._inertia_states = p.inertia_random_walk_sqrt_s > 0.0
+        self._im = 6 + 3 * self._torque_states      # first dipole state (when there are any)
+        self._ie = self._im + 3 * self._dipole_states   # first inertia state (when there are any)
+        self._n = self._ie + 3 * self._inertia_states
         self._p = np.zeros((self._n, self._n))
         self._initialised = False
         self._inertia = _Inertia()
@@ -483,7 +521,8 @@ class Ekf:
     @property
     def P(self) -> np.ndarray:  # noqa: N802 (the usual name)
         """Error covariance (a copy): attitude rad^2 block first, then rate (rad/s)^2, then (with
-        torque states) torque N^2 m^2, then (with dipole states) dipole (A m^2)^2: 6x6 to 12x12."""
+        torque states) torque N^2 m^2, then (with dipole states) dipole (A m^2)^2, then (with inertia
+        states) the moments' relative errors: 6x6 to 15x15."""
         return self._p.copy()
 
     @property
@@ -513,6 +552,16 @@ class Ekf:
         """The estimated torque beyond the known one in the field ``field_sbc_t`` (T, body axes):
         ``b + m x B`` (N m, body axes)."""
         return self._b + quat.cross3(self._m, np.asarray(field_sbc_t, dtype=float))
+
+    @property
+    def has_inertia_states(self) -> bool:
+        return self._inertia_states
+
+    @property
+    def inertia_error(self) -> np.ndarray:
+        """Estimated relative error of each principal moment of the model (zero without inertia
+        states; a copy): the body's ``J_ii`` is the model's times ``1 + e_i``."""
+        return self._e.copy()
 
     @property
     def sigma_attitude_rad(self) -> float:
@@ -575,7 +624,8 @@ class Ekf:
             P0 = np.diag([p.initial_sigma_attitude_rad ** 2] * 3 + [p.initial_sigma_rate_rad_s ** 2] * 3)
         if self._n > 6 and np.shape(P0) == (6, 6):
             extra = [p.initial_sigma_torque_nm ** 2] * 3 * self._torque_states \
-                + [p.initial_sigma_dipole_am2 ** 2] * 3 * self._dipole_states
+                + [p.initial_sigma_dipole_am2 ** 2] * 3 * self._dipole_states \
+                + [p.initial_sigma_inertia ** 2] * 3 * self._inertia_states
             P0 = np.block([[np.asarray(P0, dtype=float), np.zeros((6, len(extra)))],
                            [np.zeros((len(extra), 6)), np.diag(extra)]])
         P0 = _finite_array("P0", P0, (self._n, self._n))
@@ -587,6 +637,7 @@ class Ekf:
         self._w = w.copy()
         self._b = np.zeros(3)
         self._m = np.zeros(3)
+        self._e = np.zeros(3)
         self._p = P0.copy()
         self._nis.clear()
         self._initialised = True
@@ -632,6 +683,13 @@ class Ekf:
             field_b = _finite_array("field_sbc_t", field_sbc_t, (3,))
             tq = tq + quat.cross3(self._m, field_b)
         p = self.params
+        moments = None
+        if self._inertia_states:                    # fly the estimated J_e = J + diag(J_ii e_i)
+            moments = np.diag(c.j).copy()
+            je = c.j + np.diag(moments * self._e)
+            jeinv = np.linalg.inv(je)
+            c = _Inertia(je, jeinv, tuple(je.ravel().tolist()), tuple(jeinv.ravel().tolist()),
+                         float(np.linalg.eigvalsh(je)[0]))
         wn = float(np.linalg.norm(self._w)) + float(np.linalg.norm(hw)) / c.jmin
         n = max(1, math.ceil(dt / p.max_substep_s - 1e-9),
                 math.ceil(wn * dt / p.max_substep_rotation_rad - 1e-9))
@@ -648,12 +706,15 @@ class Ekf:
                 qd[i + 6, i + 6] = p.torque_random_walk_nm_sqrt_s ** 2 * h
             if self._dipole_states:
                 qd[self._im + i, self._im + i] = p.dipole_random_walk_am2_sqrt_s ** 2 * h
+            if self._inertia_states:
+                qd[self._ie + i, self._ie + i] = p.inertia_random_walk_sqrt_s ** 2 * h
         hw_t, tq_t = tuple(hw.tolist()), tuple((tq + self._b).tolist())
+        tq_total = np.array(tq_t) if moments is not None else None
         q, w = tuple(self._q.tolist()), tuple(self._w.tolist())
         pm = self._p
         for _ in range(n):
             phi = transition_matrix(error_dynamics_matrix(np.array(w), c.j, hw, c.jinv, self._torque_states,
-                                                          field_b), h)
+                                                          field_b, moments, tq_total), h)
             pm = phi @ pm @ phi.T + qd
             q, w = _rk4_step(q, w, h, c.jf, c.kf, hw_t, tq_t)
         self._q = quat.normalise(np.array(q))
@@ -739,7 +800,9 @@ class Ekf:
         if self._torque_states:
             self._b = self._b + dx[6:9]
         if self._dipole_states:
-            self._m = self._m + dx[self._im:]
+            self._m = self._m + dx[self._im:self._im + 3]
+        if self._inertia_states:
+            self._e = np.clip(self._e + dx[self._ie:], -MAX_INERTIA_ERROR, MAX_INERTIA_ERROR)
         self._p = self._condition(pn)
         return results
 

@@ -25,12 +25,16 @@ MAX_STEP_S = 0.05
 
 class MomentumPropagator:
     def __init__(self, inertia_kgm2: np.ndarray) -> None:
-        self.j = np.asarray(inertia_kgm2, dtype=float)
-        self.j_inv = np.linalg.inv(self.j)
+        self.set_inertia(inertia_kgm2)
         self.t_s: float | None = None
         self.q = np.array([0.0, 0.0, 0.0, 1.0])
         self.h_i = np.zeros(3)
         self.torque_i = np.zeros(3)
+
+    def set_inertia(self, inertia_kgm2: np.ndarray) -> None:
+        """The mass model from the next seed on (kg m^2, 3x3)."""
+        self.j = np.asarray(inertia_kgm2, dtype=float)
+        self.j_inv = np.linalg.inv(self.j)
 
     @property
     def seeded(self) -> bool:

@@ -51,6 +51,7 @@ from flightsw.adcs.estimation import (
     transition_matrix,
     vector_measurement_jacobian,
 )
+from flightsw.adcs.estimation.ekf import OPTIONAL_STATES
 from plant.dynamics import (
     INERTIA_SBC_KGM2,
     Gyrostat,
@@ -429,8 +430,8 @@ def test_bad_float_params_name_the_field(name, value):
     if name == "gate_chi2" and value == math.inf:
         assert EkfParams(gate_chi2=math.inf).gate_chi2 == math.inf     # gating off is allowed
         return
-    if name in ("torque_random_walk_nm_sqrt_s", "dipole_random_walk_am2_sqrt_s") and value == 0.0:
-        assert getattr(EkfParams(**{name: 0.0}), name) == 0.0     # no torque / dipole states
+    if name in OPTIONAL_STATES and value == 0.0:
+        assert getattr(EkfParams(**{name: 0.0}), name) == 0.0     # no torque / dipole / inertia states
         return
     with pytest.raises(ValueError, match=name):
         EkfParams(**{name: value})
@@ -564,3 +565,73 @@ def test_dipole_states_need_the_field():
     assert ekf.has_dipole_states and not Ekf().has_dipole_states
     with pytest.raises(ValueError, match="field_sbc_t"):
         ekf.propagate(1.0, np.diag([0.4, 0.45, 0.3]), np.zeros(3), np.zeros(3))
+
+
+
+# ----------------------------------------------------------------------------- inertia states
+
+def _slew_run(inertia_noise, seconds=320, seed=7):
+    """A body whose principal moments are 5 % above the filter's model on X and Y and 4 % below on
+    Z, slewed by its wheels to 0.8 deg/s about Y in 20 s, held, stopped, then about X and Z (an
+    imaging window's approach), under the quiet pointing rate noise 1e-7 and two star-like vectors
+    at 0.01 deg a second.  Returns the attitude error per second (arcsec), whether the filter stayed
+    healthy throughout, and the filter."""
+    from flightsw.adcs import quaternion as quat
+    rng = np.random.default_rng(seed)
+    j_model = np.diag([0.40, 0.45, 0.30])
+    j_true = j_model @ np.diag([1.05, 1.05, 0.96])
+    rate = math.radians(0.8) / 20.0                      # rad/s^2 for 20 s: 0.8 deg/s
+
+    def motor(t):                                        # wheel motor torques; the body gets -motor
+        u = np.zeros(3)
+        for axis, start in ((1, 30), (0, 130), (2, 130)):
+            if start <= t < start + 20:
+                u[axis] = j_model[axis, axis] * rate
+            elif start + 80 <= t < start + 100:
+                u[axis] = -j_model[axis, axis] * rate
+        return u
+    q, w, hw = np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3), np.zeros(3)
+    ekf = Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=1e-7, inertia_random_walk_sqrt_s=inertia_noise))
+    ekf.initialise(q, w, np.diag([1e-9] * 3 + [1e-12] * 3))
+    refs = [np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.6, 0.8])]
+    sigma = math.radians(0.01)
+    errs, healthy = [], True
+    for k in range(seconds):
+        tau = motor(k)
+        h_start = hw.copy()
+        for _ in range(100):
+            w = w + 0.01 * np.linalg.solve(j_true, -tau - np.cross(w, j_true @ w + hw))
+            hw = hw + 0.01 * tau
+            q = quat.propagate(q, w, 0.01)
+        ekf.propagate(1.0, j_model, 0.5 * (h_start + hw), -tau)
+        ekf.update([VectorMeasurement(quat.to_dcm(q) @ r + rng.normal(0.0, sigma, 3), r, sigma) for r in refs])
+        errs.append(quat.angle_rad(quat.error(ekf.q_bi, q)) * 206264.8)
+        healthy = healthy and ekf.healthy
+    return np.array(errs), healthy, ekf
+
+
+def test_inertia_states_learn_the_moments_in_a_slew_and_keep_a_quiet_filter_on_track():
+    err_without, healthy_without, plain = _slew_run(0.0)
+    err_with, healthy_with, ekf = _slew_run(1e-6)
+    assert plain.P.shape == (6, 6) and ekf.P.shape == (9, 9) and ekf.has_inertia_states
+    assert not healthy_without or err_without.max() > 300.0      # the campaign's SAFE entries
+    assert healthy_with and err_with.max() < 0.2 * err_without.max()
+    assert np.allclose(ekf.inertia_error, [0.05, 0.05, -0.04], atol=0.01)
+    assert not plain.inertia_error.any()
+    quiet = np.r_[err_with[:30], err_with[260:]]                 # before and after the slews
+    assert np.sqrt(np.mean(quiet ** 2)) < 30.0
+
+
+def test_inertia_columns_of_f_match_a_numerical_derivative_of_eulers_equation():
+    j = np.diag([0.40, 0.45, 0.30])
+    w, hw, tq = np.radians([0.3, -0.8, 0.5]), np.array([0.01, -0.02, 0.015]), np.array([2e-4, -1e-4, 3e-4])
+
+    def accel(e):
+        je = j + np.diag(np.diag(j) * e)
+        return np.linalg.solve(je, tq - np.cross(w, je @ w + hw))
+    f = error_dynamics_matrix(w, j, hw, None, False, None, np.diag(j), tq)
+    assert f.shape == (9, 9)
+    for i in range(3):
+        de = np.zeros(3)
+        de[i] = 1e-6
+        assert np.allclose(f[3:6, 6 + i], (accel(de) - accel(-de)) / 2e-6, rtol=1e-5, atol=1e-12)
