@@ -122,7 +122,7 @@ class AdcsApp(AdcsTelemetry, Component):
         Param("EKF_RATE_NOISE_POINTING", 1e-7, 1e-8, 1e-2,
               "the same in IMAGING and TARGET, where the wheels move slowly, the torquers are off and the "
               "dipole and torque states carry the external torque"),
-        Param("EKF_INERTIA_NOISE", 1e-6, 0.0, 1e-3, "random walk of the EKF's inertia states, 1/sqrt(s) (0: none): "
+        Param("EKF_J_NOISE", 1e-6, 0.0, 1e-3, "random walk of the EKF's inertia states, 1/sqrt(s) (0: none): "
               "the relative error of each principal moment of the mass model, learnt in every slew, so a body a "
               "few per cent off the model neither lags nor diverges in quiet pointing's low rate noise"),
         Param("EKF_TORQUE_NOISE", 2e-9, 0.0, 1e-5, "random walk of the EKF's unmodelled-torque states, N m/sqrt(s) "
@@ -441,7 +441,7 @@ class AdcsApp(AdcsTelemetry, Component):
         return Ekf(EkfParams(rate_random_walk_rad_s_sqrt_s=p["EKF_RATE_NOISE"],
                              torque_random_walk_nm_sqrt_s=p["EKF_TORQUE_NOISE"],
                              dipole_random_walk_am2_sqrt_s=p["EKF_DIPOLE_NOISE"],
-                             inertia_random_walk_sqrt_s=p["EKF_INERTIA_NOISE"]))
+                             inertia_random_walk_sqrt_s=p["EKF_J_NOISE"]))
 
     def _fdir_and_mode(self, x: "CycleInputs") -> "ModeDecision":
         """Stage 3: FDIR, then the mode state machine on the new estimate."""

@@ -177,9 +177,9 @@ def test_a_local_cluster_campaign_writes_the_table_the_statistics_and_the_report
 
 def test_run_k_in_this_process_gives_the_cluster_s_row(local_run):
     c = campaign.load(None, runs=RUNS, duration_s=float(DURATION))
-    seed, values, over = c.draw(2)
+    seed, values, over, told = c.draw(2)
     result = task.run_one({"run": 2, "seed": seed, "scenario": c.scenario, "overrides": over,
-                           "flight_model": {"inertia_kg_m2": [0.40, 0.45, 0.30], "max_dipole_am2": 2.0}})
+                           "flight_model": c.flight_model(told)})
     row = _table(local_run)[2]
     assert row["seed"] == str(seed)
     for k, v in result["metrics"].items():
@@ -316,16 +316,17 @@ def test_the_example_campaign_is_the_default_one_plus_products_of_inertia_and_th
     assert not default.orbit_metrics and example.orbit_metrics
     assert "orbit_knowledge_error_m_max" in example.metric_names
     assert "orbit_knowledge_error_m_max" not in default.metric_names        # the default table as it was
-    _seed, values, over = example.draw(0)
+    assert example.calibrations == default.calibrations
+    _seed, values, over, _told = example.draw(0)
     assert len(over["spacecraft"]["inertia_products_kg_m2"]) == 3 and over["onboard_tle"]["age_days"] > 0.0
     assert {"spacecraft.inertia_products_kg_m2[0]", "onboard_tle.age_days", "onboard_tle.drag_error"} <= set(values)
 
 
 def test_a_run_of_the_example_campaign_flies_the_products_and_measures_the_old_tles_orbit_error():
     c = campaign.load(EXAMPLE, runs=2, duration_s=20.0)
-    seed, values, over = c.draw(1)
+    seed, values, over, told = c.draw(1)
     spec = {"run": 1, "seed": seed, "scenario": c.scenario, "overrides": over, "orbit_metrics": True,
-            "flight_model": {"inertia_kg_m2": [0.40, 0.45, 0.30], "max_dipole_am2": 2.0}}
+            "flight_model": c.flight_model(told)}
     result = task.run_one(spec)
     assert result["status"] == "ok", result["error"]
     products = [values[f"spacecraft.inertia_products_kg_m2[{i}]"] for i in range(3)]

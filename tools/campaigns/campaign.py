@@ -139,6 +139,14 @@ class Campaign:
     def identity_json(self) -> str:
         return json.dumps(self.identity(), sort_keys=True, default=list)
 
+    def flight_model(self, told: dict[str, Any]) -> dict[str, Any]:
+        """What a run's flight software is given: the base scenario's models, with ``told`` (the
+        calibrated ones, ``draw(k)``'s last item) over them."""
+        b = self.base
+        return {"inertia_kg_m2": list(b.params("spacecraft").inertia_kg_m2),
+                "max_dipole_am2": b.params("torquer").max_dipole_am2,
+                "star_tracker_boresight_sbc": list(b.params("star_tracker").boresight_sbc), **told}
+
     def draw(self, k: int) -> tuple[int, dict[str, Any], dict[str, dict[str, Any]], dict[str, Any]]:
         """Run k: (scenario seed, {column: value}, scenario overrides, the flight's calibrated models)."""
         draws_seq, sim_seq = np.random.SeedSequence(self.seed, spawn_key=(k,)).spawn(2)

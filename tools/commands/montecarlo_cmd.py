@@ -72,9 +72,6 @@ def run(args: argparse.Namespace) -> int:
     sim_s = camp.base["scenario"]["duration_s"]
     timeout = args.run_timeout or max(600.0, sim_s)
     columns = [*store.FIXED, *camp.columns, *camp.metric_names]
-    flight_model = {"inertia_kg_m2": list(camp.base.params("spacecraft").inertia_kg_m2),
-                    "max_dipole_am2": camp.base.params("torquer").max_dipole_am2,
-                    "star_tracker_boresight_sbc": list(camp.base.params("star_tracker").boresight_sbc)}
     with outdir.claim(args.out):
         journal = store.Journal(args.out, columns, camp.identity_json(), args.resume)
         try:
@@ -82,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
             draws = {k: camp.draw(k) for k in missing}
             keep = str((args.out / "runs").resolve()) if args.keep_runs else None
             specs = [{"run": k, "seed": draws[k][0], "scenario": camp.scenario, "overrides": draws[k][2],
-                      "flight_model": {**flight_model, **draws[k][3]}, "orbit_metrics": camp.orbit_metrics,
+                      "flight_model": camp.flight_model(draws[k][3]), "orbit_metrics": camp.orbit_metrics,
                       "keep_dir": keep, "bus_log": args.bus_log} for k in missing]
             t0 = time.monotonic()
             engine = Engine(args.workers, args.scheduler, label="montecarlo")
