@@ -1,4 +1,5 @@
-"""The flight side built from a scenario: the OBC's TLE is the truth's, aged as [onboard_tle] says."""
+"""The flight side built from a scenario: the OBC's TLE is the truth's, aged as [onboard_tle] says; the
+tracker mounting is the scenario's unless the flight is told another (Scenario.flight_model)."""
 import numpy as np
 import pytest
 
@@ -45,3 +46,14 @@ def test_an_older_onboard_tle_gives_a_larger_onboard_position_error_against_the_
 def test_a_bad_onboard_tle_age_is_refused_naming_it():
     with pytest.raises(ValueError, match=r"\[onboard_tle\]\.age_days: 40.0 is out of range"):
         scenario.load("mission", {"onboard_tle": {"age_days": 40.0}})
+
+
+def test_the_flight_is_built_with_the_tracker_mounting_it_was_told():
+    from flightsw.drivers.star_tracker import sensor_from_body
+    scn = scenario.load("mission", {"star_tracker": {"boresight_sbc": [0.001, 0.7071, -0.7071]}})
+    cat = default_catalogue()
+    _, app = build_flight(cat, scn)                        # told nothing: the scenario's (true) mounting
+    assert np.allclose(app.d["str"].m_sb, sensor_from_body([0.001, 0.7071, -0.7071]))
+    scn.flight_model["star_tracker_boresight_sbc"] = [0.0, 1.0, -1.0]
+    _, app = build_flight(cat, scn)
+    assert np.allclose(app.d["str"].m_sb, sensor_from_body([0.0, 1.0, -1.0]))

@@ -78,20 +78,6 @@ def test_a_calibrated_parameter_reaches_the_flight_as_the_truth_plus_its_residua
                                                                   if not k.startswith("calibration.")}
 
 
-def test_the_flight_is_built_with_the_tracker_mounting_it_was_told():
-    from bus.catalogue import default_catalogue
-    from flightsw.drivers.star_tracker import sensor_from_body
-    from tools import scenario
-    from tools.composition.flight_system import build_flight
-    scn = scenario.load("mission", {"star_tracker": {"boresight_sbc": [0.001, 0.7071, -0.7071]}})
-    cat = default_catalogue()
-    _, app = build_flight(cat, scn)                        # told nothing: the scenario's (true) mounting
-    assert np.allclose(app.d["str"].m_sb, sensor_from_body([0.001, 0.7071, -0.7071]))
-    scn.flight_model["star_tracker_boresight_sbc"] = [0.0, 1.0, -1.0]
-    _, app = build_flight(cat, scn)
-    assert np.allclose(app.d["str"].m_sb, sensor_from_body([0.0, 1.0, -1.0]))
-
-
 @pytest.mark.parametrize("text, needle", [
     ('"magnetometer.bias_sbc_nt" = { sigma = 1.0 }', "the flight software has no model of it"),
     ('"star_tracker.boresight_sbc" = { sigma = [1e-5, 1e-5] }', "expected { sigma = a number >= 0 or a list of 3"),
