@@ -125,10 +125,11 @@ Inertia states (optional, ``inertia_random_walk_sqrt_s > 0``)
     equation) is wrong by as much, an unmodelled acceleration a filter tuned for quiet pointing
     cannot follow (its attitude lags by hundreds of arcsec and its NIS health trips).  With inertia
     states the filter estimates ``epsilon``, the relative error of each principal moment, and flies
-    ``J_e = J + diag(J_11 e_1, J_22 e_2, J_33 e_3)`` (inertia estimation from attitude data in an
-    augmented-state EKF: Markley & Crassidis 2014, Sec. 6.4's parameter-estimation approach; the
-    moments are observable whenever the body is accelerated).  From ``J_e dw/dt = N - w x (J_e w + h_w)``,
-    with ``D = diag(J_ii)`` and ``a = dw/dt``::
+    ``J_e = J + diag(J_11 e_1, J_22 e_2, J_33 e_3)`` (in-orbit inertia estimation by an EKF with the
+    inertia in its state, as flown on UoSAT-12: Bordany, Steyn & Crawford 2000, "In-orbit estimation
+    of the inertia matrix and thruster parameters of UoSAT-12", AIAA/USU Conference on Small
+    Satellites; the moments are observable whenever the body is accelerated).  From
+    ``J_e dw/dt = N - w x (J_e w + h_w)``, with ``D = diag(J_ii)`` and ``a = dw/dt``::
 
         d(dw)/dt = ... - J_e^-1 (D diag(a) + [w x] D diag(w)) de,   d(de)/dt = n_e
 
