@@ -80,8 +80,11 @@ def test_a_calibrated_parameter_reaches_the_flight_as_the_truth_plus_its_residua
 
 @pytest.mark.parametrize("text, needle", [
     ('"magnetometer.bias_sbc_nt" = { sigma = 1.0 }', "the flight software has no model of it"),
-    ('"star_tracker.boresight_sbc" = { sigma = [1e-5, 1e-5] }', "expected { sigma = a number >= 0 or a list of 3"),
+    ('"star_tracker.boresight_sbc[0]" = { sigma = 1e-5 }', "the flight is told the whole vector"),
+    ('"star_tracker.boresight_sbc" = { sigma = [1e-5, 1e-5] }', "expected { sigma = a number or a list of 3"),
     ('"star_tracker.boresight_sbc" = { sigma = -1.0 }', "expected { sigma"),
+    ('"star_tracker.boresight_sbc" = { sigma = 0.02 }', "each 0 .. 0.01 (1 % of the parameter's size)"),
+    ('"spacecraft.inertia_kg_m2" = { sigma = nan }', "expected { sigma"),
     ('"star_tracker.boresight_sbc" = { mean = 1.0 }', "expected { sigma")])
 def test_a_bad_calibration_is_named(tmp_path, text, needle):
     path = tmp_path / "c.toml"

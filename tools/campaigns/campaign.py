@@ -21,7 +21,10 @@ A campaign file (TOML)::
 Without ``[calibration]`` the flight software keeps the base scenario's value of every parameter it
 has a model of (``FLIGHT_MODEL``): the nominal mass model, the nominal tracker mounting. A calibrated
 parameter is given to it as the run's true (dispersed) value plus a normal residual per element (an
-in-orbit calibration's error); the residual's columns are ``calibration.<path>[i]`` in runs.csv.
+in-orbit calibration's error, not truncated; each sigma at most 1 % of the parameter's size, so the
+told value stays physical); the residual's columns are ``calibration.<path>[i]`` in runs.csv. The
+default campaign calibrates the tracker mounting (``DEFAULT_CALIBRATION``); a campaign file
+calibrates what its own ``[calibration]`` names.
 
 Run k's seeds are ``SeedSequence(seed).spawn(n)[k]`` for any n > k: its two children give the
 dispersion (then calibration) draws and the scenario seed, so run k is the same wherever, whenever and in however
@@ -54,7 +57,8 @@ DEFAULT_SEED = 2024
 # The default mission dispersed as an engineer would (each with its reason). Products of inertia and
 # the onboard TLE's age are an option on top of it: tools/campaigns/mass-properties-and-orbit.toml.
 DEFAULT_DISPERSIONS: dict[str, dict[str, Any]] = {
-    # mass properties: 3 sigma = 10 % of each principal moment; the flight keeps the nominal model
+    # mass properties: 3 sigma = 10 % of each principal moment; the flight starts from the nominal
+    # model (its EKF learns the moments in flight: EKF_J_NOISE)
     "spacecraft.inertia_kg_m2": {"dist": "normal", "sigma": [0.0133, 0.015, 0.010]},
     # residual dipole of a 20 kg satellite, 3 sigma 0.015 A m^2 per axis
     "spacecraft.residual_dipole_am2": {"dist": "normal", "mean": 0.0, "sigma": 0.005},
@@ -142,10 +146,8 @@ class Campaign:
     def flight_model(self, told: dict[str, Any]) -> dict[str, Any]:
         """What a run's flight software is given: the base scenario's models, with ``told`` (the
         calibrated ones, ``draw(k)``'s last item) over them."""
-        b = self.base
-        return {"inertia_kg_m2": list(b.params("spacecraft").inertia_kg_m2),
-                "max_dipole_am2": b.params("torquer").max_dipole_am2,
-                "star_tracker_boresight_sbc": list(b.params("star_tracker").boresight_sbc), **told}
+        base = {name: list(params.resolve(path, self.base).base) for path, name in FLIGHT_MODEL.items()}
+        return {**base, "max_dipole_am2": self.base.params("torquer").max_dipole_am2, **told}
 
     def draw(self, k: int) -> tuple[int, dict[str, Any], dict[str, dict[str, Any]], dict[str, Any]]:
         """Run k: (scenario seed, {column: value}, scenario overrides, the flight's calibrated models)."""
@@ -188,16 +190,26 @@ def _calibrations(raw: Any, base: scenario_mod.Scenario, problems: list[str]) ->
     out = []
     for path, spec in raw.items():
         where = f"[calibration] {path}"
-        if path not in FLIGHT_MODEL:
+        whole = path.split("[")[0] if isinstance(path, str) else path
+        if whole not in FLIGHT_MODEL:
             problems.append(f"{where}: the flight software has no model of it; expected one of "
                             f"{', '.join(FLIGHT_MODEL)}")
             continue
-        p = params.resolve(path, base)
+        if whole != path:
+            problems.append(f"{where}: the flight is told the whole vector; name {whole}")
+            continue
+        try:
+            p = params.resolve(path, base)
+        except ValueError as exc:
+            problems.append(f"[calibration] {exc}")
+            continue
+        limit = 0.01 * float(np.linalg.norm(p.base))
         sigma = spec.get("sigma") if isinstance(spec, dict) and set(spec) == {"sigma"} else None
         sigma = [sigma] * p.length if isinstance(sigma, (int, float)) and not isinstance(sigma, bool) else sigma
         if not (isinstance(sigma, list) and len(sigma) == p.length and all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) and 0.0 <= x < 1e300 for x in sigma)):
-            problems.append(f"{where}: expected {{ sigma = a number >= 0 or a list of {p.length} }}, got {spec!r}")
+                isinstance(x, (int, float)) and not isinstance(x, bool) and 0.0 <= x <= limit for x in sigma)):
+            problems.append(f"{where}: expected {{ sigma = a number or a list of {p.length}, each 0 .. {limit:g} "
+                            f"(1 % of the parameter's size) }}, got {spec!r}")
             continue
         out.append(Calibration(p, tuple(float(x) for x in sigma)))
     return out

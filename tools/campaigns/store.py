@@ -35,8 +35,8 @@ class Journal:
                 raise ValueError(f"--out {self.out}: holds a campaign already (runs.csv); add --resume to "
                                  "continue it, or choose another --out")
             if not ident_path.exists() or json.loads(ident_path.read_text() or "null") != json.loads(identity):
-                raise ValueError(f"--resume: {self.out} holds a different campaign (scenario, seed, duration or "
-                                 "dispersions differ from campaign.json); expected the same campaign file")
+                raise ValueError(f"--resume: {self.out} holds a different campaign (scenario, seed, duration, "
+                                 "dispersions or calibration differ from campaign.json); expected the same campaign file")
             self.done = self._recover()
         else:
             ident_path.write_text(json.dumps(json.loads(identity), indent=2) + "\n")

@@ -133,8 +133,9 @@ Inertia states (optional, ``inertia_random_walk_sqrt_s > 0``)
 
         d(dw)/dt = ... - J_e^-1 (D diag(a) + [w x] D diag(w)) de,   d(de)/dt = n_e
 
-    ``epsilon`` is clamped to +-``MAX_INERTIA_ERROR`` (J_e stays positive definite).  They are the
-    last states (``P`` up to 15x15).
+    ``epsilon`` is clamped to +-``MAX_INERTIA_ERROR``, so for a diagonal ``J`` (the flight's) ``J_e``
+    stays positive definite (for another ``J`` an indefinite ``J_e`` is refused by ``propagate``).
+    They are the last states (``P`` up to 15x15).
 
 After every propagate and update ``P`` is symmetrised and its eigenvalues are floored at
 ``covariance_eigen_floor`` so it stays positive definite.
@@ -390,6 +391,8 @@ def error_dynamics_matrix(w_bi: np.ndarray, inertia: np.ndarray, h_wheels_sbc: n
         f[3:6, k:k + 3] = -jinv @ quat.skew(np.asarray(field_sbc_t, dtype=float))
         k += 3
     if moments_kg_m2 is not None:
+        if torque_sbc is None:
+            raise ValueError("torque_sbc: the inertia-state columns need the total torque (N m, body axes)")
         d = np.asarray(moments_kg_m2, dtype=float)
         accel = jinv @ (np.asarray(torque_sbc, dtype=float) - np.cross(w, ld))
         f[3:6, k:k + 3] = -jinv @ (np.diag(d * accel) + wx * (d * w))
@@ -462,6 +465,17 @@ class _Inertia:
     jf: tuple = ()
     kf: tuple = ()
     jmin: float = 1.0
+
+
+def _inertia_of(j: np.ndarray, name: str) -> _Inertia:
+    """The cached forms of a symmetric positive definite inertia ``j`` (ValueError naming ``name``)."""
+    if np.max(np.abs(j - j.T)) > 1e-9 * float(np.max(np.abs(j))):
+        raise ValueError(f"{name} must be symmetric")
+    jmin = float(np.linalg.eigvalsh(j)[0])
+    if jmin <= 0.0:
+        raise ValueError(f"{name} must be positive definite")
+    jinv = np.linalg.inv(j)
+    return _Inertia(j.copy(), jinv, tuple(j.ravel().tolist()), tuple(jinv.ravel().tolist()), jmin)
 
 
 class Ekf:
@@ -613,9 +627,9 @@ class Ekf:
     def initialise(self, q_bi: Sequence[float], w_bi: Sequence[float],
                    P0: np.ndarray | None = None) -> None:  # noqa: N803
         """(Re)start from ``q_bi``, ``w_bi`` (rad/s) and covariance ``P0`` (6x6, or the full size
-        with torque and dipole states, symmetric positive definite; default diagonal from the
-        params' initial sigmas; a 6x6 one gets the extra states' initial sigmas).  The torque and
-        dipole estimates restart at zero.  Clears the NIS window."""
+        with torque, dipole and inertia states, symmetric positive definite; default diagonal from
+        the params' initial sigmas; a 6x6 one gets the extra states' initial sigmas).  The torque,
+        dipole and inertia estimates restart at zero.  Clears the NIS window."""
         q = _finite_array("q_bi", q_bi, (4,))
         if float(np.linalg.norm(q)) < 1e-12:
             raise ValueError("q_bi must be non-zero")
@@ -649,15 +663,7 @@ class Ekf:
         j = np.asarray(inertia, dtype=float)
         if j.shape == (3, 3) and np.array_equal(j, c.j):
             return c
-        j = _finite_array("inertia", inertia, (3, 3))
-        if np.max(np.abs(j - j.T)) > 1e-9 * float(np.max(np.abs(j))):
-            raise ValueError("inertia must be symmetric")
-        jmin = float(np.linalg.eigvalsh(j)[0])
-        if jmin <= 0.0:
-            raise ValueError("inertia must be positive definite")
-        jinv = np.linalg.inv(j)
-        self._inertia = _Inertia(j.copy(), jinv, tuple(j.ravel().tolist()), tuple(jinv.ravel().tolist()),
-                                 jmin)
+        self._inertia = _inertia_of(_finite_array("inertia", inertia, (3, 3)), "inertia")
         return self._inertia
 
     def propagate(self, dt: float, inertia: np.ndarray, h_wheels_sbc: Sequence[float],
@@ -687,10 +693,7 @@ class Ekf:
         moments = None
         if self._inertia_states:                    # fly the estimated J_e = J + diag(J_ii e_i)
             moments = np.diag(c.j).copy()
-            je = c.j + np.diag(moments * self._e)
-            jeinv = np.linalg.inv(je)
-            c = _Inertia(je, jeinv, tuple(je.ravel().tolist()), tuple(jeinv.ravel().tolist()),
-                         float(np.linalg.eigvalsh(je)[0]))
+            c = _inertia_of(c.j + np.diag(moments * self._e), "inertia with the learnt moment errors")
         wn = float(np.linalg.norm(self._w)) + float(np.linalg.norm(hw)) / c.jmin
         n = max(1, math.ceil(dt / p.max_substep_s - 1e-9),
                 math.ceil(wn * dt / p.max_substep_rotation_rad - 1e-9))
@@ -709,13 +712,13 @@ class Ekf:
                 qd[self._im + i, self._im + i] = p.dipole_random_walk_am2_sqrt_s ** 2 * h
             if self._inertia_states:
                 qd[self._ie + i, self._ie + i] = p.inertia_random_walk_sqrt_s ** 2 * h
-        hw_t, tq_t = tuple(hw.tolist()), tuple((tq + self._b).tolist())
-        tq_total = np.array(tq_t) if moments is not None else None
+        tq = tq + self._b
+        hw_t, tq_t = tuple(hw.tolist()), tuple(tq.tolist())
         q, w = tuple(self._q.tolist()), tuple(self._w.tolist())
         pm = self._p
         for _ in range(n):
             phi = transition_matrix(error_dynamics_matrix(np.array(w), c.j, hw, c.jinv, self._torque_states,
-                                                          field_b, moments, tq_total), h)
+                                                          field_b, moments, tq), h)
             pm = phi @ pm @ phi.T + qd
             q, w = _rk4_step(q, w, h, c.jf, c.kf, hw_t, tq_t)
         self._q = quat.normalise(np.array(q))

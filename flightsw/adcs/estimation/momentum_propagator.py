@@ -32,7 +32,7 @@ class MomentumPropagator:
         self.torque_i = np.zeros(3)
 
     def set_inertia(self, inertia_kgm2: np.ndarray) -> None:
-        """The mass model from the next seed on (kg m^2, 3x3)."""
+        """The mass model (kg m^2, 3x3); call it before :meth:`seed` (the held momentum is J w + h_w)."""
         self.j = np.asarray(inertia_kgm2, dtype=float)
         self.j_inv = np.linalg.inv(self.j)
 
