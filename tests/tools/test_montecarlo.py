@@ -164,6 +164,21 @@ def test_a_local_cluster_campaign_writes_the_table_the_statistics_and_the_report
     assert (local_run / "plots" / "wheel_speed_rpm_max.png").stat().st_size > 1000
 
 
+def test_only_re_flies_the_named_runs_with_their_artefacts_and_the_campaign_s_rows(local_run, tmp_path, capsys):
+    out = tmp_path / "only"
+    assert main(["montecarlo", "--runs", str(RUNS), "--duration", DURATION, "--out", str(out), "--workers", "1",
+                 "--only", "1,3", "--keep-runs"]) == 0
+    whole = {r["run"]: r for r in _table(local_run)}
+    assert _table(out) == [whole["1"], whole["3"]]
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["run-00001", "run-00003"]
+    assert (out / "runs" / "run-00003" / "telemetry.csv").stat().st_size > 0
+    capsys.readouterr()
+    assert main(["montecarlo", "--runs", str(RUNS), "--duration", DURATION, "--out", str(tmp_path / "o2"),
+                 "--only", "2,4"]) == 2
+    err = capsys.readouterr().err
+    assert "--only 4: the campaign has runs 0..3" in err and err.count("\n") == 1
+
+
 def test_run_k_in_this_process_gives_the_cluster_s_row(local_run):
     c = campaign.load(None, runs=RUNS, duration_s=float(DURATION))
     seed, values, over, told = c.draw(2)

@@ -3,15 +3,16 @@ import argparse
 
 import pytest
 
-from tools.commands.seeds_cmd import override, seed_list, table
+from tools.commands.cli import index_list
+from tools.commands.seeds_cmd import override, table
 
 
-def test_seed_lists():
-    assert seed_list("1-10") == list(range(1, 11))
-    assert seed_list("3,1,2-4") == [1, 2, 3, 4]
+def test_seed_and_run_lists():
+    assert index_list("1-10") == list(range(1, 11))
+    assert index_list("3,1,2-4") == [1, 2, 3, 4]
     for bad in ("x", "5-2", "-1", ""):
         with pytest.raises(argparse.ArgumentTypeError):
-            seed_list(bad)
+            index_list(bad)
 
 
 def test_overrides_read_toml_values():

@@ -55,6 +55,21 @@ def positive_int(text: str) -> int:
     return value
 
 
+def index_list(text: str) -> list[int]:
+    """argparse type: integers >= 0 as ``1-10``, ``1,3,7`` or a mix (seeds, run indices); sorted, unique."""
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            lo, _, hi = part.strip().partition("-")
+            a, b = int(lo), int(hi) if hi else int(lo)
+            if a < 0 or b < a:
+                raise ValueError
+            out.extend(range(a, b + 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected integers >= 0 like 1-10 or 1,3,7") from None
+    return sorted(set(out))
+
+
 def port_number(text: str) -> int:
     """argparse type: a TCP port 0..65535 (0: the system picks a free one)."""
     try:

@@ -2,12 +2,15 @@
 
 Each run is the campaign's base scenario with its own seed and dispersed parameters (a campaign
 file, or the default campaign: the default mission dispersed, 50 runs; tools/campaigns/campaign.py
-says what and why). The flight software keeps the nominal mass model while the plant's is
-dispersed. Writes into OUT, as runs complete: runs.csv (one row per run: run, seed, status, the
+says what and why). The flight software starts from the nominal mass model (its EKF learns the
+moments in flight) and is told what the campaign calibrates, while the plant is dispersed. Writes
+into OUT, as runs complete: runs.csv (one row per run: run, seed, status, the
 dispersed values, every metric) and summaries.jsonl; at the end runs.parquet, stats.json,
 report.md (pass rates with 95 % Clopper-Pearson intervals, statistics, worst runs, rank
 correlations) and plots/. A killed campaign loses only the runs in flight: --resume runs only the
 missing ones; --runs 200 --resume after --runs 100 adds runs 100..199 (run k is the same in both).
+--only 4,17 --keep-runs re-flies just those runs (the report's worst, say) with their telemetry,
+truth and plots kept in OUT/runs/: the same runs as in the whole campaign.
 Exit 0 when every run ran (whatever the pass rates), 1 when some run failed with an error.
 """
 from __future__ import annotations
@@ -19,7 +22,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tools.commands.cli import finite_positive, positive_int
+from tools.commands.cli import finite_positive, index_list, positive_int
 
 PROG = "adcs montecarlo"
 
@@ -43,6 +46,8 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, required=True, help="campaign folder")
     add_engine_args(p)
     p.add_argument("--resume", action="store_true", help="continue the campaign in OUT: run only the missing runs")
+    p.add_argument("--only", type=index_list, default=None, metavar="K[,K-L]",
+                   help="fly only these runs of the campaign, e.g. 4,17 (with --keep-runs: to look into them)")
     p.add_argument("--keep-runs", action="store_true",
                    help="keep each run's artefacts (telemetry.csv, plots, bus log) in OUT/runs/ "
                         "(workers must share that folder)")
@@ -69,13 +74,17 @@ def run(args: argparse.Namespace) -> int:
     if args.bus_log != "none" and not args.keep_runs:
         raise ValueError(f"--bus-log {args.bus_log}: needs --keep-runs (otherwise nothing of a run is kept)")
     camp = campaign_mod.load(args.campaign, args.runs, args.duration)
+    if args.only is not None and args.only[-1] >= camp.runs:
+        raise ValueError(f"--only {args.only[-1]}: the campaign has runs 0..{camp.runs - 1}; expected runs in that "
+                         "range (--runs N to have more)")
     sim_s = camp.base["scenario"]["duration_s"]
     timeout = args.run_timeout or max(600.0, sim_s)
     columns = [*store.FIXED, *camp.columns, *camp.metric_names]
     with outdir.claim(args.out):
         journal = store.Journal(args.out, columns, camp.identity_json(), args.resume)
         try:
-            missing = [k for k in range(camp.runs) if k not in journal.done]
+            wanted = range(camp.runs) if args.only is None else args.only
+            missing = [k for k in wanted if k not in journal.done]
             draws = {k: camp.draw(k) for k in missing}
             keep = str((args.out / "runs").resolve()) if args.keep_runs else None
             specs = [{"run": k, "seed": draws[k][0], "scenario": camp.scenario, "overrides": draws[k][2],
@@ -87,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
                   f"({len(missing)} to run), seed {camp.seed}", file=sys.stderr)
             with engine:
                 print(f"{PROG}: {engine.describe()}", file=sys.stderr, flush=True)
-                bar = CampaignProgress(PROG, camp.runs, already=camp.runs - len(missing))
+                bar = CampaignProgress(PROG, len(wanted), already=len(wanted) - len(missing))
 
                 def on_result(i: int, result: dict[str, Any]) -> None:
                     k = missing[i]

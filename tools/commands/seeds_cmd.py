@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from tools.commands.cli import finite_positive
+from tools.commands.cli import finite_positive, index_list
 from tools.commands.montecarlo_cmd import add_engine_args
 
 PROG = "adcs seeds"
@@ -30,21 +30,6 @@ TABLE = (("pointing_error_arcsec_p95", "pointing p95 [arcsec]", 70.0),
          ("stability_arcsec_s_p95", "stability p95 [arcsec/s]", 7.0),
          ("knowledge_error_arcsec_p95", "knowledge p95 [arcsec]", None))
 MISSION_COLUMNS = (("knowledge_error_arcsec_p95_nominal", "NOMINAL knowledge p95 [arcsec]"),)
-
-
-def seed_list(text: str) -> list[int]:
-    """argparse type: ``1-10``, ``1,3,7`` or a mix; seeds are integers >= 0."""
-    out: list[int] = []
-    try:
-        for part in text.split(","):
-            lo, _, hi = part.strip().partition("-")
-            a, b = int(lo), int(hi) if hi else int(lo)
-            if a < 0 or b < a:
-                raise ValueError
-            out.extend(range(a, b + 1))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected seeds like 1-10 or 1,3,7 (integers >= 0)") from None
-    return sorted(set(out))
 
 
 def override(text: str) -> tuple[str, str, Any]:
@@ -65,7 +50,7 @@ def register(sub) -> None:
     p = sub.add_parser("seeds", help="the mission over seeds 1-10: the per-seed pointing table",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="mission", help="scenario name or .toml path (default mission)")
-    p.add_argument("--seeds", type=seed_list, default=list(range(1, 11)), help="seeds, e.g. 1-10 (default) or 1,4,7")
+    p.add_argument("--seeds", type=index_list, default=list(range(1, 11)), help="seeds, e.g. 1-10 (default) or 1,4,7")
     p.add_argument("--set", type=override, action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="a scenario parameter for every run (repeatable)")
     p.add_argument("--duration", type=finite_positive, default=None, help="cut each run short (simulated s)")
