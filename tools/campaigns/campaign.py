@@ -190,7 +190,7 @@ def _calibrations(raw: Any, base: scenario_mod.Scenario, problems: list[str]) ->
     out = []
     for path, spec in raw.items():
         where = f"[calibration] {path}"
-        whole = path.split("[")[0] if isinstance(path, str) else path
+        whole = path.split("[")[0]                # TOML keys are strings
         if whole not in FLIGHT_MODEL:
             problems.append(f"{where}: the flight software has no model of it; expected one of "
                             f"{', '.join(FLIGHT_MODEL)}")
