@@ -229,6 +229,7 @@ class AdcsApp(AdcsTelemetry, Component):
         self._ctrl_out = None                     # (target, command) of the latest control step
         self._torquer_test: tuple[int, int, int] | None = None
         self._wheel_hold_rpm: list[float] | None = None      # SAFE holds the wheels where they are
+        self._wheel_test_rpm: dict[str, float] = {}          # WHEEL_TEST's speeds, over the hold in SAFE
         self._wheel_torque_cmd = np.zeros(3)
         self._dipole_eff = np.zeros(3)
         self._dumping = False
@@ -260,9 +261,9 @@ class AdcsApp(AdcsTelemetry, Component):
         return f"target {lat:.4f} {lon:.4f}"
 
     def cmd_wheel_test(self, axis: float, rpm: float) -> str:
-        if self._wheel_hold_rpm is None:
+        if self.d["wheel"].telemetry[AXES[int(axis)]].tick < 0:
             raise CommandRefused("no wheel telemetry yet")
-        self._wheel_hold_rpm[int(axis)] = float(rpm)
+        self._wheel_test_rpm[AXES[int(axis)]] = float(rpm)
         return f"wheel {AXES[int(axis)]} to {rpm:g} rpm"
 
     def command(self, name: str, args: tuple[float, ...] = (), mode: str | None = None) -> str:
@@ -568,15 +569,16 @@ class AdcsApp(AdcsTelemetry, Component):
             if d.mode == SAFE:                     # B-dot is SAFE's, never a pointing mode's
                 out = self.bdot.update(self._clean_b_tesla(tick, x.mag))
                 dipole = out.dipole_sbc_am2 if out.valid else np.zeros(3)
-            if self._wheel_hold_rpm is None and x.wheels_reporting:
-                self._wheel_hold_rpm = [x.rpm[a] for a in AXES]
+            if (self._wheel_hold_rpm is None or d.mode != SAFE) and x.wheels_reporting:
+                self._wheel_hold_rpm = [x.rpm[a] for a in AXES]      # where they are now
+            tests = self._wheel_test_rpm if d.mode == SAFE else {}
             for i, a in enumerate(AXES):
                 if self._wheel_hold_rpm is not None:
-                    self.d["wheel"].set(a, "speed", self._wheel_hold_rpm[i])
+                    self.d["wheel"].set(a, "speed", tests.get(a, self._wheel_hold_rpm[i]))
             self._wheel_torque_cmd = np.zeros(3)
             self._ctrl_out = None
         else:
-            self._wheel_hold_rpm = None           # a later hold takes the speeds of its own time
+            self._wheel_test_rpm.clear()          # a WHEEL_TEST ends with SAFE
             if not p["CTRL_FAST"]:
                 self._attitude_control(tick, d.mode, d.q_est, d.w_est, x.w_speed, PERIOD_TICKS * self.tick_s)
             dipole = self._dump(x.t, x.h_w, d.dump_requested, x.mag)

@@ -20,8 +20,9 @@ def test_commands_and_telemetry_in_simulation_time(api):
     api.send_and_assert_command("WHEEL_TEST", 0, 300, result="DENIED")          # only in SAFE
     api.step_to_phase(0)                      # SAFE holds at least until the next ADCS cycle (tick 190)
     api.send_and_assert_command("SET_MODE", 0)
-    api.send_and_assert_command("WHEEL_TEST", 0, 300)
+    api.send_and_assert_command("WHEEL_TEST", 0, 300)      # before SAFE's first cycle: not lost by it
     api.assert_telemetry_sequence([("HEARTBEAT.custom_mode", lambda v: v == 0),
                                    ("ADCS_WHEELS.time_boot_ms", lambda v: v > 0)], timeout_s=0.5)
+    api.await_telemetry("ADCS_WHEELS.speed_rpm", lambda v: v[0] > 250.0, timeout_s=10.0)
     with pytest.raises(AssertionError, match="within 0.5 s"):
         api.await_telemetry("HEARTBEAT.custom_mode", lambda v: v == 3, timeout_s=0.5)
