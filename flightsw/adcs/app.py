@@ -17,8 +17,8 @@ rate groups (flightsw/scheduler.py):
      re-initialised it, then from the moment errors it had learnt (they are the body's);
   3. FDIR checks, then the mode state machine (flightsw/adcs/modes.py);
   4. magnetic control by mode: SAFE B-dot (wheels held), momentum dumping only when the whole next
-     torquer period is predicted in eclipse; a pointing mode's cycle without an estimate (the one
-     FDIR re-initialised the EKF in) holds the wheels where they are, coils off;
+     torquer period is predicted in eclipse; a pointing mode's cycles without an estimate (from
+     an FDIR re-initialisation until the EKF restarts) hold the wheels where they are, coils off;
   5. actuation and telemetry.
 * ``adcs_10hz``, attitude control (``control_step``, ticks 18, 38, ...: its wheel torques leave with
   the next 100 ms RW_CMD): the attitude and rate propagated from the last estimate by the conserved
