@@ -13,8 +13,7 @@ rate groups (flightsw/scheduler.py):
      momentum, flightsw/adcs/estimation/wheel_momentum.py) and updated there; beyond the known torque
      it estimates the residual magnetic dipole (its torque m x B follows the onboard field model as
      the field turns in body axes) and a slow free torque for the rest (drag, solar pressure); it is
-     started by the q-method once two non-parallel vectors are available, and again after FDIR
-     re-initialised it, then from the moment errors it had learnt (they are the body's);
+     started by the q-method once two non-parallel vectors are available;
   3. FDIR checks, then the mode state machine (flightsw/adcs/modes.py);
   4. magnetic control by mode: SAFE B-dot (wheels held), momentum dumping only when the whole next
      torquer period is predicted in eclipse; a pointing mode's cycles without an estimate (from
@@ -208,7 +207,6 @@ class AdcsApp(AdcsTelemetry, Component):
         self.inertia = np.diag(config.inertia_kgm2)
         self.on_time = OnTimeParams(max_dipole_am2=config.max_dipole_am2)
         self.ekf = self._new_ekf()
-        self._learnt_inertia_error: np.ndarray | None = None   # kept across an FDIR re-initialisation
         self.bdot = BdotController(BdotParams(gain_nms=self.params["BDOT_GAIN"]))
         self.modes = ModeManager(self.params["DETUMBLE_RATE_DEG_S"] * DEG, self.params["DETUMBLE_HOLD_S"],
                                  self.params["FINE_ENTRY_DEG"], self.params["FINE_EXIT_DEG"],
@@ -406,7 +404,7 @@ class AdcsApp(AdcsTelemetry, Component):
                     sol = q_method([m.b_sbc for m in flat], [m.r_ref for m in flat], [m.sigma_rad for m in flat])
                 except ValueError:
                     return
-                ekf.initialise(sol.q_bi, np.zeros(3), inertia_error=self._learnt_inertia_error)
+                ekf.initialise(sol.q_bi, np.zeros(3))
                 self._ekf_tick = x.meas[-1][0]
                 self._h_ekf = self.wheel_h.at(self._ekf_tick * self.tick_s)
                 self.emit(x.t, "EST_INIT", source="+".join(sorted({m.name for m in flat})))
@@ -454,9 +452,7 @@ class AdcsApp(AdcsTelemetry, Component):
         faults = self.fdir.check(x.t, x.sensor_ok, x.silent, x.rpm,
                                  self.ekf.healthy if self.ekf.initialised else True,
                                  x.open_coils, x.frozen, x.friction)
-        if faults.reinitialise:              # the learnt moments are the body's: the new EKF starts from them
-            if self.ekf.initialised and self.ekf.has_inertia_states:
-                self._learnt_inertia_error = self.ekf.inertia_error
+        if faults.reinitialise:
             self.ekf = self._new_ekf()
             self._ekf_tick = None
             self.propagator = MomentumPropagator(self.inertia)

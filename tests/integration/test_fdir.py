@@ -85,15 +85,13 @@ def test_biased_magnetometer_makes_the_estimator_diverge_then_safe(can_bus_optio
     assert to_safe and to_safe[0][1] == "SAFE" and to_safe[0][0] >= div[1].t_s - 0.1    # then SAFE, by that rule
 
 
-def test_a_reinitialised_estimator_keeps_the_moments_fires_no_coil_and_holds_the_wheels(can_bus_options):
-    """The first divergence re-initialises the EKF in NOMINAL: for the cycle without an estimate the
-    coils stay off (B-dot is SAFE's), the wheels are held at their speeds of that moment, and the new
-    EKF starts from the moment errors the old one had learnt."""
+def test_a_reinitialised_estimator_fires_no_coil_and_holds_the_wheels(can_bus_options):
+    """The first divergence re-initialises the EKF in NOMINAL: while there is no estimate the coils
+    stay off (B-dot is SAFE's) and the wheels are held at their speeds of that moment (not sent
+    back to the speeds SAFE held at boot)."""
     import math
-    import numpy as np
     ps, app = system(120.0, can_bus_options, magnetometer={"bias_sbc_nt": [15000.0, -15000.0, 0.0]})
-    seen = {"ekf": app.ekf, "learnt": None, "restarts": []}
-    pointing_coils, pointing_holds = [], []
+    coils, holds = [], []
     mtq_command, wheel_set = app.d["mtq"].command, app.d["wheel"].set
 
     def no_estimate():                      # a pointing mode's cycle without an estimate
@@ -101,33 +99,22 @@ def test_a_reinitialised_estimator_keeps_the_moments_fires_no_coil_and_holds_the
 
     def mtq(counts):
         if no_estimate():
-            pointing_coils.append(tuple(counts))
+            coils.append(tuple(counts))
         mtq_command(counts)
 
     def wheel(axis, mode, value):
         if no_estimate() and mode == "speed":
             true_rpm = ps.spacecraft.gyro.wheel_speed_rad_s["XYZ".index(axis)] * 60.0 / (2.0 * math.pi)
-            pointing_holds.append(abs(value - true_rpm))
+            holds.append(abs(value - true_rpm))
         wheel_set(axis, mode, value)
 
-    def on_tick(tick):
-        ekf = app.ekf
-        if ekf is not seen["ekf"]:                  # replaced: what the old one had learnt at the end
-            seen["learnt"] = seen["ekf"].inertia_error if seen["ekf"].initialised else None
-            seen["ekf"], seen["fresh"] = ekf, True
-        if ekf.initialised and seen.pop("fresh", False) and seen["learnt"] is not None:
-            seen["restarts"].append((seen["learnt"], ekf.inertia_error))
-
     app.d["mtq"].command, app.d["wheel"].set = mtq, wheel
-    ps.run(on_tick=on_tick)
+    ps.run()
     div = events(app, "ESTIMATOR_DIVERGED")
     first = next(h for h in app.modes.history if h[1] == "NOMINAL")
     assert div and div[0].t_s > first[0] and "re-initialise" in div[0].text, [e.text for e in app.events]
-    assert seen["restarts"], "the EKF never restarted after the divergence"
-    learnt, restarted = seen["restarts"][0]
-    assert np.any(learnt != 0.0) and np.array_equal(restarted, learnt)
-    assert pointing_coils and not any(any(c) for c in pointing_coils), pointing_coils
-    assert pointing_holds and max(pointing_holds) < 20.0, pointing_holds
+    assert coils and not any(any(c) for c in coils), coils
+    assert holds and max(holds) < 20.0, holds
 
 
 def test_torquer_test_fires_one_coil_through_the_bus_in_safe_only(can_bus_options):

@@ -625,20 +625,15 @@ class Ekf:
         self._q_coeffs = (self._q_coeffs[0], sw * sw)
 
     def initialise(self, q_bi: Sequence[float], w_bi: Sequence[float],
-                   P0: np.ndarray | None = None, inertia_error: Sequence[float] | None = None) -> None:  # noqa: N803
+                   P0: np.ndarray | None = None) -> None:  # noqa: N803
         """(Re)start from ``q_bi``, ``w_bi`` (rad/s) and covariance ``P0`` (6x6, or the full size
         with torque, dipole and inertia states, symmetric positive definite; default diagonal from
-        the params' initial sigmas; a 6x6 one gets the extra states' initial sigmas).  The torque
-        and dipole estimates restart at zero, the inertia ones at ``inertia_error`` (the moments'
-        relative errors learnt before, within +-MAX_INERTIA_ERROR; default zero).  Clears the NIS
-        window."""
+        the params' initial sigmas; a 6x6 one gets the extra states' initial sigmas).  The torque,
+        dipole and inertia estimates restart at zero.  Clears the NIS window."""
         q = _finite_array("q_bi", q_bi, (4,))
         if float(np.linalg.norm(q)) < 1e-12:
             raise ValueError("q_bi must be non-zero")
         w = _finite_array("w_bi", w_bi, (3,))
-        e = np.zeros(3) if inertia_error is None else _finite_array("inertia_error", inertia_error, (3,))
-        if np.any(np.abs(e) > MAX_INERTIA_ERROR):
-            raise ValueError(f"inertia_error: expected relative errors within +-{MAX_INERTIA_ERROR}, got {e.tolist()}")
         p = self.params
         if P0 is None:
             P0 = np.diag([p.initial_sigma_attitude_rad ** 2] * 3 + [p.initial_sigma_rate_rad_s ** 2] * 3)
@@ -657,7 +652,7 @@ class Ekf:
         self._w = w.copy()
         self._b = np.zeros(3)
         self._m = np.zeros(3)
-        self._e = e.copy() if self._inertia_states else np.zeros(3)
+        self._e = np.zeros(3)
         self._p = P0.copy()
         self._nis.clear()
         self._initialised = True

@@ -622,20 +622,6 @@ def test_inertia_states_learn_the_moments_in_a_slew_and_keep_a_quiet_filter_on_t
     assert np.sqrt(np.mean(quiet ** 2)) < 30.0
 
 
-def test_a_restart_starts_from_the_moments_it_is_given_and_refuses_impossible_ones():
-    ekf = Ekf(EkfParams(inertia_random_walk_sqrt_s=1e-6))
-    ekf.initialise([0.0, 0.0, 0.0, 1.0], np.zeros(3), inertia_error=[0.05, -0.02, 0.01])
-    assert np.array_equal(ekf.inertia_error, [0.05, -0.02, 0.01])
-    ekf.initialise([0.0, 0.0, 0.0, 1.0], np.zeros(3))
-    assert not ekf.inertia_error.any()
-    for bad in ([0.6, 0.0, 0.0], [math.nan, 0.0, 0.0], [0.1, 0.1]):
-        with pytest.raises(ValueError, match="inertia_error"):
-            ekf.initialise([0.0, 0.0, 0.0, 1.0], np.zeros(3), inertia_error=bad)
-    plain = Ekf(EkfParams())                      # without inertia states there is nothing to start from
-    plain.initialise([0.0, 0.0, 0.0, 1.0], np.zeros(3), inertia_error=[0.05, 0.0, 0.0])
-    assert not plain.inertia_error.any()
-
-
 def test_inertia_columns_of_f_match_a_numerical_derivative_of_eulers_equation():
     j = np.diag([0.40, 0.45, 0.30])
     w, hw, tq = np.radians([0.3, -0.8, 0.5]), np.array([0.01, -0.02, 0.015]), np.array([2e-4, -1e-4, 3e-4])
