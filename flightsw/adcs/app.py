@@ -561,20 +561,21 @@ class AdcsApp(AdcsTelemetry, Component):
         yield
         # --- stage 4: control by mode ---
         dipole = np.zeros(3)
-        if d.mode == SAFE or d.q_est is None:
-            if d.mode == SAFE:                     # B-dot is SAFE's, never a pointing mode's
+        safe = d.mode == SAFE
+        if not safe:
+            self._wheel_test_rpm.clear()          # a WHEEL_TEST ends with SAFE
+        if safe or d.q_est is None:
+            if safe:                               # B-dot is SAFE's, never a pointing mode's
                 out = self.bdot.update(self._clean_b_tesla(tick, x.mag))
                 dipole = out.dipole_sbc_am2 if out.valid else np.zeros(3)
-            if (self._wheel_hold_rpm is None or d.mode != SAFE) and x.wheels_reporting:
+            if (self._wheel_hold_rpm is None or not safe) and x.wheels_reporting:
                 self._wheel_hold_rpm = [x.rpm[a] for a in AXES]      # where they are now
-            tests = self._wheel_test_rpm if d.mode == SAFE else {}
             for i, a in enumerate(AXES):
                 if self._wheel_hold_rpm is not None:
-                    self.d["wheel"].set(a, "speed", tests.get(a, self._wheel_hold_rpm[i]))
+                    self.d["wheel"].set(a, "speed", self._wheel_test_rpm.get(a, self._wheel_hold_rpm[i]))
             self._wheel_torque_cmd = np.zeros(3)
             self._ctrl_out = None
         else:
-            self._wheel_test_rpm.clear()          # a WHEEL_TEST ends with SAFE
             if not p["CTRL_FAST"]:
                 self._attitude_control(tick, d.mode, d.q_est, d.w_est, x.w_speed, PERIOD_TICKS * self.tick_s)
             dipole = self._dump(x.t, x.h_w, d.dump_requested, x.mag)

@@ -1,6 +1,8 @@
 """Each fault of the FDIR table triggers its response, through the bus (flight software against the
 plant, lockstep). The runs start at the nominal attitude so the ADCS reaches NOMINAL within seconds."""
 
+import math
+
 import pytest
 
 from bus.catalogue import default_catalogue
@@ -89,7 +91,6 @@ def test_a_reinitialised_estimator_fires_no_coil_and_holds_the_wheels(can_bus_op
     """The first divergence re-initialises the EKF in NOMINAL: while there is no estimate the coils
     stay off (B-dot is SAFE's) and the wheels are held at their speeds of that moment (not sent
     back to the speeds SAFE held at boot)."""
-    import math
     ps, app = system(120.0, can_bus_options, magnetometer={"bias_sbc_nt": [15000.0, -15000.0, 0.0]})
     coils, holds = [], []
     mtq_command, wheel_set = app.d["mtq"].command, app.d["wheel"].set
