@@ -41,13 +41,13 @@ def test_the_link_needs_nothing_but_the_declarations():
                    WHEEL_DUTY=[-40000, 5, 0], MTQ_COUNTS=[80, -80, 3], SENSORS_VALID="MAG+STR", SENSORS_USED="MAG")
     link = MavlinkLink(app, "udpin:127.0.0.1:0", bytes(range(32)))
     try:
-        msgs = {builder: getattr(link, builder)() for _, _, _, builder in STREAMS}
+        msgs = {builder: getattr(link.telemetry, builder)() for _, _, _, builder in STREAMS}
     finally:
         link.close()
-    assert msgs["_heartbeat"].custom_mode == 2
-    assert (msgs["_attitude"].q1, msgs["_attitude"].q4) == (0.8, 0.6)
-    assert msgs["_wheels"].duty[0] == -32768 and list(msgs["_torquers"].on_time) == [80, -80, 3]
-    assert msgs["_sensors"].valid == 1 | 8 and msgs["_sensors"].used == 1
-    assert msgs["_estimator"].gated == 255 and msgs["_estimator"].initialised == 1
+    assert msgs["heartbeat"].custom_mode == 2
+    assert (msgs["attitude"].q1, msgs["attitude"].q4) == (0.8, 0.6)
+    assert msgs["wheels"].duty[0] == -32768 and list(msgs["torquers"].on_time) == [80, -80, 3]
+    assert msgs["sensors"].valid == 1 | 8 and msgs["sensors"].used == 1
+    assert msgs["estimator"].gated == 255 and msgs["estimator"].initialised == 1
     app.emit(1.0, "FAULTS_CLEARED")
-    assert link._text_queue[-1] == (6, "FAULTS_CLEARED: faults cleared by command")
+    assert link.texts.queue[-1] == (6, "FAULTS_CLEARED: faults cleared by command")
