@@ -41,7 +41,9 @@ PARAM_SET must be signed with the link's key and fresh: otherwise they are
 refused (COMMAND_ACK DENIED / PARAM_VALUE with the unchanged value, and a STATUSTEXT) and counted
 in ``refused`` by reason. Telemetry goes out signed. Malformed input is counted in ``malformed``
 by reason and otherwise ignored. Telemetry goes to every ground station heard from (at most
-MAX_PEERS); one whose packets were validly signed is never displaced by unsigned ones.
+MAX_PEERS); one whose packets were validly signed is never displaced by unsigned ones. A packet
+claiming the vehicle's own system id is the vehicle's telemetry sent back (validly signed and fresh,
+so only its source tells it): it is dropped and counted as ``own_system_id``, and never makes a peer.
 
 Endpoints: ``udpin:127.0.0.1:PORT`` listens (a port already bound is refused: no SO_REUSEADDR, so a
 second sim cannot take the first one's traffic); ``udpout:127.0.0.1:PORT`` is the vehicle-initiated
@@ -182,6 +184,9 @@ class MavlinkLink:
             return
         if isinstance(m, mod.MAVLink_unknown):
             self.malformed["unknown_id"] += 1
+            return
+        if m.get_srcSystem() == self.system_id:     # our own packet sent back: a reflection, not a ground
+            self.malformed["own_system_id"] += 1
             return
         self.stats["rx_packets"] += 1
         self.peers.heard(addr, self.mav.auth == "ok")
