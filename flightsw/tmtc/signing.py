@@ -11,8 +11,17 @@ window the signing rules use for stale stamps) ahead of this side's own wall clo
 ``future_timestamp``, so one packet from a fast clock (or a key holder's mistake) cannot move the
 stream a day ahead and make every later genuine packet a "replay".
 
+Across sessions: a packet stamped before this parser was made (its session's start) is refused as
+``before_session``, so a signed packet recorded in an earlier session (a PARAM_SET replayed into a
+new ``adcs sim`` with the same key, 37 s later, is within the new-stream window) is never accepted.
+ArduPilot instead keeps the last timestamp in a parameter across reboots, because a flight
+controller boots without a real-time clock and its stored stamp is its only "now". Here both ends
+run on one host (the link is loopback only) and read the same wall clock, so the session's start is
+a lower bound that every genuine packet of the session meets, with no state file to protect,
+bound and keep consistent.
+
 After each decoded packet ``parser.auth`` is one of ``ok``, ``unsigned``, ``bad_signature``,
-``replay``, ``stale_timestamp``, ``future_timestamp`` (or ``unchecked`` when the parser has no key). Nothing is
+``replay``, ``stale_timestamp``, ``future_timestamp``, ``before_session`` (or ``unchecked`` when the parser has no key). Nothing is
 refused at this level (the accept callback lets every packet through to the link, which decides
 per message type: telemetry requests may be unsigned, commands and parameter sets may not).
 """
@@ -52,6 +61,9 @@ def make_parser(mod: ModuleType, file, system_id: int, component_id: int, key: b
                 return False
             link = msgbuf[-SIGNATURE_BLOCK]
             stamp = int.from_bytes(bytes(msgbuf[-12:-6]), "little")
+            if stamp < self.session_start:
+                self.auth = "before_session"
+                return False
             if stamp > wall_timestamp() + MAX_FUTURE_SKEW:
                 self.auth = "future_timestamp"
                 return False
@@ -71,6 +83,7 @@ def make_parser(mod: ModuleType, file, system_id: int, component_id: int, key: b
     mav = SignedMAVLink(file, system_id, component_id)
     mav.robust_parsing = True
     mav.auth = "unchecked"
+    mav.session_start = wall_timestamp()
     if key is not None:
         mav.signing.secret_key = bytes(key)
         mav.signing.link_id = link_id

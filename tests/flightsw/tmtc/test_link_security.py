@@ -116,3 +116,22 @@ def test_udpout_link_sends_to_a_listening_ground_station_and_answers_it(env):
     finally:
         link.close()
         gcs.close()
+
+
+def test_a_signed_param_set_recorded_in_an_earlier_session_is_refused_in_a_new_one(env):
+    """Issue 26 item 12: a PARAM_SET signed 37 s ago (in the session of an earlier `adcs sim` with
+    the same key) replayed into a new link: within the one-minute new-stream window, but stamped
+    before this session started."""
+    recorder = env.client()
+    recorder.mav.signing.timestamp = wall_timestamp() - 37 * TIMESTAMP_UNITS_PER_S
+    old = recorder.packet(recorder.mod.MAVLink_param_set_message(1, 1, b"CTRL_WN", 0.5,
+                                                                 recorder.mod.MAV_PARAM_TYPE_REAL32))
+    before = env.app.params["CTRL_WN"]
+    msgs = recorder.exchange(old)
+    assert env.app.params["CTRL_WN"] == before != 0.5
+    assert env.link.refused == {"before_session": 1}
+    assert env.of_type(msgs, "PARAM_VALUE")[0].param_value == pytest.approx(before)
+    fresh = env.client()                              # the same key, signing now: accepted
+    fresh.exchange(fresh.packet(fresh.mod.MAVLink_param_set_message(1, 1, b"CTRL_WN", 0.5,
+                                                                    fresh.mod.MAV_PARAM_TYPE_REAL32)))
+    assert env.app.params["CTRL_WN"] == pytest.approx(0.5)
