@@ -9,6 +9,7 @@ import argparse
 import errno
 import importlib
 import math
+import os
 import signal
 import sys
 import threading
@@ -127,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, KeyError) as exc:  # bad input: say what, never a traceback
         print(f"adcs {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:    # the reader went away (`| head`): end quietly, as a Unix tool does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())   # no second error at exit's flush
+        return 0
     except OSError as exc:     # a full or read-only disk, a device gone: one line, not a traceback
         print(f"adcs {args.command}: error: {_os_error(exc, args)}", file=sys.stderr)
         return 2
