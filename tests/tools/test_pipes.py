@@ -22,7 +22,7 @@ def tlog(path: Path) -> Path:
     mod = dialect.load()
 
     mav = make_parser(mod, None, 1, 1, None, False)
-    packets = [mav.encode(mod.MAVLink_heartbeat_message(45, 0, 1, i % 4, 4, 3)) for i in range(3000)]
+    packets = [mod.MAVLink_heartbeat_message(45, 0, 1, i % 4, 4, 3).pack(mav) for i in range(3000)]
     path.write_bytes(b"".join(struct.pack(">Q", 1_700_000_000_000_000 + i) + p for i, p in enumerate(packets)))
     return path
 
