@@ -133,7 +133,8 @@ def test_param_set_with_a_passphrase_keyed_link(capsys, served_link):
         code, out, _ = run_cli(capsys, ["param", "set", "CTRL_WN", "0.2", "--link", url, "--passphrase", "open sesame"])
         assert code == 0 and app.params["CTRL_WN"] == pytest.approx(0.2)
         code, out, _ = run_cli(capsys, ["param", "set", "CTRL_WN", "0.3", "--link", url, "--passphrase", "wrong"])
-        assert code == 1 and "bad signature" in out and app.params["CTRL_WN"] == pytest.approx(0.2)
+        # the wrong key: the flight refuses the PARAM_SET, and the tool trusts none of its answers
+        assert code == 3 and "bad signature" in out and app.params["CTRL_WN"] == pytest.approx(0.2)
 
 
 def test_a_signed_session_in_mavproxys_convention_end_to_end(served_link):

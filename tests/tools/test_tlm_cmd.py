@@ -214,12 +214,12 @@ def test_sim_with_udpout_sends_to_a_listening_ground_station(tmp_path, monkeypat
     gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
     gcs.bind(("127.0.0.1", 0))
     port = gcs.getsockname()[1]
+    mod = dialect.load()
+    rx = make_parser(mod, None, 0, 0, hashlib.sha256(b"abc").digest(), False)   # its session: from now
     try:
         code = cli.main(["sim", "--duration", "3", "--out", str(tmp_path / "r"), "--mavlink",
                          f"udpout:127.0.0.1:{port}", "--passphrase", "abc"])
         gcs.setblocking(False)
-        mod = dialect.load()
-        rx = make_parser(mod, None, 0, 0, hashlib.sha256(b"abc").digest(), False)
         beats = []
         while True:
             try:

@@ -29,4 +29,4 @@ def run(args: argparse.Namespace) -> int:
         reply = g.command(args.name, tuple(args.args), args.timeout)
     finally:
         g.close()
-    return print_reply(args, reply, f"command {args.name}")
+    return print_reply(args, reply, f"command {args.name}", g.ignored)

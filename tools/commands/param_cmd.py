@@ -37,7 +37,7 @@ def run_list(args: argparse.Namespace) -> int:
     finally:
         g.close()
     if values is None:
-        return print_reply(args, None, "PARAM_REQUEST_LIST")
+        return print_reply(args, None, "PARAM_REQUEST_LIST", g.ignored)
     if args.json:
         print(json.dumps(values, indent=1))
     else:
@@ -53,7 +53,7 @@ def run_get(args: argparse.Namespace) -> int:
         reply = g.param_get(args.name, args.timeout)
     finally:
         g.close()
-    return print_reply(args, reply, f"PARAM_REQUEST_READ {args.name}")
+    return print_reply(args, reply, f"PARAM_REQUEST_READ {args.name}", g.ignored)
 
 
 def run_set(args: argparse.Namespace) -> int:
@@ -63,4 +63,4 @@ def run_set(args: argparse.Namespace) -> int:
         reply = g.param_set(args.name, args.value, args.timeout)
     finally:
         g.close()
-    return print_reply(args, reply, f"PARAM_SET {args.name}")
+    return print_reply(args, reply, f"PARAM_SET {args.name}", g.ignored)

@@ -7,6 +7,14 @@ the wall clock, so successive tools form one increasing stream), announces itsel
 HEARTBEAT about once a second, and hands every received packet to its hooks (the tlog recorder is
 one: pymavlink's ``setup_logfile`` writes nothing on UDP links, REFERENCE.md).
 
+On ``udpin`` the ground does not know the vehicle's address until the vehicle sends: a request waits
+(within its --timeout) for the first packet of the vehicle's system id and goes to where it came
+from. With a key, only the packets signed with it count as the vehicle's (``trusted``): its
+address, the answers (PARAM_VALUE, COMMAND_ACK) and the reasons (STATUSTEXT) come from them alone;
+an unsigned, badly signed, replayed or earlier-session packet is ignored and counted in
+``ignored`` by reason, and a tool that got no trusted answer says what it ignored. Without a key
+anything may answer in the vehicle's place: the tools warn.
+
 Key discovery for the tools: ``--key FILE``, ``--passphrase TEXT`` or ``--passphrase-file FILE``
 (flightsw/tmtc/keys.py), else ``$ADCS_MAVLINK_KEY`` (a key file), else the pointer file
 ``out/mavlink-link.json`` that ``adcs sim --mavlink`` writes in the current directory.
@@ -23,13 +31,14 @@ import os
 import socket
 import struct
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator
 
 import flightsw.tmtc  # noqa: F401  (MAVLINK20 before pymavlink)
 from flightsw.tmtc import dialect, endpoint as ep
-from flightsw.tmtc.commands import COMMAND_IDS, PARAM_ID_MAX, SEVERITY_NAMES
+from flightsw.tmtc.commands import COMMAND_IDS, COMMAND_NAMES, PARAM_ID_MAX, SEVERITY_NAMES
 from flightsw.tmtc.keys import add_key_args, load_key, resolve_key
 from flightsw.tmtc.signing import make_parser, reset_parser, wall_timestamp
 
@@ -152,6 +161,8 @@ class GroundLink:
         self._writer = _Writer(self.sock, connected=end.kind == "udpout")
         self.mav = make_parser(self.mod, self._writer, GCS_SYSTEM_ID, GCS_COMPONENT_ID, key,
                                sign_outgoing=key is not None)
+        self.keyed = key is not None
+        self.ignored: Counter = Counter()      # packets not trusted as the vehicle's, by reason
         self.hooks: list[Callable[[object, float], None]] = []
         self.texts: list[tuple[float, str, str]] = []          # (wall time, severity, text)
         self._chunks: dict[int, list[bytes]] = {}
@@ -193,19 +204,14 @@ class GroundLink:
             except ConnectionRefusedError:          # nobody listening yet: ICMP port unreachable
                 time.sleep(min(left, 0.05))
                 continue
-            yield from self._parse(data)
+            yield from self._parse(*data)
 
-    def _recv(self) -> bytes:
-        data, addr = self.sock.recvfrom(65536)
-        if not self._writer.connected and self._writer.peer != addr:
-            first = self._writer.peer is None
-            self._writer.peer = addr           # udpin: answer where the flight side sends from
-            if first:
-                self.heartbeat()
-        return data
+    def _recv(self) -> tuple[bytes, tuple]:
+        return self.sock.recvfrom(65536)
 
-    def _parse(self, data: bytes) -> list:
-        """The messages of one datagram; bad or unknown ones are counted and left out."""
+    def _parse(self, data: bytes, addr: tuple) -> list:
+        """The messages of one datagram; bad or unknown ones are counted and left out. Each message
+        carries ``trusted``: from the vehicle's system id and, with a key, validly signed."""
         wall = time.time()
         out = []
         m = self.mav.parse_char(data)
@@ -214,13 +220,45 @@ class GroundLink:
                 self.bad += 1
             else:
                 self.received += 1
-                self._note(m, wall)
+                m.trusted = m.get_srcSystem() == FLIGHT_SYSTEM_ID and (not self.keyed or self.mav.auth == "ok")
+                if m.trusted:
+                    self._vehicle(addr)
+                    self._note(m, wall)
+                else:
+                    self.ignored[self.mav.auth if m.get_srcSystem() == FLIGHT_SYSTEM_ID else "not_the_vehicle"] += 1
                 for hook in self.hooks:
                     hook(m, wall)
                 out.append(m)
             m = self.mav.parse_char(b"")
         reset_parser(self.mav)
         return out
+
+    def _vehicle(self, addr: tuple) -> None:
+        """udpin: answer where the vehicle's trusted packets come from."""
+        if not self._writer.connected and self._writer.peer != addr:
+            first = self._writer.peer is None
+            self._writer.peer = addr
+            if first:
+                self.heartbeat()
+
+    @property
+    def vehicle_known(self) -> bool:
+        return self._writer.connected or self._writer.peer is not None
+
+    def answers(self, timeout: float) -> Iterator:
+        """The trusted messages received within ``timeout`` s (udpin: the clock runs while the
+        vehicle's address is still unknown, and nothing is sent to it before)."""
+        for m in self.poll(timeout):
+            if m.trusted:
+                yield m
+
+    def await_vehicle(self, timeout: float) -> float:
+        """Wait (at most ``timeout`` s) until the vehicle's address is known; the time left."""
+        deadline = time.monotonic() + timeout
+        if not self.vehicle_known:
+            for _ in self.answers(timeout):
+                break
+        return max(deadline - time.monotonic(), 0.0)
 
     def drain(self) -> list:
         """Every message already waiting, without blocking (for callers that drive time themselves)."""
@@ -232,7 +270,7 @@ class GroundLink:
                     data = self._recv()
                 except (BlockingIOError, InterruptedError, ConnectionRefusedError):
                     break
-                out.extend(self._parse(data))
+                out.extend(self._parse(*data))
         finally:
             self.sock.setblocking(True)
         return out
@@ -251,8 +289,8 @@ class GroundLink:
             self.texts.append((wall, sev, b"".join(self._chunks.pop(m.id)).decode("utf-8", "replace")))
 
     def wait(self, predicate: Callable[[object], bool], timeout: float):
-        """The first message satisfying ``predicate`` within ``timeout`` s, else None."""
-        for m in self.poll(timeout):
+        """The first trusted message satisfying ``predicate`` within ``timeout`` s, else None."""
+        for m in self.answers(timeout):
             if predicate(m):
                 return m
         return None
@@ -271,14 +309,15 @@ class GroundLink:
     # ------------------------------------------------------------------ parameters
     def param_list(self, timeout: float) -> dict[str, float] | None:
         mod = self.mod
+        deadline = time.monotonic() + timeout
+        timeout = self.await_vehicle(timeout)
         self.heartbeat()
         self.send(mod.MAVLink_param_request_list_message(FLIGHT_SYSTEM_ID, FLIGHT_COMPONENT_ID))
         values: dict[int, tuple[str, float]] = {}
         count = None
-        deadline = time.monotonic() + timeout
         retried = False
         while time.monotonic() < deadline and (count is None or len(values) < count):
-            for m in self.poll(min(0.5, max(deadline - time.monotonic(), 0.0))):
+            for m in self.answers(min(0.5, max(deadline - time.monotonic(), 0.0))):
                 if m.get_type() == "PARAM_VALUE":
                     count = m.param_count
                     values[m.param_index] = (_pid(m.param_id), m.param_value)
@@ -307,6 +346,7 @@ class GroundLink:
     def param_get(self, name: str, timeout: float) -> Reply | None:
         """PARAM_REQUEST_READ; a Reply (not ok: the flight side knows no such parameter) or None."""
         check_param_id(name)
+        timeout = self.await_vehicle(timeout)
         since = time.time()
         self.heartbeat()
         self.send(self.mod.MAVLink_param_request_read_message(FLIGHT_SYSTEM_ID, FLIGHT_COMPONENT_ID,
@@ -322,6 +362,7 @@ class GroundLink:
         check_param_id(name)
         if not math.isfinite(value):
             raise ValueError(f"parameter {name} value {value:g}: expected a finite number")
+        timeout = self.await_vehicle(timeout)
         since = time.time()
         self.heartbeat()
         self.send(self.mod.MAVLink_param_set_message(FLIGHT_SYSTEM_ID, FLIGHT_COMPONENT_ID, name.encode("ascii"),
@@ -343,6 +384,7 @@ class GroundLink:
         mod = self.mod
         cmd_id = command_id(name, args)
         p = list(args) + [0.0] * (7 - len(args))
+        timeout = self.await_vehicle(timeout)
         since = time.time()
         self.heartbeat()
         self.send(mod.MAVLink_command_long_message(FLIGHT_SYSTEM_ID, FLIGHT_COMPONENT_ID, cmd_id, 0, *p))
@@ -351,7 +393,7 @@ class GroundLink:
             return None
         result = mod.enums["MAV_RESULT"][ack.result].name if ack.result in mod.enums["MAV_RESULT"] else str(ack.result)
         ok = ack.result == mod.MAV_RESULT_ACCEPTED
-        text = self._reason(since, f"command {name}:", "COMMAND_LONG refused", f"COMMAND_LONG {cmd_id}",
+        text = self._reason(since, f"command {COMMAND_NAMES.get(cmd_id, name)}:", "COMMAND_LONG refused", f"COMMAND_LONG {cmd_id}",
                             "SET_MESSAGE_INTERVAL") or result
         return Reply(ok, text, {"command": name, "id": cmd_id, "result": result})
 
@@ -436,9 +478,20 @@ def open_link(args, need_key: bool = False) -> GroundLink:
     return GroundLink(args.link or default_link(), key)
 
 
-def print_reply(args, reply: Reply | None, what: str) -> int:
+def ignored_text(ignored: Counter) -> str:
+    """``; ignored 3 unsigned, 1 bad signature (not signed by the vehicle's key)`` or ``""``."""
+    if not ignored:
+        return ""
+    parts = ", ".join(f"{n} {reason.replace('_', ' ')}" for reason, n in sorted(ignored.items()))
+    return f"; ignored {parts} (not signed with this key: is it the vehicle's?)"
+
+
+def print_reply(args, reply: Reply | None, what: str, ignored: Counter | None = None) -> int:
+    """Print a tool's answer (``ignored``: the untrusted packets, said on a timeout); its exit status."""
     if reply is None:
-        out = {"ok": False, "timeout": True, "text": f"{what}: no answer within {args.timeout:g} s"}
+        out = {"ok": False, "timeout": True, "ignored": dict(ignored or {}),
+               "text": f"{what}: no {'signed ' if ignored else ''}answer within {args.timeout:g} s"
+                       + ignored_text(ignored or Counter())}
         code = EXIT_TIMEOUT
     else:
         out = {"ok": reply.ok, "timeout": False, "text": reply.text, **reply.data}
