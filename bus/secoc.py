@@ -56,8 +56,6 @@ from __future__ import annotations
 
 import hashlib
 import hmac
-import os
-import stat
 import string
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,6 +65,7 @@ import can
 
 from bus.catalogue import MAC_BYTES, Catalogue, FrameSpec
 from bus.frame import Frame
+from bus.keyfile import read_private
 from bus.transmitter import Transmitter
 
 SECOC_ID_OFFSET = 0x40            # <name>_AUTH id = <name> id + 0x40 (bus/adcs.dbc)
@@ -96,24 +95,14 @@ def parse_key_hex(text: str, where: str) -> bytes:
 
 
 def load_key_file(path: Path, where: str) -> bytes:
-    """The hex key in ``path``, which only its owner may read or write (ssh's rule for private keys)."""
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ValueError(f"{where}: {path} not found (expected a file of {KEY_EXPECTED})") from None
-    except OSError as exc:
-        raise ValueError(f"{where}: {path} cannot be read ({exc.strerror or exc})") from None
-    try:
-        text = data.decode("ascii")
-    except UnicodeDecodeError:
-        raise ValueError(f"{where}: {path} is not hex text; expected a file of {KEY_EXPECTED}") from None
-    key = parse_key_hex(text, f"{where}: {path}")
-    if os.name == "posix":
-        mode = stat.S_IMODE(path.stat().st_mode)
-        if mode & 0o077:
-            raise ValueError(f"{where}: {path} has mode {mode:04o}, so others may read or write the key; "
-                             f"expected mode 0600 (chmod 600 {path})")
-    return key
+    """The hex key in ``path``: a regular, owner-only file (bus/keyfile.py, the MAVLink keys' reader too)."""
+    def parse(data: bytes) -> bytes:
+        try:
+            text = data.decode("ascii")
+        except UnicodeDecodeError:
+            raise ValueError(f"{where}: {path} is not hex text; expected a file of {KEY_EXPECTED}") from None
+        return parse_key_hex(text, f"{where}: {path}")
+    return read_private(path, f"{where}:", f"a file of {KEY_EXPECTED}", parse)
 
 
 @dataclass(frozen=True)

@@ -211,6 +211,7 @@ def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) 
                          "not UTF-8); expected a TOML scenario") from None
     except OSError as exc:
         raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    key_in_file = isinstance(raw.get("bus"), dict) and bool(raw["bus"].get("secoc_key"))   # before overrides
     for section, values in (overrides or {}).items():
         if section.startswith("window."):             # "window.2": the second [[window]] table
             windows_raw = raw.get("window", [])
@@ -280,12 +281,14 @@ def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) 
             raise ValueError(f"{where}: start_s + approach_s must be before end_s")
         checked_windows.append(w)
     sections["adcs"] = dict(adcs)
-    return Scenario(path, sections, checked, checked_windows, secoc=_secoc(path, sections))
+    return Scenario(path, sections, checked, checked_windows, secoc=_secoc(path, sections, key_in_file))
 
 
-def _secoc(path: Path, sections: dict[str, dict[str, Any]]):
+def _secoc(path: Path, sections: dict[str, dict[str, Any]], key_in_file: bool = False):
     """[bus] secoc: the key (exactly one of secoc_key, secoc_key_file: relative to the scenario's
-    folder) and window as a bus/secoc.py SecOcConfig; None when off."""
+    folder) and window as a bus/secoc.py SecOcConfig; None when off. A key written in the scenario
+    file (``key_in_file``) makes it a key file: owner-only, as a secoc_key_file (bus/keyfile.py)."""
+    from bus.keyfile import check_private
     from bus.secoc import SecOcConfig, load_key_file, parse_key_hex
     bus = sections["bus"]
     if not bus["secoc"]:
@@ -299,6 +302,8 @@ def _secoc(path: Path, sections: dict[str, dict[str, Any]]):
         raise ValueError(f"{path.name}: {C_FIRMWARE_NO_SECOC}")
     if bus["secoc_key"]:
         key = parse_key_hex(bus["secoc_key"], f"{where}.secoc_key")
+        if key_in_file:
+            check_private(path, f"{where}.secoc_key: written in the scenario file")
     else:
         key_path = Path(bus["secoc_key_file"]).expanduser()
         key = load_key_file(key_path if key_path.is_absolute() else path.parent / key_path, f"{where}.secoc_key_file")

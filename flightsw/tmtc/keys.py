@@ -9,8 +9,9 @@ Three ways to name the key, on the flight side and the ground tools alike:
   keyed in one of those with the same passphrase is signed with the same key;
 - a passphrase file (``--passphrase-file FILE``): its first line, without the line ending.
 
-A key or passphrase file that group or others may read or write is refused (as ssh refuses an
-unprotected private key): ``chmod 600 FILE``. There is no built-in default key anywhere:
+A key or passphrase file must be a regular file of at most 4 KB that only its owner may read or
+write (as ssh refuses an unprotected private key: ``chmod 600 FILE``): bus/keyfile.py, the reader
+of the SecOC key too. There is no built-in default key anywhere:
 ``adcs sim`` makes a fresh random one per run when none is named (``write_new_key``, mode 0600).
 """
 from __future__ import annotations
@@ -18,9 +19,10 @@ from __future__ import annotations
 import hashlib
 import os
 import secrets
-import stat
 import string
 from pathlib import Path
+
+from bus.keyfile import read_private
 
 KEY_BYTES = 32
 KEY_HEX_DIGITS = 2 * KEY_BYTES
@@ -28,31 +30,21 @@ KEY_FILE_MODE = 0o600
 EXPECTED = f"{KEY_BYTES} raw bytes or {KEY_HEX_DIGITS} hexadecimal digits"
 
 
-def _read(p: Path, what: str, expected: str) -> bytes:
-    """The bytes of ``p``; ValueError naming ``what`` and the ``expected`` file when it cannot be read."""
-    try:
-        return p.read_bytes()
-    except FileNotFoundError:
-        raise ValueError(f"{what} {p}: not found (expected {expected})") from None
-    except OSError as exc:
-        raise ValueError(f"{what} {p}: cannot be read ({exc.strerror})") from None
-
-
 def load_key(path: str | os.PathLike) -> bytes:
     """The 32-byte key in ``path``; ValueError naming the file and the expected format otherwise."""
     p = Path(path)
-    data = _read(p, "signing key file", f"a file of {EXPECTED}")
-    if len(data) == KEY_BYTES:
-        check_private(p, "signing key file")
-        return data
-    try:
-        text = data.decode("ascii").strip()
-    except UnicodeDecodeError:
-        text = ""
-    if len(text) == KEY_HEX_DIGITS and all(c in string.hexdigits for c in text):
-        check_private(p, "signing key file")
-        return bytes.fromhex(text)
-    raise ValueError(f"signing key file {p}: malformed, {len(data)} bytes; expected {EXPECTED}")
+
+    def parse(data: bytes) -> bytes:
+        if len(data) == KEY_BYTES:
+            return data
+        try:
+            text = data.decode("ascii").strip()
+        except UnicodeDecodeError:
+            text = ""
+        if len(text) == KEY_HEX_DIGITS and all(c in string.hexdigits for c in text):
+            return bytes.fromhex(text)
+        raise ValueError(f"signing key file {p}: malformed, {len(data)} bytes; expected {EXPECTED}")
+    return read_private(p, "signing key file", f"a file of {EXPECTED}", parse)
 
 
 def write_new_key(path: str | os.PathLike) -> bytes:
@@ -65,16 +57,6 @@ def write_new_key(path: str | os.PathLike) -> bytes:
     return key
 
 
-def check_private(path: Path, what: str) -> None:
-    """ValueError unless only the owner may read or write ``path`` (POSIX modes; ssh's rule)."""
-    if os.name != "posix":
-        return
-    mode = stat.S_IMODE(os.stat(path).st_mode)
-    if mode & 0o077:
-        raise ValueError(f"{what} {path}: mode {mode:04o} lets others read or write it; expected mode 0600 "
-                         f"(chmod 600 {path})")
-
-
 def key_from_passphrase(passphrase: str) -> bytes:
     """The signing key of a passphrase: SHA-256 of its UTF-8 bytes (MAVProxy's and ArduPilot's rule)."""
     if not passphrase:
@@ -85,15 +67,16 @@ def key_from_passphrase(passphrase: str) -> bytes:
 def load_passphrase_file(path: str | os.PathLike) -> bytes:
     """The key of the passphrase on the first line of ``path`` (owner-only file)."""
     p = Path(path)
-    data = _read(p, "passphrase file", "a file whose first line is the passphrase")
-    try:
-        line = data.decode("utf-8").splitlines()[0] if data else ""
-    except UnicodeDecodeError:
-        raise ValueError(f"passphrase file {p}: not UTF-8 text (expected the passphrase on its first line)") from None
-    if not line:
-        raise ValueError(f"passphrase file {p}: the first line is empty; expected the passphrase")
-    check_private(p, "passphrase file")
-    return key_from_passphrase(line)
+
+    def parse(data: bytes) -> bytes:
+        try:
+            line = data.decode("utf-8").splitlines()[0] if data else ""
+        except UnicodeDecodeError:
+            raise ValueError(f"passphrase file {p}: not UTF-8 text (expected the passphrase on its first line)") from None
+        if not line:
+            raise ValueError(f"passphrase file {p}: the first line is empty; expected the passphrase")
+        return key_from_passphrase(line)
+    return read_private(p, "passphrase file", "a file whose first line is the passphrase", parse)
 
 
 def resolve_key(key_file: str | None = None, passphrase: str | None = None,

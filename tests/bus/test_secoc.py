@@ -166,10 +166,10 @@ def test_key_files(tmp_path):
     good.write_text(KEY.hex() + "\n")
     good.chmod(0o600)
     assert secoc.load_key_file(good, "k") == KEY
-    with pytest.raises(ValueError, match=r"k: .*none\.hex not found \(expected a file of 32 to 128 hex"):
+    with pytest.raises(ValueError, match=r"k: .*none\.hex: not found \(expected a file of 32 to 128 hex"):
         secoc.load_key_file(tmp_path / "none.hex", "k")
     good.chmod(0o644)
-    with pytest.raises(ValueError, match=r"mode 0644, so others may read or write the key; expected mode 0600"):
+    with pytest.raises(ValueError, match=r"mode 0644 lets others read or write it; expected mode 0600"):
         secoc.load_key_file(good, "k")
     raw = tmp_path / "raw.bin"
     raw.write_bytes(b"\xff" * 16)

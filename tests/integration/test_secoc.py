@@ -133,7 +133,7 @@ def test_the_scenario_key_is_checked_by_name(tmp_path):
         scenario.load("mission", dict(bad, bus={"secoc": True, "secoc_key": KEY_HEX, "secoc_key_file": "k"}))
     with pytest.raises(ValueError, match=r"\[bus\]\.secoc_key: not a key \(6 characters\); expected 32 to 128 hex"):
         scenario.load("mission", dict(bad, bus={"secoc": True, "secoc_key": "abcdef"}))
-    with pytest.raises(ValueError, match=r"\[bus\]\.secoc_key_file: .*nope\.key not found"):
+    with pytest.raises(ValueError, match=r"\[bus\]\.secoc_key_file: .*nope\.key: not found"):
         scenario.load("mission", dict(bad, bus={"secoc": True, "secoc_key_file": str(tmp_path / "nope.key")}))
     with pytest.raises(ValueError, match=r"\[bus\]\.secoc_window: 0 is out of range, expected 1 \.\. 255"):
         scenario.load("mission", dict(bad, bus={"secoc": True, "secoc_key": KEY_HEX, "secoc_window": 0}))

@@ -67,3 +67,52 @@ def test_fresh_keys_are_random_and_user_only(tmp_path):
     assert stat.S_IMODE(os.stat(tmp_path / "a").st_mode) == 0o600
     with pytest.raises(FileExistsError):
         write_new_key(tmp_path / "a")
+
+
+def _returns(fn, *args):
+    """fn(*args) in a thread: what it raised (it must return within 5 s: a FIFO must not hang it)."""
+    import threading
+    box = {}
+
+    def target():
+        try:
+            fn(*args)
+        except BaseException as exc:        # noqa: BLE001
+            box["exc"] = exc
+    th = threading.Thread(target=target, daemon=True)
+    th.start()
+    th.join(5)
+    assert not th.is_alive(), f"{fn.__name__}{args}: still reading after 5 s"
+    return box.get("exc")
+
+
+def _secoc_load(path):
+    from bus.secoc import load_key_file
+    return load_key_file(path, "s.toml [bus].secoc_key_file")
+
+
+@pytest.mark.parametrize("load", [load_key, load_passphrase_file, _secoc_load],
+                         ids=["--key", "--passphrase-file", "secoc_key_file"])
+def test_a_fifo_a_device_or_a_huge_file_is_refused_at_once(tmp_path, load):
+    """Issue 26 item 9: a FIFO hung the reader, /dev/zero raised MemoryError."""
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo, 0o600)
+    huge = private(tmp_path / "huge", b"0" * 100_000)
+    for path, said in ((fifo, "a FIFO, not a regular file"), ("/dev/zero", "a device, not a regular file"),
+                       (tmp_path, "a directory, not a regular file"), (huge, "100000 bytes; expected")):
+        exc = _returns(load, path)
+        assert isinstance(exc, ValueError) and said in str(exc), exc
+
+
+def test_a_key_written_in_a_scenario_others_can_read_is_refused_as_a_key_file_would_be(tmp_path):
+    from tools import scenario
+    text = scenario.resolve("mission").read_text(encoding="utf-8")
+    path = tmp_path / "s.toml"
+    path.write_text(text.replace("[bus]\n", f'[bus]\nsecoc = true\nsecoc_key = "{"ab" * 16}"\n', 1))
+    path.chmod(0o644)
+    with pytest.raises(ValueError, match=r"secoc_key: written in the scenario file .*s\.toml: mode 0644 lets "
+                                         r"others read or write it; expected mode 0600"):
+        scenario.load(str(path))
+    path.chmod(0o600)
+    assert scenario.load(str(path)).secoc.key == bytes.fromhex("ab" * 16)
+    assert scenario.load("mission", {"bus": {"secoc": True, "secoc_key": "ab" * 16}}).secoc   # no file: no rule
