@@ -9,20 +9,9 @@ Where the generated module goes (never into site-packages behind the user's back
 ``<tag>`` hashes adcs.xml, the pymavlink version and its mavgen, so an upgrade regenerates. It is
 built at first use (0.2 s) or ahead of time by ``python -m flightsw.tmtc.dialect``.
 
-For the tools of the field (``adcs tlm dialect``):
+For the tools of the field (``adcs tlm dialect``; installing into pymavlink and its custom mode
+map: flightsw/tmtc/dialect_install.py):
 
-- ``install()`` writes ``adcs.xml`` and the generated ``adcs.py`` into pymavlink's own
-  ``dialects/v20/``, where ``mavutil.mavlink_connection(dialect="adcs")``, ``MAVLINK_DIALECT=adcs``,
-  mavlogdump ``--dialect adcs`` and MAVProxy ``--dialect adcs`` look (pymavlink's ``set_dialect``
-  imports ``pymavlink.dialects.v20.<name>``); ``uninstall()`` removes exactly those two files.
-- ``install_mode_map()`` adds our mode names to ``~/.pymavlink/custom_mode_map.json``, pymavlink's
-  own extension of its built-in per-vehicle-type mode tables (read once, when mavutil is imported;
-  keyed by MAV_TYPE, so it names the modes of every MAV_TYPE_SPACECRAFT_ORBITER). With it
-  ``mavutil.mode_string_v10`` names our HEARTBEAT's custom_mode, MAVProxy shows ``SAFE>`` in its
-  prompt, says ``Mode NOMINAL`` and takes ``mode NOMINAL`` (MAV_CMD_DO_SET_MODE). Without it a
-  stock MAVProxy shows ``Mode(1)``: pymavlink's tables (mavutil.AP_MAV_TYPE_MODE_MAP) know
-  ArduPilot's vehicle types only, and MAVProxy 1.8.75 does not read AVAILABLE_MODES.
-  ``uninstall_mode_map()`` removes our entry and nothing else.
 - ``export(dir)`` writes ``dir/v1.0/adcs.xml`` with the installed pymavlink's development.xml,
   common.xml, standard.xml and minimal.xml beside it: mavgen resolves ``<include>`` relative to the including
   file, and pymavlink's on-the-fly generation reads ``$MDEF/v1.0/<dialect>.xml``.
@@ -33,7 +22,6 @@ import contextlib
 import hashlib
 import importlib.util
 import io
-import json
 import os
 import shutil
 import sys
@@ -118,92 +106,6 @@ def build(target: Path | None = None) -> Path:
             raise RuntimeError(f"mavgen failed on {XML}: {log.getvalue()[-2000:]}")
         os.replace(gen, out)
     return out
-
-
-def install(dialects: Path | None = None) -> list[Path]:
-    """Put ``adcs.xml`` and the generated ``adcs.py`` into pymavlink's ``dialects/v20`` (or the
-    given dialects folder); returns the files written. Raises OSError when it is not writable."""
-    v20 = (Path(dialects) if dialects is not None else PYMAVLINK_DIALECTS) / "v20"
-    if not v20.is_dir():
-        raise OSError(f"{v20}: not a pymavlink dialects folder")
-    module = build()
-    written = []
-    for src, name in ((XML, f"{NAME}.xml"), (module, f"{NAME}.py")):
-        tmp = v20 / f".{name}.tmp"
-        shutil.copy(src, tmp)
-        os.replace(tmp, v20 / name)
-        written.append(v20 / name)
-    return written
-
-
-def uninstall(dialects: Path | None = None) -> list[Path]:
-    """Remove what ``install`` wrote; returns the files removed."""
-    v20 = (Path(dialects) if dialects is not None else PYMAVLINK_DIALECTS) / "v20"
-    removed = []
-    for name in (f"{NAME}.xml", f"{NAME}.py"):
-        p = v20 / name
-        if p.exists():
-            p.unlink()
-            removed.append(p)
-    return removed
-
-
-def _mode_map_key() -> str:
-    return str(load().MAV_TYPE_SPACECRAFT_ORBITER)     # the type our HEARTBEAT sends (45)
-
-
-def _our_mode_map() -> dict[str, str]:
-    return {str(k): v for k, v in sorted(mode_names().items())}
-
-
-def mode_map_path(home: Path | None = None) -> Path:
-    """pymavlink's custom mode map: ``~/.pymavlink/custom_mode_map.json`` (mavutil reads ``~`` as $HOME)."""
-    return (Path(home) if home is not None else Path.home()) / ".pymavlink" / "custom_mode_map.json"
-
-
-def _read_mode_map(path: Path) -> dict:
-    if not path.exists():
-        return {}
-    try:
-        data = json.loads(path.read_text() or "{}")
-    except (json.JSONDecodeError, UnicodeDecodeError):
-        raise ValueError(f"{path}: not valid JSON; expected pymavlink's custom mode map "
-                         '{"MAV_TYPE": {"custom_mode": "NAME"}} (fix or remove it)') from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a JSON object of MAV_TYPE -> {{custom_mode: name}}")
-    return data
-
-
-def _write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
-
-
-def install_mode_map(home: Path | None = None) -> Path:
-    """Write our mode names (the dialect's ADCS_MODE) under MAV_TYPE_SPACECRAFT_ORBITER into
-    pymavlink's custom mode map, keeping every other entry; returns the file."""
-    path = mode_map_path(home)
-    data = _read_mode_map(path)
-    data[_mode_map_key()] = _our_mode_map()
-    _write_json(path, data)
-    return path
-
-
-def uninstall_mode_map(home: Path | None = None) -> Path | None:
-    """Remove our entry from the custom mode map (the file too when nothing else is left); returns
-    the file when something was removed. An entry for type 45 that is not ours is left alone."""
-    path = mode_map_path(home)
-    data = _read_mode_map(path)
-    if data.get(_mode_map_key()) != _our_mode_map():
-        return None
-    del data[_mode_map_key()]
-    if data:
-        _write_json(path, data)
-    else:
-        path.unlink()
-    return path
 
 
 def load() -> ModuleType:

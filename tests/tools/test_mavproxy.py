@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 import flightsw.tmtc  # noqa: F401
-from flightsw.tmtc import dialect
+from flightsw.tmtc import dialect, dialect_install
 from flightsw.tmtc.keys import key_from_passphrase
 from tools.commands.tlm_cmd import record
 
@@ -122,7 +122,7 @@ def site(tmp_path_factory) -> Path:
     src = dialect.PYMAVLINK_DIALECTS.parent
     root = tmp_path_factory.mktemp("site")
     shutil.copytree(src, root / "pymavlink", ignore=shutil.ignore_patterns("v10"))
-    dialect.install(root / "pymavlink" / "dialects")
+    dialect_install.install(root / "pymavlink" / "dialects")
     return root
 
 
@@ -131,7 +131,7 @@ def home(tmp_path) -> Path:
     """A HOME with pymavlink's custom mode map as `adcs tlm dialect --install` writes it."""
     h = tmp_path / "home"
     h.mkdir()
-    dialect.install_mode_map(h)
+    dialect_install.install_mode_map(h)
     return h
 
 

@@ -248,7 +248,8 @@ def test_dialect_install_and_uninstall_from_the_command_line(tmp_path, monkeypat
     out = capsys.readouterr().out
     mode_map = tmp_path / "home" / ".pymavlink" / "custom_mode_map.json"
     assert str(mode_map) in out and json.loads(mode_map.read_text())["45"]["1"] == "NOMINAL"
-    assert sorted(p.name for p in (tmp_path / "dialects" / "v20").iterdir()) == ["adcs.py", "adcs.xml"]
+    assert sorted(p.name for p in (tmp_path / "dialects" / "v20").iterdir()) == [".adcs-emulator-install.json", "adcs.py",
+                                                                            "adcs.xml"]
     assert cli.main(["tlm", "dialect", "--uninstall"]) == 0
     assert "the ADCS entry of" in capsys.readouterr().out
     assert not mode_map.exists() and not list((tmp_path / "dialects" / "v20").iterdir())

@@ -10,7 +10,8 @@
                        into pymavlink's dialects/v20 (then MAVLINK_DIALECT=adcs, mavlogdump.py
                        --dialect adcs, mavproxy.py --dialect adcs) and our mode names into
                        ~/.pymavlink/custom_mode_map.json (MAVProxy's prompt and `mode` command name
-                       them), --uninstall removes them,
+                       them), --uninstall removes them; neither touches a file or entry it did not write
+                       (flightsw/tmtc/dialect_install.py),
                        --export DIR writes DIR/v1.0/adcs.xml with its includes for plain mavgen / MDEF
 
 Exit status: 0 done, 2 bad input, 3 nothing received within --timeout.
@@ -238,18 +239,19 @@ def _field(latest: dict, field: str):
 
 
 def run_dialect(args: argparse.Namespace) -> int:
-    from flightsw.tmtc import dialect
+    from flightsw.tmtc import dialect, dialect_install as inst
     try:
         if args.install:
-            for path in dialect.install():
+            inst.check_install()
+            for path in inst.install():
                 print(f"adcs tlm dialect: wrote {path}")
-            print(f"adcs tlm dialect: wrote {dialect.install_mode_map()} (pymavlink's custom mode map: "
+            print(f"adcs tlm dialect: wrote {inst.install_mode_map()} (pymavlink's custom mode map: "
                   "our mode names for MAV_TYPE_SPACECRAFT_ORBITER)")
             print("adcs tlm dialect: now MAVLINK_DIALECT=adcs, `mavlogdump.py --dialect adcs`, "
                   "`mavproxy.py --dialect adcs` load it, and MAVProxy names the modes (SAFE>, `mode NOMINAL`)")
         elif args.uninstall:
-            removed = dialect.uninstall()
-            mode_map = dialect.uninstall_mode_map()
+            removed = inst.uninstall()
+            mode_map = inst.uninstall_mode_map()
             removed += [f"the ADCS entry of {mode_map}"] if mode_map else []
             print("\n".join(f"adcs tlm dialect: removed {p}" for p in removed) or "adcs tlm dialect: nothing installed")
         elif args.export is not None:
@@ -259,7 +261,7 @@ def run_dialect(args: argparse.Namespace) -> int:
         else:
             print(f"xml {dialect.XML}\nmodule {dialect.build()}\n"
                   f"installed {(dialect.PYMAVLINK_DIALECTS / 'v20' / 'adcs.py').exists()}\n"
-                  f"mode map {dialect.mode_map_path()} {dialect.mode_map_path().exists()}")
+                  f"mode map {inst.mode_map_path()} {inst.mode_map_path().exists()}")
     except OSError as exc:
         raise ValueError(f"dialect: {exc.filename or ''} cannot be written ({exc.strerror or exc}); expected a writable "
                          "folder (a virtual environment you own)") from None

@@ -12,7 +12,7 @@ import pytest
 import flightsw.tmtc  # noqa: F401
 from flightsw.adcs.app import AdcsApp
 from flightsw.adcs.modes import MODE_IDS
-from flightsw.tmtc import dialect
+from flightsw.tmtc import dialect, dialect_install
 from flightsw.tmtc.commands import COMMAND_IDS
 
 REPO = Path(__file__).resolve().parents[3]
@@ -128,14 +128,14 @@ READ_TLOG = ("import sys; from pymavlink import mavutil\n"
 def test_installed_module_is_what_mavlink_dialect_adcs_loads(pymavlink_copy, tmp_path):
     tlog = tmp_path / "t.tlog"
     _tlog(tlog)
-    written = dialect.install(pymavlink_copy / "pymavlink" / "dialects")
+    written = dialect_install.install(pymavlink_copy / "pymavlink" / "dialects")
     assert {p.name for p in written} == {"adcs.py", "adcs.xml"}
     r = _run_with(pymavlink_copy, READ_TLOG, str(tlog), MAVLINK_DIALECT="adcs")
     assert r.returncode == 0, r.stderr[-2000:]
     types, path = r.stdout.rsplit(" ", 1)
     assert types.split() == ["HEARTBEAT", "ADCS_WHEELS", "ADCS_TORQUERS"]
     assert Path(path.strip()) == pymavlink_copy / "pymavlink" / "dialects" / "v20" / "adcs.py"
-    assert {p.name for p in dialect.uninstall(pymavlink_copy / "pymavlink" / "dialects")} == {"adcs.py", "adcs.xml"}
+    assert {p.name for p in dialect_install.uninstall(pymavlink_copy / "pymavlink" / "dialects")} == {"adcs.py", "adcs.xml"}
     assert not (pymavlink_copy / "pymavlink" / "dialects" / "v20" / "adcs.py").exists()
 
 

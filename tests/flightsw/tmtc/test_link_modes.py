@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from flightsw.adcs.modes import MODE_IDS
-from flightsw.tmtc import dialect
+from flightsw.tmtc import dialect, dialect_install
 from flightsw.tmtc.link import MAV_CMD_DO_SET_MODE, MAV_CMD_DO_SET_STANDARD_MODE, MAV_CMD_REQUEST_MESSAGE
 
 
@@ -109,7 +109,7 @@ def test_the_mode_map_makes_stock_pymavlink_name_our_modes(tmp_path):
     mode_mapping_byname (MAVProxy's prompt and `mode NAME`) without any of our code."""
     (tmp_path / ".pymavlink").mkdir()
     (tmp_path / ".pymavlink" / "custom_mode_map.json").write_text(json.dumps({"1": {"99": "THEIRS"}}))
-    path = dialect.install_mode_map(tmp_path)
+    path = dialect_install.install_mode_map(tmp_path)
     assert json.loads(path.read_text()) == {"1": {"99": "THEIRS"}, "45": {"0": "SAFE", "1": "NOMINAL",
                                                                           "2": "IMAGING", "3": "TARGET"}}
     code = ("from pymavlink import mavutil\n"
@@ -121,17 +121,17 @@ def test_the_mode_map_makes_stock_pymavlink_name_our_modes(tmp_path):
                          check=True, cwd=tmp_path).stdout
     assert out.split(" ", 1)[0] == "NOMINAL"
     assert "('IMAGING', 2), ('NOMINAL', 1), ('SAFE', 0), ('TARGET', 3)" in out
-    assert dialect.uninstall_mode_map(tmp_path) == path
+    assert dialect_install.uninstall_mode_map(tmp_path) == path
     assert json.loads(path.read_text()) == {"1": {"99": "THEIRS"}}       # only ours removed
-    assert dialect.uninstall_mode_map(tmp_path) is None
+    assert dialect_install.uninstall_mode_map(tmp_path) is None
 
 
 def test_a_mode_map_that_is_not_ours_or_not_json(tmp_path):
-    path = dialect.mode_map_path(tmp_path)
+    path = dialect_install.mode_map_path(tmp_path)
     path.parent.mkdir()
     path.write_text(json.dumps({"45": {"0": "SOMEONE_ELSES"}}))
-    assert dialect.uninstall_mode_map(tmp_path) is None and path.exists()   # not ours: left alone
+    assert dialect_install.uninstall_mode_map(tmp_path) is None and path.exists()   # not ours: left alone
     path.write_text("{not json")
     with pytest.raises(ValueError, match="not valid JSON; expected pymavlink's custom mode map"):
-        dialect.install_mode_map(tmp_path)
+        dialect_install.install_mode_map(tmp_path)
     assert path.read_text() == "{not json"
