@@ -71,3 +71,16 @@ def test_reflected_signed_telemetry_makes_no_signed_peer_and_the_ground_keeps_it
                    if addr != env.clients[0].sock.getsockname())
     assert len(env.link.peers.seen) <= MAX_PEERS
     assert env.link.malformed["own_system_id"] > 0
+
+
+def test_the_grounds_signed_packets_replayed_from_other_sockets_make_no_signed_peer(env):
+    """The other half of the rule: a copy of the ground's own signed packet (its stream timestamp
+    not newer than the last one from that link id) is a replay, never a signed peer."""
+    ground = env.client()
+    beat = hb(ground)
+    ground.exchange(beat)
+    copies = [env.client(key=None) for _ in range(REFLECTORS)]
+    for c in copies:
+        c.exchange(beat, ticks=1)
+    assert env.link.peers.seen[ground.sock.getsockname()][1] is True
+    assert not any(env.link.peers.seen.get(c.sock.getsockname(), (0, False))[1] for c in copies)
