@@ -72,7 +72,8 @@ def load_passphrase_file(path: str | os.PathLike) -> bytes:
         try:
             line = data.decode("utf-8").splitlines()[0] if data else ""
         except UnicodeDecodeError:
-            raise ValueError(f"passphrase file {p}: not UTF-8 text (expected the passphrase on its first line)") from None
+            raise ValueError(f"passphrase file {p}: not UTF-8 text (expected the passphrase on its first "
+                             "line)") from None
         if not line:
             raise ValueError(f"passphrase file {p}: the first line is empty; expected the passphrase")
         return key_from_passphrase(line)

@@ -107,7 +107,8 @@ class MavlinkLink:
         self.peers = Peers(self.sock, self.stats, end.address if end.kind == "udpout" else None)
         self.mav = make_parser(self.mod, self.peers, system_id, component_id, key, sign_outgoing=True)
         app.add_event_listener(self._on_event)
-        self._handlers = {"PARAM_REQUEST_LIST": self.params.request_list, "PARAM_REQUEST_READ": self.params.request_read,
+        self._handlers = {"PARAM_REQUEST_LIST": self.params.request_list,
+                          "PARAM_REQUEST_READ": self.params.request_read,
                           "PARAM_SET": self.params.set, "COMMAND_LONG": self.commands.command_long}
 
     # ------------------------------------------------------------------ node protocol

@@ -21,9 +21,10 @@ a lower bound that every genuine packet of the session meets, with no state file
 bound and keep consistent.
 
 After each decoded packet ``parser.auth`` is one of ``ok``, ``unsigned``, ``bad_signature``,
-``replay``, ``stale_timestamp``, ``future_timestamp``, ``before_session`` (or ``unchecked`` when the parser has no key). Nothing is
-refused at this level (the accept callback lets every packet through to the link, which decides
-per message type: telemetry requests may be unsigned, commands and parameter sets may not).
+``replay``, ``stale_timestamp``, ``future_timestamp``, ``before_session`` (or ``unchecked`` when
+the parser has no key). Nothing is refused at this level (the accept callback lets every packet
+through to the link, which decides per message type: telemetry requests may be unsigned, commands
+and parameter sets may not).
 """
 from __future__ import annotations
 

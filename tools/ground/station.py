@@ -224,7 +224,7 @@ class GroundLink:
                 if m.trusted:
                     self._vehicle(addr)
                     self._note(m, wall)
-                else:
+                elif self.keyed:
                     self.ignored[self.mav.auth if m.get_srcSystem() == FLIGHT_SYSTEM_ID else "not_the_vehicle"] += 1
                 for hook in self.hooks:
                     hook(m, wall)
@@ -393,8 +393,8 @@ class GroundLink:
             return None
         result = mod.enums["MAV_RESULT"][ack.result].name if ack.result in mod.enums["MAV_RESULT"] else str(ack.result)
         ok = ack.result == mod.MAV_RESULT_ACCEPTED
-        text = self._reason(since, f"command {COMMAND_NAMES.get(cmd_id, name)}:", "COMMAND_LONG refused", f"COMMAND_LONG {cmd_id}",
-                            "SET_MESSAGE_INTERVAL") or result
+        text = self._reason(since, f"command {COMMAND_NAMES.get(cmd_id, name)}:", "COMMAND_LONG refused",
+                            f"COMMAND_LONG {cmd_id}", "SET_MESSAGE_INTERVAL") or result
         return Reply(ok, text, {"command": name, "id": cmd_id, "result": result})
 
 
@@ -479,7 +479,7 @@ def open_link(args, need_key: bool = False) -> GroundLink:
 
 
 def ignored_text(ignored: Counter) -> str:
-    """``; ignored 3 unsigned, 1 bad signature (not signed by the vehicle's key)`` or ``""``."""
+    """What a keyed tool ignored (``; ignored 3 unsigned, 1 bad signature (...)``), or ``""``."""
     if not ignored:
         return ""
     parts = ", ".join(f"{n} {reason.replace('_', ' ')}" for reason, n in sorted(ignored.items()))

@@ -135,7 +135,8 @@ def test_installed_module_is_what_mavlink_dialect_adcs_loads(pymavlink_copy, tmp
     types, path = r.stdout.rsplit(" ", 1)
     assert types.split() == ["HEARTBEAT", "ADCS_WHEELS", "ADCS_TORQUERS"]
     assert Path(path.strip()) == pymavlink_copy / "pymavlink" / "dialects" / "v20" / "adcs.py"
-    assert {p.name for p in dialect_install.uninstall(pymavlink_copy / "pymavlink" / "dialects")} == {"adcs.py", "adcs.xml"}
+    removed = dialect_install.uninstall(pymavlink_copy / "pymavlink" / "dialects")
+    assert {p.name for p in removed} == {"adcs.py", "adcs.xml"}
     assert not (pymavlink_copy / "pymavlink" / "dialects" / "v20" / "adcs.py").exists()
 
 
