@@ -12,7 +12,7 @@ import pytest
 from flightsw.adcs import quaternion as quat
 from tools.composition import mission_run
 from tools import scenario
-from tools.commands import sim
+from tools import api
 
 EPOCH = datetime(2014, 8, 1, 3, 1, 16)
 QUIET = {"spacecraft": {"initial_rate_orc_deg_s": [0.0, 0.0, 0.0]}, "adcs": {"DETUMBLE_HOLD_S": 5.0}}
@@ -54,7 +54,8 @@ def pass_run(request, tmp_path_factory, can_bus_options):
     window, shift = request.param
     out = tmp_path_factory.mktemp(window["mode"].lower())
     s = run(out, can_bus_options, 340.0, [window], epoch_shift_s=shift)
-    sim._finish(out, s, s.pop("wall_s"))
+    s.pop("wall_s")
+    api.write_summary(out, s)
     return out, s
 
 

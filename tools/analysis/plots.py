@@ -12,9 +12,15 @@ import numpy as np  # noqa: E402
 from tools.analysis.wheel_analysis import RAD_S_TO_RPM  # noqa: E402
 
 
+#: One line style per wheel axis where axes may coincide (closed-loop steps of the same size).
+AXIS_STYLES = {"X": {"lw": 4.0, "alpha": 0.6}, "Y": {"lw": 1.5}, "Z": {"lw": 1.8, "ls": "--", "zorder": 3}}
+
+
 def wheel_steps(path: Path, open_loop: list[dict], closed_loop: list[dict],
                 speed_rad_s: dict[str, np.ndarray], tick_s: float, window_s: float = 60.0) -> None:
-    """Left: open-loop duty steps (the project's Fig. 4.5). Right: closed-loop speed steps."""
+    """Left: open-loop duty steps (the thesis' Fig. 4.5). Right: closed-loop speed steps as a fraction
+    of each step; steps of the same size on different axes coincide there, so each axis has its own
+    line style (X solid and wide, Y solid, Z dashed on top) and every one stays visible."""
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
     for s in open_loop:
         i0 = int(round(s["start_s"] / tick_s))
@@ -28,7 +34,7 @@ def wheel_steps(path: Path, open_loop: list[dict], closed_loop: list[dict],
         i0 = int(round(s["start_s"] / tick_s))
         rpm = speed_rad_s[s["axis"]][i0:i0 + int(10.0 / tick_s)] * RAD_S_TO_RPM
         ax2.plot(np.arange(len(rpm)) * tick_s, (rpm - s["from_rpm"]) / (s["to_rpm"] - s["from_rpm"]),
-                 label=f"{s['from_rpm']:g} -> {s['to_rpm']:g} rpm ({s['axis']}, settles {s['settling_time_s']} s)")
+                 **AXIS_STYLES.get(s["axis"], {}), label=f"{s['from_rpm']:g} -> {s['to_rpm']:g} rpm ({s['axis']}, settles {s['settling_time_s']} s)")
     ax2.set(xlabel="Time from command (s)", ylabel="Fraction of the step", title="Closed-loop speed steps")
     ax2.grid(True)
     if closed_loop:
@@ -77,18 +83,38 @@ def sensors(path: Path, log, truth: np.ndarray, frames: list[str]) -> None:
 
 
 MODE_COLOURS = {"SAFE": "tab:red", "NOMINAL": "tab:green", "IMAGING": "tab:blue", "TARGET": "tab:purple"}
-POINTING_REQ_ARCSEC, STABILITY_REQ_ARCSEC_S = 70.0, 7.0      # the thesis' imaging figures (REFERENCE.md)
+# the thesis' imaging figures (docs/reference.md): they apply in the pass windows only
+POINTING_REQ_ARCSEC, STABILITY_REQ_ARCSEC_S = 70.0, 7.0
+BAND_ALPHA = 0.08
 
 
-def _mode_bands(ax, timeline: list[dict]) -> None:
-    """Shade the time axis by flight mode, one colour per mode."""
+def _mode_bands(ax, timeline: list[dict]) -> list:
+    """Shade the time axis by flight mode, one colour per mode; the legend handles of the modes shown."""
+    from matplotlib.patches import Patch
     for seg in timeline:
-        ax.axvspan(seg["start_s"], seg["end_s"], color=MODE_COLOURS.get(seg["mode"], "grey"), alpha=0.08, lw=0)
+        ax.axvspan(seg["start_s"], seg["end_s"], color=MODE_COLOURS.get(seg["mode"], "grey"), alpha=BAND_ALPHA, lw=0)
+    shown = [m for m in MODE_COLOURS if any(seg["mode"] == m for seg in timeline)]
+    return [Patch(color=MODE_COLOURS[m], alpha=3 * BAND_ALPHA, label=f"mode {m}") for m in shown]
+
+
+def _legend_outside(ax, extra: list = ()) -> None:
+    """The legend to the right of the axes, off the data (the figure is saved with bbox 'tight')."""
+    handles, labels = ax.get_legend_handles_labels()
+    handles, labels = handles + list(extra), labels + [h.get_label() for h in extra]
+    ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8)
+
+
+def _limit_in_windows(ax, limit: float, windows: list[dict], unit: str) -> None:
+    """The requirement line across the pass windows only, where it applies."""
+    for k, w in enumerate(windows):
+        ax.hlines(limit, w["start_s"], w["end_s"], colors="k", linestyles="--", lw=1.2,
+                  label=f"{limit:g} {unit} limit (pass windows only)" if k == 0 else None)
 
 
 def mission(out: Path, rec, timeline: list[dict], windows: list[dict] = ()) -> None:
     """rates.png, attitude_error.png (the whole run, then each pass window: pointing and knowledge
-    against 70 arcsec, stability against 7 arcsec/s), wheels.png, torquers.png, modes.png."""
+    against 70 arcsec, stability against 7 arcsec/s, limits drawn only where they apply), wheels.png,
+    torquers.png, modes.png. Mode shading has a key; legends sit to the right of the data."""
     slow = rec.slow
     if not slow:
         return
@@ -97,17 +123,18 @@ def mission(out: Path, rec, timeline: list[dict], windows: list[dict] = ()) -> N
 
     def save(fig, name):
         fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
+        fig.savefig(out / name, dpi=110, bbox_inches="tight")
         plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(10, 4))
+    fig, ax = plt.subplots(figsize=(11, 4))
     ax.semilogy(fast_t, np.degrees([r[4] for r in rec.fast]), lw=0.7, label="|w_BO| truth")
     est = [r["rate_bo_est_deg_s"] if r["rate_bo_est_deg_s"] is not None else np.nan for r in slow]
     ax.semilogy(t, est, ".", ms=2, label="|w_BO| estimated")
-    ax.axhline(0.5, color="k", ls="--", lw=0.8, label="0.5 deg/s")
-    _mode_bands(ax, timeline)
+    ax.axhline(0.5, color="k", ls="--", lw=0.8, label="0.5 deg/s (detumbled)")
+    bands = _mode_bands(ax, timeline)
     ax.set(xlabel="Time (s)", ylabel="Body rate relative to ORC (deg/s)", title="Rates (shaded by mode)")
-    ax.grid(True, which="both"), ax.legend()
+    ax.grid(True, which="both")
+    _legend_outside(ax, bands)
     save(fig, "rates.png")
 
     arcsec = 180 / np.pi * 3600
@@ -115,29 +142,32 @@ def mission(out: Path, rec, timeline: list[dict], windows: list[dict] = ()) -> N
     rate_err = np.array([r[3] for r in rec.fast]) * arcsec
     know = np.array([r["knowledge_err_arcsec"] if r["knowledge_err_arcsec"] is not None else np.nan for r in slow])
     passes = [w for w in windows if w.get("samples")]
-    fig, axes = plt.subplots(1 + 2 * len(passes), 1, figsize=(10, 4 + 5 * len(passes)), squeeze=False)
+    fig, axes = plt.subplots(1 + 2 * len(passes), 1, figsize=(11, 4 + 5 * len(passes)), squeeze=False)
     ax = axes[0, 0]
     ax.semilogy(fast_t, err, lw=0.6, label="pointing error (truth vs target)")
     ax.semilogy(t, know, ".", ms=2, label="knowledge error (EKF vs truth)")
-    ax.axhline(POINTING_REQ_ARCSEC, color="k", ls="--", lw=0.8, label=f"{POINTING_REQ_ARCSEC:g} arcsec")
-    _mode_bands(ax, timeline)
+    _limit_in_windows(ax, POINTING_REQ_ARCSEC, passes, "arcsec")
+    bands = _mode_bands(ax, timeline)
     ax.set(xlabel="Time (s)", ylabel="arcsec", title="Attitude error, whole run (shaded by mode)")
-    ax.grid(True, which="both"), ax.legend(fontsize=8)
+    ax.grid(True, which="both")
+    _legend_outside(ax, bands)
     for k, w in enumerate(passes):
         f = (fast_t >= w["start_s"]) & (fast_t < w["end_s"])
         s_ = (t >= w["start_s"]) & (t < w["end_s"])
         ax = axes[1 + 2 * k, 0]
         ax.plot(fast_t[f], err[f], lw=0.7, label=f"pointing (p95 {w['pointing_error_arcsec_p95']:g})")
         ax.plot(t[s_], know[s_], ".", ms=3, label=f"knowledge (p95 {w['knowledge_error_arcsec_p95']:g})")
-        ax.axhline(POINTING_REQ_ARCSEC, color="k", ls="--", lw=0.8, label=f"{POINTING_REQ_ARCSEC:g} arcsec")
+        ax.axhline(POINTING_REQ_ARCSEC, color="k", ls="--", lw=0.8, label=f"{POINTING_REQ_ARCSEC:g} arcsec limit")
         ax.set(ylabel="arcsec", title=f"{w['mode']} pass {w['start_s']:g}-{w['end_s']:g} s: pointing and knowledge")
-        ax.grid(True), ax.legend(fontsize=8)
+        ax.grid(True)
+        _legend_outside(ax)
         ax = axes[2 + 2 * k, 0]
         ax.plot(fast_t[f], rate_err[f], lw=0.7, color="tab:orange",
                 label=f"stability |w - w_target| (p95 {w['stability_arcsec_s_p95']:g})")
-        ax.axhline(STABILITY_REQ_ARCSEC_S, color="k", ls="--", lw=0.8, label=f"{STABILITY_REQ_ARCSEC_S:g} arcsec/s")
+        ax.axhline(STABILITY_REQ_ARCSEC_S, color="k", ls="--", lw=0.8, label=f"{STABILITY_REQ_ARCSEC_S:g} arcsec/s limit")
         ax.set(xlabel="Time (s)", ylabel="arcsec/s", title=f"{w['mode']} pass: stability")
-        ax.grid(True), ax.legend(fontsize=8)
+        ax.grid(True)
+        _legend_outside(ax)
     save(fig, "attitude_error.png")
 
     fig, ax = plt.subplots(figsize=(10, 4))
@@ -145,7 +175,8 @@ def mission(out: Path, rec, timeline: list[dict], windows: list[dict] = ()) -> N
     for i, a in enumerate("XYZ"):
         ax.plot(t, wheels[:, i], lw=0.8, label=f"wheel {a}")
     ax.set(xlabel="Time (s)", ylabel="Wheel speed (rpm)", title="Wheel speeds")
-    ax.grid(True), ax.legend()
+    ax.grid(True)
+    _legend_outside(ax)
     save(fig, "wheels.png")
 
     fig, ax = plt.subplots(figsize=(10, 4))
@@ -155,7 +186,8 @@ def mission(out: Path, rec, timeline: list[dict], windows: list[dict] = ()) -> N
     ecl = np.array([r["eclipse"] for r in slow])
     ax.fill_between(t, -800, 800, where=ecl, color="grey", alpha=0.2, label="eclipse")
     ax.set(xlabel="Time (s)", ylabel="On-time (ms per 1 s period)", title="Torquer on-times", ylim=(-850, 850))
-    ax.grid(True), ax.legend(loc="upper right")
+    ax.grid(True)
+    _legend_outside(ax)
     save(fig, "torquers.png")
 
     fig, ax = plt.subplots(figsize=(10, 2.5))

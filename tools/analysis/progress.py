@@ -5,7 +5,10 @@ every ``PLAIN_PERIOD_S`` seconds of wall time, so a log is neither silent nor fl
 carriage returns. ``close(complete=True)`` ends both at 100 %; a run that stopped early says where.
 
 A runner calls the object as ``progress(done_ticks, total_ticks)`` whenever it likes (the
-systems do every 2000 ticks); ``tick_s`` turns ticks into simulated seconds.
+systems do every 2000 ticks, from tick 0); ``tick_s`` turns ticks into simulated seconds. The clock
+starts at the first call, when the run loop starts, so elapsed time, speed and ETA are the loop's,
+not the set-up's; ``close(wall_s=...)`` ends on the runner's own measure of the loop (summary.json's
+``wall_s``), so the last progress line and the command's final line give the same figures.
 """
 from __future__ import annotations
 
@@ -44,9 +47,11 @@ class Progress:
         self._last_line = self.start
         self._bar = None
         self._closed = False
+        self._started = False
+        self._wall_s: float | None = None     # the runner's loop time, once closed with it
 
     def elapsed_s(self) -> float:
-        return self.clock() - self.start
+        return self._wall_s if self._wall_s is not None else self.clock() - self.start
 
     def speed_factor(self) -> float | None:
         """Simulated seconds per wall second so far (None before any time passed)."""
@@ -62,6 +67,9 @@ class Progress:
     def __call__(self, done: int, total: int) -> None:
         if self._closed:
             return
+        if not self._started:               # the loop starts now: time from here
+            self._started = True
+            self.start = self._last_line = self.clock()
         self.done, self.total = min(done, total), total
         if self.tty:
             self._draw()
@@ -92,11 +100,14 @@ class Progress:
                           f"{self._factor_text()}, ETA {'-' if eta is None else _clock_text(eta)}\n")
         self.stream.flush()
 
-    def close(self, complete: bool = True) -> None:
-        """End the display: at 100 % when ``complete``, else where the run stopped."""
+    def close(self, complete: bool = True, wall_s: float | None = None) -> None:
+        """End the display: at 100 % when ``complete``, else where the run stopped; ``wall_s``: the
+        run loop's wall time as the runner measured it (else the time since the first call)."""
         if self._closed:
             return
         self._closed = True
+        if wall_s is not None and wall_s > 0:
+            self._wall_s = wall_s
         if complete and self.total:
             self.done = self.total
         if self.tty:

@@ -55,7 +55,7 @@ class PlantSystem(Composition):
         self.scn = scn
         cat = catalogue or default_catalogue()
         interface = interface or scn["bus"]["interface"]
-        channel = channel or scn["bus"]["channel"]
+        channel = log_channel = channel or scn["bus"]["channel"]
         if interface in ("lockstep", "virtual"):
             channel = f"{channel}-plant-{next(_run_ids)}"
         flight_nodes = list(flight_nodes or [])
@@ -63,7 +63,7 @@ class PlantSystem(Composition):
         order = ["master", "plant", "recorder"] + (["flightsw"] if flight_nodes else []) + \
             (["frame_log"] if frame_log else [])
         bus_options = {**(bus_options or {}), **model_options(interface, scn["bus"], tick_s)}
-        super().__init__(cat, tick_s, interface, channel, order, bus_options)
+        super().__init__(cat, tick_s, interface, channel, order, bus_options, log_channel)
         seed = scn["scenario"]["seed"]
         self.world = make_world(scn)
         self.world.precompute(scn.n_ticks * tick_s)

@@ -35,8 +35,11 @@ class Composition:
     """Hosts of nodes (``hosts``: name -> (nodes, tick-done frame)) on named buses, run by a time master."""
 
     def __init__(self, catalogue: Catalogue, tick_s: float, interface: str, channel: str,
-                 bus_order: Iterable[str], bus_options: dict | None = None) -> None:
+                 bus_order: Iterable[str], bus_options: dict | None = None, log_channel: str | None = None) -> None:
+        """``log_channel``: the channel name the bus log shows (the run's, without the private suffix an
+        in-process run adds to ``channel``); default ``channel``."""
         self.catalogue = catalogue
+        self.log_channel = str(log_channel or channel)
         self.tick_s = tick_s
         self.buses = {name: open_bus(interface, channel, **dict(bus_options or {})) for name in bus_order}
         self.hosts: dict[str, NodeHost] = {}
@@ -54,7 +57,7 @@ class Composition:
         self.remote_participants = list(remote_participants)
         participants = [done for _, done in hosts.values()] + self.remote_participants
         self.master = TimeMaster(self.buses["master"], catalogue, participants, tick_s)
-        self.recorder = BusRecorder(self.buses["recorder"], tick_s, log_path, bitrate=bitrate)
+        self.recorder = BusRecorder(self.buses["recorder"], tick_s, log_path, channel=self.log_channel, bitrate=bitrate)
         self.frame_log = None               # a FrameLog on buses["frame_log"], set by the composition
         self.wall_s = 0.0
         self.realtime: dict | None = None      # RealtimeReport.summary() of a real-time run
