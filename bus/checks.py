@@ -1,7 +1,7 @@
 """The one finite-number check every side uses for its arguments and parameters.
 
 It lives in ``bus/`` because that is the one package ``flightsw/``, ``plant/`` and ``tools/`` may all
-import (DESIGN.md). ``is_finite_real`` is the test (callers keep their own message where a test or a
+import (docs/design.md). ``is_finite_real`` is the test (callers keep their own message where a test or a
 user reads it); ``finite`` is the test with the standard message, returning the value as a float.
 A real number is any ``numbers.Real`` (int, float, numpy scalars) but not a bool.
 """

@@ -8,7 +8,7 @@ then the default: the in-process ``lockstep`` interface on channel ``adcs``.
 Anything python-can supports works: ``virtual``, ``lockstep`` (in one process), ``socketcand``
 to a hub on 127.0.0.1 between processes, ``socketcan`` on can0 or any adapter for hardware in
 the loop. ``udp_multicast`` is refused unless ``ADCS_ALLOW_UDP_MULTICAST=1`` says we run inside a
-loopback-only network namespace (DESIGN.md: in the host namespace it leaves through the LAN).
+loopback-only network namespace (docs/design.md: in the host namespace it leaves through the LAN).
 """
 from __future__ import annotations
 

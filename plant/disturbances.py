@@ -10,7 +10,7 @@ gravity gradient (Wie, "Space Vehicle Dynamics and Control", gravity-gradient to
 
     zero when a principal axis points at nadir; about an axis ``x`` with the nadir vector 45 deg
     between ``y`` and ``z`` it peaks at ``3 mu/|r|^3 (Iyy - Izz)/2`` (2.8e-7 N m at 500 km for
-    this inertia, REFERENCE.md).
+    this inertia, docs/reference.md).
 aerodynamic drag, flat-plate facet model (Markley & Crassidis Ch. 3, aerodynamic torque)::
 
         F_k = -1/2 rho Cd |v|^2 A_k max(0, n_k . v_hat) v_hat,   tau = sum_k l_k x F_k
@@ -25,7 +25,7 @@ solar radiation pressure, facet model with absorption, specular and diffuse refl
     for ``cos(t_k) = n_k . s_hat > 0``, ``P = 4.56e-6 N/m^2 * (1 AU / d)^2 * sunlit_fraction``.
 residual magnetic dipole (Markley & Crassidis Ch. 3): ``tau = m_res x B``.
 
-Geometry note: the default model is the 0.3 x 0.3 x 0.4 m box (REFERENCE.md, Z the long axis).
+Geometry note: the default model is the 0.3 x 0.3 x 0.4 m box (docs/reference.md, Z the long axis).
 Every face of a box has area times half-depth equal to half the volume, so with uniform
 coefficients a box has no drag or radiation torque about its geometric centre: the torque comes
 from the offset of that centre (the centre of pressure) from the centre of mass, the parameter
@@ -43,13 +43,13 @@ Mat3 = tuple[Vec3, Vec3, Vec3]
 
 # Earth's gravitational parameter, WGS-84 / EGM-96, m^3/s^2.
 MU_EARTH_M3_S2: float = 3.986004418e14
-# Solar radiation pressure at 1 AU on an absorbing surface, N/m^2 (brief / REFERENCE.md;
+# Solar radiation pressure at 1 AU on an absorbing surface, N/m^2 (brief / docs/reference.md;
 # 1367 W/m^2 divided by c).
 SOLAR_PRESSURE_1AU_N_M2: float = 4.56e-6
 # Flat-plate drag coefficient in free-molecular flow [assumed, the usual value: Wertz,
 # "Spacecraft Attitude Determination and Control", 1978, disturbance torques chapter].
 DRAG_COEFFICIENT: float = 2.2
-# Body box, m (REFERENCE.md [assumed]): X 0.3, Y 0.3, Z 0.4.
+# Body box, m (docs/reference.md [assumed]): X 0.3, Y 0.3, Z 0.4.
 BOX_SIZE_M: Vec3 = (0.3, 0.3, 0.4)
 # Surface optical coefficients of the facets [assumed; the thesis is silent]: specular and
 # diffuse reflectivity, the rest absorbed.

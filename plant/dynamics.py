@@ -45,7 +45,7 @@ two ways, chosen by ``resolve_wheel_forcing``:
 
 * resolved (jitter studies, the default here): a step is split so that one sub-step covers at
   most ``max_wheel_angle_per_substep_rad`` of the forcing phase of the fastest wheel (its angle
-  for imbalance, ``p`` times its angle for ripple, thesis/REFERENCE: 0.4 rad, about 1 ms at
+  for imbalance, ``p`` times its angle for ripple, thesis, docs/reference.md: 0.4 rad, about 1 ms at
   418.8 rad/s), and the forcing is evaluated at each RK4 stage (state ``(w, q, h, theta)``);
 * step mean (the mission: 1 ms sub-steps would cost it about 50x): each forcing term, a vector
   rotating with phase ``phi`` (``theta``, or ``p theta`` for ripple), is held over the step at
@@ -92,7 +92,7 @@ Mat3 = tuple[Vec3, Vec3, Vec3]
 #: ``fn(t_s, q_bi, w_bi_sbc) -> torque_ext_sbc_nm``, evaluated at each RK4 stage.
 TorqueFn = Callable[[float, Quat, Vec3], Sequence[float]]
 
-# Body inertia, REFERENCE.md: diag(0.40, 0.45, 0.30) kg m^2 (Izz from the thesis' jitter numbers,
+# Body inertia, docs/reference.md: diag(0.40, 0.45, 0.30) kg m^2 (Izz from the thesis' jitter numbers,
 # Ixx and Iyy assumed), whole spacecraft including rotors.
 INERTIA_SBC_KGM2: Mat3 = ((0.40, 0.0, 0.0), (0.0, 0.45, 0.0), (0.0, 0.0, 0.30))
 # RW-0.06 rotor inertia, thesis Sec. 3.7.1 (seed), defined in plant/wheel_disturbances.py; the
@@ -112,7 +112,7 @@ WHEEL_POSITIONS_SBC_M: Mat3 = wheel_positions_sbc_m(WHEEL_LEVER_ARM_M)
 # Default integration step [chosen]: a multiple of the 5 ms base tick that meets the
 # conservation requirement (< 1e-9 over an orbit) with margin.
 DEFAULT_STEP_S: float = 0.05
-# Imbalance sub-step limit, REFERENCE.md physics notes: about 0.4 rad of wheel rotation.
+# Imbalance sub-step limit, docs/reference.md physics notes: about 0.4 rad of wheel rotation.
 MAX_WHEEL_ANGLE_PER_SUBSTEP_RAD: float = 0.4
 TWO_PI: float = 2.0 * math.pi
 

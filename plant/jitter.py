@@ -1,6 +1,6 @@
 """Reaction-wheel jitter budget: the thesis' analytic Z-axis table, and the same terms measured.
 
-Analytic budget (thesis Sec. 3.7, Eqs. 3.7.1-3.7.8; table in REFERENCE.md), all about body Z::
+Analytic budget (thesis Sec. 3.7, Eqs. 3.7.1-3.7.8; table in docs/reference.md), all about body Z::
 
     wheel speed               Omega = h_req / Iw                          rad/s
     static imbalance          dw/dt = Dw Us Omega^2 / Izz,  w = (dw/dt) / Omega
@@ -62,7 +62,7 @@ from plant.wheel_disturbances import (
 
 # Arcseconds per radian.
 ARCSEC_PER_RAD: float = 180.0 * 3600.0 / math.pi
-# Wheel speed-loop / encoder tick used for the speed-step pulse, s (REFERENCE.md: encoder every 5 ms).
+# Wheel speed-loop / encoder tick used for the speed-step pulse, s (docs/reference.md: encoder every 5 ms).
 SPEED_STEP_PULSE_S: float = TICK_S
 # Forcing periods simulated per oscillating source, and samples per forcing period [chosen].
 FIT_PERIODS: int = 20
@@ -90,7 +90,7 @@ THESIS_DIGITS: dict[str, tuple[str, int]] = {
 
 @dataclass(frozen=True)
 class JitterParameters:
-    """Inputs of the jitter budget, thesis defaults (seed Sec. 3.7; REFERENCE.md).
+    """Inputs of the jitter budget, thesis defaults (seed Sec. 3.7; docs/reference.md).
 
     Ixx and Iyy are the project's assumed values; only Izz enters the thesis' table.
     """

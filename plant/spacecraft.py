@@ -57,7 +57,7 @@ AU_M = 1.495978707e11                    # IAU 2012 astronomical unit
 
 @dataclass(frozen=True)
 class SpacecraftParams:
-    inertia_kg_m2: tuple[float, float, float] = (0.40, 0.45, 0.30)   # REFERENCE.md (Izz derived, Ixx, Iyy assumed)
+    inertia_kg_m2: tuple[float, float, float] = (0.40, 0.45, 0.30)   # docs/reference.md (Izz derived, Ixx, Iyy assumed)
     # products of inertia [Ixy, Ixz, Iyz] = [int x y dm, int x z dm, int y z dm] about the centre of
     # mass in body axes, kg m^2: the tensor's off-diagonal elements are their negatives (inertia_tensor)
     inertia_products_kg_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -173,7 +173,7 @@ class SpacecraftNode:
         else:
             q_bi = tuple(self.p.initial_q_bi)
         a_bi = np.array(quat_to_dcm(q_bi))
-        # w_BI = w_BO + A_BO w_OI, with w_OI = [0, -w_o, 0] in ORC (REFERENCE.md "Frames")
+        # w_BI = w_BO + A_BO w_OI, with w_OI = [0, -w_o, 0] in ORC (docs/reference.md "Frames")
         w_oi_orc = np.array([0.0, -w0.orbit_rate_rad_s, 0.0])
         w_bi = np.array(self.p.initial_rate_orc_deg_s) * DEG + a_bi @ a_oi.T @ w_oi_orc
         return q_bi, w_bi.tolist()
@@ -244,7 +244,7 @@ class SpacecraftNode:
         Environmental: gravity gradient (peak ``3 mu/r^3 max|Ii - Ij|/2`` at the start radius),
         aerodynamic drag and solar radiation pressure (facet model, centre-of-pressure offset),
         residual dipole (``|m|``, and ``|m| |B|`` at the start); wheel: static and dynamic
-        imbalance (torque amplitude at 4000 rpm, REFERENCE.md's worst case), torque ripple;
+        imbalance (torque amplitude at 4000 rpm, docs/reference.md's worst case), torque ripple;
         quantisers the plant emulates: the 12-bit encoder and the 10-bit PWM duty. The 0.5 rpm
         speed-command resolution is the RW_CMD SPEED signal's LSB (bus/adcs.dbc), applied where
         speeds are commanded (the flight side), so it is not a plant entry.
@@ -294,7 +294,7 @@ class SpacecraftNode:
 
     # --- truth helpers for tools ---------------------------------------------------------------
     def rate_orc_sbc(self) -> np.ndarray:
-        """Body rate relative to ORC, body frame: w_BO = w_BI - A_BO [0, -w_o, 0] (REFERENCE.md)."""
+        """Body rate relative to ORC, body frame: w_BO = w_BI - A_BO [0, -w_o, 0] (docs/reference.md)."""
         ws = self.truth.world
         a_bo = self.truth.dcm_bi @ np.asarray(ws.dcm_eci_to_orc).T
         return self.truth.w_bi_sbc - a_bo @ np.array([0.0, -ws.orbit_rate_rad_s, 0.0])

@@ -1,7 +1,7 @@
 """Reaction-wheel disturbance models: imbalance, torque ripple, speed resolution.
 
 The four sources of the thesis' jitter analysis (seed excerpt, Sec. 3.7; values in
-/work/shared/REFERENCE.md), each switchable in :class:`WheelDisturbanceConfig`:
+docs/reference.md), each switchable in :class:`WheelDisturbanceConfig`:
 
 static imbalance (Us, kg m)
     The rotor's centre of mass sits off the spin axis, so the bearings carry a force of
@@ -58,7 +58,7 @@ ROTOR_INERTIA_KG_M2: float = 88.1e-6
 # RW-0.06 class wheel, thesis Sec. 3.7.1 (seed): Us = 0.0208 g cm, Ud = 0.0208 g cm^2.
 STATIC_IMBALANCE_KGM: float = 0.0208e-3 * 1e-2          # 2.08e-7 kg m
 DYNAMIC_IMBALANCE_KGM2: float = 0.0208e-3 * 1e-4        # 2.08e-9 kg m^2
-# Maximum wheel torque, REFERENCE.md (derived: makes the ripple term 0.34 arcsec/s).
+# Maximum wheel torque, docs/reference.md (derived: makes the ripple term 0.34 arcsec/s).
 MAX_WHEEL_TORQUE_NM: float = 5e-3
 # Thesis Sec. 3.7.2 (seed): ripple 25 % of the maximum torque, p = 6 poles.
 RIPPLE_FRACTION: float = 0.25

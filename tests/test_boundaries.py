@@ -1,4 +1,4 @@
-"""The boundaries of DESIGN.md, over every module: ``flightsw/`` never imports ``plant/`` and ``plant/``
+"""The boundaries of docs/design.md, over every module: ``flightsw/`` never imports ``plant/`` and ``plant/``
 never imports ``flightsw/``; neither imports ``tools/``; ``bus/`` imports none of the three. Imports are
 read from the syntax tree (top level, inside functions, under TYPE_CHECKING alike), and so are
 string-named imports (``__import__``, ``importlib.import_module``)."""
@@ -46,4 +46,4 @@ def test_the_reader_sees_every_kind_of_import():
 @pytest.mark.parametrize("module", MODULES, ids=str)
 def test_no_import_crosses_a_boundary(module):
     crossing = imported_packages((ROOT / module).read_text(encoding="utf-8")) & FORBIDDEN[module.parts[0]]
-    assert not crossing, f"{module} imports {', '.join(sorted(crossing))} (DESIGN.md: {module.parts[0]}/ may not)"
+    assert not crossing, f"{module} imports {', '.join(sorted(crossing))} (docs/design.md: {module.parts[0]}/ may not)"

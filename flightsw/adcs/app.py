@@ -68,7 +68,7 @@ CYCLE_PHASE = 190             # after the coil-free magnetometer sample of tick 
 CYCLE_DEADLINE = PERIOD_TICKS - 1        # its commands must be set when the drivers send them (tick 199)
 CONTROL_TICKS = WHEEL_COMMAND_TICKS      # attitude control once per wheel command (100 ms)
 CONTROL_PHASE = CONTROL_TICKS - 2        # a tick before the wheel driver sends RW_CMD
-WHEEL_TORQUE_MAX_NM = 5e-3    # the wheel torque commanded at most (REFERENCE.md: 5 mN m)
+WHEEL_TORQUE_MAX_NM = 5e-3    # the wheel torque commanded at most (docs/reference.md: 5 mN m)
 DIVERGE_WINDOW_S = 300.0      # two estimator divergences within this long send the ADCS to SAFE
 SENSOR_DRIVERS = (("mag", "MAG"), ("css", "CSS"), ("fss", "FSS"), ("str", "STR"))
 AXES = ("X", "Y", "Z")
@@ -139,7 +139,7 @@ class AdcsApp(AdcsTelemetry, Component):
         Param("STALE_S", 3.0, 0.5, 60.0, "a sensor without a valid sample this long is excluded"),
         Param("HB_TIMEOUT_S", 3.0, 0.5, 60.0, "a node without heartbeat this long is silent"),
         Param("WHEEL_SAT_RPM", 3800.0, 100.0, 6000.0,
-              "wheel speed that asks for momentum dumping (the motor tops out at 4300 rpm, REFERENCE.md)"),
+              "wheel speed that asks for momentum dumping (the motor tops out at 4300 rpm, docs/reference.md)"),
         Param("WHEEL_LIMIT_RPM", 4250.0, 100.0, 6000.0, "wheel speed that forces SAFE"),
         Param("WHEEL_FRIC_MNM", 1.0, 0.05, 10.0, "wheel friction estimate that is reported "
               "(flightsw/adcs/wheel_health.py; a healthy wheel is near 0, stall torque 4.97 mN m)"),

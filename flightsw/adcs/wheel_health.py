@@ -1,6 +1,6 @@
 """Wheel health from telemetry alone: the friction torque each wheel is working against.
 
-Motor model (plant/devices/wheel.py, REFERENCE.md Fig. 4.5 numbers; the measured 8 s and 451 rad/s
+Motor model (plant/devices/wheel.py, docs/reference.md Fig. 4.5 numbers; the measured 8 s and 451 rad/s
 already contain a healthy wheel's friction)::
 
     Iw dw/dt = Ts D - (Ts / w_nl) w - Tf,      Ts = Iw w_nl / tau = 4.97 mN m,  w_nl = 451 rad/s
@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 
 from flightsw.adcs.control.attitude_control import WHEEL_INERTIA_KGM2 as ROTOR_INERTIA_KG_M2   # the one owner
-NO_LOAD_SPEED_RAD_S = 451.0         # REFERENCE.md Fig. 4.5: full duty, no load
-TIME_CONSTANT_S = 8.0               # REFERENCE.md Fig. 4.5
+NO_LOAD_SPEED_RAD_S = 451.0         # docs/reference.md Fig. 4.5: full duty, no load
+TIME_CONSTANT_S = 8.0               # docs/reference.md Fig. 4.5
 STALL_TORQUE_NM = ROTOR_INERTIA_KG_M2 * NO_LOAD_SPEED_RAD_S / TIME_CONSTANT_S
 RPM = 2.0 * math.pi / 60.0
 

@@ -6,7 +6,7 @@ one diode per facet and cosine response:
 
     s_sbc = normalise([I_PX - I_MX, I_PY - I_MY, I_PZ - I_MZ])
 
-(max error about 9 deg, REFERENCE.md "Sensors").  Valid when VALID = 1, sum(I) >= ``min_sum`` and
+(max error about 9 deg, docs/reference.md "Sensors").  Valid when VALID = 1, sum(I) >= ``min_sum`` and
 the difference vector is not zero.  In full Sun sum(I) = |s_x| + |s_y| + |s_z| in [1, sqrt 3] (plus
 noise), so the default 0.5 (assumed) also rejects deep penumbra.  ``eclipse``: the latest frame is
 fresh and sum(I) < min_sum (the plant sends zeros with VALID = 0 in umbra): the sensor sees no Sun,

@@ -1,6 +1,6 @@
 """Magnetorquer on-time scheduling: commanded dipole (A m^2) to the signed 10 ms counts of MTQ_CMD.
 
-The torquer model (thesis Sec. 4.5.1, REFERENCE.md "Magnetic torquers", seed)
+The torquer model (thesis Sec. 4.5.1, docs/reference.md "Magnetic torquers", seed)
     A coil driven at its full dipole ``m_max`` for an on-time ``t_on`` within a magnetic control period
     ``T`` acts, over the period, like the constant dipole ``m_max * t_on / T`` ("2 A m^2 commanded for
     900 ms of a 1 s period acts as 1.8 A m^2 for the whole second").  On-times are quantised to

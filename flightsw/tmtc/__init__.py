@@ -1,6 +1,6 @@
 """The flight software's ground link: MAVLink 2 over UDP on 127.0.0.1 (pymavlink).
 
-pymavlink speaks MAVLink 1 unless ``MAVLINK20`` is set before its first import (REFERENCE.md), so
+pymavlink speaks MAVLink 1 unless ``MAVLINK20`` is set before its first import (docs/reference.md), so
 this package sets it before anything below imports pymavlink.
 
     dialect.py   the ADCS dialect (adcs.xml, includes common.xml), generated with mavgen

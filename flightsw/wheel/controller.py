@@ -10,7 +10,7 @@ Modes (RW_CMD MODE, SETPOINT raw units):
     duty    open loop, SETPOINT in PWM counts (|sp| <= 1023)
     speed   SETPOINT in 0.5 rpm (|sp| <= 12000, the 6000 rpm aliasing limit)
     torque  SETPOINT in uNm (|sp| <= 5000): the reference ramps at N Tw / Iw per 100 ms
-            (ESL practice, REFERENCE.md), carried exactly with the division remainder.
+            (ESL practice, docs/reference.md), carried exactly with the division remainder.
 Faults: no valid command for 1 s -> idle + STATUS 2; encoder silent 20 ms or VALID = 0 -> duty 0
 in the closed-loop modes + STATUS 4; a setpoint out of range for its mode is refused + STATUS 8;
 STATUS 1 while the speed loop saturates.
@@ -50,7 +50,7 @@ HALF_RPM_TO_Q16_NUM, HALF_RPM_TO_Q16_DEN = 1 << 22, 375    # q16 = sp * 2**22 / 
 TLM_SPEED_Q = 8               # RW_TLM SPEED: Q8 counts per 5 ms (0.0114 rpm), see above
 # torque ramp per 100 ms, Q16 counts/5 ms per uNm: 0.1 s * 1e-6 / Iw * 4096 * 0.005 / (2 pi) * 2**16
 # with Iw in 1e-9 kg m^2 and 2 pi = 710 / 113 (error 8.5e-8): N * 2048 * 2**16 * 113 / (710 * Iw)
-ROTOR_INERTIA_NKGM2 = 88100   # 88.1e-6 kg m^2 (REFERENCE.md), a firmware parameter
+ROTOR_INERTIA_NKGM2 = 88100   # 88.1e-6 kg m^2 (docs/reference.md), a firmware parameter
 TORQUE_RAMP_NUM = 2048 * (1 << 16) * 113
 TORQUE_RAMP_DEN_PER_NKGM2 = 710
 

@@ -2,7 +2,7 @@
 
     delta[n] = wrap12(angle[n] - angle[n-1])      counts per 5 ms, in [-2048, 2047]
 
-One count per 5 ms is 2 pi / 4096 / 0.005 s = 0.307 rad/s = 2.93 rpm (REFERENCE.md); half a
+One count per 5 ms is 2 pi / 4096 / 0.005 s = 0.307 rad/s = 2.93 rpm (docs/reference.md); half a
 revolution per sample (6000 rpm) is the aliasing limit. A difference is formed only between
 consecutive samples (sample counter + 1); after a gap the angle is re-referenced instead, so a
 lost frame never turns into a doubled speed.

@@ -3,7 +3,7 @@
     y[n] = 0.95 y[n-1] + 0.05 x[n]   computed as   y += round((x * 2**16 - y) / 20)
 
 Exact coefficient 1/20, one rounding per step. Time constant -5 ms / ln 0.95 = 97.5 ms; the
-quantisation noise of x shrinks by sqrt(0.05 / 1.95) = 0.16 (REFERENCE.md). Fixed-point error:
+quantisation noise of x shrinks by sqrt(0.05 / 1.95) = 0.16 (docs/reference.md). Fixed-point error:
 each step adds at most 1/2 LSB (2**-17 count), and the filter sums past errors with weights
 0.95**k, so |y - y_exact| <= 0.5 / 0.05 = 10 LSB = 1.5e-4 counts/5 ms = 4.5e-4 rpm.
 """

@@ -1,6 +1,6 @@
 """The 100 ms wheel speed loop: an I-P controller in velocity form, designed on the integrator.
 
-Plant (REFERENCE.md): duty u (fraction) to speed w is first order, gain K = 451 rad/s at full duty,
+Plant (docs/reference.md): duty u (fraction) to speed w is first order, gain K = 451 rad/s at full duty,
 tau = 8 s. With Tw = 0.1 s << tau the loop sees an integrator, w[k+1] = w[k] + b u[k],
 b = K Tw / tau = 5.64 rad/s per unit duty per sample. The 95 % filter is not negligible: seen
 every 100 ms it is y[k+1] = a y[k] + (1 - a) w[k], a = 0.95**20 = 0.358, so the design plant is

@@ -1,6 +1,6 @@
 """Coarse sun sensor emulator: six photodiodes, one per facet, and CAN node CSS.
 
-Model (thesis Sec. 4.4.2, REFERENCE.md "Sensors"), facet normals n_i = +X, -X, +Y, -Y, +Z, -Z
+Model (thesis Sec. 4.4.2, docs/reference.md "Sensors"), facet normals n_i = +X, -X, +Y, -Y, +Z, -Z
 (body), s = A s_eci the unit Sun vector in body axes, f the sunlit fraction (0 umbra .. 1)::
 
     I_i   = clip(max(0, n_i . s) f + a_i + e_i, 0, 1),    e_i ~ N(0, sigma^2)

@@ -1,6 +1,6 @@
 """Fine sun sensor emulator (CubeSense class) on the -Y facet, and CAN node FSS.
 
-Model (thesis Sec. 4.4.2, REFERENCE.md "Sensors").  s = A s_eci is the true unit Sun vector in
+Model (thesis Sec. 4.4.2, docs/reference.md "Sensors").  s = A s_eci is the true unit Sun vector in
 body axes, b = [0, -1, 0] the boresight, beta = acos(b . s) the incidence angle::
 
     sigma(beta) = 0.1 deg (beta <= 40), 0.3 deg (beta <= 60), 0.5 deg (beta <= 90); invalid past 90

@@ -1,6 +1,6 @@
 """Three-axis magnetometer emulator: measurement model and CAN node MAG.
 
-Model (thesis eq. 4.4.1, REFERENCE.md "Sensors"), per body axis, in nT::
+Model (thesis eq. 4.4.1, docs/reference.md "Sensors"), per body axis, in nT::
 
     b_meas = A b_eci + bias + k_leak m_coil + n,     n ~ N(0, sigma^2),  sigma = 500 nT
     raw    = clamp(round(b_meas / 5 nT), -32768, 32767)                  (MAG_DATA, 5 nT LSB)

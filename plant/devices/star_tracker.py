@@ -1,6 +1,6 @@
 """Star tracker emulator (CubeStar class): three star centroids per sample, CAN node STR.
 
-Model (thesis Sec. 4.4.3, REFERENCE.md "Sensors"): the tracker reports three matched stars as
+Model (thesis Sec. 4.4.3, docs/reference.md "Sensors"): the tracker reports three matched stars as
 centroids on its image plane; the flight software turns each centroid back into a measured unit
 vector and pairs it with the catalogue direction of the same ``STAR_ID`` (bus/star_catalogue.py).
 
@@ -44,7 +44,7 @@ not, so the random stream does not depend on the geometry.
 Inverse (what a flight-software driver does with a frame, pure helpers below): x_mm = X_raw * LSB,
 u_s = [x, y, f] / |[x, y, f]|, u_sbc = M_sb^T u_s; the reference is star_catalogue.direction_eci(ID).
 
-Parameter choices (REFERENCE.md tags): focal length, across-boresight sigma, pixel size, FOV radius,
+Parameter choices (docs/reference.md tags): focal length, across-boresight sigma, pixel size, FOV radius,
 boresight and three stars are [seed]; the rest are [assumed], see ``StarTrackerParams``.
 """
 from __future__ import annotations
@@ -88,7 +88,7 @@ class StarTrackerParams:
               earthshine stray light);
               max_rate_deg_s 1.0 (star smear: 1 deg/s over an assumed 50 ms exposure is 0.05 deg, i.e.
               5.5 um, one pixel; it keeps the tracker usable during forward-motion-compensation imaging,
-              about 0.61 deg/s pitch-back (REFERENCE.md), and drops it during 2 deg/s slews);
+              about 0.61 deg/s pitch-back (docs/reference.md), and drops it during 2 deg/s slews);
               min_star_separation_deg 3 (star choice, see the module docstring).
     """
     focal_length_mm: float = 6.28

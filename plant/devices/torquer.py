@@ -1,7 +1,7 @@
 """Magnetorquer driver with three coils: on-times on a 10 ms grid within a 1 s period.
 
 The OBC sends MTQ_CMD (signed counts of 10 ms per coil, |n| <= 80, i.e. at most 80 % of the
-period, REFERENCE.md "Magnetic torquers"). At the first SYNC of each period the driver latches
+period, docs/reference.md "Magnetic torquers"). At the first SYNC of each period the driver latches
 the last command received during the previous period and switches each coil on at
 sign(n) * max_dipole for |n| * 10 ms from the period start; the remaining window (at least
 200 ms at the end of the period) is coil-free for the magnetometer. A command not renewed within a

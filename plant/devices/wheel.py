@@ -1,6 +1,6 @@
 """Reaction wheel hardware emulator: DC motor driven by PWM duty, 12-bit encoder, CAN node.
 
-Motor (first order, REFERENCE.md Fig. 4.5 numbers): with duty u in [-1, 1] and rotor speed w,
+Motor (first order, docs/reference.md Fig. 4.5 numbers): with duty u in [-1, 1] and rotor speed w,
 
     Iw dw/dt = Ts u - (Ts / w_nl) w - Tc sign(w) - b w
 
@@ -50,7 +50,7 @@ COUNTS_PER_RAD = ENCODER_COUNTS / TWO_PI
 
 @dataclass(frozen=True)
 class WheelParams:
-    """Wheel parameters; defaults from REFERENCE.md (seed and derived rows)."""
+    """Wheel parameters; defaults from docs/reference.md (seed and derived rows)."""
     rotor_inertia_kg_m2: float = ROTOR_INERTIA_KG_M2    # seed (thesis Sec. 3.7.1)
     no_load_speed_rad_s: float = 451.0
     time_constant_s: float = 8.0

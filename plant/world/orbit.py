@@ -6,7 +6,7 @@ instant, default the TLE epoch).  Frames (see ``plant.world.frames``):
 
 * ECI: mean equator and equinox of J2000.0 (FK5/IAU-1976-1980), within 0.1 arcsec of the GCRF;
 * ECEF: pseudo-Earth-fixed (GMST-1982 rotation of TEME, polar motion neglected);
-* ORC (orbit reference coordinates, shared/REFERENCE.md):
+* ORC (orbit reference coordinates, docs/reference.md):
       z_orc = -r/|r| (nadir),  y_orc = -(r x v)/|r x v| (negative orbit normal),  x_orc = y_orc x z_orc
   (close to the velocity direction).  ``dcm_eci_to_orc`` has these unit vectors as its rows, so
   v_orc = A v_eci.
@@ -125,7 +125,7 @@ class Orbit:
 def dcm_eci_to_orc(r_eci_m: np.ndarray, v_eci_m_s: np.ndarray) -> np.ndarray:
     """DCM A (rows x_orc, y_orc, z_orc in ECI) with v_orc = A v_eci; (...,3) inputs -> (...,3,3).
 
-    z = -r/|r|, y = -(r x v)/|r x v|, x = y x z (shared/REFERENCE.md, Frames).
+    z = -r/|r|, y = -(r x v)/|r x v|, x = y x z (docs/reference.md, Frames).
     """
     r = np.asarray(r_eci_m, dtype=float)
     h = np.cross(r, np.asarray(v_eci_m_s, dtype=float))

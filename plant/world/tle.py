@@ -30,7 +30,7 @@ ECCENTRICITY_MAX = 1.0             # exclusive: SGP4 handles closed orbits only
 EPOCH_YEAR_PIVOT = 57              # first two-digit year of the 1900s (Sputnik, 1957)
 _ALPHA5 = "ABCDEFGHJKLMNPQRSTUVWXYZ"   # Alpha-5 catalogue letters (I and O are not used)
 
-# The reference TLE of the thesis orbit (shared/REFERENCE.md): 500 km sun-synchronous, epoch
+# The reference TLE of the thesis orbit (docs/reference.md): 500 km sun-synchronous, epoch
 # 2014-08-01 03:01:16 UTC.
 REFERENCE_TLE_LINE1 = "1 99999U 14000A   14213.12587963  .00000000  00000-0  19400-3 0  9999"
 REFERENCE_TLE_LINE2 = "2 99999  97.4000 275.0000 0000920  57.4000  29.3000 15.23550000    14"

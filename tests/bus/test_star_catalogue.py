@@ -12,7 +12,7 @@ from bus import star_catalogue as sc
 from bus.star_catalogue import (MAX_STARS, StarCatalogue, direction_eci, star_directions_eci,
                                 stars_within)
 
-FOV_RADIUS_RAD = math.radians(20.0)        # REFERENCE.md: circular FOV of 20 deg radius
+FOV_RADIUS_RAD = math.radians(20.0)        # docs/reference.md: circular FOV of 20 deg radius
 STAR_ID_FIELD_MAX = 8191                   # bus/adcs.dbc: STR_STAR*.STAR_ID is 13 bits
 
 

@@ -36,7 +36,7 @@ def test_gravity_gradient_zero_at_principal_alignment():
 def test_gravity_gradient_peak_at_45_deg_matches_analytic():
     n2 = MU_EARTH_M3_S2 / R_500KM_M ** 3
     peak = 3.0 * n2 * (0.45 - 0.30) / 2.0
-    assert peak == pytest.approx(2.8e-7, rel=0.03)  # REFERENCE.md: about 2.8e-7 N m
+    assert peak == pytest.approx(2.8e-7, rel=0.03)  # docs/reference.md: about 2.8e-7 N m
     angles = np.radians(np.arange(0.0, 90.01, 0.5))
     tx = []
     for a in angles:  # nadir direction rotated in the body Y-Z plane (a rotation about X)

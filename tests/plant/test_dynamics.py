@@ -22,7 +22,7 @@ from plant.dynamics import (
 from plant.wheel_disturbances import WheelDisturbanceConfig
 
 DEG = math.pi / 180.0
-ORBIT_S = 5671.0  # REFERENCE.md: orbit period
+ORBIT_S = 5671.0  # docs/reference.md: orbit period
 
 
 def _rel(a, b) -> float:
@@ -277,7 +277,7 @@ def _forced_pair(cfg: WheelDisturbanceConfig, speeds, positions=None, motor=(0.0
 
 @pytest.mark.parametrize("source", ["static", "dynamic", "ripple"])
 def test_step_mean_forcing_gives_the_resolved_body_rate_at_step_boundaries(source):
-    # 418.8 rad/s (REFERENCE.md's worst case): 21 rad of wheel rotation per 50 ms step
+    # 418.8 rad/s (docs/reference.md's worst case): 21 rad of wheel rotation per 50 ms step
     if source == "static":
         cfg = WheelDisturbanceConfig(static_imbalance_enabled=True)
         wr, wa = _forced_pair(cfg, (0.0, 0.0, 418.8), positions=((0, 0, 0), (0, 0, 0), (0.1, 0, 0)))

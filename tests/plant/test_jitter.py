@@ -19,7 +19,7 @@ from plant.jitter import (
     round_like_thesis,
 )
 
-# Thesis Sec. 3.7 / REFERENCE.md: the published table, to the thesis' digits.
+# Thesis Sec. 3.7 / docs/reference.md: the published table, to the thesis' digits.
 THESIS_TABLE = {
     "wheel_speed_rad_s": 418.8,
     "static_accel_rad_s2": 0.012,

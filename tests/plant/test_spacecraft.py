@@ -148,7 +148,7 @@ def test_gravity_gradient_torque_is_3_mu_over_r3(world):
     sc.gyro.q_bi = list(q)
     tau, ws = _torque_now(sc)
     r = float(np.linalg.norm(ws.r_eci_m))
-    peak = 3 * dist.MU_EARTH_M3_S2 / r ** 3 * (0.45 - 0.30) / 2      # about X, 2.8e-7 N m (REFERENCE.md)
+    peak = 3 * dist.MU_EARTH_M3_S2 / r ** 3 * (0.45 - 0.30) / 2      # about X, 2.8e-7 N m (docs/reference.md)
     assert abs(tau[0]) == pytest.approx(peak, rel=1e-3)
     assert abs(tau[1]) < 1e-3 * peak and abs(tau[2]) < 1e-3 * peak
     assert peak == pytest.approx(2.8e-7, rel=0.02)
@@ -192,7 +192,7 @@ def test_wheel_imbalance_in_the_mission_dynamics(world):
     # against the same run without it (the coasting wheel's back-EMF torque turns the body too)
     osc = rates(WheelDisturbanceConfig(static_imbalance_enabled=True)) - rates(None)
     om = 4000 * 2 * math.pi / 60
-    amp = 0.1 * 2.08e-7 * om / 0.30                  # Dw Us Omega / Izz: 5.99 arcsec/s (REFERENCE.md)
+    amp = 0.1 * 2.08e-7 * om / 0.30                  # Dw Us Omega / Izz: 5.99 arcsec/s (docs/reference.md)
     assert 0.3 * amp < np.abs(osc - osc.mean()).max() < 2.1 * amp
 
 

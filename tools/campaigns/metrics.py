@@ -71,7 +71,7 @@ class Requirement:
         return f"{self.metric} {' and '.join(parts)}"
 
 
-ORBIT_S = 5671.0        # REFERENCE.md: the orbit period (derived)
+ORBIT_S = 5671.0        # docs/reference.md: the orbit period (derived)
 DEFAULT_REQUIREMENTS = (
     Requirement("imaging.stability_arcsec_s_p95", max=72.8, source="seed: stability requirement"),
     Requirement("target.stability_arcsec_s_p95", max=72.8, source="seed: stability requirement"),

@@ -3,7 +3,10 @@
 A field is MESSAGE.field or MESSAGE.field[i] (e.g. ADCS_WHEELS.speed_rpm[2], HEARTBEAT.custom_mode),
 checked against the ADCS dialect before the tlog is read. The time axis is the message's
 time_boot_ms (simulation time) where it has one, else the receive time since the first packet. One
-panel per message type; the y axis carries the units the dialect XML gives the fields.
+panel per message type; the y axis carries the units the dialect XML gives the fields. A field with
+named values (an enum in the dialect, and ``custom_mode``, which the dialect defines as ADCS_MODE)
+gets a panel of its own: a step line on an integer axis labelled with the value names (SAFE,
+NOMINAL, ...), not a float line.
 
 Exit status: 0 drawn, 1 a field has no samples in the tlog (nothing drawn), 2 bad input (an unknown
 message or field, a missing or malformed tlog).
@@ -52,6 +55,28 @@ def field_unit(field: str) -> str:
     return getattr(cls, "fieldunits_by_name", {}).get(name, "") or ""
 
 
+#: Fields whose enum the dialect states in prose, not in the XML's enum attribute (adcs.xml: HEARTBEAT
+#: custom_mode = ADCS_MODE; CURRENT_MODE likewise).
+CUSTOM_MODE_ENUM = "ADCS_MODE"
+ENUM_OF_FIELD = {("HEARTBEAT", "custom_mode"): CUSTOM_MODE_ENUM, ("CURRENT_MODE", "custom_mode"): CUSTOM_MODE_ENUM}
+
+
+def field_enum(field: str) -> dict[int, str] | None:
+    """The value names of ``field`` ({value: name} without the enum's prefix), or None for a field
+    without named values (a bitmask enum is left numeric: its values combine)."""
+    from flightsw.tmtc import dialect
+    mod = dialect.load()
+    msg, name, _index = _FIELD.match(field).groups()
+    cls = getattr(mod, f"MAVLink_{msg.lower()}_message")
+    enum = ENUM_OF_FIELD.get((msg, name)) or getattr(cls, "fieldenums_by_name", {}).get(name)
+    entries = mod.enums.get(enum) if enum else None
+    if not entries or enum.endswith("_FLAG"):
+        return None
+    prefix = enum + "_"
+    return {int(v): e.name[len(prefix):] if e.name.startswith(prefix) else e.name
+            for v, e in entries.items() if not e.name.endswith("_ENUM_END")}
+
+
 def series(path: Path, fields: list[str]) -> dict[str, tuple[list[float], list[float]]]:
     """(times, values) of each field in the tlog."""
     from tools.ground.gds_api import FlightTestApi
@@ -78,6 +103,16 @@ def series(path: Path, fields: list[str]) -> dict[str, tuple[list[float], list[f
     return out
 
 
+def _enum_panel(ax, field: str, xy: tuple[list[float], list[float]], names: dict[int, str]) -> None:
+    """A named-value field: a step line, one y tick per value named by the dialect."""
+    ax.step(*xy, where="post", lw=1.5)
+    values = sorted(set(names) | {int(v) for v in xy[1]})
+    ax.set_yticks(values, [names.get(v, str(v)) for v in values])
+    ax.set_ylim(values[0] - 0.5, values[-1] + 0.5)
+    ax.set_title(field, fontsize=9)
+    ax.grid(alpha=0.3)
+
+
 def run(args: argparse.Namespace) -> int:
     import sys
 
@@ -91,10 +126,14 @@ def run(args: argparse.Namespace) -> int:
               "(`adcs tlm export FILE --csv` lists what it holds)", file=sys.stderr)
         return EXIT_NO_DATA
     groups: dict[str, list[str]] = {}
+    names = {f: field_enum(f) for f in args.fields}
     for f in args.fields:
-        groups.setdefault(f.split(".", 1)[0], []).append(f)
+        groups.setdefault(f if names[f] else f.split(".", 1)[0], []).append(f)
     fig, axes = plt.subplots(len(groups), 1, figsize=(9, 2.6 * len(groups)), sharex=True, squeeze=False)
     for ax, (msg, fs) in zip(axes[:, 0], groups.items()):
+        if names[fs[0]]:
+            _enum_panel(ax, fs[0], data[fs[0]], names[fs[0]])
+            continue
         units = {f: field_unit(f) for f in fs}
         for f in fs:
             label = f.split(".", 1)[1] + (f" ({units[f]})" if units[f] else "")

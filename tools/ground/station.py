@@ -5,7 +5,7 @@ or ``udpin:127.0.0.1:PORT`` to wait for a vehicle-initiated one and answer it) a
 (system 255, component 190, like a GCS), signs what it sends when given the key (timestamps from
 the wall clock, so successive tools form one increasing stream), announces itself with a GCS
 HEARTBEAT about once a second, and hands every received packet to its hooks (the tlog recorder is
-one: pymavlink's ``setup_logfile`` writes nothing on UDP links, REFERENCE.md).
+one: pymavlink's ``setup_logfile`` writes nothing on UDP links, docs/reference.md).
 
 Key discovery for the tools: ``--key FILE``, ``--passphrase TEXT`` or ``--passphrase-file FILE``
 (flightsw/tmtc/keys.py), else ``$ADCS_MAVLINK_KEY`` (a key file), else the pointer file

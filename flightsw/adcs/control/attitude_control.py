@@ -21,27 +21,27 @@ the tracking feed-forward: with it the closed loop is ``J dw_e/dt = -Kp J e - Kd
 (``dw_t/dt`` in body axes is ``A dw_ti_t/dt - w_e x w_t``).  For small errors ``e = phi / 2`` and
 ``de/dt = w_e / 2``, so each axis obeys ``phi'' + Kd phi' + (Kp / 2) phi = 0``::
 
-    Kp = 2 wn^2,   Kd = 2 zeta wn          (REFERENCE.md)
+    Kp = 2 wn^2,   Kd = 2 zeta wn          (docs/reference.md)
 
 Slew-rate limit (after Wie, Bailey & Heiberg, "Rapid multitarget acquisition and pointing control of
 agile spacecraft", JGCD 25(1), 2002, who saturate the proportional term so that the rate, not the
 torque, is limited).  Far from the target ``|w_c|`` is held at ``w_max`` along ``-e``, i.e. along the
 eigenaxis, and the inner loop ``J dw_e/dt = -Kd J (w_e - w_c)`` makes ``w_e`` approach it
 exponentially (time constant 1/Kd) without overshoot: the slew is an eigenaxis rotation at
-``w_max`` = 2 deg/s [assumed agility, REFERENCE.md].  The linear region starts at
+``w_max`` = 2 deg/s [assumed agility, docs/reference.md].  The linear region starts at
 ``|e| = (Kd / Kp) w_max``, i.e. at ``phi = 2 (zeta / wn) w_max`` (21.3 deg at the defaults).
 
 Torque limit: the wheel torques are ``tau = -(W^T)^-1 N`` (W: wheel spin axes as rows, body frame;
-the wheels absorb ``-N``).  If any ``|tau_i|`` exceeds ``tau_max`` = 5 mNm [derived, REFERENCE.md]
+the wheels absorb ``-N``).  If any ``|tau_i|`` exceeds ``tau_max`` = 5 mNm [derived, docs/reference.md]
 the whole vector (and N) is scaled down by one factor, which keeps the torque direction (the
 eigenaxis) instead of turning it as per-axis clipping would.
 
-Wheel speed command (ESL practice, REFERENCE.md): a speed-mode wheel is told the speed it should reach
+Wheel speed command (ESL practice, docs/reference.md): a speed-mode wheel is told the speed it should reach
 one control period ``T`` later under that torque::
 
     Omega_ref[k+1] = Omega[k] + tau T / Iw                    (rad/s, then rpm = rad/s * 60 / 2 pi)
 
-clipped to +-6000 rpm (the encoder's aliasing limit, REFERENCE.md), each clip flagged (the wheel then
+clipped to +-6000 rpm (the encoder's aliasing limit, docs/reference.md), each clip flagged (the wheel then
 delivers less torque than asked; the FDIR and momentum management must know).
 
 Default gains [assumed, designed here]: wn = 0.15 rad/s, zeta = 0.8 at T = 1 s gives Kp = 0.045 1/s^2,
@@ -62,7 +62,7 @@ from flightsw.adcs import quaternion as quat
 from flightsw.adcs.control import check_matrix3, check_positive, check_quaternion, check_vector3
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
-#: REFERENCE.md inertia, whole spacecraft including the rotors, kg m^2.
+#: docs/reference.md inertia, whole spacecraft including the rotors, kg m^2.
 INERTIA_SBC_KGM2 = ((0.40, 0.0, 0.0), (0.0, 0.45, 0.0), (0.0, 0.0, 0.30))
 #: RW-0.06 rotor inertia, seed, kg m^2.
 WHEEL_INERTIA_KGM2 = 88.1e-6
@@ -77,7 +77,7 @@ class AttitudeControlParams:
     ``natural_frequency_rad_s`` wn, ``damping_ratio`` zeta [assumed, module docstring];
     ``max_slew_rate_rad_s`` w_max [assumed agility: 2 deg/s]; ``max_wheel_torque_nm`` [derived:
     5 mNm]; ``max_wheel_speed_rpm`` [derived: 6000 rpm]; ``period_s`` control period T [seed: 1 s
-    ADCS rate group; 0.1 s for the fine-pointing option]; ``inertia_sbc_kgm2`` J [REFERENCE];
+    ADCS rate group; 0.1 s for the fine-pointing option]; ``inertia_sbc_kgm2`` J [docs/reference.md];
     ``wheel_inertia_kgm2`` Iw [seed]; ``wheel_axes_sbc`` spin axes (rows) [seed: along X, Y, Z].
     """
 

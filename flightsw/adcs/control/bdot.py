@@ -33,7 +33,7 @@ B-dot (Stickler & Alfriend 1976; normalised form and gain of Avanzini & Giuliett
     ``w_o`` orbit rate (rad/s), ``xi_m`` inclination of the orbit to the geomagnetic equator (rad),
     ``J_min`` smallest principal inertia (kg m^2).  Defaults: w_o = 1.108e-3 rad/s [derived],
     xi_m = i = 97.4 deg [seed; the dipole tilt moves it by about +-10 deg, sin varies by < 2 %],
-    J_min = Izz = 0.30 kg m^2 [REFERENCE] -> k = 1.324e-3 N m s.
+    J_min = Izz = 0.30 kg m^2 [docs/reference.md] -> k = 1.324e-3 N m s.
 
 Y-Thomson spin (ESL, Stellenbosch: Steyn's multi-mode small-satellite ADCS, used on SUNSAT and
 SNAP-1 -- Steyn & Hashida 2001; this is our reading of it, the source text was not at hand)
@@ -68,13 +68,13 @@ import numpy as np
 
 from flightsw.adcs.control import check_finite, check_positive, check_vector3
 
-#: Orbit rate, REFERENCE.md (derived from the seed's mean motion 15.2355 rev/day), rad/s.
+#: Orbit rate, docs/reference.md (derived from the seed's mean motion 15.2355 rev/day), rad/s.
 ORBIT_RATE_RAD_S = 1.108e-3
 #: Orbit inclination, seed (stands in for the geomagnetic-equator inclination xi_m), rad.
 ORBIT_INCLINATION_RAD = math.radians(97.4)
-#: Smallest principal inertia, REFERENCE.md diag(0.40, 0.45, 0.30): Izz, kg m^2.
+#: Smallest principal inertia, docs/reference.md diag(0.40, 0.45, 0.30): Izz, kg m^2.
 J_MIN_KGM2 = 0.30
-#: Largest principal inertia (the Y-Thomson spin axis), REFERENCE.md: Iyy, kg m^2.
+#: Largest principal inertia (the Y-Thomson spin axis), docs/reference.md: Iyy, kg m^2.
 J_SPIN_KGM2 = 0.45
 
 
@@ -97,7 +97,7 @@ def _check_common(p) -> None:
 
 @dataclass(frozen=True)
 class BdotParams:
-    """``gain_nms`` k (N m s) [derived: Avanzini gain for the REFERENCE orbit and inertia];
+    """``gain_nms`` k (N m s) [derived: Avanzini gain for the docs/reference.md orbit and inertia];
     ``filter_time_constant_s`` tau of the rate filter [assumed, 5 s]; ``period_s`` magnetic control
     period [seed, 1 s]; ``min_field_t`` below this |B| the law outputs zero [assumed, 1 uT: the LEO
     field is 20-60 uT, the magnetometer noise 0.5 uT]."""

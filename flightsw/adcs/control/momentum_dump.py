@@ -1,4 +1,4 @@
-"""Cross-product magnetic momentum dumping of the reaction wheels (REFERENCE.md "Algorithms").
+"""Cross-product magnetic momentum dumping of the reaction wheels (docs/reference.md "Algorithms").
 
 Law (the standard cross-product law, e.g. Sidi, "Spacecraft Dynamics and Control", 1997, Ch. 7;
 Camillo & Markley 1980)::
@@ -16,7 +16,7 @@ Gain: K = 1e-3 1/s [assumed]: a 1000 s time constant for the momentum normal to 
 1 to 2 mNms (a little more than an orbit of the 2.8e-7 Nm peak gravity gradient torque, which
 the wheels must store between eclipses) asks for about 0.05 A m^2 in a 30 uT field, and the 36.9 mNms worst case 1.2 A m^2:
 inside the 1.6 A m^2 effective limit of the torquers (flightsw.mtq.on_time, which scales larger
-commands down keeping the direction).  The seed dumps in eclipse only (REFERENCE.md, "Magnetic
+commands down keeping the direction).  The seed dumps in eclipse only (docs/reference.md, "Magnetic
 torquers"): ``eclipse_only`` is a parameter the *caller* (mode logic) applies with
 :func:`dump_allowed`; this law itself never looks at the sun.
 """

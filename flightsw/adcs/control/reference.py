@@ -5,9 +5,9 @@ last, ``A(q_ti)`` maps ECI components to target components) and ``w_ti_t`` the t
 relative to inertial in target axes (rad/s), from the onboard orbit knowledge ``r_eci`` (m) and
 ``v_eci`` (m/s) at time ``t_s``.  A target frame is built as three ECI unit vectors X, Y, Z, the rows
 of ``A(q_ti)``; the body is to be brought onto it (+Z body = imager boresight, -Y body = solar
-panel, REFERENCE.md).
+panel, docs/reference.md).
 
-(a) Nadir = ORC (REFERENCE.md "Frames")::
+(a) Nadir = ORC (docs/reference.md "Frames")::
 
         Z = -r / |r|,  Y = -(r x v) / |r x v|,  X = Y x Z,   w_ti_t = [0, -w_o, 0],  w_o = |r x v| / |r|^2
 
@@ -23,7 +23,7 @@ panel, REFERENCE.md).
     difference of the attitude over +-``rate_dt_s`` (orbit propagated two-body, the sun's 1 deg/day
     neglected).
 
-(c) FMC imaging (forward motion compensation factor K, REFERENCE.md: K = 4 gives about 0.61 deg/s at
+(c) FMC imaging (forward motion compensation factor K, docs/reference.md: K = 4 gives about 0.61 deg/s at
     500 km).  The satellite passes over the ground at the sub-satellite speed ``Vg = |v| R / |r|``
     (spherical earth of radius R, earth rotation neglected) at height ``h = |r| - R``.  The boresight,
     pitched by ``theta`` about the (rolled) ORC Y axis (theta > 0 looks forward, along +X), meets the

@@ -28,7 +28,7 @@
 #define RWC_STATUS_ENCODER_FAULT 4u
 #define RWC_STATUS_CMD_REJECTED 8u
 
-#define RWC_ROTOR_INERTIA_NKGM2 88100u  /* 88.1e-6 kg m^2, REFERENCE.md */
+#define RWC_ROTOR_INERTIA_NKGM2 88100u  /* 88.1e-6 kg m^2, docs/reference.md */
 #define RWC_MAX_FRAMES 3u               /* frames one step can send: PWM, TLM, HB */
 
 /* rwc_receive results; 1..6 are counted in rx_rejects[] */

@@ -5,7 +5,7 @@ torque (white at the filter's rate random walk density, held per filter step, so
 process model is right and consistency can be tested), optional commanded wheel torques.
 Orbit and references (test-local, simple but physical): circular 500 km orbit, i = 97.4 deg,
 a tilted dipole field of 30 uT at the equator (24-48 uT at 500 km), a fixed inertial Sun direction.
-Sensors (REFERENCE.md): magnetometer 0.5 uT per axis; coarse sun sensor 3 deg (max error 9 deg);
+Sensors (docs/reference.md): magnetometer 0.5 uT per axis; coarse sun sensor 3 deg (max error 9 deg);
 star tracker 3 star vectors per frame within 20 deg of the boresight [0, 1/sqrt2, -1/sqrt2],
 0.02 deg per axis.  Errors are computed with the plant's own quaternion code.
 
@@ -65,7 +65,7 @@ DEG = math.pi / 180.0
 J = np.array(INERTIA_SBC_KGM2)
 R_EARTH_M = 6371e3
 R_ORBIT_M = R_EARTH_M + 500e3
-ORBIT_RATE = 2.0 * math.pi / 5671.0                  # REFERENCE.md: 5671 s period
+ORBIT_RATE = 2.0 * math.pi / 5671.0                  # docs/reference.md: 5671 s period
 INCLINATION = 97.4 * DEG
 RAAN = 275.0 * DEG
 DIPOLE = np.array([0.05, -0.1, -1.0]) / np.linalg.norm([0.05, -0.1, -1.0])

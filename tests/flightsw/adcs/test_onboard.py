@@ -22,7 +22,7 @@ from plant.world.orbit import Orbit, dcm_eci_to_orc
 from plant.world.tle import REFERENCE_TLE_LINE1 as L1, REFERENCE_TLE_LINE2 as L2
 
 ARCSEC = math.pi / 648000.0
-PERIOD_S = 5671.0                     # REFERENCE.md: 15.2355 rev/day
+PERIOD_S = 5671.0                     # docs/reference.md: 15.2355 rev/day
 # Vallado, Crawford, Hujsak and Kelso 2006 (AIAA 2006-6753) worked example, TAI-UTC = 32 s
 VALLADO_UTC = datetime(2004, 4, 6, 7, 51, 28, 386009, tzinfo=timezone.utc)
 VALLADO_DUT1_S = -0.4399619
@@ -108,7 +108,7 @@ def test_eci_state_orc_and_rate_agree_with_the_plant(onboard, plant_orbit):
         st = onboard.state(round(t / onboard.tick_s))
         assert rotation_angle_arcsec(st.a_oi, dcm_eci_to_orc(rp, vp)) < 1.0
         assert st.a_oi @ st.r_eci_m == pytest.approx([0, 0, -np.linalg.norm(st.r_eci_m)], abs=1e-6)
-        assert st.orbit_rate_rad_s == pytest.approx(1.108e-3, rel=0.01)   # REFERENCE.md
+        assert st.orbit_rate_rad_s == pytest.approx(1.108e-3, rel=0.01)   # docs/reference.md
         assert np.allclose(st.a_oi @ st.a_oi.T, np.eye(3), atol=1e-12)
 
 

@@ -60,7 +60,7 @@ def test_nadir_is_the_orc(u):
     assert np.allclose(a[1], -n, atol=1e-12)                                 # Y = -orbit normal
     assert a[0] @ v > 0.99 * np.linalg.norm(v)                               # X along the velocity
     assert ref.w_ti_t == pytest.approx([0.0, -V / A, 0.0])
-    assert orbit_rate(r, v) == pytest.approx(1.108e-3, rel=2e-3)   # REFERENCE: 1.108e-3 rad/s
+    assert orbit_rate(r, v) == pytest.approx(1.108e-3, rel=2e-3)   # docs/reference.md: 1.108e-3 rad/s
     rate_consistent(lambda rr, vv, tt: nadir(rr, vv), r, v, 0.0, ref, tol=1e-10)
 
 
@@ -97,7 +97,7 @@ def test_fmc_pitch_rate_at_500_km_k4():
     vg, h = fmc_geometry(r, v)
     assert h == pytest.approx(500e3)
     ref = fmc_imaging(r, v, 100.0, 100.0)
-    # (1 - 1/K) Vg / h = 0.75 * 7059 / 500e3 rad/s: REFERENCE's "about 0.61 deg/s"
+    # (1 - 1/K) Vg / h = 0.75 * 7059 / 500e3 rad/s: docs/reference.md's "about 0.61 deg/s"
     assert math.degrees(-ref.pitch_rate_rad_s) == pytest.approx(0.61, abs=0.005)
     assert -ref.pitch_rate_rad_s == pytest.approx(0.75 * vg / h)
     assert np.allclose(ref.q_ti, nadir(r, v).q_ti, atol=1e-12)               # at t_c: nadir

@@ -180,7 +180,7 @@ def test_css_driver_against_the_plant_node(catalogue):
         run_tick(catalogue, tick, node, drv)
         assert drv.valid and drv.sample.sample_tick == tick
         errors.append(angle_deg(drv.sun_sbc, truth.dcm_bi @ truth.world.sun_eci))
-    assert np.percentile(errors, 95) < 7.0 and max(errors) < 12.0      # REFERENCE: max error ~9 deg
+    assert np.percentile(errors, 95) < 7.0 and max(errors) < 12.0      # docs/reference.md: max error ~9 deg
     truth.world.sunlit_fraction = 0.0
     run_tick(catalogue, 300, node, drv)
     assert drv.eclipse and not drv.valid

@@ -10,7 +10,7 @@ from flightsw.wheel.speed_filter import SpeedFilter
 from flightsw.wheel.speed_loop import KI_Q8, KP_Q8, SpeedLoop
 from plant.devices.wheel import BenchWheel, WheelParams
 
-K, TAU, TW, DT = 451.0, 8.0, 0.1, 0.005          # REFERENCE.md
+K, TAU, TW, DT = 451.0, 8.0, 0.1, 0.005          # docs/reference.md
 A = 0.95 ** 20
 B = K * TW / TAU
 COUNT_RAD_S = 2 * math.pi / 4096 / DT             # rad/s per count per 5 ms

@@ -1,4 +1,4 @@
-"""Star tracker emulator against the seed numbers (thesis Sec. 4.4.3, REFERENCE.md "Sensors")."""
+"""Star tracker emulator against the seed numbers (thesis Sec. 4.4.3, docs/reference.md "Sensors")."""
 import dataclasses
 import math
 
@@ -13,7 +13,7 @@ from plant.devices.star_tracker import (EXCLUDED_EARTH, EXCLUDED_RATE, EXCLUDED_
 from plant.truth import Truth
 from plant.world.environment import World
 
-# Seed numbers (REFERENCE.md / thesis eq. 4.4.2)
+# Seed numbers (docs/reference.md / thesis eq. 4.4.2)
 FOCAL_MM = 6.28
 ACROSS_SIGMA_DEG = 0.02
 CENTROID_SIGMA_MM = 0.0022                    # 6.28 tan(0.02 deg), as the thesis rounds it

@@ -27,7 +27,7 @@ def test_on_time_counts_of_10_ms(catalogue):
     on_s = (d != 0).sum(axis=0) * TICK
     assert on_s == pytest.approx([0.8, 0.4, 0.0])
     assert d[0].tolist() == [2.0, -2.0, 0.0]
-    # 2 A m^2 for 800 ms acts as 1.6 A m^2 over the 1 s period (REFERENCE.md's scaling rule)
+    # 2 A m^2 for 800 ms acts as 1.6 A m^2 over the 1 s period (docs/reference.md's scaling rule)
     assert d.mean(axis=0)[0] == pytest.approx(1.6)
     # the last 200 ms of the period are coil-free: the magnetometer's window
     assert not d[160:].any()

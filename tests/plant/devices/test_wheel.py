@@ -1,4 +1,4 @@
-"""Wheel emulator: the open-loop numbers of REFERENCE.md (tau 8 s, 451 rad/s, D = 0.4 -> ~1720 rpm).
+"""Wheel emulator: the open-loop numbers of docs/reference.md (tau 8 s, 451 rad/s, D = 0.4 -> ~1720 rpm).
 
 The motor gives torque; the rotor is integrated by a body-held gyrostat (``BenchWheel``), its owner.
 """

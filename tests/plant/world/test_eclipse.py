@@ -77,7 +77,7 @@ def test_eclipse_duration_matches_circular_orbit_formula(orbit):
     expected_s = orbit.period_s / math.pi * math.acos(math.sqrt(radius ** 2 - EARTH_SHADOW_RADIUS_M ** 2)
                                                        / (radius * math.cos(beta)))
     assert shadow_s == pytest.approx(expected_s, rel=0.02)
-    assert 25.0 < math.degrees(beta) < 35.0              # shared/REFERENCE.md: Sun ~30 deg from the plane
+    assert 25.0 < math.degrees(beta) < 35.0              # docs/reference.md: Sun ~30 deg from the plane
 
 
 def test_simple_geometries():

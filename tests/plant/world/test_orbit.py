@@ -22,7 +22,7 @@ VALLADO_R_J2000_KM = np.array([5102.5096, 6123.01152, 6378.1363])            # I
 VALLADO_V_J2000_KM_S = np.array([-4.74322016, 0.79053650, 5.53375528])
 VALLADO_R_PEF_KM = np.array([-1033.4750313, 7901.3055856, 6380.3445328])
 VALLADO_V_PEF_KM_S = np.array([-3.2256327, -2.8724425, 5.5319312])
-MEAN_MOTION_REV_DAY = 15.2355       # shared/REFERENCE.md
+MEAN_MOTION_REV_DAY = 15.2355       # docs/reference.md
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +68,7 @@ def test_gmst_matches_sgp4_gstime():
 
 
 def test_eci_is_about_0p2_deg_from_teme_in_2014(orbit):
-    # shared/REFERENCE.md: TEME is about 0.2 deg from J2000 in 2014 (14.6 years of 50.3"/yr precession)
+    # docs/reference.md: TEME is about 0.2 deg from J2000 in 2014 (14.6 years of 50.3"/yr precession)
     m = frames.teme_to_eci_matrix(orbit.tt_centuries(0.0))
     angle_deg = math.degrees(math.acos((np.trace(m) - 1.0) / 2.0))
     assert 0.18 < angle_deg < 0.22

@@ -21,7 +21,7 @@ def with_field(line: str, first: int, text: str) -> str:
 
 def test_reference_tle_matches_the_seed_elements():
     tle = parse_tle(L1, L2)
-    # shared/REFERENCE.md, "Orbit": epoch 2014-08-01 03:01:16 UTC, i 97.4, RAAN 275.0, argp 57.4,
+    # docs/reference.md, "Orbit": epoch 2014-08-01 03:01:16 UTC, i 97.4, RAAN 275.0, argp 57.4,
     # e 0.000092, M 29.3, n 15.2355 rev/day, B* 0.000194
     assert abs((tle.epoch_utc - datetime(2014, 8, 1, 3, 1, 16, tzinfo=timezone.utc)).total_seconds()) < 1e-3
     assert (tle.inclination_deg, tle.raan_deg, tle.arg_perigee_deg, tle.mean_anomaly_deg) == (97.4, 275.0, 57.4, 29.3)
