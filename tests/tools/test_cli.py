@@ -62,8 +62,9 @@ def test_bus_log_kinds(tmp_path, kind, name):
     assert main(["sim", "--scenario", "wheel-step", "--duration", "2", "--bus-log", kind, "--out", str(out)]) == 0
     logs = sorted(p.name for p in out.glob("bus.log*"))
     assert logs == ([name] if name else [])
-    if name:
-        assert (out / name).read_text().startswith("(0.000105) can0 080#")
+    if name:                            # the run's channel ([bus] channel of wheel-step: adcs), not can0
+        assert (out / name).read_text().startswith("(0.000105) adcs 080#")
+    assert not (out / ".adcs.lock").exists()          # a clean exit leaves only results
 
 
 def test_missing_files_and_bad_scenarios_are_clear_errors(tmp_path, capsys):

@@ -50,3 +50,15 @@ def test_the_terminal_bar_ends_at_100_percent_with_eta_and_speed():
     p.close()
     final = out.getvalue().replace("\r", "\n").strip().splitlines()[-1]
     assert "100.0%" in final and "10/10 s sim " in final and final.endswith("]")
+
+
+def test_the_clock_starts_with_the_run_loop_and_ends_on_the_runners_wall_time():
+    """Set-up before the first call is not the run's time; the last line gives the runner's own
+    measure of the loop, the figure `adcs sim`'s final line prints too."""
+    out, clock = io.StringIO(), Clock()
+    p = Progress("adcs sim mission", tick_s=0.005, stream=out, tty=False, clock=clock)
+    clock.t += 30.0                                # building the plant
+    p(0, 2000)
+    clock.t += 9.0
+    p.close(complete=True, wall_s=8.0)             # the loop's own wall time
+    assert out.getvalue().strip() == "adcs sim mission: 100.0 %, 10 s simulated in 0:08, 1.25x real time"
