@@ -29,7 +29,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/adcs bench --json
 
-# every parser of outside input, FUZZ_BUDGET inputs in all (README "Fuzzing"); exit 1 on any crash
+# every parser of outside input, FUZZ_BUDGET inputs in all (docs/fuzzing.md); exit 1 on any crash
 fuzz: $(STAMP)
 	$(BIN)/adcs fuzz --budget $(FUZZ_BUDGET) --out out/fuzz-crashes.json
 

@@ -63,7 +63,7 @@ def test_pointing_windows_meet_the_stability_requirement(pass_run):
     w = pass_run[1]["windows"][0]
     assert w["in_mode_fraction"] == 1.0 and w["samples"] > 1000
     # the seed's hard requirement is 72.8 arcsec/s; the thesis reports < 70 arcsec and < 7 arcsec/s,
-    # which this emulator does not reach (knowledge-limited: see the README "Pointing results")
+    # which this emulator does not reach (knowledge-limited: see docs/results.md)
     assert w["stability_arcsec_s_p95"] < 72.8
     assert w["pointing_error_arcsec_p95"] < 300.0
     assert w["knowledge_error_arcsec_p95"] < 300.0
