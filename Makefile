@@ -9,6 +9,7 @@ FUZZ_BUDGET ?= 1000000
 .PHONY: setup sim test bench fuzz clean
 
 $(STAMP): pyproject.toml
+	@echo "make: setting up $(VENV) from pyproject.toml (once, about 2.5 min), then the target runs"
 	@test -n "$(PYTHON)" || { echo "error: no python3.11 or python3 on PATH (set PYTHON=/path/to/python3.11)"; exit 1; }
 	@$(PYTHON) -c "import sys; sys.exit(sys.version_info < (3, 11))" || { echo "error: $(PYTHON) is older than Python 3.11"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
