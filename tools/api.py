@@ -94,14 +94,17 @@ def announcement(scn: scenario_mod.Scenario, out: Path, realtime: bool = False, 
         pace, wall = f"real time x{speed:g}", sim_s / speed
     else:
         pace, wall = "lockstep", TYPICAL_SETUP_S.get(kind, 5.0) + sim_s / TYPICAL_SPEED.get(kind, 40.0)
-    return (f"adcs sim: {scn.name} ({kind}), seed {scn['scenario']['seed']}, {sim_s:g} s simulated, {pace}; "
+    named = scn.name if scn.name == kind else f"{scn.name} ({kind})"
+    return (f"adcs sim: {named}, seed {scn['scenario']['seed']}, {sim_s:g} s simulated, {pace}; "
             f"results in {out}/; expect about {_duration_text(wall)} here"
             + ("" if realtime else f" (about {TYPICAL_SPEED.get(kind, 40.0):g}x real time on a free core; "
                                    "a loaded machine is slower: the progress line shows the actual speed)"))
 
 
 def _duration_text(seconds: float) -> str:
-    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.0f} min"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    return f"{seconds / 60:.1f} min" if seconds < 600 else f"{seconds / 60:.0f} min"
 
 
 def simulate(scenario: str | Path | scenario_mod.Scenario = "mission", *, out: str | Path | None = None,

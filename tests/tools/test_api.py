@@ -41,7 +41,7 @@ def test_the_cli_and_the_api_give_the_same_bus_log_and_the_cli_says_what_it_runs
     captured = capsys.readouterr()
     assert (tmp_path / "api" / "bus.log").read_bytes() == (tmp_path / "cli" / "bus.log").read_bytes()
     first = captured.err.splitlines()[0]
-    assert first.startswith("adcs sim: wheel-step (wheel-step), seed 1, 2 s simulated, lockstep; results in ")
+    assert first.startswith("adcs sim: wheel-step, seed 1, 2 s simulated, lockstep; results in ")
     assert "expect about" in first
     last = captured.out.strip().splitlines()[-1]
     summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
