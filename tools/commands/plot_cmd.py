@@ -58,6 +58,7 @@ def field_unit(field: str) -> str:
 #: Fields whose enum the dialect states in prose, not in the XML's enum attribute (adcs.xml: HEARTBEAT
 #: custom_mode = ADCS_MODE; CURRENT_MODE likewise).
 CUSTOM_MODE_ENUM = "ADCS_MODE"
+FEW_POINTS = 30                 # fewer samples than this: mark each one (a lone step has no length)
 ENUM_OF_FIELD = {("HEARTBEAT", "custom_mode"): CUSTOM_MODE_ENUM, ("CURRENT_MODE", "custom_mode"): CUSTOM_MODE_ENUM}
 
 
@@ -105,7 +106,7 @@ def series(path: Path, fields: list[str]) -> dict[str, tuple[list[float], list[f
 
 def _enum_panel(ax, field: str, xy: tuple[list[float], list[float]], names: dict[int, str]) -> None:
     """A named-value field: a step line, one y tick per value named by the dialect."""
-    ax.step(*xy, where="post", lw=1.5)
+    ax.step(*xy, where="post", lw=1.5, marker="o" if len(xy[0]) < FEW_POINTS else None, ms=4)
     values = sorted(set(names) | {int(v) for v in xy[1]})
     ax.set_yticks(values, [names.get(v, str(v)) for v in values])
     ax.set_ylim(values[0] - 0.5, values[-1] + 0.5)
