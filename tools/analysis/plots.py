@@ -85,7 +85,7 @@ def sensors(path: Path, log, truth: np.ndarray, frames: list[str]) -> None:
 MODE_COLOURS = {"SAFE": "tab:red", "NOMINAL": "tab:green", "IMAGING": "tab:blue", "TARGET": "tab:purple"}
 # the thesis' imaging figures (docs/reference.md): they apply in the pass windows only
 POINTING_REQ_ARCSEC, STABILITY_REQ_ARCSEC_S = 70.0, 7.0
-BAND_ALPHA = 0.08
+BAND_ALPHA = 0.08                 # mode shading, light enough to read the data through
 
 
 def _mode_bands(ax, timeline: list[dict]) -> list:

@@ -7,8 +7,8 @@ carriage returns. ``close(complete=True)`` ends both at 100 %; a run that stoppe
 A runner calls the object as ``progress(done_ticks, total_ticks)`` whenever it likes (the
 systems do every 2000 ticks, from tick 0); ``tick_s`` turns ticks into simulated seconds. The clock
 starts at the first call, when the run loop starts, so elapsed time, speed and ETA are the loop's,
-not the set-up's; ``close(wall_s=...)`` ends on the runner's own measure of the loop (summary.json's
-``wall_s``), so the last progress line and the command's final line give the same figures.
+not the set-up's; ``close(wall_s=...)`` ends on the runner's own measure of the loop (the ``wall_s``
+`adcs sim` prints), so the last progress line and the command's final line give the same figures.
 """
 from __future__ import annotations
 
