@@ -9,6 +9,7 @@ FUZZ_BUDGET ?= 1000000
 .PHONY: setup sim test bench fuzz clean
 
 $(STAMP): pyproject.toml
+	@echo "make: setting up $(VENV) from pyproject.toml (once, about 2.5 min), then the target runs"
 	@test -n "$(PYTHON)" || { echo "error: no python3.11 or python3 on PATH (set PYTHON=/path/to/python3.11)"; exit 1; }
 	@$(PYTHON) -c "import sys; sys.exit(sys.version_info < (3, 11))" || { echo "error: $(PYTHON) is older than Python 3.11"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
@@ -29,7 +30,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/adcs bench --json
 
-# every parser of outside input, FUZZ_BUDGET inputs in all (README "Fuzzing"); exit 1 on any crash
+# every parser of outside input, FUZZ_BUDGET inputs in all (docs/fuzzing.md); exit 1 on any crash
 fuzz: $(STAMP)
 	$(BIN)/adcs fuzz --budget $(FUZZ_BUDGET) --out out/fuzz-crashes.json
 
