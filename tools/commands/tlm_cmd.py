@@ -28,6 +28,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
+from tools.commands.tlm_serve_cmd import register_serve
 from tools.ground.station import (EXIT_OK, EXIT_TIMEOUT, GroundLink, TlogWriter, add_link_args, args_key, default_link,
                           read_tlog, seconds)
 
@@ -67,6 +68,7 @@ def register(sub) -> None:
     what.add_argument("--export", type=Path, default=None, metavar="DIR",
                       help="write DIR/v1.0/adcs.xml with its includes (development.xml, common.xml, ...) beside it")
     a.set_defaults(func=run_dialect)
+    register_serve(ts)
 
 
 def record(link: str, path: Path, duration_s: float, timeout_s: float, key: bytes | None = None) -> dict:

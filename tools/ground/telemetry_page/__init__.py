@@ -1,0 +1,1 @@
+"""The live telemetry page (`adcs tlm serve`): store, sources, Bokeh page, server, browser."""
