@@ -37,7 +37,7 @@ def find_browser() -> tuple[str, str] | None:
     return (browser, driver) if browser and driver else None
 
 
-def open_page(url: str, width: int = 1280, height: int = 1800):
+def open_page(url: str, width: int = 1280, height: int = 2300):
     """A headless Chromium showing ``url`` once BokehJS has rendered the document."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service

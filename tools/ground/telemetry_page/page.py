@@ -95,7 +95,7 @@ class Page:
                           cell("CAN frames in", "frames"), cell("CAN rejects", "rejected"),
                           cell("bad MAVLink", "bad")))
 
-    def _figure(self, title: str, y_label: str, height: int = 180, log: bool = False,
+    def _figure(self, title: str, y_label: str, height: int = 240, log: bool = False,
                 series: str | None = None, columns: tuple[str, ...] = ()):
         """A plot on the shared time axis. Its y range is fixed (log plots), or set by the server from
         ``series``' ``columns`` at each update: BokehJS auto-ranging on a live page stalled Chromium."""
@@ -105,7 +105,7 @@ class Page:
         p = figure(title=title, height=height, width=WIDTH, x_range=self.x, y_range=y,
                    x_axis_label="simulation time (s)", y_axis_label=y_label, min_border_left=80,
                    tools="xpan,xwheel_zoom,box_zoom,reset,save", y_axis_type="log" if log else "linear")
-        p.add_layout(Legend(location="top_left", background_fill_alpha=0.6), "center")
+        p.add_layout(Legend(orientation="horizontal", location="top_left", border_line_alpha=0), "above")
         p.legend.click_policy = "hide"
         if self.replay:
             span = Span(location=0.0, dimension="height", line_color="black", line_dash="dotted")
@@ -115,7 +115,7 @@ class Page:
 
     def _plots(self):
         s = self.sources
-        modes = self._figure("ADCS mode", "", height=110)
+        modes = self._figure("ADCS mode", "", height=140)
         modes.quad(left="left", right="right", bottom=0, top=1, fill_color="colour", line_color=None,
                    legend_field="mode", source=self.bands)
         modes.yaxis.visible = False
@@ -149,7 +149,7 @@ class Page:
             bus = self._figure("CAN bus (flight host)", "frames/s, count", series="bus", columns=SERIES["bus"])
             bus.line("t", "frames_per_s", source=s["bus"], legend_label="frames in per s", color="#1f77b4")
             bus.line("t", "rejected", source=s["bus"], legend_label="rejected (total)", color="#d62728")
-            link = self._figure("Ground link", "packets per wall s", height=140, series="link",
+            link = self._figure("Ground link", "packets per wall s", height=180, series="link",
                                 columns=SERIES["link"])
             link.line("t", "msgs_per_s", source=s["link"], legend_label="MAVLink packets/s", color="#2ca02c")
             plots += [bus, link]
