@@ -19,8 +19,9 @@ states the payload order it passes with ``spec.expect_payload(...)`` at construc
 Layout rules checked at load (a clear error if the DBC breaks them): Intel byte order,
 classic frames (DLC <= 8), a ``CRC`` signal when present is the 8-bit last byte, the alive
 counter is the ``COUNTER`` signal (or ``TICK`` for SYNC and tick-done frames).
-Authenticated frames (bus/secoc.py) end in ``FRESHNESS`` (8 bits, their counter) then ``MAC`` (the
-24-bit last three bytes, left out of the fields as the CRC is); the codecs here pack and unpack
+Authenticated frames (bus/secoc.py) end in ``FRESHNESS`` (8 bits, their counter; the authenticated
+time frames: ``TICK``, 32 bits, their full freshness) then ``MAC`` (the 24-bit last three bytes, left
+out of the fields as the CRC is); the codecs here pack and unpack
 them (``pack`` gives every byte before the MAC), but their sequence check and their MAC are
 bus/secoc.py's (it holds the key and the full freshness value), and a Transmitter cannot send them.
 tests/bus/test_catalogue.py proves the generated codecs agree with cantools bit for bit.
@@ -36,7 +37,7 @@ import can
 import cantools
 
 from bus.frame import Frame
-from bus.integrity import CRC8_TABLE, CRC8_XOR_OUT, crc_seed
+from bus.integrity import CRC8_TABLE, CRC8_XOR_OUT, crc_seed, follows_candidate
 
 DBC_PATH = Path(__file__).with_name("adcs.dbc")
 COUNTER_NAMES = ("COUNTER", "TICK", "FRESHNESS")
@@ -152,10 +153,11 @@ def _compile(msg) -> FrameSpec:
     if counter_index is None:
         raise ValueError(f"{where}: needs an alive counter signal named COUNTER (or TICK)")
     counter = sigs[counter_index]
-    if has_mac and (has_crc or counter.name != "FRESHNESS" or counter.start != 8 * (msg.length - MAC_BYTES - 1)
-                    or counter.length != 8):
-        raise ValueError(f"{where}: an authenticated frame carries no CRC and an 8-bit FRESHNESS in the byte "
-                         "before its MAC (bus/secoc.py)")
+    full_tick = counter.name == "TICK" and counter.length == 32      # a time frame: its tick is its freshness
+    if has_mac and (has_crc or counter.name not in ("FRESHNESS", "TICK") or (counter.length != 8 and not full_tick)
+                    or counter.start + counter.length != 8 * (msg.length - MAC_BYTES)):
+        raise ValueError(f"{where}: an authenticated frame carries no CRC and an 8-bit FRESHNESS (a time frame: "
+                         "its 32-bit TICK) just before its MAC (bus/secoc.py)")
     if counter.name == "FRESHNESS" and not has_mac:
         raise ValueError(f"{where}: FRESHNESS belongs to an authenticated frame, which ends in a MAC")
     modulo = 1 << counter.length
@@ -226,19 +228,24 @@ def _compile(msg) -> FrameSpec:
                 f"            if {cname} == last:", "                rejects['counter_repeated'] += 1", "                return None"]
         # a jump (a lost frame's successor, a stale, replayed or forged frame) is dropped and held as a
         # candidate; the sequence moves only when the next frame follows the candidate (two in a row:
-        # a sender that restarted, or frames lost), so one stale frame never moves it (bus/integrity.py)
-        reason = "tick_out_of_window" if sigs[counter_index].name == "TICK" else "counter_skipped"
-        src += [f"            if ({cname} - pending_tick.get({msg.frame_id}, {cname})) {mod} != 1:",
-                f"                pending_tick[{msg.frame_id}] = {cname}",
-                f"                rejects['{reason}'] += 1", "                return None",
-                f"            del pending_tick[{msg.frame_id}]      # two in a row: re-synchronised",
-                "        elif pending_tick:", f"            pending_tick.pop({msg.frame_id}, None)     # in sequence again"]
+        # a sender that restarted, or frames lost; a time frame: RESYNC_FRAMES in a row), so one stale
+        # frame never moves it (bus/integrity.py)
+        if sigs[counter_index].name == "TICK":      # a time frame: RESYNC_FRAMES in a row (bus/integrity.py)
+            src += [f"            if not follows_candidate(pending_tick, {msg.frame_id}, {cname}):",
+                    "                rejects['tick_out_of_window'] += 1", "                return None"]
+        else:
+            src += [f"            if ({cname} - pending_tick.get({msg.frame_id}, {cname})) {mod} != 1:",
+                    f"                pending_tick[{msg.frame_id}] = {cname}",
+                    "                rejects['counter_skipped'] += 1", "                return None",
+                    f"            del pending_tick[{msg.frame_id}]      # two in a row: re-synchronised"]
+        src += ["        elif pending_tick:", f"            pending_tick.pop({msg.frame_id}, None)     # in sequence again"]
         src += [f"        last_counter[{msg.frame_id}] = {cname}     # intact and in sequence, even if its content is bad"]
     for index, lo, hi in range_checks:
         src += [f"        if not {lo} <= {names[index]} <= {hi}:", "            rejects['out_of_range'] += 1",
                 "            return None"]
     src += ["        rx.accepted += 1", f"        return ({', '.join(names)},)", "    return check", ""]
     namespace = {"T": CRC8_TABLE, "BYTE": [bytes((i,)) for i in range(256)], "Frame": Frame,
+                 "follows_candidate": follows_candidate,
                  "WRONG_LENGTH": WRONG_LENGTH, "BAD_CRC": BAD_CRC}
     exec(compile("\n".join(src), f"<codec {msg.name}>", "exec"), namespace)  # generated from the DBC above
     return FrameSpec(msg.name, msg.frame_id, msg.length, tuple(sigs), has_crc, has_mac, counter_index, modulo,

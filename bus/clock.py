@@ -9,6 +9,14 @@ for. The lateness of every SYNC is recorded; an overrun is a SYNC later than one
 participant whose TICK_DONE(k-1) had not arrived when SYNC(k) went out (a rate-group slip).
 Each overrun is an event (``RealtimeReport.events``: tick, lateness, cause; the first
 ``MAX_OVERRUN_EVENTS`` are kept, all are counted) and a warning on the ``bus.clock`` logger.
+
+TICK_DONE: the master takes a participant's TICK_DONE(t) when its CRC (with SecOC on: its MAC,
+bus/secoc.py) is right and t is ahead of what that participant reported and not ahead of the last
+SYNC sent; anything else is counted (``tick_out_of_window``, ``counter_repeated``) and changes
+nothing, so forged TICK_DONE frames of other ticks can neither stop a run nor move it. (Without
+SecOC a forged TICK_DONE of the very tick announced is taken as the genuine one would be: in one
+process that changes nothing, the participants have run; across processes it can release the next
+SYNC before that participant finished.) With SecOC on the master sends SYNC_MAC before each SYNC.
 """
 from __future__ import annotations
 
@@ -21,10 +29,11 @@ from typing import Callable
 
 import can
 
+from bus import secoc
 from bus.catalogue import Catalogue
+from bus.integrity import RESYNC_FRAMES
 from bus.lockstep_bus import LockstepBus
 from bus.nodes import SYNC_ID
-from bus.receiver import Receiver
 from bus.transmitter import Transmitter
 
 Pump = Callable[[], int]
@@ -71,47 +80,75 @@ class TimeMaster:
     """Sends SYNC and listens for the participants' TICK_DONE frames."""
 
     def __init__(self, bus: can.BusABC, catalogue: Catalogue, participants: list[str],
-                 tick_s: float, timeout_s: float = 2.0) -> None:
+                 tick_s: float, timeout_s: float = 2.0, secoc_config: secoc.SecOcConfig | None = None) -> None:
         self.bus = bus
         self.tick_s = tick_s
         self.timeout_s = timeout_s
         self.rejects: Counter = Counter()
-        self._receiver = Receiver(catalogue, self.rejects)
+        self.secoc = secoc_config
         self._sync = Transmitter(catalogue.by_id[SYNC_ID])
+        self._sync_mac = secoc.time_sender(catalogue, "SYNC", secoc_config)
         self._done: dict[int, int] = {catalogue[name].frame_id: -1 for name in participants}
         self._names = {catalogue[name].frame_id: name for name in participants}
-        # frame id -> (decode, check, TICK getter): the tick read by name from the DBC's layout
-        self._checks = {i: (catalogue.by_id[i].decode, self._receiver.checker(catalogue.by_id[i]),
-                            catalogue.by_id[i].getter("TICK")) for i in self._done}
+        # received frame id -> (participant's TICK_DONE id, decode, its MAC check or None)
+        verifier = None if secoc_config is None else secoc.Verifier(secoc_config)
+        self._routes: dict[int, tuple] = {}
+        for name in participants:
+            plain = catalogue[name]
+            spec = plain if secoc_config is None else secoc.time_twin(catalogue, plain)
+            self._routes[spec.frame_id] = (plain.frame_id, spec.decode, spec.length,
+                                           None if verifier is None else verifier.tick_done_authentic)
         if isinstance(bus, LockstepBus):   # delivery-time acceptance filter; elsewhere recv(0) could
-            bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in self._done])
+            bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in self._routes])
             bus.time_master = True         # the TICK_DONE frames at once (bus/arbitration.py)
         self._send_sync = getattr(bus, "send_sync", bus.send)   # ends the tick on a modelled bus
         self.tick = -1
 
     def send_sync(self, tick: int) -> None:
         self.tick = tick
+        if self._sync_mac is not None:     # its cryptographic PDU first, in the tick it ends (bus/secoc.py)
+            self.bus.send(self._sync_mac.frame_with_counter(tick))
         self._send_sync(self._sync.frame_with_counter(tick))
+
+    def restart_at(self, tick: int) -> None:
+        """A master that restarted and resumes at ``tick`` (then ``run_lockstep(tick, ...)``): without
+        SecOC it first sends the ``RESYNC_FRAMES - 1`` SYNCs before ``tick``, which the receivers
+        need in a row to follow a jump (bus/integrity.py), without waiting for them (they do not
+        run those ticks); with SecOC its authenticated SYNC(tick) is followed at once."""
+        if self.secoc is None:
+            for t in range(tick - RESYNC_FRAMES + 1, tick):
+                self.send_sync(t & 0xFFFFFFFF)
 
     def collect(self, timeout: float = 0.0) -> int:
         """Read frames (waiting up to ``timeout`` for the first); returns how many."""
         n = 0
-        checks, done = self._checks, self._done
+        routes = self._routes
         msg = self.bus.recv(timeout)
         while msg is not None:
             n += 1
-            route = checks.get(msg.arbitration_id)
-            if route is not None:
-                decode, check, tick_of = route
-                ahead = decode(msg.data)
-                if ahead.__class__ is tuple and tick_of(ahead) > self.tick:   # done before its SYNC went out: forged
-                    self.rejects["tick_out_of_window"] += 1
-                else:
-                    fields = check(msg)
-                    if fields is not None:
-                        done[msg.arbitration_id] = tick_of(fields)
+            route = routes.get(msg.arbitration_id)
+            if route is not None and not msg.is_extended_id:
+                self._tick_done(route, msg)
             msg = self.bus.recv(0)
         return n
+
+    def _tick_done(self, route: tuple, msg: can.Message) -> None:
+        """A participant's TICK_DONE (module docstring): taken, or counted with its reason."""
+        plain_id, decode, length, authentic = route
+        data = bytes(msg.data)
+        fields = decode(data)
+        if msg.is_remote_frame or msg.is_error_frame or msg.is_fd or msg.dlc != length or fields.__class__ is not tuple:
+            self.rejects["wrong_length" if fields == 1 or msg.dlc != length else "bad_crc"] += 1
+            return
+        tick, done = fields[0], self._done[plain_id]
+        if tick == done:
+            self.rejects["counter_repeated"] += 1
+        elif tick > self.tick or tick < done:
+            self.rejects["tick_out_of_window"] += 1
+        elif authentic is not None and not authentic(plain_id, data):
+            self.rejects["bad_mac"] += 1
+        else:
+            self._done[plain_id] = tick
 
     def _all_done(self, tick: int) -> bool:
         for done in self._done.values():

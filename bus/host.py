@@ -15,7 +15,10 @@ time, in one process or many.
 
 With SecOC on (``secoc_config``, bus/secoc.py), a node that subscribes to a secured command frame
 (RW_CMD, RW_PWM, MTQ_CMD) gets the fields of its authenticated twin once freshness and MAC are
-verified, in the plain frame's order; the plain frame itself is refused (``unauthenticated``).
+verified, in the plain frame's order; the plain frame itself is refused (``unauthenticated``). The
+host also takes the streams' sync frames, runs a SYNC only after its SYNC_MAC and sends its
+TICK_DONE authenticated. A node with ``attach_receiver(receiver)`` is given the host's receiver
+(its reject counts and SecOC state: the OBC's link monitor, flightsw/drivers/link_monitor.py).
 """
 from __future__ import annotations
 
@@ -29,7 +32,6 @@ from bus import secoc
 from bus.catalogue import Catalogue
 from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
-from bus.transmitter import Transmitter
 
 Send = Callable[[can.Message], None]
 
@@ -66,10 +68,18 @@ class NodeHost:
                 twin = secoc.secured_spec(catalogue, spec) if secoc_config is not None else None
                 if twin is not None:
                     handlers.setdefault(twin.frame_id, []).append(handler)
+        if secoc_config is not None:
+            for frame_id in secoc.listened_ids(catalogue):           # checked, handed to no node
+                handlers.setdefault(frame_id, [])
+        for node in self.nodes:
+            attach = getattr(node, "attach_receiver", None)
+            if attach is not None:
+                attach(self.receiver)
         # frame id -> (check, handlers): what this host validates and hands to its nodes
         self._routes = {i: (self.receiver.checker(catalogue.by_id[i]), tuple(h)) for i, h in handlers.items()}
         self._known = frozenset(catalogue.by_id)
-        self._tick_done = Transmitter(catalogue[tick_done]) if tick_done else None
+        self._tick_done = secoc.time_sender(catalogue, tick_done, secoc_config) if tick_done else None
+        self._verifier = self.receiver.verifier
         self._local: list[can.Message] = []
         self.keep_local = True
         if getattr(bus, "arbiter", None) is not None:     # the bus model delivers our own frames too
@@ -121,6 +131,8 @@ class NodeHost:
     def run_tick(self, tick: int) -> None:
         start = time.perf_counter() if self.measure_busy else 0.0
         self.tick = tick
+        if self._verifier is not None:
+            self._verifier.tick = tick
         send = self.send
         for node in self.nodes:
             node.on_sync(tick, send)

@@ -7,18 +7,26 @@ two bytes little endian) is fed in before the payload, so a frame that arrives u
 id fails its CRC.
 
 Time frames (SYNC, TICK_DONE: the counter is the 32-bit tick itself) must carry the next tick;
-any other tick (a lost frame's successor, a stale, replayed or forged one) is rejected, unless it
-is the successor of the previous rejected one: two in a row that follow each other re-synchronise
-(a time master that restarted, a receiver that missed a stretch). So one bad frame never moves a
-clock, and a lost SYNC costs its receiver one more tick. Application frames follow the same rule
-with their alive counters (bus/receiver.py ``counter_skipped``): a replayed old frame is dropped
-and counted once, and the genuine stream goes on being accepted.
+any other tick (a lost frame's successor, a stale, replayed or forged one) is rejected and held as
+a candidate. A candidate sequence re-synchronises the receiver only after ``RESYNC_FRAMES`` frames in
+a row that follow each other with no frame of the current sequence between them (the current
+sequence going on clears the candidate): a time master that restarted at another tick, whose old
+sequence has stopped, is followed after that many (``bus/clock.py`` ``TimeMaster.restart_at``
+sends them first), while forged frames between the genuine master's SYNCs never move the clock:
+it takes ``RESYNC_FRAMES`` forged frames in a row within one tick (with ``[bus] secoc = true`` no
+number does: bus/secoc.py authenticates SYNC). Before, two in a row re-synchronised, so two forged
+SYNCs (k+1000, k+1001) moved every host 1000 ticks ahead and the run ended waiting for TICK_DONE.
+Application frames follow the two-in-a-row rule with their alive counters (bus/receiver.py
+``counter_skipped``): a replayed old frame is dropped and counted once, and the genuine stream goes
+on being accepted.
 """
 from __future__ import annotations
 
 CRC8_POLY = 0x1D
 CRC8_INIT = 0xFF
 CRC8_XOR_OUT = 0xFF
+RESYNC_FRAMES = 16      # time frames in a row that re-synchronise a receiver (more than a forger's burst of 10)
+TICK_MASK = 0xFFFFFFFF  # the 32-bit tick
 
 
 def _make_table(poly: int) -> tuple[int, ...]:
@@ -55,3 +63,16 @@ def frame_crc(can_id: int, payload: bytes | bytearray) -> int:
     for b in payload:
         crc = table[crc ^ b]
     return crc ^ CRC8_XOR_OUT
+
+
+def follows_candidate(pending: dict, frame_id: int, tick: int) -> bool:
+    """A time frame that is not the next tick: held in ``pending`` (frame id -> (tick, run length))
+    as the candidate sequence's newest frame; True once it makes ``RESYNC_FRAMES`` in a row (the
+    receiver then follows it)."""
+    candidate = pending.get(frame_id)
+    run = candidate[1] + 1 if candidate is not None and (tick - candidate[0]) & TICK_MASK == 1 else 1
+    if run >= RESYNC_FRAMES:
+        del pending[frame_id]
+        return True
+    pending[frame_id] = (tick, run)
+    return False

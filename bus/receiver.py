@@ -15,11 +15,16 @@ Checks, in order, each with its reason key:
                       replayed, forged or after a loss; dropped; two in a row that follow each
                       other re-synchronise (bus/integrity.py)
     out_of_range      a field outside its DBC [min|max]
-With SecOC on (bus/secoc.py; a receiver given its key), for the secured command frames:
-    unauthenticated   the plain frame of a secured id (no MAC: whoever sent it had no key)
+With SecOC on (bus/secoc.py; a receiver given its key), for the secured command frames and SYNC:
+    unauthenticated   the plain frame of a secured id (no MAC: whoever sent it had no key); a SYNC
+                      without the SYNC_MAC of its tick just before it
     stale_freshness   the authenticated frame's freshness is not ahead of the last accepted one
-                      within the window (a replay of the newest frame, or too many frames lost)
+                      within the window (a replay of the newest frame, or too many frames lost); a
+                      SYNC whose tick is not ahead of the last one run
     bad_mac           its MAC does not match (a forgery, corruption, or an older frame replayed)
+    backoff           not checked: the stream failed too many MACs lately (brute force, bus/secoc.py)
+    out_of_step       genuine frames refused while the receiver was out of step, as the stream's
+                      sync frame showed later (moved there from bad_mac / stale_freshness)
 """
 from __future__ import annotations
 
@@ -33,7 +38,7 @@ from bus.catalogue import Catalogue, FrameSpec
 
 REASONS = ("not_classic", "unknown_id", "wrong_length", "bad_crc",
            "counter_repeated", "counter_skipped", "tick_out_of_window", "out_of_range",
-           "unauthenticated", "stale_freshness", "bad_mac")
+           "unauthenticated", "stale_freshness", "bad_mac", "backoff", "out_of_step")
 
 
 def total_rejects(per_listener: dict[str, dict[str, int]]) -> dict[str, int]:
@@ -59,7 +64,9 @@ class Receiver:
         self._last_counter: dict[int, int] = {}
         self._pending_tick: dict[int, int] = {}       # the last counter rejected as a jump, per frame id
         self._checks: dict[int, Callable[[can.Message], tuple | None]] = {}
-        self.verifier = None if secoc_config is None else secoc.Verifier(secoc_config)
+        self.verifier = None if secoc_config is None else secoc.Verifier(secoc_config, self.rejects)
+        self._time_checks = {} if self.verifier is None else secoc.make_time_checks(catalogue, self.verifier,
+                                                                                  self.rejects)
 
     def reset_counter(self, frame_id: int) -> None:
         """Forget the last counter of ``frame_id`` (the sender restarted)."""
@@ -77,7 +84,11 @@ class Receiver:
     def _make_check(self, spec: FrameSpec) -> Callable[[can.Message], tuple | None]:
         if self.verifier is None:
             return spec.make_check(self)
-        if spec.has_mac and spec.name.endswith(secoc.AUTH_SUFFIX):
+        if spec.frame_id in self._time_checks:              # SYNC and SYNC_MAC
+            return self._time_checks[spec.frame_id]
+        if spec.name.startswith(secoc.SYNC_PREFIX):
+            return secoc.make_sync_check(self.catalogue, spec, self.verifier, self.rejects)
+        if spec.has_mac and spec.name.endswith(secoc.AUTH_SUFFIX) and not secoc.is_time_frame(spec):
             plain = self.catalogue[spec.name[:-len(secoc.AUTH_SUFFIX)]]
             secoc.secured_spec(self.catalogue, plain)       # the pair is checked once, with a clear error
             return secoc.make_check(spec, plain, self.verifier, spec.make_check(self), self.rejects)

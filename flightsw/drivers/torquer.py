@@ -97,7 +97,7 @@ class TorquerDriver:
         self.tick = tick
         if tick % self.period_ticks == self.period_ticks - 1:
             counts, self.pending = self.pending, (0, 0, 0)
-            send(self._tx.frame(*counts))
+            secoc.send_frame(send, self._tx, *counts)
             start = tick + 1
             self._sent[start] = counts
             self._sent.pop(start - 3 * self.period_ticks, None)

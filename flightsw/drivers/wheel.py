@@ -112,4 +112,4 @@ class WheelDriver:
         if tick % COMMAND_TICKS == COMMAND_TICKS - 1:
             for axis in self.axes:
                 mode, sp = self.command[axis]
-                send(self._cmd[axis].frame(mode, sp))
+                secoc.send_frame(send, self._cmd[axis], mode, sp)

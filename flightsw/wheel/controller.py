@@ -159,6 +159,6 @@ class WheelController:
         self.status = self.status | STATUS_SATURATED if self.loop.saturated and mode >= MODE_SPEED \
             else self.status & ~STATUS_SATURATED
         duty = self.duty
-        send(self._pwm.frame(-duty if duty < 0 else duty, 1 if duty < 0 else 0))
+        secoc.send_frame(send, self._pwm, -duty if duty < 0 else duty, 1 if duty < 0 else 0)
         send(self._tlm.frame(shift_round(y, Q - TLM_SPEED_Q), duty, mode, self.status,
                              shift_round(self.ref * 375, 22)))

@@ -2,6 +2,7 @@
 import can
 import pytest
 
+from bus.integrity import RESYNC_FRAMES
 from bus.receiver import REASONS, Receiver
 from bus.transmitter import Transmitter
 
@@ -72,16 +73,23 @@ def test_skipped_counter_drops_then_resynchronises(rx, catalogue):
     assert rx.accept(f[3]) is not None      # re-synchronised on f[2]
 
 
-def test_a_sync_out_of_sequence_is_rejected_until_two_in_a_row_agree(rx, catalogue):
+def test_a_sync_out_of_sequence_is_rejected_until_resync_frames_in_a_row_agree(rx, catalogue):
+    """A jump is followed only after RESYNC_FRAMES SYNCs in a row (a master that restarted at another
+    tick, its old sequence stopped); any genuine SYNC of the current sequence between clears it."""
     tx = Transmitter(catalogue["SYNC"])
     assert rx.accept(tx.frame_with_counter(10)) == (10,)
     assert rx.accept(tx.frame_with_counter(11999)) is None        # forged far future
     assert rx.accept(tx.frame_with_counter(3)) is None            # replayed
     assert rx.accept(tx.frame_with_counter(11)) == (11,)          # time goes on from 10
-    assert rx.accept(tx.frame_with_counter(13)) is None           # 12 lost: 13 not the next...
-    assert rx.accept(tx.frame_with_counter(14)) == (14,)          # ...14 follows 13: re-synchronised
-    assert rx.accept(tx.frame_with_counter(14)) is None
-    assert rx.rejects == {"tick_out_of_window": 3, "counter_repeated": 1}
+    assert rx.accept(tx.frame_with_counter(14)) is None           # forged two in a row: no longer enough
+    assert rx.accept(tx.frame_with_counter(15)) is None
+    assert rx.accept(tx.frame_with_counter(12)) == (12,)          # the genuine sequence goes on, clears them
+    for t in range(1000, 1000 + RESYNC_FRAMES - 1):             # a restarted master's first SYNCs...
+        assert rx.accept(tx.frame_with_counter(t)) is None
+    t = 1000 + RESYNC_FRAMES - 1
+    assert rx.accept(tx.frame_with_counter(t)) == (t,)            # ...followed on the RESYNC_FRAMES-th
+    assert rx.accept(tx.frame_with_counter(t)) is None
+    assert rx.rejects == {"tick_out_of_window": 4 + RESYNC_FRAMES - 1, "counter_repeated": 1}
 
 
 def test_tick_done_frames_follow_the_same_rule(rx, catalogue):
@@ -102,7 +110,8 @@ def test_out_of_range_field(rx, catalogue):
 def test_reasons_are_the_documented_set(rx, catalogue):
     assert set(REASONS) == {"not_classic", "unknown_id", "wrong_length", "bad_crc",
                             "counter_repeated", "counter_skipped", "tick_out_of_window", "out_of_range",
-                            "unauthenticated", "stale_freshness", "bad_mac"}        # the last three: bus/secoc.py
+                            "unauthenticated", "stale_freshness", "bad_mac", "backoff",
+                            "out_of_step"}                                       # the last five: bus/secoc.py
 
 
 def _mag_stream(catalogue, n):

@@ -76,14 +76,36 @@ def test_a_forged_authenticated_frame_is_refused_and_costs_the_genuine_stream_no
     rx, tx = _rx(), secoc.sender(CAT, "RW_CMD_X", CONFIG)
     assert _accept(rx, tx.frame(2, 100)) is not None
     spec = CAT["RW_CMD_X_AUTH"]
-    guesses = [Frame(spec.frame_id, spec.pack_c(fv, 1, 1023) + mac)        # every freshness, a guessed MAC
-               for fv in range(256) for mac in (b"\x00\x00\x00", b"\xff\xff\xff")]
+    guesses = [Frame(spec.frame_id, spec.pack_c(fv, 1, 1023) + b"\x00\x00\x00") for fv in (3, 9)]
     wrong_key = secoc.sender(CAT, "RW_CMD_X", secoc.SecOcConfig(b"\x01" * 16))
     guesses += [wrong_key.frame(1, 1023) for _ in range(5)]
     assert all(_accept(rx, g) is None for g in guesses)
-    assert rx.rejects["bad_mac"] >= len(guesses) - 10 and sum(rx.rejects.values()) == len(guesses)
-    assert set(rx.rejects) <= {"bad_mac", "stale_freshness"}
+    assert sum(rx.rejects.values()) == len(guesses) and set(rx.rejects) == {"bad_mac", "stale_freshness"}
+    assert rx.rejects["bad_mac"] < secoc.BACKOFF_BURST       # fewer than the burst: no back-off
     assert _accept(rx, tx.frame(2, 101)) == (2, 2, 101)       # the next genuine frame: accepted
+
+
+def test_repeated_mac_failures_back_the_stream_off_to_one_check_a_second():
+    """Brute force of the 24-bit MAC: BACKOFF_BURST guesses, then one a second; while backed off the
+    genuine frames of that stream are refused too (the cost), other streams not at all."""
+    rx, tx = _rx(), secoc.sender(CAT, "RW_CMD_X", CONFIG)
+    other = secoc.sender(CAT, "RW_CMD_Y", CONFIG)
+    spec = CAT["RW_CMD_X_AUTH"]
+    guesses = [Frame(spec.frame_id, spec.pack_c(fv, 1, 1023) + mac)        # every freshness, a guessed MAC
+               for fv in range(256) for mac in (b"\x00\x00\x00", b"\xff\xff\xff")]
+    assert all(_accept(rx, g) is None for g in guesses)
+    checked = rx.rejects["bad_mac"]
+    assert checked == secoc.BACKOFF_BURST
+    assert rx.rejects["backoff"] == len(guesses) - checked - rx.rejects["stale_freshness"]
+    state = rx.verifier.streams[spec.frame_id]
+    assert state.backoffs == 1 and state.tokens == 0
+    assert _accept(rx, tx.frame(2, 1)) is None                # the genuine frame: not checked either
+    assert _accept(rx, other.frame(2, 1)) is not None         # another stream: untouched
+    rx.verifier.tick = secoc.BACKOFF_REFILL_TICKS             # one second later: one check
+    assert _accept(rx, guesses[5]) is None and rx.rejects["bad_mac"] == checked + 1
+    assert _accept(rx, tx.frame(2, 2)) is None                # spent by the forger again
+    rx.verifier.tick = 3 * secoc.BACKOFF_REFILL_TICKS
+    assert _accept(rx, tx.frame(2, 3)) == (2, 3, 3)           # a token: the genuine stream is back
 
 
 def test_a_corrupted_authenticated_frame_is_refused():
@@ -93,6 +115,8 @@ def test_a_corrupted_authenticated_frame_is_refused():
         data = bytearray(msg.data)
         data[bit // 8] ^= 1 << (bit % 8)
         assert _accept(rx, Frame(msg.arbitration_id, bytes(data))) is None, bit
+        rx.verifier.tick += secoc.BACKOFF_REFILL_TICKS       # one corrupted frame a second: no back-off
+    assert "backoff" not in rx.rejects
     assert _accept(rx, msg) == (10, 20, 30, 1)
 
 

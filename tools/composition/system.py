@@ -44,7 +44,7 @@ class Composition:
     def compose(self, hosts: dict[str, tuple[list[Node], str]], bitrate: int, log_path: Path | None = None,
                 remote_participants: Iterable[str] = (), secoc_config=None) -> None:
         """The hosts (name -> (nodes, tick-done frame)) on their buses, the time master, the recorder;
-        ``secoc_config``: the hosts verify authenticated command frames (bus/secoc.py), None: off."""
+        ``secoc_config``: the hosts and the master authenticate command and time frames (bus/secoc.py), None: off."""
         expected = {"master", "recorder", *hosts}
         if not expected <= set(self.buses):
             raise ValueError(f"buses {list(self.buses)}: must include {', '.join(sorted(expected))}")
@@ -53,7 +53,7 @@ class Composition:
                       for name, (nodes, done) in hosts.items()}
         self.remote_participants = list(remote_participants)
         participants = [done for _, done in hosts.values()] + self.remote_participants
-        self.master = TimeMaster(self.buses["master"], catalogue, participants, tick_s)
+        self.master = TimeMaster(self.buses["master"], catalogue, participants, tick_s, secoc_config=secoc_config)
         self.recorder = BusRecorder(self.buses["recorder"], tick_s, log_path, bitrate=bitrate)
         self.frame_log = None               # a FrameLog on buses["frame_log"], set by the composition
         self.wall_s = 0.0
