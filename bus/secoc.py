@@ -274,18 +274,26 @@ def send_frame(send: Callable[[can.Message], None], tx, *payload: int) -> None:
 
 class _Stream:
     """A receiver's state of one secured stream."""
-    __slots__ = ("last", "failures", "stale", "tokens", "refill_tick", "ok_tick", "lost", "resyncs", "backoffs")
+    __slots__ = ("last", "failures", "stale", "fail_base", "tokens", "refill_tick", "ok_tick", "skipped",
+                 "out_of_step", "resyncs", "backoffs")
 
     def __init__(self) -> None:
         self.last = 0                # full freshness of the last accepted frame (or sync)
-        self.failures = 0            # bad_mac since then
-        self.stale = 0               # stale_freshness since then
+        self.failures = 0            # bad_mac since then, not judged yet
+        self.stale = 0               # stale_freshness since then, not judged yet
+        self.fail_base = 0           # ``last`` when the first of them came
         self.tokens = BACKOFF_BURST  # MAC checks that may still fail before backing off
         self.refill_tick = 0
         self.ok_tick = -1            # tick of the last accepted frame or sync (-1: none yet)
-        self.lost = 0                # frames a sync showed never arrived
+        self.skipped = 0             # freshness values passed over by an accepted frame or sync
+        self.out_of_step = 0         # of them, frames that came and were refused while out of step
         self.resyncs = 0             # syncs that brought the receiver back in step
         self.backoffs = 0            # times the bucket ran empty
+
+    @property
+    def lost(self) -> int:
+        """Frames of the stream that never came (or came and were judged forgeries)."""
+        return self.skipped - self.out_of_step
 
 
 class Verifier:
@@ -340,32 +348,34 @@ class Verifier:
         if fresh <= last:
             fresh += FRESHNESS_MODULO
         if fresh - last > self.window:
-            s.stale += 1
+            self._pending(s).stale += 1
             return "stale_freshness"
         if s.tokens < BACKOFF_BURST and not self._may_check(s):
             return "backoff"
         if not hmac.compare_digest(tag(self.key, data_id, data[:-MAC_BYTES - 1], fresh), data[-MAC_BYTES:]):
-            s.failures += 1
+            self._pending(s).failures += 1
             self._failed(s)
             return "bad_mac"
-        s.last, s.ok_tick, s.failures, s.stale = fresh, self.tick, 0, 0
+        if s.failures or s.stale:
+            self._judge(s, fresh)
+        s.skipped += fresh - last - 1
+        s.last, s.ok_tick = fresh, self.tick
         return None
 
-    def resync(self, sync_id: int, twin_id: int, data: bytes, full: int) -> str | None:
-        """A stream's sync frame carrying its full freshness ``full``: taken when ahead and
-        authentic (None), else ``backoff`` / ``bad_mac``; one not ahead changes nothing (None)."""
-        s = self._stream(twin_id)
-        if full <= s.last:
-            return None
-        if not self._may_check(s):
-            return "backoff"
-        if not hmac.compare_digest(tag(self.key, sync_id, data[:-MAC_BYTES - 1], full), data[-MAC_BYTES:]):
-            self._failed(s)
-            return "bad_mac"
-        gap = full - s.last
-        if gap > self.window:                      # it was out of step: its refusals were the sender's frames
-            stale = min(s.stale, gap)
-            mac = min(s.failures, gap - stale)
+    @staticmethod
+    def _pending(s: _Stream) -> _Stream:
+        if not (s.failures or s.stale):
+            s.fail_base = s.last
+        return s
+
+    def _judge(self, s: _Stream, fresh: int) -> None:
+        """The refusals since ``s.fail_base``, now that the stream is at ``fresh``: if that is beyond
+        the window, up to that many were the sender's own frames, out of step (moved to
+        ``out_of_step`` and their tokens given back); the rest stay forgeries (or replays)."""
+        span = fresh - s.fail_base
+        if span > self.window:
+            stale = min(s.stale, span)
+            mac = min(s.failures, span - stale)
             for reason, n in (("stale_freshness", stale), ("bad_mac", mac)):
                 if n:
                     self.rejects[reason] -= n
@@ -373,10 +383,31 @@ class Verifier:
                         del self.rejects[reason]
             if stale + mac:
                 self.rejects["out_of_step"] += stale + mac
+                s.out_of_step += stale + mac
             s.tokens = min(BACKOFF_BURST, s.tokens + mac)
-            s.lost += gap - stale - mac
-            s.resyncs += 1
-        s.last, s.ok_tick, s.failures, s.stale = full, self.tick, 0, 0
+        s.failures = s.stale = 0
+
+    def unjudged(self) -> int:
+        """bad_mac refusals not judged yet (a later frame or sync may show them out of step)."""
+        return sum(s.failures for s in self.streams.values())
+
+    def resync(self, sync_id: int, twin_id: int, data: bytes, full: int) -> str | None:
+        """A stream's sync frame carrying its full freshness ``full``: taken when ahead and
+        authentic (None), else ``backoff`` / ``bad_mac``; one not ahead changes nothing (None)."""
+        s = self.streams.get(twin_id)
+        if s is None or full <= s.last:       # a stream this listener never received, or no news
+            return None
+        if not self._may_check(s):
+            return "backoff"
+        if not hmac.compare_digest(tag(self.key, sync_id, data[:-MAC_BYTES - 1], full), data[-MAC_BYTES:]):
+            self._failed(s)
+            return "bad_mac"
+        if full - s.last > self.window:
+            s.resyncs += 1                    # it was out of step: back in step now
+        if (s.failures or s.stale) and full - s.fail_base > self.window:
+            self._judge(s, full)
+        s.skipped += full - s.last
+        s.last, s.ok_tick = full, self.tick
         return None
 
     # -- time frames ---------------------------------------------------------------------------
