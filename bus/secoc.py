@@ -101,7 +101,7 @@ from typing import Callable
 import can
 
 from bus.catalogue import MAC_BYTES, Catalogue, FrameSpec
-from bus.contract import TICKS_PER_S
+from bus.contract import TICK_MS, TICKS_PER_S
 from bus.frame import Frame
 from bus.nodes import SYNC_ID
 from bus.transmitter import Transmitter
@@ -274,7 +274,7 @@ def send_frame(send: Callable[[can.Message], None], tx, *payload: int) -> None:
 
 class _Stream:
     """A receiver's state of one secured stream."""
-    __slots__ = ("last", "failures", "stale", "fail_base", "tokens", "refill_tick", "ok_tick", "skipped",
+    __slots__ = ("last", "failures", "stale", "fail_base", "fail_tick", "tokens", "refill_tick", "ok_tick", "skipped",
                  "out_of_step", "resyncs", "backoffs")
 
     def __init__(self) -> None:
@@ -282,6 +282,7 @@ class _Stream:
         self.failures = 0            # bad_mac since then, not judged yet
         self.stale = 0               # stale_freshness since then, not judged yet
         self.fail_base = 0           # ``last`` when the first of them came
+        self.fail_tick = 0           # and the tick it came
         self.tokens = BACKOFF_BURST  # MAC checks that may still fail before backing off
         self.refill_tick = 0
         self.ok_tick = -1            # tick of the last accepted frame or sync (-1: none yet)
@@ -362,10 +363,9 @@ class Verifier:
         s.last, s.ok_tick = fresh, self.tick
         return None
 
-    @staticmethod
-    def _pending(s: _Stream) -> _Stream:
+    def _pending(self, s: _Stream) -> _Stream:
         if not (s.failures or s.stale):
-            s.fail_base = s.last
+            s.fail_base, s.fail_tick = s.last, self.tick
         return s
 
     def _judge(self, s: _Stream, fresh: int) -> None:
@@ -387,9 +387,10 @@ class Verifier:
             s.tokens = min(BACKOFF_BURST, s.tokens + mac)
         s.failures = s.stale = 0
 
-    def unjudged(self) -> int:
-        """bad_mac refusals not judged yet (a later frame or sync may show them out of step)."""
-        return sum(s.failures for s in self.streams.values())
+    def unjudged(self, max_age_ticks: int = 2 * SYNC_PERIOD_MS // TICK_MS) -> int:
+        """bad_mac refusals not judged yet that a sync may still show out of step: those that began
+        at most ``max_age_ticks`` ago (two sync periods; older ones would have had their sync)."""
+        return sum(s.failures for s in self.streams.values() if self.tick - s.fail_tick <= max_age_ticks)
 
     def resync(self, sync_id: int, twin_id: int, data: bytes, full: int) -> str | None:
         """A stream's sync frame carrying its full freshness ``full``: taken when ahead and

@@ -49,7 +49,7 @@ from flightsw.adcs.estimation.ekf import Ekf, EkfParams, VectorMeasurement
 from flightsw.adcs.estimation.momentum_propagator import MomentumPropagator
 from flightsw.adcs.estimation.wheel_momentum import WheelMomentumHistory
 from flightsw.adcs.estimation.triad import q_method
-from flightsw.adcs.fdir import Fdir
+from flightsw.adcs.fdir import LINK_EVENTS, Fdir
 from flightsw.adcs.wheel_health import ROTOR_INERTIA_KG_M2 as WHEEL_IW, WheelFrictionEstimator
 from flightsw.adcs.modes import IMAGING, MODE_IDS, MODES, SAFE, TARGET, ModeInputs, ModeManager, Window
 from flightsw.adcs.onboard.field import OnboardField
@@ -183,7 +183,7 @@ class AdcsApp(AdcsTelemetry, Component):
         EventType("FAULTS_CLEARED", "INFO", "faults cleared by command"),
         EventType("TORQUER_COIL_OPEN", "WARNING", "torquer coil {axis} open: magnetic control on the others"),
         EventType("COMMAND", "INFO", "command {name}: {result}"),
-    )
+    ) + LINK_EVENTS
     COMMANDS = (
         CommandType("SET_MODE", (Arg("mode", 0, 1),), "cmd_set_mode", doc="0 SAFE, 1 NOMINAL"),
         CommandType("CLEAR_FAULTS", (), "cmd_clear_faults"),

@@ -18,15 +18,38 @@
     estimator diverged        the EKF reports unhealthy                       re-initialise; SAFE if it
                                                                               diverges again within
                                                                               diverge_window_s
+    authentication failed     forged-looking refusals of secured frames grew  event (AUTH_FAILED), once
+                              (flightsw/drivers/link_monitor.py ``check_links``) per episode
+    stream backed off         a secured stream's MAC bucket ran empty         event (AUTH_BACKOFF): a
+                              (brute force, bus/secoc.py)                     forger at work
+    secured stream lost       no authentic frame of it for 1 s                event (STREAM_LOST), STREAM_BACK
+                                                                              when authentic again
+    wheel without command     RW_TLM STATUS: command timeout, idle            event (WHEEL_CMD_LOST),
+                                                                              WHEEL_CMD_BACK
 Each detection and each recovery is an event (flightsw/component.py); ``FaultState`` is what the
-ADCS application reads to act.
+ADCS application reads to act. The link checks (the last four) only report: a wheel without command
+already idles on its own, and the ground decides what a forger calls for.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from flightsw.component import EventType
+from flightsw.drivers.link_monitor import STREAM_LOST_S, LinkReport
+
 SENSORS = ("MAG", "CSS", "FSS", "STR")
 ACTUATOR_NODES = ("RWC_X", "RWC_Y", "RWC_Z", "MTQ")
+LINK_EVENTS = (           # the link checks' events (``check_links``), declared by the application
+    EventType("AUTH_FAILED", "WARNING", "{n} secured frames refused as forged, corrupted or replayed "
+              "({total} so far)"),
+    EventType("AUTH_BACKOFF", "ERROR", "{frame}: repeated MAC failures, its verification backed off "
+              "(brute force?)"),
+    EventType("STREAM_LOST", "WARNING", "{frame}: no authentic frame for {s} s"),
+    EventType("STREAM_BACK", "INFO", "{frame}: authentic frames again ({lost} lost so far, {out_of_step} "
+              "refused out of step)"),
+    EventType("WHEEL_CMD_LOST", "WARNING", "wheel {axis}: no valid command for 1 s, controller idle"),
+    EventType("WHEEL_CMD_BACK", "INFO", "wheel {axis}: commanded again"),
+)
 
 
 @dataclass
@@ -54,6 +77,8 @@ class Fdir:
         self.state = FaultState()
         self._last_divergence: float | None = None
         self._estimator_safe = False
+        self._link = LinkReport()          # the link checks' last report (check_links)
+        self._link_quiet = True
 
     def _detect(self, t_s: float, fault: str) -> None:
         self.state.first_detect_s.setdefault(fault, t_s)
@@ -129,6 +154,33 @@ class Fdir:
                 self.emit(t_s, "TORQUER_COIL_OPEN", axis=axis)
         s.safe_reason = safe
         return s
+
+    def check_links(self, t_s: float, report) -> None:
+        """The link checks on a flightsw/drivers/link_monitor.py ``LinkReport`` (once a second):
+        events on each change (AUTH_FAILED once per episode of forgeries); nothing the mode manager
+        acts on."""
+        last = self._link
+        new_forged = report.forged - last.forged
+        if new_forged > 0 and self._link_quiet:
+            self._detect(t_s, "auth")
+            self.emit(t_s, "AUTH_FAILED", n=new_forged, total=report.forged)
+        self._link_quiet = new_forged <= 0
+        for frame, n in sorted(report.backoffs.items()):
+            if n > last.backoffs.get(frame, 0):
+                self._detect(t_s, f"auth_{frame}")
+                self.emit(t_s, "AUTH_BACKOFF", frame=frame)
+        for frame in sorted(report.lost_streams - last.lost_streams):
+            self._detect(t_s, f"stream_{frame}")
+            self.emit(t_s, "STREAM_LOST", frame=frame, s=STREAM_LOST_S)
+        for frame in sorted(last.lost_streams - report.lost_streams):
+            self.emit(t_s, "STREAM_BACK", frame=frame, lost=report.stream_lost_frames.get(frame, 0),
+                      out_of_step=report.out_of_step)
+        for axis in sorted(report.wheels_without_command - last.wheels_without_command):
+            self._detect(t_s, f"wheel_cmd_{axis}")
+            self.emit(t_s, "WHEEL_CMD_LOST", axis=axis)
+        for axis in sorted(last.wheels_without_command - report.wheels_without_command):
+            self.emit(t_s, "WHEEL_CMD_BACK", axis=axis)
+        self._link = report
 
     def clear(self, t_s: float) -> None:
         """Ground command: forget latched faults (the detectors re-raise what is still there)."""

@@ -14,6 +14,10 @@ the application's own state at the moment the link asks, so a 10 Hz stream sees 
     SENSORS_VALID  text    the sensors whose newest frame is a valid sample and not stale, e.g. "CSS+MAG"
     EKF_INIT, EKF_HEALTHY  bool
     EKF_COV_DIAG   f32[6]  the diagonal of the EKF covariance: attitude error (rad^2), rate (rad/s)^2
+    LINK_AUTH      i32[3]  secured frames refused as forged, refused out of step (a loss), refused
+                           unchecked while backed off (flightsw/drivers/link_monitor.py, last check)
+    LINK_LOST      text    secured streams without an authentic frame and wheels without a command
+                           for 1 s, e.g. "RW_CMD_X+wheel_X"
 """
 from __future__ import annotations
 
@@ -37,6 +41,9 @@ DERIVED_CHANNELS = (
     Channel("EKF_INIT", "", "the estimator is initialised", "bool", "_tlm_ekf_init"),
     Channel("EKF_HEALTHY", "", "the estimator is initialised and healthy", "bool", "_tlm_ekf_healthy"),
     Channel("EKF_COV_DIAG", "rad^2, (rad/s)^2", "EKF covariance diagonal", "f32[6]", "_tlm_ekf_cov"),
+    Channel("LINK_AUTH", "frames", "secured frames refused: forged, out of step, backed off", "i32[3]",
+            "_tlm_link_auth"),
+    Channel("LINK_LOST", "", "secured streams and wheel commands lost, '+'-joined", "text", "_tlm_link_lost"),
 )
 
 
@@ -92,3 +99,15 @@ class AdcsTelemetry:
 
     def _tlm_ekf_cov(self):
         return [float(self.ekf.P[i, i]) for i in range(6)] if self.ekf.initialised else None
+
+    def _link_report(self):
+        link = self.d.get("link")
+        return None if link is None else link.last
+
+    def _tlm_link_auth(self):
+        r = self._link_report()
+        return None if r is None else [r.forged, r.out_of_step, r.backoff]
+
+    def _tlm_link_lost(self) -> str:
+        r = self._link_report()
+        return "" if r is None else "+".join(sorted(r.lost_streams) + [f"wheel_{a}" for a in sorted(r.wheels_without_command)])

@@ -13,6 +13,7 @@ from flightsw.adcs.modes import Window
 from flightsw.drivers.css import CssDriver
 from flightsw.drivers.fss import FssDriver
 from flightsw.drivers.heartbeat import HeartbeatMonitor
+from flightsw.drivers.link_monitor import LinkMonitor
 from flightsw.drivers.magnetometer import MagnetometerDriver
 from flightsw.drivers.star_tracker import StarTrackerDriver
 from flightsw.drivers.torquer import TorquerDriver
@@ -56,7 +57,8 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
         app = AdcsApp(catalogue, config, drivers, scn.tick_s, scn["adcs"])
     except ValueError as exc:
         raise ValueError(f"{scn.path.name} [adcs]: {exc}") from None
-    nodes = [drivers["hb"], drivers["mag"], drivers["css"], drivers["fss"], drivers["str"], app,
+    drivers["link"] = LinkMonitor(catalogue, drivers["wheel"], scn.tick_s, app.fdir)
+    nodes = [drivers["hb"], drivers["link"], drivers["mag"], drivers["css"], drivers["fss"], drivers["str"], app,
              drivers["mtq"], drivers["wheel"], 
              *(wheel_controller(catalogue, a, scn["wheel"]["firmware"], scn.secoc) for a in AXES)]
     return nodes, app
