@@ -19,12 +19,14 @@ KEY_HEX = "5ec0c0de" * 8
 SECURED = {CAT[n].frame_id for n in ("RW_CMD_X", "RW_CMD_Y", "RW_CMD_Z", "RW_PWM_X", "RW_PWM_Y", "RW_PWM_Z",
                                      "MTQ_CMD")}
 SPOOF_FROM_TICK = 1000            # 5 s: the quiet start is NOMINAL by then
+GUESS_TICKS = 200                 # a guessed MAC once a second
 
 
 class Spoofer:
     """A node that can send on the bus but has no key: from 5 s, every tick, a full-duty RW_CMD_X,
     a full-duty RW_PWM_Y and full MTQ_CMD on-times, each with a valid CRC and its own alive counter,
-    and an RW_CMD_Z_AUTH with a guessed MAC."""
+    and once a second an RW_CMD_Z_AUTH with a guessed MAC (slower than the verifier backs off at:
+    tests/integration/test_secoc_links.py floods it)."""
 
     name = "SPOOFER"
 
@@ -41,8 +43,9 @@ class Spoofer:
             return
         for tx, payload in self.tx:
             send(tx.frame(*payload))
-        send(can.Message(arbitration_id=self.auth.frame_id, is_extended_id=False,
-                         data=self.auth.pack_c(tick & 0xFF, MODE_DUTY, 1023) + tick.to_bytes(3, "little")))
+        if tick % GUESS_TICKS == 0:
+            send(can.Message(arbitration_id=self.auth.frame_id, is_extended_id=False,
+                             data=self.auth.pack_c(tick & 0xFF, MODE_DUTY, 1023) + tick.to_bytes(3, "little")))
 
 
 def run(secoc_on: bool, spoofer: bool, tmp_path=None, seconds: float = 12.0):
@@ -104,14 +107,16 @@ def test_without_secoc_a_spoofer_commands_the_wheels_and_the_torquer(clean_off):
 def test_with_secoc_the_spoofer_is_refused_counted_and_changes_nothing(clean_on):
     spoofed = run(True, True)
     assert not spoofed["duty_ticks"] and not spoofed["mtq_full"]
-    assert spoofed["modes"] == clean_on["modes"] and not spoofed["warnings"]
+    assert spoofed["modes"] == clean_on["modes"]
+    assert [e.name for e in spoofed["warnings"]] == ["AUTH_FAILED"]       # FDIR reports the forgeries
     assert spoofed["truth"] == clean_on["truth"]                          # flew exactly as without it
     rejects = spoofed["ps"].rejects()
     spoof_ticks = 12 * 200 - SPOOF_FROM_TICK
     # the flight host's wheel controllers refuse RW_CMD_X (plain) and RW_CMD_Z_AUTH (guessed MAC);
     # the plant host's wheel Y refuses RW_PWM_Y and its torquer MTQ_CMD (plain)
     assert rejects["flightsw"]["unauthenticated"] == spoof_ticks
-    assert rejects["flightsw"].get("bad_mac", 0) + rejects["flightsw"].get("stale_freshness", 0) == spoof_ticks
+    assert rejects["flightsw"].get("bad_mac", 0) + rejects["flightsw"].get("stale_freshness", 0) == \
+        spoof_ticks // GUESS_TICKS
     assert rejects["plant"] == {"unauthenticated": 2 * spoof_ticks}
 
 
