@@ -292,6 +292,10 @@ class Arbiter:
         np.maximum.at(self.latency_max_bits, i, end)
 
     # -- results --------------------------------------------------------------------------------
+    def held(self) -> int:
+        """Frames waiting for delivery: the open tick's and those carried from earlier ticks."""
+        return len(self.pending_items) + len(self._carry) + (self._on_wire is not None)
+
     def summary(self) -> dict:
         """Load and per-identifier figures of the ended ticks (JSON-ready)."""
         self._flush_bulk()

@@ -20,11 +20,26 @@ Bounds, so that no client can make the hub grow without limit or forward what no
   1FFFFFFF), a DLC 0..8 matching its 1-2 hex digit bytes; anything else is dropped and counted
   (``bad_frames``) and logged (the first ``LOG_FIRST_BAD`` per client, then a count when it leaves);
 - at most ``max_clients`` connections at a time (default ``DEFAULT_MAX_CLIENTS``): one more is
-  told ``< error too many clients >``, closed, counted (``refused``) and logged;
+  told ``< error too many clients >``, closed, counted (``refused``) and logged; at most
+  ``max_per_address`` of them from one address (``< error too many clients from ADDRESS >``);
+- a connection must finish the handshake (``< open >``, ``< rawmode >``) within
+  ``handshake_timeout_s`` (default ``HANDSHAKE_TIMEOUT_S``, 3 s) of connecting, else it is told
+  ``< error handshake timeout >`` and closed (``handshake_timeouts``); and at most
+  ``MAX_PENDING_PER_ADDRESS`` connections of one address may be in their handshake at a time: one
+  more evicts the oldest of them (``evicted``). So silent connections hold no slot for long and a
+  flood of them never locks out a client that speaks (before: 32 silent connections held every
+  slot for good);
 - a client that does not read is not allowed to stall the others or fill memory: beyond
   ``max_backlog_bytes`` (default 1 MiB, about 25,000 frames, 3 s of a full 1 Mbit/s bus) of
   unsent output its frames are dropped and counted (``dropped``), logged when it starts and
-  stops, and the receivers' alive counters then report them as skipped frames.
+  stops, and the receivers' alive counters then report them as skipped frames;
+- at most ``max_held_frames`` (default ``MAX_HELD_FRAMES``) frames wait per channel in the
+  arbitration model (a tick's and those carried to the next); beyond, a frame is dropped and counted
+  (``held_dropped``) and the log says so: a SYNC then a flood, whose tick never ends, used to hold
+  every frame (84 -> 179 MB in 20 s for 378 k frames, kept after the clients left). A channel
+  whose last client leaves drops what it held.
+Worst case, all bounds full: ``max_clients`` x 1 MiB of backlog + channels x ``MAX_HELD_FRAMES``
+held frames (about 0.3 KiB each: 2.4 MiB a channel).
 Bound to loopback only.
 
 Arbitration (bus/arbitration.py, on unless ``arbitration=False`` / ``adcs bus hub --no-arbitration``):
@@ -71,6 +86,10 @@ SHUTDOWN_WAIT_S = 1.0           # stop(): how long client handlers get to finish
 HUB_BACKLOG_FRAMES = 200       # frames per id carried into the next tick before the hub drops (see below)
 IDLE_END_S = 0.05               # a tick holding frames that sees nothing new this long is ended (a run's end)
 STREAM_LIMIT_BYTES = 4 * MAX_COMMAND_BYTES   # no ">" within this many bytes: the client is disconnected
+HANDSHAKE_TIMEOUT_S = 3.0       # from connecting to raw mode (python-can's client takes milliseconds)
+MAX_PENDING_PER_ADDRESS = 4     # connections of one address in their handshake at once
+DEFAULT_MAX_PER_ADDRESS = 16    # connections of one address (half the default slots)
+MAX_HELD_FRAMES = 8192          # per channel in the arbitration model (about 1.1 s of a full 1 Mbit/s bus)
 
 
 @dataclass
@@ -83,17 +102,22 @@ class HubStats:
     to_leaving: int = 0         # frames not written: the client was disconnecting
     bad_commands: int = 0       # unparsable or unknown commands
     bad_frames: int = 0         # sends with an invalid id, DLC or data: not forwarded
-    refused: int = 0            # connections refused: max_clients already connected
+    refused: int = 0            # connections refused: max_clients (or max_per_address) already connected
+    handshake_timeouts: int = 0  # connections closed: no handshake within handshake_timeout_s
+    evicted: int = 0            # connections closed: the oldest in handshake of an address with too many
+    held_dropped: int = 0       # frames dropped: the channel's model already held max_held_frames
     per_channel: dict[str, int] = field(default_factory=dict)
 
 
 class _Client:
-    __slots__ = ("writer", "channel", "name", "bad_frames", "dropped", "backlogged")
+    __slots__ = ("writer", "channel", "name", "address", "bad_frames", "dropped", "backlogged", "task")
 
-    def __init__(self, writer: asyncio.StreamWriter, name: str) -> None:
+    def __init__(self, writer: asyncio.StreamWriter, name: str, address: str) -> None:
         self.writer = writer
         self.channel: str | None = None
         self.name = name
+        self.address = address
+        self.task: asyncio.Task | None = None
         self.bad_frames = 0             # invalid sends from this client
         self.dropped = 0                # frames to this client dropped (its backlog full)
         self.backlogged = False         # dropping now
@@ -130,11 +154,19 @@ class SocketcandHub:
     def __init__(self, host: str = LOOPBACK, port: int = 0, verbose: bool = False,
                  max_clients: int = DEFAULT_MAX_CLIENTS, max_backlog_bytes: int = MAX_BACKLOG_BYTES,
                  arbitration: bool = True, bitrate: int = NOMINAL_BITRATE, tick_s: float = TICK_S,
-                 tx_backlog_frames: int = HUB_BACKLOG_FRAMES) -> None:
+                 tx_backlog_frames: int = HUB_BACKLOG_FRAMES, max_per_address: int = DEFAULT_MAX_PER_ADDRESS,
+                 handshake_timeout_s: float = HANDSHAKE_TIMEOUT_S, max_held_frames: int = MAX_HELD_FRAMES) -> None:
         if host not in (LOOPBACK, "localhost"):
             raise ValueError(f"the hub binds to loopback only ({LOOPBACK}), not {host!r}")
-        if max_clients < 1 or max_backlog_bytes < 1:
-            raise ValueError(f"max_clients {max_clients} and max_backlog_bytes {max_backlog_bytes}: expected >= 1")
+        if min(max_clients, max_backlog_bytes, max_per_address, max_held_frames) < 1 or not handshake_timeout_s > 0:
+            raise ValueError(f"max_clients {max_clients}, max_backlog_bytes {max_backlog_bytes}, max_per_address "
+                             f"{max_per_address}, max_held_frames {max_held_frames}: expected >= 1; "
+                             f"handshake_timeout_s {handshake_timeout_s}: expected > 0")
+        self.max_per_address = max_per_address
+        self.handshake_timeout_s = handshake_timeout_s
+        self.max_held_frames = max_held_frames
+        self._by_address: dict[str, list[_Client]] = {}     # address -> its connections, oldest first
+        self._pending: dict[str, list[_Client]] = {}        # address -> its connections in handshake
         self.host = LOOPBACK
         self.port = port
         self.verbose = verbose
@@ -148,6 +180,7 @@ class SocketcandHub:
         self._handshake = tick_done_ids(cat)
         self._sync_spec = cat.by_id[SYNC_ID]
         self.arbiters: dict[str, Arbiter] = {}              # channel -> its model, once it had SYNCs
+        self.retired: dict[str, dict] = {}                  # channel -> its model's summary, once it emptied
         self._sync_checks: dict[str, object] = {}
         self._sync_sender: dict[str, _Client] = {}
         self._last_queued: dict[str, float] = {}           # channel -> when it last held a new frame
@@ -246,33 +279,48 @@ class SocketcandHub:
         if sock is not None:
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         peer = writer.get_extra_info("peername")
-        client = _Client(writer, f"{peer[0]}:{peer[1]}" if peer else "?")
+        client = _Client(writer, f"{peer[0]}:{peer[1]}" if peer else "?", peer[0] if peer else "?")
+        self._evict_oldest_pending(client.address)
         for _ in range(FULL_GRACE_STEPS):     # a client that just hung up (a connection probe) may not be
-            if len(self._writers) < self.max_clients:      # processed yet: give it a moment to leave
+            if not self._full(client.address):             # processed yet: give it a moment to leave
                 break
             await asyncio.sleep(FULL_GRACE_S / FULL_GRACE_STEPS)
-        if len(self._writers) >= self.max_clients:
+        full = self._full(client.address)
+        if full:
             self.stats.refused += 1
-            self._log(f"{client.name} refused: {self.max_clients} clients already connected (--max-clients)")
+            self._log(f"{client.name} refused: {full}")
             try:
-                writer.write(b"< error too many clients >")
+                writer.write(b"< error too many clients >" if full.startswith(str(self.max_clients) + " ")
+                             else f"< error too many clients from {client.address} >".encode("ascii", "replace"))
                 await asyncio.wait_for(writer.drain(), SHUTDOWN_WAIT_S)
             except (ConnectionError, OSError, asyncio.TimeoutError):
                 pass
             writer.close()
             return
-        task = asyncio.current_task()
+        task = client.task = asyncio.current_task()
         self._tasks.add(task)
         self._writers.add(writer)
+        self._by_address.setdefault(client.address, []).append(client)
+        self._pending.setdefault(client.address, []).append(client)
         self.stats.connections += 1
         self._log(f"{client.name} connected")
         raw = False
+        deadline = time.monotonic() + self.handshake_timeout_s
         try:
             writer.write(b"< hi >")
             await writer.drain()
             while True:
                 try:
-                    chunk = await reader.readuntil(b">")
+                    if raw:
+                        chunk = await reader.readuntil(b">")
+                    else:
+                        chunk = await asyncio.wait_for(reader.readuntil(b">"), max(0.0, deadline - time.monotonic()))
+                except asyncio.TimeoutError:
+                    self.stats.handshake_timeouts += 1
+                    self._log(f"{client.name} dropped: no handshake within {self.handshake_timeout_s} s")
+                    if not writer.transport.is_closing():
+                        writer.write(b"< error handshake timeout >")
+                    break
                 except asyncio.IncompleteReadError:
                     break                                   # the client closed
                 except asyncio.LimitOverrunError:
@@ -298,6 +346,7 @@ class SocketcandHub:
                     await writer.drain()
                     await asyncio.sleep(HANDSHAKE_PAUSE_S)
                     raw = True
+                    self._pending[client.address].remove(client)
                     self._channels.setdefault(client.channel, []).append(client)
                     self.stats.clients += 1
                     self._log(f"{client.name} on channel {client.channel} ({self.stats.clients} clients)")
@@ -310,6 +359,12 @@ class SocketcandHub:
         finally:
             self._tasks.discard(task)
             self._writers.discard(writer)
+            for table in (self._by_address, self._pending):
+                others = table.get(client.address, [])
+                if client in others:
+                    others.remove(client)
+                if not others:
+                    table.pop(client.address, None)
             if raw:
                 if self._sync_sender.get(client.channel) is client:     # the time master left
                     self._end_tick(client.channel)
@@ -317,10 +372,36 @@ class SocketcandHub:
                     self._sync_checks.pop(client.channel, None)
                 self._channels[client.channel].remove(client)
                 self.stats.clients -= 1
+                if not self._channels[client.channel] and client.channel in self.arbiters:
+                    arbiter = self.arbiters.pop(client.channel)     # nobody left to deliver to: let go of
+                    self.retired[client.channel] = arbiter.summary()  # what it held, keep its figures
+                    self._sync_checks.pop(client.channel, None)
             counts = [f"{n} {what}" for n, what in ((client.bad_frames, "invalid frames not forwarded"),
                                                      (client.dropped, "frames to it dropped (not reading)")) if n]
             self._log(f"{client.name} left" + (f" ({', '.join(counts)})" if counts else ""))
             writer.close()
+
+    def _full(self, address: str) -> str:
+        """Why a new connection from ``address`` is refused ("" when it is not)."""
+        if len(self._writers) >= self.max_clients:
+            return f"{self.max_clients} clients already connected (--max-clients)"
+        if len(self._by_address.get(address, ())) >= self.max_per_address:
+            return f"{self.max_per_address} clients from {address} already connected"
+        return ""
+
+    def _evict_oldest_pending(self, address: str) -> None:
+        """A new connection from ``address``: if that address has MAX_PENDING_PER_ADDRESS in their
+        handshake already, the oldest of them is closed (a flood of silent ones never holds more)."""
+        pending = self._pending.get(address, [])
+        if len(pending) >= MAX_PENDING_PER_ADDRESS:
+            oldest = pending.pop(0)
+            self._by_address[address].remove(oldest)          # its slot is free now, not when it is gone
+            self._writers.discard(oldest.writer)
+            self.stats.evicted += 1
+            self._log(f"{oldest.name} dropped: {MAX_PENDING_PER_ADDRESS} connections from {address} in their "
+                      "handshake, a new one came")
+            if oldest.task is not None:
+                oldest.task.cancel()
 
     def _forward(self, sender: _Client, words: list[str]) -> None:
         parsed = _parse_send(words)
@@ -346,6 +427,12 @@ class SocketcandHub:
                 self.arbiters[channel].open_tick(frame_id, payload)
             elif channel in self._sync_sender:
                 exempt = frame_id in self._handshake and len(can_id) == 4
+                if self.arbiters[channel].held() >= self.max_held_frames:
+                    stats.held_dropped += 1
+                    if stats.held_dropped == 1 or stats.held_dropped % 100_000 == 0:
+                        self._log(f"channel {channel}: {self.max_held_frames} frames held in its tick, frames "
+                                  f"dropped ({stats.held_dropped} so far)")
+                    return
                 self.arbiters[channel].queue(frame_id & 0x7FF, payload, None if exempt else (sender, line), exempt)
                 self._last_queued[channel] = time.monotonic()
                 if channel not in self._idle_timers:
@@ -426,8 +513,8 @@ def serve(port: int = DEFAULT_PORT, verbose: bool = True, max_clients: int = DEF
     s = hub.stats
     print(f"hub stopped: {s.connections} connections ({s.refused} refused), {s.frames_in} frames in, "
           f"{s.frames_out} out, {s.dropped} dropped, {s.to_leaving} to leaving clients, {s.bad_frames} invalid "
-          f"frames, {s.bad_commands} bad commands", flush=True)
-    for channel, arbiter in hub.arbiters.items():
-        m = arbiter.summary()
+          f"frames, {s.bad_commands} bad commands, {s.handshake_timeouts} handshake timeouts, {s.evicted} evicted "
+          f"in handshake, {s.held_dropped} frames dropped at the model's bound", flush=True)
+    for channel, m in {**hub.retired, **{c: a.summary() for c, a in hub.arbiters.items()}}.items():
         print(f"hub: channel {channel}: bus load {m['bus_load_pct']} % of {m['bitrate']} bit/s over {m['ticks']} "
               f"ticks, {m['frames_delayed']} frames delayed, {m['frames_dropped']} dropped at their sender", flush=True)

@@ -127,7 +127,7 @@ SECOC_FORGED = {
     "SYNC_MAC with a guessed MAC, then its SYNC": ([sync_mac(K + 900, b"\x12\x34\x56"), sync(K + 900)] * 5, "bad_mac"),
     "TICK_DONE twins with a guessed MAC": ([can.Message(arbitration_id=CAT["TICK_DONE_OBC_AUTH"].frame_id,
                                                         data=(K + 1).to_bytes(4, "little") + b"\x00" * 3,
-                                                        is_extended_id=False)] * 10, "tick_out_of_window"),
+                                                        is_extended_id=False)] * 10, "bad_mac"),
 }
 
 
