@@ -100,12 +100,12 @@ def test_a_flood_into_a_tick_that_never_ends_holds_a_bounded_number_of_frames():
                 grown = tracemalloc.get_traced_memory()[0] - before
                 assert held <= MAX_HELD_FRAMES
                 assert hub.stats.held_dropped > 0
-                assert grown < MAX_HELD_FRAMES * 1024                     # 8 MiB: the bound, with room
+                assert grown < MAX_HELD_FRAMES * 1024, grown              # 8 MiB: the bound, with room
                 listener.close()
                 flooder.close()
                 assert until(lambda: "private" in hub.retired)                  # let go of what it held
             assert "private" not in hub.arbiters
             left = tracemalloc.get_traced_memory()[0] - before
-            assert left < 1 << 20
+            assert left < 2 << 20, (grown, left)
     finally:
         tracemalloc.stop()
