@@ -11,6 +11,7 @@ from hypothesis import given, settings, strategies as st
 
 from bus.buslog import BusRecorder
 from bus.catalogue import default_catalogue
+from bus.integrity import RESYNC_FRAMES
 from bus.load import FRAME_BITS
 from bus.lockstep_bus import LockstepBus
 from bus.nodes import SYNC_ID
@@ -22,8 +23,8 @@ SYNC = default_catalogue()["SYNC"]
 
 
 def moves_clock(msg: can.Message, state: dict) -> bool:
-    """The oracle of a clock-setting SYNC: intact (length, CRC), and the next tick, or the successor
-    of the previous out-of-sequence one (two in a row re-synchronise)."""
+    """The oracle of a clock-setting SYNC: intact (length, CRC), and the next tick, or the last of
+    RESYNC_FRAMES out-of-sequence ones that follow each other (bus/integrity.py)."""
     if msg.arbitration_id != SYNC_ID or msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
         return False
     fields = SYNC.decode(bytes(msg.data))
@@ -31,9 +32,11 @@ def moves_clock(msg: can.Message, state: dict) -> bool:
         return False
     tick, last, pending = fields[0], state.get("last"), state.get("pending")
     if last is not None and tick != (last + 1) % 2 ** 32:
-        if tick == last or pending is None or tick != (pending + 1) % 2 ** 32:
-            if tick != last:
-                state["pending"] = tick
+        if tick == last:
+            return False
+        run = pending[1] + 1 if pending is not None and tick == (pending[0] + 1) % 2 ** 32 else 1
+        if run < RESYNC_FRAMES:
+            state["pending"] = (tick, run)
             return False
     state["last"], state["pending"] = tick, None
     return True
