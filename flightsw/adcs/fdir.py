@@ -79,6 +79,7 @@ class Fdir:
         self._estimator_safe = False
         self._link = LinkReport()          # the link checks' last report (check_links)
         self._link_quiet = True
+        self._link_backing_off: set[str] = set()
 
     def _detect(self, t_s: float, fault: str) -> None:
         self.state.first_detect_s.setdefault(fault, t_s)
@@ -157,18 +158,19 @@ class Fdir:
 
     def check_links(self, t_s: float, report) -> None:
         """The link checks on a flightsw/drivers/link_monitor.py ``LinkReport`` (once a second):
-        events on each change (AUTH_FAILED once per episode of forgeries); nothing the mode manager
-        acts on."""
+        events on each change (AUTH_FAILED and AUTH_BACKOFF once per episode: a check that saw none
+        ends it); nothing the mode manager acts on."""
         last = self._link
         new_forged = report.forged - last.forged
         if new_forged > 0 and self._link_quiet:
             self._detect(t_s, "auth")
             self.emit(t_s, "AUTH_FAILED", n=new_forged, total=report.forged)
         self._link_quiet = new_forged <= 0
-        for frame, n in sorted(report.backoffs.items()):
-            if n > last.backoffs.get(frame, 0):
-                self._detect(t_s, f"auth_{frame}")
-                self.emit(t_s, "AUTH_BACKOFF", frame=frame)
+        backing_off = {f for f, n in report.backoffs.items() if n > last.backoffs.get(f, 0)}
+        for frame in sorted(backing_off - self._link_backing_off):       # once per episode
+            self._detect(t_s, f"auth_{frame}")
+            self.emit(t_s, "AUTH_BACKOFF", frame=frame)
+        self._link_backing_off = backing_off
         for frame in sorted(report.lost_streams - last.lost_streams):
             self._detect(t_s, f"stream_{frame}")
             self.emit(t_s, "STREAM_LOST", frame=frame, s=STREAM_LOST_S)

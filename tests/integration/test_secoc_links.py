@@ -80,6 +80,17 @@ def fly(attacker, seconds: float, secoc_on: bool = True, window: int = secoc.DEF
             "events": [(e.t_s, e.name, e.text) for e in app.events]}
 
 
+def jam_recovery(jam_s: float, window: int = secoc.DEFAULT_WINDOW, after_s: float = 4.0) -> dict:
+    """The quiet start with SecOC on and a 50-frame babbler on 0x000 from 5 s for ``jam_s``: the
+    run, with ``back`` (stream -> s from the jam's end to its receiver's first frame sent after it).
+    docs/bus-security.md's figures: ``python -c "from tests.integration.test_secoc_links import
+    jam_recovery as j; print(j(120.0)['back'])"``."""
+    end = int((START_S + jam_s) * TICKS_PER_S)
+    run = fly(Babbler(0x000, 50, int(START_S * TICKS_PER_S), end), START_S + jam_s + after_s, window=window)
+    run["end_tick"] = end
+    return run
+
+
 def _names(run, since_s: float = 0.0) -> list[str]:
     return [n for t, n, _ in run["events"] if t >= since_s]
 
@@ -89,8 +100,8 @@ def test_a_jam_longer_than_the_window_no_longer_loses_the_wheels(jam_s, window):
     """Issue 26: a keyless babbler on 0x000 makes more than ``window`` frames of every secured stream
     go missing. Before: every genuine frame after it refused as bad_mac, the wheels idle for good,
     no event. Now: every stream back within 2 s, the refusals counted out_of_step, FDIR saw it."""
-    end = int((START_S + jam_s) * TICKS_PER_S)
-    run = fly(Babbler(0x000, 50, int(START_S * TICKS_PER_S), end), START_S + jam_s + 4.0, window=window)
+    run = jam_recovery(jam_s, window)
+    end = run["end_tick"]
     assert set(run["back"]) == set(STREAMS), run["back"]
     assert max(run["back"].values()) <= RECOVERY_S
     for c in run["controllers"].values():
