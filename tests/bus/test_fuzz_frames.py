@@ -19,7 +19,7 @@ from bus.catalogue import default_catalogue
 from bus.host import NodeHost
 from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
-from bus.secoc import SECOC_ID_OFFSET, Authenticator, SecOcConfig
+from bus.secoc import SECOC_ID_OFFSET, Authenticator, SecOcConfig, time_sender
 from bus.transmitter import Transmitter
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from tools import scenario
@@ -94,6 +94,7 @@ def test_nonsense_device_data_never_breaks_the_flight_software_or_the_plant(plan
     plant = NodeHost(NullBus(), CAT, plant_system.plant.nodes, "TICK_DONE_PLANT", "plant", secoc)
     tx: dict[int, Transmitter] = {}
     sync = Transmitter(CAT.by_id[SYNC_ID])
+    sync_mac = time_sender(CAT, "SYNC", secoc)                 # with SecOC a SYNC runs after its SYNC_MAC
     first = PERIOD_TICKS + CYCLE_PHASE - len(batches) // 2     # the ADCS 1 Hz cycle runs among these ticks
     for k, batch in enumerate(batches):
         for spec, payload in batch:
@@ -101,8 +102,10 @@ def test_nonsense_device_data_never_breaks_the_flight_software_or_the_plant(plan
             msg = t.frame(*payload)
             host.handle(msg)
             plant.handle(msg)
-        host.handle(sync.frame_with_counter(first + k))
-        plant.handle(sync.frame_with_counter(plant_system.tick))
+        for rx, tick in ((host, first + k), (plant, plant_system.tick)):
+            if sync_mac is not None:
+                rx.handle(sync_mac.frame_with_counter(tick))
+            rx.handle(sync.frame_with_counter(tick))
         plant_system.tick += 1
     assert host.tick == first + len(batches) - 1
     assert app.cycles == (1 if first <= PERIOD_TICKS + CYCLE_PHASE < first + len(batches) else 0)

@@ -229,7 +229,7 @@ class Fuzzer:
     def hosts(self, rng: random.Random, n: int) -> None:
         from bus.host import NodeHost
         from bus.nodes import SYNC_ID
-        from bus.secoc import SECOC_ID_OFFSET, Authenticator, SecOcConfig
+        from bus.secoc import SECOC_ID_OFFSET, Authenticator, SecOcConfig, time_sender
         from bus.transmitter import Transmitter
         from tools import scenario
         from tools.composition.flight_system import build_flight
@@ -246,6 +246,7 @@ class Fuzzer:
                 plant = NodeHost(NullBus(), self.cat, plant_system.plant.nodes, "TICK_DONE_PLANT", "plant", secoc)
                 tx: dict[int, Transmitter] = {}
                 sync = Transmitter(self.cat.by_id[SYNC_ID])
+                sync_mac = time_sender(self.cat, "SYNC", secoc)
                 tick = rng.randrange(1000)
                 for _ in range(min(n - done, 20_000)):
                     done += 1
@@ -253,6 +254,9 @@ class Fuzzer:
                     if r < 0.05:
                         tick += 1
                         msg = sync.frame_with_counter(tick)
+                        if sync_mac is not None:           # with SecOC a SYNC runs after its SYNC_MAC
+                            mac = sync_mac.frame_with_counter(tick)
+                            self.guarded("hosts", mac, lambda mac=mac: (flight.handle(mac), plant.handle(mac)))
                     elif r < 0.8:
                         spec = rng.choice(self.specs[1:] if self.specs[0].frame_id == SYNC_ID else self.specs)
                         t = tx.get(spec.frame_id)
