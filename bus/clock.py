@@ -90,13 +90,13 @@ class TimeMaster:
         self._sync_mac = secoc.time_sender(catalogue, "SYNC", secoc_config)
         self._done: dict[int, int] = {catalogue[name].frame_id: -1 for name in participants}
         self._names = {catalogue[name].frame_id: name for name in participants}
-        # received frame id -> (participant's TICK_DONE id, decode, its MAC check or None)
+        # received frame id -> (participant's TICK_DONE id, decode, length, TICK getter, MAC check or None)
         verifier = None if secoc_config is None else secoc.Verifier(secoc_config)
         self._routes: dict[int, tuple] = {}
         for name in participants:
             plain = catalogue[name]
             spec = plain if secoc_config is None else secoc.time_twin(catalogue, plain)
-            self._routes[spec.frame_id] = (plain.frame_id, spec.decode, spec.length,
+            self._routes[spec.frame_id] = (plain.frame_id, spec.decode, spec.length, spec.getter("TICK"),
                                            None if verifier is None else verifier.tick_done_authentic)
         if isinstance(bus, LockstepBus):   # delivery-time acceptance filter; elsewhere recv(0) could
             bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in self._routes])
@@ -134,13 +134,13 @@ class TimeMaster:
 
     def _tick_done(self, route: tuple, msg: can.Message) -> None:
         """A participant's TICK_DONE (module docstring): taken, or counted with its reason."""
-        plain_id, decode, length, authentic = route
+        plain_id, decode, length, tick_of, authentic = route
         data = bytes(msg.data)
         fields = decode(data)
         if msg.is_remote_frame or msg.is_error_frame or msg.is_fd or msg.dlc != length or fields.__class__ is not tuple:
             self.rejects["wrong_length" if fields == 1 or msg.dlc != length else "bad_crc"] += 1
             return
-        tick, done = fields[0], self._done[plain_id]
+        tick, done = tick_of(fields), self._done[plain_id]
         if tick == done:
             self.rejects["counter_repeated"] += 1
         elif tick > self.tick or tick < done:
