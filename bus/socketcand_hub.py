@@ -288,10 +288,9 @@ class SocketcandHub:
         full = self._full(client.address)
         if full:
             self.stats.refused += 1
-            self._log(f"{client.name} refused: {full}")
+            self._log(f"{client.name} refused: {full[0]}")
             try:
-                writer.write(b"< error too many clients >" if full.startswith(str(self.max_clients) + " ")
-                             else f"< error too many clients from {client.address} >".encode("ascii", "replace"))
+                writer.write(full[1])
                 await asyncio.wait_for(writer.drain(), SHUTDOWN_WAIT_S)
             except (ConnectionError, OSError, asyncio.TimeoutError):
                 pass
@@ -381,13 +380,14 @@ class SocketcandHub:
             self._log(f"{client.name} left" + (f" ({', '.join(counts)})" if counts else ""))
             writer.close()
 
-    def _full(self, address: str) -> str:
-        """Why a new connection from ``address`` is refused ("" when it is not)."""
+    def _full(self, address: str) -> tuple[str, bytes] | None:
+        """Why a new connection from ``address`` is refused and what it is told (None: it is not)."""
         if len(self._writers) >= self.max_clients:
-            return f"{self.max_clients} clients already connected (--max-clients)"
+            return f"{self.max_clients} clients already connected (--max-clients)", b"< error too many clients >"
         if len(self._by_address.get(address, ())) >= self.max_per_address:
-            return f"{self.max_per_address} clients from {address} already connected"
-        return ""
+            return (f"{self.max_per_address} clients from {address} already connected",
+                    f"< error too many clients from {address} >".encode("ascii", "replace"))
+        return None
 
     def _evict_oldest_pending(self, address: str) -> None:
         """A new connection from ``address``: if that address has MAX_PENDING_PER_ADDRESS in their
