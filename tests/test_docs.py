@@ -21,7 +21,7 @@ README_MAX_LINES = 400
 #: Pages that other branches add (the tick engine, the campaign engine, ...): linked from the README
 #: before they land; once a page exists it is checked like any other. Empty this set after the merge.
 PENDING_PAGES = {"docs/adcs-pipeline.md", "docs/performance-flight-app.md", "docs/tick-engine.md",
-                 "docs/bus-security.md", "docs/campaigns.md",
+                 "docs/campaigns.md",
                  "docs/processor-in-the-loop.md"}
 #: Paths a run or a build creates (git-ignored), cited as where to look, not as sources.
 GENERATED = ("flightsw/wheel/c/build", "out/")
