@@ -18,15 +18,34 @@
     estimator diverged        the EKF reports unhealthy                       re-initialise; SAFE if it
                                                                               diverges again within
                                                                               diverge_window_s
-Each detection and each recovery is an event (flightsw/component.py); ``FaultState`` is what the
-ADCS application reads to act.
+Each detection and each recovery is an event (flightsw/component.py), declared in ``FDIR_EVENTS``
+(the ADCS application declares them with its own): a new fault is a detector in ``Fdir.check``, its
+EventType here and a row in the table above. ``FaultState`` is what the ADCS stages read to act.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from flightsw.component import EventType
+
 SENSORS = ("MAG", "CSS", "FSS", "STR")
 ACTUATOR_NODES = ("RWC_X", "RWC_Y", "RWC_Z", "MTQ")
+
+FDIR_EVENTS = (
+    EventType("SENSOR_EXCLUDED", "WARNING", "sensor {sensor} excluded: invalid or stale"),
+    EventType("SENSOR_FROZEN", "WARNING", "sensor {sensor} excluded: output frozen"),
+    EventType("SENSOR_RESTORED", "INFO", "sensor {sensor} restored"),
+    EventType("NODE_SILENT", "WARNING", "node {node} silent: no heartbeat"),
+    EventType("NODE_BACK", "INFO", "node {node} heartbeat back"),
+    EventType("WHEEL_SATURATED", "WARNING", "wheel {axis} at {rpm} rpm: momentum dumping requested"),
+    EventType("WHEEL_OVER_LIMIT", "ERROR", "wheel {axis} at {rpm} rpm over its limit"),
+    EventType("WHEEL_FRICTION_HIGH", "WARNING", "wheel {axis} friction {mnm} mN m"),
+    EventType("WHEEL_SEIZED", "ERROR", "wheel {axis} seized ({mnm} mN m against it)"),
+    EventType("DUMP_DONE", "INFO", "momentum dumped, wheels at {rpm} rpm"),
+    EventType("ESTIMATOR_DIVERGED", "ERROR", "estimator diverged: {action}"),
+    EventType("FAULTS_CLEARED", "INFO", "faults cleared by command"),
+    EventType("TORQUER_COIL_OPEN", "WARNING", "torquer coil {axis} open: magnetic control on the others"),
+)
 
 
 @dataclass

@@ -14,10 +14,14 @@ Transitions, checked once per ADCS cycle in this order:
     IMAGING/TARGET -> NOMINAL   the window closed
     COARSE -> FINE       FSS valid and sun-pointing error < fine_entry_deg
     FINE -> COARSE       FSS invalid (eclipse) or sun-pointing error > fine_exit_deg
-A ground command may ask for SAFE or NOMINAL at any time (the checks above still apply next cycle).
+A ground command may ask for SAFE at any time, and for NOMINAL unless the spacecraft is in SAFE with
+its latest |w_BO| estimate above detumble_rate (``refusal``: B-dot must finish the detumbling; with no
+estimate yet there is no rate to hold against, and the command is the ground's call). The checks
+above still apply next cycle.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 SAFE, NOMINAL, IMAGING, TARGET = "SAFE", "NOMINAL", "IMAGING", "TARGET"
@@ -74,10 +78,21 @@ class ModeManager:
             if mode == NOMINAL:
                 self.submode = COARSE
 
+    def refusal(self, mode: str, rate_bo_rad_s: float | None) -> str | None:
+        """Why a ground request for ``mode`` is refused now (None: it is not), given the latest
+        |w_BO| estimate (rad/s, None when unknown)."""
+        if mode not in (SAFE, NOMINAL):
+            return f"mode {mode!r} cannot be commanded; IMAGING and TARGET come from the schedule"
+        if mode == NOMINAL and self.mode == SAFE and rate_bo_rad_s is not None \
+                and rate_bo_rad_s >= self.detumble_rate_rad_s:
+            return (f"still tumbling: |w_BO| {math.degrees(rate_bo_rad_s):.2f} deg/s, expected below "
+                    f"DETUMBLE_RATE_DEG_S {math.degrees(self.detumble_rate_rad_s):.2f}; SAFE detumbles first")
+        return None
+
     def request(self, t_s: float, mode: str, reason: str) -> None:
         """A ground command or FDIR asking for a mode."""
         if mode not in (SAFE, NOMINAL):
-            raise ValueError(f"mode {mode!r} cannot be commanded; IMAGING and TARGET come from the schedule")
+            raise ValueError(self.refusal(mode, None))
         if mode == SAFE:
             self._slow_since = None       # a commanded SAFE holds for the detumble hold at least
         self._go(t_s, mode, reason)

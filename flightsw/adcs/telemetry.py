@@ -1,8 +1,9 @@
-"""The ADCS application's derived telemetry channels: what the ground sees of its drivers, modes and
-estimator, declared with a type and computed only when read (flightsw/component.py ``source``).
+"""The ADCS application's telemetry: the 1 Hz cycle's stored channels (``publish``, the pipeline's
+last stage) and the derived channels, computed only when read (flightsw/component.py ``source``).
 
-The stored channels (``tlm[name]``, written by the 1 Hz cycle) are declared in app.py; these read
-the application's own state at the moment the link asks, so a 10 Hz stream sees the live value:
+The stored channels (``tlm[name]``) are declared in flightsw/adcs/dictionary.py; ``publish`` writes
+them from the cycle's records once its commands are sent. The derived ones read the application's
+own state at the moment the link asks, so a 10 Hz stream sees the live value:
 
     ADCS_MODE      i32     the mode id now (flightsw/adcs/modes.py MODE_IDS: 0 SAFE .. 3 TARGET)
     FINE           bool    NOMINAL's sub-mode is FINE (FSS), not COARSE
@@ -17,7 +18,13 @@ the application's own state at the moment the link asks, so a 10 Hz stream sees 
 """
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
+from bus.nodes import AXES
 from flightsw.adcs.modes import COARSE, MODE_IDS
+from flightsw.adcs.stages.records import ControlOutput, CycleInputs, ModeDecision
 from flightsw.component import Channel
 
 SENSORS = (("MAG", "mag"), ("CSS", "css"), ("FSS", "fss"), ("STR", "str"))
@@ -38,6 +45,35 @@ DERIVED_CHANNELS = (
     Channel("EKF_HEALTHY", "", "the estimator is initialised and healthy", "bool", "_tlm_ekf_healthy"),
     Channel("EKF_COV_DIAG", "rad^2, (rad/s)^2", "EKF covariance diagonal", "f32[6]", "_tlm_ekf_cov"),
 )
+
+
+def publish(tlm: dict, x: CycleInputs, d: ModeDecision, on, flown: ControlOutput | None, ekf, submode: str,
+            eclipse: bool, friction_nm: dict[str, float]) -> None:
+    """The cycle's stored channels: inputs ``x``, decision ``d``, the on-times ``on`` sent, the
+    control output the wheels fly (``flown``), the EKF, NOMINAL's sub-mode, the eclipse now and the
+    wheels' friction estimates (N m)."""
+    tlm["MODE"] = MODE_IDS[d.mode]
+    tlm["SUBMODE"] = submode
+    tlm["Q_EST"] = None if d.q_est is None else d.q_est.tolist()
+    tlm["W_EST"] = None if d.w_est is None else d.w_est.tolist()
+    if ekf.initialised:
+        tlm["SIGMA_ATT_DEG"] = math.degrees(ekf.sigma_attitude_rad)
+        tlm["SIGMA_RATE_DEG_S"] = math.degrees(ekf.sigma_rate_rad_s)
+        tlm["EKF_NIS"] = ekf.nis_mean
+        tlm["EKF_INERTIA_ERR"] = ekf.inertia_error.tolist()
+    tlm["Q_TARGET"] = None if flown is None else np.asarray(flown.target.q_ti).tolist()
+    tlm["W_TARGET"] = None if flown is None else np.asarray(flown.target.w_ti_t).tolist()
+    if flown is not None:
+        tlm["WHEEL_CMD_RPM"] = [round(float(v), 1) for v in flown.command.wheel_speed_ref_rpm]
+        tlm["ATT_ERROR_DEG"] = math.degrees(flown.command.error_angle_rad)
+    tlm["WHEEL_RPM"] = [x.rpm[a] for a in AXES]
+    tlm["MTQ_COUNTS"] = list(on.counts)
+    tlm["DIPOLE_AM2"] = np.asarray(on.effective_dipole_am2).tolist()
+    tlm["ECLIPSE"] = bool(eclipse)
+    tlm["RATE_BO_DEG_S"] = None if d.rate_bo is None else math.degrees(d.rate_bo)
+    tlm["SENSORS_USED"] = "+".join(sorted({m.name for _, ms in x.meas for m in ms}))
+    tlm["H_WHEELS_MNMS"] = float(np.linalg.norm(x.h_w)) * 1e3
+    tlm["WHEEL_FRICTION_MNM"] = [round(friction_nm[a] * 1e3, 4) for a in AXES]
 
 
 class AdcsTelemetry:

@@ -14,7 +14,7 @@ from flightsw.adcs.estimation.ekf import (
     transition_matrix,
     vector_measurement_jacobian,
 )
-from flightsw.adcs.estimation.triad import (
+from flightsw.adcs.estimation.static_attitude import (
     MIN_SEPARATION_RAD,
     AttitudeSolution,
     q_method,
