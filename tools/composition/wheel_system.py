@@ -15,7 +15,7 @@ from bus.nodes import AXES
 from bus.transport import model_options
 from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel.c import wheel_controller
-from flightsw.wheel_test import WheelCommand, WheelTestSequence
+from flightsw.wheel_command_timeline import WheelCommand, WheelCommandTimeline
 from plant.devices.wheel import WheelStandNode, WheelNode
 from tools.composition.system import Composition
 from tools.scenario import Scenario
@@ -61,7 +61,7 @@ class WheelSystem(Composition):
                     for e in scn.timeline]
         self.controllers = {a: wheel_controller(cat, a, scn["wheel"]["firmware"], scn.secoc) for a in AXES}
         hosts = {"plant": ([self.stand, *self.wheels.values()], "TICK_DONE_PLANT"),
-                 "flightsw": ([WheelTestSequence(self.driver, timeline), self.driver, *self.controllers.values()],
+                 "flightsw": ([WheelCommandTimeline(self.driver, timeline), self.driver, *self.controllers.values()],
                               "TICK_DONE_OBC")}
         self.compose(hosts, scn["bus"]["bitrate"], log_path, secoc_config=scn.secoc)
         self.plant, self.fsw = self.hosts["plant"], self.hosts["flightsw"]

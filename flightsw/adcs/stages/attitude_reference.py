@@ -13,8 +13,9 @@ t + lead (CTRL_FF_LEAD_S, never past the window)::
     dw/dt = (w(t + lead + P/2) - w(t + lead - P/2)) / P
 
 The later sample of one step is the earlier of the next (t + P + lead - P/2 = t + lead + P/2), so it
-is kept and used again when the next step asks for the same instant: ``sample`` computes each
-reference once and hands the step one ``ReferenceSample``.
+is kept and used again when the next step asks for the same instant (in floating point the two sums
+may differ in the last bit, 1e-13 s: the kept one is used). ``sample`` so computes two references
+per step where three were computed before, each once, and hands the step one ``ReferenceSample``.
 """
 from __future__ import annotations
 
@@ -27,6 +28,8 @@ from flightsw.adcs.control import reference as ref
 from flightsw.adcs.modes import IMAGING, SAFE, TARGET, ModeManager
 
 DEG = math.pi / 180.0
+SAME_INSTANT_S = 1e-9         # two sample times closer than this are one instant (the sums t + lead +- P/2
+                              # of consecutive steps differ by at most a few ulp, 1e-13 s at t = 1000 s)
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,8 +64,10 @@ class AttitudeReference:
         return ref.sun_tracking(r, v, self.sun.direction_eci(t, r), t)
 
     def _rate_at(self, t: float, mode: str) -> np.ndarray:
+        """w_ti_t at ``t``: the kept sample when it is of the same instant (to the rounding of the
+        two sums that name it), else computed."""
         kept = self._kept
-        if kept is not None and kept[0] == mode and kept[1] == t:
+        if kept is not None and kept[0] == mode and abs(kept[1] - t) <= SAME_INSTANT_S:
             return kept[2]
         return np.asarray(self.at(t, mode).w_ti_t)
 

@@ -1,7 +1,11 @@
-"""Wheel test sequence: the OBC application that plays a timeline of wheel commands.
+"""The wheel-step scenario's command timeline: the OBC application that plays scripted wheel commands.
 
 Each entry is (tick, axis, mode, value in engineering units); entries due at a tick are given to
-the wheel driver, which sends them with its next command frame. Used by the wheel-step scenario.
+the wheel driver, which sends them with its next command frame. It is the one writer of the wheel
+setpoints in the wheel slice (tools/composition/wheel_system.py), which has no ADCS application;
+in the full flight software that writer is flightsw/adcs/stages/wheel_command.py (the ground's
+WHEEL_TEST command included), and the two are never composed together
+(tests/flightsw/adcs/stages/test_one_writer.py).
 """
 from __future__ import annotations
 
@@ -18,9 +22,9 @@ class WheelCommand:
     value: float
 
 
-class WheelTestSequence:
+class WheelCommandTimeline:
     def __init__(self, driver: WheelDriver, timeline: list[WheelCommand]) -> None:
-        self.name = "OBC wheel test"
+        self.name = "OBC wheel command timeline"
         self.driver = driver
         self.timeline = sorted(timeline, key=lambda c: c.tick)
         self._next = 0
