@@ -10,6 +10,8 @@ import can
 import pytest
 
 from bus.clock import LockstepTimeout
+from bus.frame_bits import frame_bits
+from bus.load import FRAME_BITS, NOMINAL_BITRATE
 from tools import scenario
 from tools.analysis.wheel_analysis import analyse
 from tools.composition.wheel_system import WheelSystem
@@ -28,11 +30,11 @@ def full_run(can_bus_options, tmp_path_factory):
     a = scn["analysis"]
     open_loop, closed_loop = analyse(scn.timeline, data.speed_rad_s, scn.tick_s,
                                      a["steady_window_s"], a["settle_band_rpm"])
-    return scn, data, open_loop, closed_loop, tmp / "bus.log"
+    return scn, data, open_loop, closed_loop, tmp / "bus.log", system.bus_model()
 
 
 def test_open_loop_time_constant_and_d04_speed(full_run):
-    _, _, open_loop, _, _ = full_run
+    _, _, open_loop, _, _, _ = full_run
     assert sorted(s["duty"] for s in open_loop) == [0.2, 0.25, 0.3, 0.4]
     for s in open_loop:
         assert s["time_constant_s"] == pytest.approx(8.0, rel=0.05)
@@ -41,7 +43,7 @@ def test_open_loop_time_constant_and_d04_speed(full_run):
 
 
 def test_closed_loop_steps(full_run):
-    _, _, _, closed_loop, _ = full_run
+    _, _, _, closed_loop, _, _ = full_run
     sizes = sorted(abs(s["to_rpm"] - s["from_rpm"]) for s in closed_loop)
     assert sizes == [100, 100, 1000]
     for s in closed_loop:
@@ -53,7 +55,7 @@ def test_closed_loop_steps(full_run):
 
 
 def test_large_step_is_torque_limited(full_run):
-    scn, _, _, closed_loop, _ = full_run
+    scn, _, _, closed_loop, _, _ = full_run
     big = next(s for s in closed_loop if abs(s["to_rpm"] - s["from_rpm"]) == 1000)
     import math
     w0, w1 = (big["from_rpm"] * 2 * math.pi / 60, big["to_rpm"] * 2 * math.pi / 60)
@@ -62,13 +64,25 @@ def test_large_step_is_torque_limited(full_run):
 
 
 def test_no_frame_rejected_and_load_accounted(full_run):
-    _, data, _, _, _ = full_run
+    """The load reported is the bus log's frames in bits over the run: each frame's actual length
+    (bus/frame_bits.py) where the bus models arbitration, else its worst case (bus/load.py)."""
+    scn, data, _, _, log, model = full_run
     assert all(not r for r in data.rejects.values())
-    assert 5 < data.bus_load_pct < 30
+    frames = list(can.LogReader(str(log)))
+    assert len(frames) == data.frames
+    if model is not None:
+        bits = sum(frame_bits(m.arbitration_id, bytes(m.data)) for m in frames)
+        assert bits == model["bits"]
+        bitrate, duration_s = model["bitrate"], model["ticks"] * model["tick_s"]
+    else:
+        bits = sum(FRAME_BITS[m.dlc] for m in frames)
+        bitrate, duration_s = NOMINAL_BITRATE, scn.n_ticks * scn.tick_s
+    assert data.bus_load_pct == pytest.approx(100.0 * bits / (bitrate * duration_s), abs=5e-4)
+    assert bits > 0
 
 
 def test_bus_log_reads_back_with_python_can_and_cantools(full_run, catalogue):
-    _, data, _, _, log = full_run
+    _, data, _, _, log, _ = full_run
     frames = list(can.LogReader(str(log)))
     assert len(frames) == data.frames
     assert frames[-1].timestamp == pytest.approx(170.0, abs=0.01)

@@ -1,7 +1,10 @@
 """Wheel controller node: modes, torque ramp, fault flags, frames it sends; each test runs on the
 Python firmware and on the C firmware (flightsw/wheel/c/)."""
+import math
+
 import pytest
 
+from bus.catalogue import default_catalogue
 from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel.controller import (CMD_TIMEOUT_TICKS, MODE_DUTY, MODE_IDLE, MODE_SPEED, MODE_TORQUE,
                                        STATUS_CMD_REJECTED, STATUS_CMD_TIMEOUT, STATUS_ENCODER_FAULT, TLM_SPEED_Q)
@@ -9,6 +12,7 @@ from flightsw.wheel.c import wheel_controller
 from flightsw.wheel.encoder import ENCODER_BITS
 
 COUNT_RPM = 60 / (2 ** ENCODER_BITS * 0.005)      # 1 count per 5 ms tick, rpm
+REF = [s.name for s in default_catalogue()["RW_TLM_X"].signals].index("REF")   # in the unpacked frame
 
 
 class Harness:
@@ -140,3 +144,22 @@ def test_heartbeat_every_second(h):
     h.run(401)
     spec = h.cat["HB_RWC_X"]
     assert sum(m.arbitration_id == spec.frame_id for m in h.sent) == 3   # ticks 0, 200, 400
+
+
+@pytest.mark.parametrize("sp", [12000, -12000, 7777, 2000, 1, 0])
+def test_reference_telemetry_is_the_speed_setpoint_in_half_rpm(h, sp):
+    """RW_TLM REF is in 0.5 rpm, the unit of the RW_CMD speed setpoint it comes from: the reference
+    of a speed command reads back as that setpoint, over the whole +-6000 rpm range."""
+    h.command(MODE_SPEED, sp)
+    h.run(21)
+    ref_raw = h.last("RW_TLM_X")[REF]
+    assert ref_raw == sp and ref_raw * h.cat["RW_TLM_X"].signal("REF").scale == sp / 2
+
+
+def test_reference_telemetry_in_torque_mode_is_the_ramped_reference_in_half_rpm(h):
+    """REF = the Q16 reference in counts per 5 ms, in rpm (COUNT_RPM per count), in 0.5 rpm LSB,
+    rounded to nearest: after 1 s of ramp at 5 mN m (about 1080 half-rpm, a reference no setpoint gave)."""
+    h.command(MODE_TORQUE, 5000)
+    h.run(20 * 9 + 1)                         # 10 periods, within the 1 s command timeout
+    exact = h.rwc.ref / 2 ** 16 * COUNT_RPM / h.cat["RW_TLM_X"].signal("REF").scale
+    assert 1000 < exact != int(exact) and h.last("RW_TLM_X")[REF] == math.floor(exact + 0.5)
