@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 from flightsw.adcs.control.attitude_control import WHEEL_INERTIA_KGM2 as ROTOR_INERTIA_KG_M2   # the one owner
+from flightsw.checks import check_positive
 NO_LOAD_SPEED_RAD_S = 451.0         # REFERENCE.md Fig. 4.5: full duty, no load
 TIME_CONSTANT_S = 8.0               # REFERENCE.md Fig. 4.5
 STALL_TORQUE_NM = ROTOR_INERTIA_KG_M2 * NO_LOAD_SPEED_RAD_S / TIME_CONSTANT_S
@@ -29,10 +30,8 @@ class WheelFrictionEstimator:
     """One wheel's filtered friction torque estimate (N m) from successive (tick, rpm, duty)."""
 
     def __init__(self, tick_s: float, filter_s: float = 10.0) -> None:
-        if not filter_s > 0:
-            raise ValueError(f"filter_s {filter_s!r}: expected > 0 s")
         self.tick_s = tick_s
-        self.filter_s = filter_s
+        self.filter_s = check_positive("filter_s", filter_s)
         self.friction_nm = 0.0
         self._prev: tuple[int, float, float] | None = None
 

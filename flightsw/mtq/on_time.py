@@ -37,17 +37,11 @@ from typing import Sequence
 
 import numpy as np
 
-from bus.checks import is_finite_real
 from bus.contract import MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_MS, ON_TIME_LSB_S
+from flightsw.checks import check_positive
 
 #: MTQ_CMD signal range (bus/adcs.dbc: -800..800 ms at 10 ms per count; bus/contract.py).
 FRAME_MAX_COUNTS = MAX_ON_COUNTS
-
-
-def _finite_positive(name: str, value: float) -> float:
-    if not is_finite_real(value, 0.0, lo_open=True):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -67,10 +61,10 @@ class OnTimeParams:
     max_on_fraction: float = MAX_ON_COUNTS * ON_TIME_LSB_MS / (MAGNETIC_PERIOD_S * 1000.0)   # 0.8
 
     def __post_init__(self) -> None:
-        _finite_positive("max_dipole_am2", self.max_dipole_am2)
-        _finite_positive("period_s", self.period_s)
-        _finite_positive("lsb_s", self.lsb_s)
-        f = _finite_positive("max_on_fraction", self.max_on_fraction)
+        check_positive("max_dipole_am2", self.max_dipole_am2)
+        check_positive("period_s", self.period_s)
+        check_positive("lsb_s", self.lsb_s)
+        f = check_positive("max_on_fraction", self.max_on_fraction)
         if f >= 1.0:
             raise ValueError(f"max_on_fraction: {f!r}, expected < 1 (the magnetometer needs a coil-free window)")
         steps = self.period_s / self.lsb_s

@@ -18,64 +18,6 @@ is Shuster's, ``A(p (x) q) = A(p) A(q)``.  ``q_bi`` is the body (SBC) attitude r
 SI units throughout; names carry a unit suffix where they could be misread.
 
 Parameters live in frozen dataclasses (one per law) whose defaults are traced to
-/work/shared/REFERENCE.md (tagged seed / derived) or marked *assumed*; a bad value raises ValueError
-naming the field.  The helpers below are that validation, shared by the modules of this package.
+REFERENCE.md (tagged seed / derived) or marked *assumed*; a bad value raises ValueError
+naming the field (the flight side's argument checks, flightsw/checks.py).
 """
-from __future__ import annotations
-
-from typing import Sequence
-
-import numpy as np
-
-from bus.checks import is_finite_real
-
-
-def check_finite(name: str, value: float) -> float:
-    """``value`` as a float; ValueError naming ``name`` if it is not a finite real number."""
-    if not is_finite_real(value):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    return float(value)
-
-
-def check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    """A finite number > 0 (>= 0 with ``allow_zero``); ValueError naming ``name`` otherwise."""
-    v = check_finite(name, value)
-    if v < 0.0 or (v == 0.0 and not allow_zero):
-        raise ValueError(f"{name}: expected a {'non-negative' if allow_zero else 'positive'} number, got {value!r}")
-    return v
-
-
-def check_vector3(name: str, value: Sequence[float]) -> np.ndarray:
-    """A finite 3-vector as a float array; ValueError naming ``name`` otherwise."""
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected three finite numbers, got {value!r}") from None
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name}: expected three finite numbers, got {value!r}")
-    return v
-
-
-def check_quaternion(name: str, value: Sequence[float]) -> np.ndarray:
-    """A finite, non-zero 4-vector, returned normalised; ValueError naming ``name`` otherwise."""
-    try:
-        q = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a quaternion [x, y, z, w], got {value!r}") from None
-    if q.shape != (4,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"{name}: expected a finite quaternion [x, y, z, w], got {value!r}")
-    n = float(np.linalg.norm(q))
-    if n < 1e-9:
-        raise ValueError(f"{name}: quaternion has zero norm")
-    return q / n
-
-
-def check_matrix3(name: str, value: Sequence[Sequence[float]]) -> np.ndarray:
-    """A finite 3x3 matrix as a float array; ValueError naming ``name`` otherwise."""
-    try:
-        m = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a finite 3x3 matrix, got {value!r}") from None
-    if m.shape != (3, 3) or not np.all(np.isfinite(m)):
-        raise ValueError(f"{name}: expected a finite 3x3 matrix, got {value!r}")
-    return m

@@ -59,7 +59,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from flightsw.adcs import quaternion as quat
-from flightsw.adcs.control import check_matrix3, check_positive, check_quaternion, check_vector3
+from flightsw.checks import check_matrix3, check_positive, check_quaternion, check_vector3
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 #: REFERENCE.md inertia, whole spacecraft including the rotors, kg m^2.

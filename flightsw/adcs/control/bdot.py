@@ -66,7 +66,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from flightsw.adcs.control import check_finite, check_positive, check_vector3
+from flightsw.checks import check_finite, check_positive, check_vector3
 
 #: Orbit rate, REFERENCE.md (derived from the seed's mean motion 15.2355 rev/day), rad/s.
 ORBIT_RATE_RAD_S = 1.108e-3

@@ -27,7 +27,7 @@ from typing import Sequence
 
 import numpy as np
 
-from flightsw.adcs.control import check_positive, check_vector3
+from flightsw.checks import check_positive, check_vector3
 
 
 @dataclass(frozen=True)

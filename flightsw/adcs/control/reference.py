@@ -71,7 +71,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from flightsw.adcs import quaternion as quat
-from flightsw.adcs.control import check_finite, check_positive, check_vector3
+from flightsw.checks import check_finite, check_positive, check_vector3
 
 EcefToEci = Callable[[float], np.ndarray]
 

@@ -1,0 +1,65 @@
+"""The flight software's argument checks, one home: each returns the value checked, in the type the
+caller computes with, or raises ValueError naming the argument and saying what was expected.
+
+    check_finite      a finite real number, as a float           (bus/checks.py ``finite``)
+    check_positive    > 0, or >= 0 with ``allow_zero``, as a float (bus/checks.py ``finite``)
+    check_vector3     three finite numbers, as a float array
+    check_quaternion  a finite non-zero 4-vector, normalised
+    check_matrix3     a finite 3x3 matrix, as a float array
+
+The scalar checks are bus/checks.py's (the one finite-number test every side uses); the array
+checks are the flight side's own (the plant and the tools check their inputs on their own side).
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from bus.checks import finite
+
+
+def check_finite(name: str, value: float) -> float:
+    """``value`` as a float; ValueError naming ``name`` if it is not a finite real number."""
+    return finite(name, value)
+
+
+def check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    """A finite number > 0 (>= 0 with ``allow_zero``) as a float; ValueError naming ``name`` otherwise."""
+    return finite(name, value, 0.0, lo_open=not allow_zero)
+
+
+def check_vector3(name: str, value: Sequence[float]) -> np.ndarray:
+    """A finite 3-vector as a float array; ValueError naming ``name`` otherwise."""
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected three finite numbers, got {value!r}") from None
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name}: expected three finite numbers, got {value!r}")
+    return v
+
+
+def check_quaternion(name: str, value: Sequence[float]) -> np.ndarray:
+    """A finite, non-zero 4-vector, returned normalised; ValueError naming ``name`` otherwise."""
+    try:
+        q = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a quaternion [x, y, z, w], got {value!r}") from None
+    if q.shape != (4,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"{name}: expected a finite quaternion [x, y, z, w], got {value!r}")
+    n = float(np.linalg.norm(q))
+    if n < 1e-9:
+        raise ValueError(f"{name}: quaternion has zero norm")
+    return q / n
+
+
+def check_matrix3(name: str, value: Sequence[Sequence[float]]) -> np.ndarray:
+    """A finite 3x3 matrix as a float array; ValueError naming ``name`` otherwise."""
+    try:
+        m = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a finite 3x3 matrix, got {value!r}") from None
+    if m.shape != (3, 3) or not np.all(np.isfinite(m)):
+        raise ValueError(f"{name}: expected a finite 3x3 matrix, got {value!r}")
+    return m
