@@ -29,25 +29,26 @@ def check_positive(name: str, value: float, *, allow_zero: bool = False) -> floa
     return finite(name, value, 0.0, lo_open=not allow_zero)
 
 
+def _finite_array(name: str, value, shape: tuple[int, ...], expected: str) -> np.ndarray:
+    """``value`` as a float array of ``shape`` with every element finite; ValueError naming ``name`` and
+    what was ``expected`` otherwise."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.shape != shape or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected {expected}, got {value!r}")
+    return a
+
+
 def check_vector3(name: str, value: Sequence[float]) -> np.ndarray:
     """A finite 3-vector as a float array; ValueError naming ``name`` otherwise."""
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected three finite numbers, got {value!r}") from None
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name}: expected three finite numbers, got {value!r}")
-    return v
+    return _finite_array(name, value, (3,), "three finite numbers")
 
 
 def check_quaternion(name: str, value: Sequence[float]) -> np.ndarray:
     """A finite, non-zero 4-vector, returned normalised; ValueError naming ``name`` otherwise."""
-    try:
-        q = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a quaternion [x, y, z, w], got {value!r}") from None
-    if q.shape != (4,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"{name}: expected a finite quaternion [x, y, z, w], got {value!r}")
+    q = _finite_array(name, value, (4,), "a finite quaternion [x, y, z, w]")
     n = float(np.linalg.norm(q))
     if n < 1e-9:
         raise ValueError(f"{name}: quaternion has zero norm")
@@ -56,10 +57,4 @@ def check_quaternion(name: str, value: Sequence[float]) -> np.ndarray:
 
 def check_matrix3(name: str, value: Sequence[Sequence[float]]) -> np.ndarray:
     """A finite 3x3 matrix as a float array; ValueError naming ``name`` otherwise."""
-    try:
-        m = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a finite 3x3 matrix, got {value!r}") from None
-    if m.shape != (3, 3) or not np.all(np.isfinite(m)):
-        raise ValueError(f"{name}: expected a finite 3x3 matrix, got {value!r}")
-    return m
+    return _finite_array(name, value, (3, 3), "a finite 3x3 matrix")

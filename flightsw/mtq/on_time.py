@@ -38,7 +38,7 @@ from typing import Sequence
 import numpy as np
 
 from bus.contract import MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_MS, ON_TIME_LSB_S
-from flightsw.checks import check_positive
+from flightsw.checks import check_positive, check_vector3
 
 #: MTQ_CMD signal range (bus/adcs.dbc: -800..800 ms at 10 ms per count; bus/contract.py).
 FRAME_MAX_COUNTS = MAX_ON_COUNTS
@@ -131,12 +131,7 @@ def dipole_to_on_times(dipole_sbc_am2: Sequence[float], params: OnTimeParams = O
     See the module docstring for the equations.  Raises ValueError for a non-finite or wrongly
     shaped command.
     """
-    try:
-        m = np.asarray(dipole_sbc_am2, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"dipole_sbc_am2: expected three finite numbers, got {dipole_sbc_am2!r}") from None
-    if m.shape != (3,) or not np.all(np.isfinite(m)):
-        raise ValueError(f"dipole_sbc_am2: expected three finite numbers, got {dipole_sbc_am2!r}")
+    m = check_vector3("dipole_sbc_am2", dipole_sbc_am2)
     n_steps = params.steps_per_period
     n_max = params.max_counts
     x = [float(v) / params.max_dipole_am2 * n_steps for v in m]
