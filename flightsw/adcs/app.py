@@ -1,35 +1,30 @@
-"""The ADCS application on the OBC: drivers -> estimator -> mode logic -> controllers -> drivers.
+"""The ADCS application on the OBC: the component facade that wires the stages (docs/adcs-pipeline.md).
 
 Runs as a bus node in the flight host, after the drivers (which keep the latest frames), as two
-rate groups (flightsw/scheduler.py):
+rate groups (flightsw/scheduler.py) calling the stages of flightsw/adcs/stages/ in order; the stages
+hand each other frozen records (stages/records.py) and each actuator command has one writer:
 
 * ``adcs_1hz``, the estimator cycle, released at tick 190 of each 200-tick magnetic period (the
   magnetometer samples of the coil-free window, ticks 160 and 180, are in) and spread over the ticks
-  up to 199 (``cycle``), its torquer commands leaving to act from the next period start.  Stages:
-  1. inputs: every driver read once (``CycleInputs``), onboard orbit, field and sun at the cycle time;
-  2. estimation: every valid sample since the last one fused (magnetometer coil-free samples, FSS
-     else CSS, star-tracker solutions), each at its own sample time: the EKF is propagated to it with
-     the known torque (coils' m x B, gravity gradient, the wheels' reaction from their measured
-     momentum, flightsw/adcs/estimation/wheel_momentum.py) and updated there; beyond the known torque
-     it estimates the residual magnetic dipole (its torque m x B follows the onboard field model as
-     the field turns in body axes) and a slow free torque for the rest (drag, solar pressure); it is
-     started by the q-method once two non-parallel vectors are available;
-  3. FDIR checks, then the mode state machine (flightsw/adcs/modes.py);
-  4. magnetic control by mode: SAFE B-dot (wheels held), momentum dumping only when the whole next
-     torquer period is predicted in eclipse; a pointing mode's cycles without an estimate (from
-     an FDIR re-initialisation until the EKF restarts) hold the wheels where they are, coils off;
-  5. actuation and telemetry.
+  up to 199 (``cycle``), its torquer commands leaving to act from the next period start:
+  1. inputs (stages/inputs.py): every driver read once into ``CycleInputs``;
+  2. estimation (stages/estimation.py): every valid sample since the last fused at its own time by
+     the EKF (started by the q-method), the estimate seeding the 10 Hz propagator;
+  3. FDIR and mode (stages/mode.py): FDIR's detectors (fdir.py), the mode state machine (modes.py),
+     one ``ModeDecision``;
+  4. magnetic control (stages/magnetic.py): B-dot in SAFE, momentum dumping in eclipse; the wheels
+     held in SAFE and while a pointing mode has no estimate (stages/wheel_command.py);
+  5. the coils' on-times sent (stages/coil_command.py) and the telemetry published (telemetry.py).
 * ``adcs_10hz``, attitude control (``control_step``, ticks 18, 38, ...: its wheel torques leave with
   the next 100 ms RW_CMD): the attitude and rate propagated from the last estimate by the conserved
-  momentum (flightsw/adcs/estimation/momentum_propagator.py), the mode's reference at that instant
-  (``reference_at``), quaternion feedback, the wheels cancelling the known and estimated external
-  torque (CTRL_DIST_FF) instead of the attitude lagging until the PD term balances it.  NOMINAL
-  tracks the Sun, IMAGING flies the forward-motion compensated nadir, TARGET a ground point; in
-  IMAGING and TARGET the slew rate is kept within what the star tracker follows (APPR_RATE_DEG_S),
-  so the estimate stays fine through the approach.
+  momentum (flightsw/adcs/estimation/momentum_propagator.py), the mode's reference sampled once
+  (stages/attitude_reference.py), quaternion feedback cancelling the known and estimated external
+  torque (stages/attitude.py), flown by the wheel command owner.  NOMINAL tracks the Sun, IMAGING
+  flies the forward-motion compensated nadir, TARGET a ground point.
   With CTRL_FAST = 0 control runs in the 1 Hz cycle instead (the earlier design, kept for comparison).
 
-Parameters, telemetry, events and commands are declared below (F Prime style, flightsw/component.py).
+Parameters, telemetry, events and commands are declared in flightsw/adcs/dictionary.py (F Prime
+style, flightsw/component.py); the command handlers are here.
 """
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ Transitions, checked once per ADCS cycle in this order:
     COARSE -> FINE       FSS valid and sun-pointing error < fine_entry_deg
     FINE -> COARSE       FSS invalid (eclipse) or sun-pointing error > fine_exit_deg
 A ground command may ask for SAFE at any time, and for NOMINAL unless the spacecraft is in SAFE with
-its latest |w_BO| estimate above detumble_rate (``refusal``: B-dot must finish the detumbling; with no
+its latest |w_BO| estimate at or above detumble_rate (``refusal``: B-dot must finish the detumbling; with no
 estimate yet there is no rate to hold against, and the command is the ground's call). The checks
 above still apply next cycle.
 """

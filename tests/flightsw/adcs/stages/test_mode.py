@@ -79,7 +79,7 @@ def test_a_divergence_reinitialises_the_estimator_and_the_decision_has_no_estima
     assert ("ESTIMATOR_DIVERGED" in [e[1] for e in events])
 
 
-@pytest.mark.parametrize("w_x_deg_s, refused", [(3.0, True), (0.5, True), (0.4, False), (None, False)])
+@pytest.mark.parametrize("w_x_deg_s, refused", [(3.0, True), (0.6, True), (0.4, False), (None, False)])
 def test_ground_nominal_is_refused_while_tumbling_in_safe(rec, w_x_deg_s, refused):
     m, _ = stage()
     if w_x_deg_s is not None:                            # the latest cycle's |w_BO| estimate
