@@ -65,7 +65,7 @@ PARAMS = (
     Param("STALE_S", 3.0, 0.5, 60.0, "a sensor without a valid sample this long is excluded"),
     Param("HB_TIMEOUT_S", 3.0, 0.5, 60.0, "a node without heartbeat this long is silent"),
     Param("WHEEL_SAT_RPM", 3800.0, 100.0, 6000.0,
-          "wheel speed that asks for momentum dumping (the motor tops out at 4300 rpm, REFERENCE.md)"),
+          "wheel speed that asks for momentum dumping (the motor tops out at 4300 rpm, docs/reference.md)"),
     Param("WHEEL_LIMIT_RPM", 4250.0, 100.0, 6000.0, "wheel speed that forces SAFE"),
     Param("WHEEL_FRIC_MNM", 1.0, 0.05, 10.0, "wheel friction estimate that is reported "
           "(flightsw/adcs/wheel_health.py; a healthy wheel is near 0, stall torque 4.97 mN m)"),

@@ -18,6 +18,6 @@ is Shuster's, ``A(p (x) q) = A(p) A(q)``.  ``q_bi`` is the body (SBC) attitude r
 SI units throughout; names carry a unit suffix where they could be misread.
 
 Parameters live in frozen dataclasses (one per law) whose defaults are traced to
-REFERENCE.md (tagged seed / derived) or marked *assumed*; a bad value raises ValueError
+docs/reference.md (tagged seed / derived) or marked *assumed*; a bad value raises ValueError
 naming the field (the flight side's argument checks, flightsw/checks.py).
 """

@@ -19,7 +19,7 @@ from bus.nodes import AXES
 from flightsw.adcs.modes import SAFE
 from flightsw.adcs.stages.records import ControlOutput, CycleInputs, ModeDecision
 
-WHEEL_TORQUE_MAX_NM = 5e-3    # the wheel torque commanded at most (REFERENCE.md: 5 mN m)
+WHEEL_TORQUE_MAX_NM = 5e-3    # the wheel torque commanded at most (docs/reference.md: 5 mN m)
 
 
 class WheelCommandOwner:
