@@ -26,9 +26,11 @@
                                                                               when authentic again
     wheel without command     RW_TLM STATUS: command timeout, idle            event (WHEEL_CMD_LOST),
                                                                               WHEEL_CMD_BACK
-Each detection and each recovery is an event (flightsw/component.py); ``FaultState`` is what the
-ADCS application reads to act. The link checks (the last four) only report: a wheel without command
-already idles on its own, and the ground decides what a forger calls for.
+Each detection and each recovery is an event (flightsw/component.py), declared in ``FDIR_EVENTS``
+(the ADCS application declares them with its own): a new fault is a detector in ``Fdir.check``, its
+EventType here and a row in the table above. ``FaultState`` is what the ADCS stages read to act.
+The link checks (the last four) only report: a wheel without command already idles on its own, and
+the ground decides what a forger calls for.
 """
 from __future__ import annotations
 
@@ -50,6 +52,22 @@ LINK_EVENTS = (           # the link checks' events (``check_links``), declared 
     EventType("WHEEL_CMD_LOST", "WARNING", "wheel {axis}: no valid command for 1 s, controller idle"),
     EventType("WHEEL_CMD_BACK", "INFO", "wheel {axis}: commanded again"),
 )
+
+FDIR_EVENTS = (
+    EventType("SENSOR_EXCLUDED", "WARNING", "sensor {sensor} excluded: invalid or stale"),
+    EventType("SENSOR_FROZEN", "WARNING", "sensor {sensor} excluded: output frozen"),
+    EventType("SENSOR_RESTORED", "INFO", "sensor {sensor} restored"),
+    EventType("NODE_SILENT", "WARNING", "node {node} silent: no heartbeat"),
+    EventType("NODE_BACK", "INFO", "node {node} heartbeat back"),
+    EventType("WHEEL_SATURATED", "WARNING", "wheel {axis} at {rpm} rpm: momentum dumping requested"),
+    EventType("WHEEL_OVER_LIMIT", "ERROR", "wheel {axis} at {rpm} rpm over its limit"),
+    EventType("WHEEL_FRICTION_HIGH", "WARNING", "wheel {axis} friction {mnm} mN m"),
+    EventType("WHEEL_SEIZED", "ERROR", "wheel {axis} seized ({mnm} mN m against it)"),
+    EventType("DUMP_DONE", "INFO", "momentum dumped, wheels at {rpm} rpm"),
+    EventType("ESTIMATOR_DIVERGED", "ERROR", "estimator diverged: {action}"),
+    EventType("FAULTS_CLEARED", "INFO", "faults cleared by command"),
+    EventType("TORQUER_COIL_OPEN", "WARNING", "torquer coil {axis} open: magnetic control on the others"),
+) + LINK_EVENTS
 
 
 @dataclass
