@@ -157,11 +157,14 @@ def test_a_local_cluster_campaign_writes_the_table_the_statistics_and_the_report
     st = json.loads((local_run / "stats.json").read_text())
     assert st["runs"] == RUNS and st["failed"] == 0
     assert st["metrics"]["bus_load_pct"]["n"] == RUNS and {"p50", "p95", "p99", "worst_run"} <= set(st["metrics"]["bus_load_pct"])
+    clean = next(q for q in st["requirements"] if q["metric"] == "frames_rejected")
+    assert clean["passed"] == clean["runs"] == RUNS and clean["ci95"][0] == pytest.approx((0.025) ** (1 / RUNS), abs=1e-3)
     wheel = next(q for q in st["requirements"] if q["metric"] == "wheel_speed_rpm_max")
-    assert wheel["passed"] == wheel["runs"] == RUNS and wheel["ci95"][0] == pytest.approx((0.025) ** (1 / RUNS), abs=1e-3)
+    assert not wheel["evaluated"] and wheel["runs"] == 0          # 20 s in SAFE: the wheels were not flown
     report = (local_run / "report.md").read_text()
-    assert "95 % Clopper-Pearson" in report and "| wheel_speed_rpm_max <= 3800 |" in report
-    assert (local_run / "plots" / "wheel_speed_rpm_max.png").stat().st_size > 1000
+    assert "95 % Clopper-Pearson" in report and "| wheel_speed_rpm_max <= 3800 | FDIR: momentum dumping threshold | NOT EVALUATED" in report
+    assert (local_run / "plots" / "frames_rejected.png").stat().st_size > 1000
+    assert not (local_run / "plots" / "wheel_speed_rpm_max.png").exists()
 
 
 def test_only_re_flies_the_named_runs_with_their_artefacts_and_the_campaign_s_rows(local_run, tmp_path, capsys):

@@ -3,6 +3,9 @@
 Metric names: the mission figures (``detumble_time_s``, ``sun_tracking_error_deg_p95``, ...) and,
 per pass window, ``<mode>.<figure>`` (``imaging.stability_arcsec_s_p95``; a second window of the
 same mode is ``imaging2.``). A figure the run did not reach (a window past ``--duration``) is empty.
+So are the figures that judge the phases after SAFE (``AFTER_SAFE``) in a run that never left SAFE:
+the torquer time is counted in NOMINAL only, the wheels are not used in SAFE and "SAFE entries after
+detumbling" has no "after"; an empty figure is a requirement NOT EVALUATED, never a pass (stats.py).
 """
 from __future__ import annotations
 
@@ -18,6 +21,8 @@ COUNTS = ("frames_rejected", "safe_entries")
 # the onboard orbit against the truth's: in a campaign's table only when it disperses [onboard_tle]
 # (otherwise they are the frames' few metres; the default campaign's table stays as it is)
 ORBIT = ("orbit_knowledge_error_m_max", "orbit_reference_error_arcsec_max")
+# figures of the phases after SAFE (B-dot detumbling): unmeasured, so empty, in a run that never left it
+AFTER_SAFE = ("torquer_on_time_in_sunlight_s", "wheel_speed_rpm_max", "safe_entries")
 
 
 def window_prefixes(windows: list[dict]) -> list[str]:
@@ -49,6 +54,8 @@ def flatten(summary: dict, windows: list[dict], orbit: bool = False) -> dict[str
     modes = [seg["mode"] for seg in timeline]
     first_out = next((i for i, m in enumerate(modes) if m != "SAFE"), len(modes))
     out["safe_entries"] = sum(1 for m in modes[first_out:] if m == "SAFE")
+    if first_out == len(modes):                 # never left SAFE: the later phases were not flown
+        out.update(dict.fromkeys(AFTER_SAFE))
     return {k: out.get(k) for k in names(windows, orbit)}
 
 

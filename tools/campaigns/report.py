@@ -34,7 +34,7 @@ def plots(out: Path, rows: list[dict[str, str]], stats: dict[str, Any]) -> list[
     for req in stats["requirements"]:
         m = req["metric"]
         vals = sorted(v for v in (number(r.get(m, "")) for r in ok) if v is not None)
-        if not vals:
+        if not vals or not req["evaluated"]:            # no CDF of nothing
             continue
         top = _top(stats["spearman"], m, 2)
         fig, axes = plt.subplots(1, 1 + len(top), figsize=(4.5 * (1 + len(top)), 3.6), squeeze=False)
@@ -74,7 +74,10 @@ def markdown(header: dict[str, Any], rows: list[dict[str, str]], stats: dict[str
     lines += ["## Pass rates (95 % Clopper-Pearson interval)", "",
               "| requirement | source | passed / runs | rate | 95 % interval |", "|---|---|---|---|---|"]
     for q in stats["requirements"]:
-        rate = "-" if q["rate"] is None else f"{100 * q['rate']:.1f} %"
+        if not q["evaluated"]:
+            lines.append(f"| {q['requirement']} | {q['source']} | NOT EVALUATED: no run measured it | | |")
+            continue
+        rate = f"{100 * q['rate']:.1f} %"
         ci = f"{100 * q['ci95'][0]:.1f} .. {100 * q['ci95'][1]:.1f} %"
         lines.append(f"| {q['requirement']} | {q['source']} | {q['passed']} / {q['runs']} | {rate} | {ci} |")
     if not stats["full_length"]:
@@ -84,7 +87,7 @@ def markdown(header: dict[str, Any], rows: list[dict[str, str]], stats: dict[str
               "|---|---|---|---|---|---|---|---|"]
     for m, d in stats["metrics"].items():
         if not d.get("n"):
-            lines.append(f"| {m} | 0 | - | - | - | - | - | - |")
+            lines.append(f"| {m} | 0 | not measured | | | | | |")
             continue
         lines.append(f"| {m} | {d['n']} | {_fmt(d['mean'])} | {_fmt(d['std'])} | {_fmt(d['p50'])} | {_fmt(d['p95'])} "
                      f"| {_fmt(d['p99'])} | {d['worst_run']} ({_fmt(d['worst_value'])}) |")
@@ -98,8 +101,11 @@ def markdown(header: dict[str, Any], rows: list[dict[str, str]], stats: dict[str
         verdict = "fails" if d["worst_run"] in q["failing_runs"] else "passes"
         lines.append(f"- **{q['metric']}**: run {d['worst_run']}, seed {r['seed']}, value {_fmt(d['worst_value'])} "
                      f"({verdict} {q['requirement']}); dispersed: {values}")
+    unjudged = [q["requirement"] for q in stats["requirements"] if not q["evaluated"]]
     if not any(q["failing_runs"] for q in stats["requirements"]):
-        lines.append("No run fails a requirement.")
+        lines.append("No run fails a requirement." if not unjudged else
+                     f"No run fails an evaluated requirement; {len(unjudged)} of {len(stats['requirements'])} "
+                     "NOT EVALUATED (no run measured them): " + "; ".join(unjudged) + ".")
     if stats["failed_runs"]:
         lines += ["", "## Failed runs", ""]
         lines += [f"- run {f['run']}, seed {f['seed']}: {f['error']}" for f in stats["failed_runs"]]

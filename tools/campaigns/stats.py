@@ -4,6 +4,8 @@ Clopper-Pearson intervals, the worst runs, and Spearman rank correlations agains
 Pass rate: a run passes a requirement when its metric meets the limit; a failed run (an error)
 fails every requirement; a run without the metric (a pass the run did not reach) fails it when the
 runs cover the whole scenario and is left out otherwise (a campaign cut short by --duration).
+A requirement that no run measured (every run without the figure, none judged) is NOT EVALUATED:
+``evaluated`` false, no rate and no interval; it is neither a pass nor a failure.
 """
 from __future__ import annotations
 
@@ -63,8 +65,13 @@ def pass_rate(rows: list[dict[str, str]], req: Requirement, full_length: bool) -
             failing.append(int(r["run"]))
     lo, hi = clopper_pearson(passed, judged)
     return {"requirement": req.text(), "metric": req.metric, "max": req.max, "min": req.min, "source": req.source,
-            "passed": passed, "runs": judged, "rate": _r(passed / judged) if judged else None,
-            "ci95": [_r(lo, 4), _r(hi, 4)], "failing_runs": failing}
+            "evaluated": judged > 0, "passed": passed, "runs": judged, "rate": _r(passed / judged) if judged else None,
+            "ci95": [_r(lo, 4), _r(hi, 4)] if judged else None, "failing_runs": failing}
+
+
+def not_evaluated(stats: dict[str, Any]) -> list[str]:
+    """The requirements of ``campaign_stats`` that no run measured."""
+    return [q["requirement"] for q in stats["requirements"] if not q["evaluated"]]
 
 
 def spearman(rows: list[dict[str, str]], params: list[str], metrics: list[str]) -> dict[str, dict[str, Any]]:

@@ -119,7 +119,12 @@ def run(args: argparse.Namespace) -> int:
                   "simulated_s_per_run": sim_s, "engine": describe,
                   "this_invocation": f"{len(missing)} runs in {wall:.1f} s wall"}
         report.write(args.out, header, rows, st, camp.columns)
+    unjudged = stats.not_evaluated(st)
+    if unjudged:
+        print(f"{PROG}: {len(unjudged)} of {len(st['requirements'])} requirement(s) NOT EVALUATED, no run measured "
+              f"them (neither passed nor failed): {'; '.join(unjudged)}", file=sys.stderr)
     print(json.dumps({"runs": st["runs"], "failed": st["failed"],
-                      "pass_rates": {q["metric"]: [q["passed"], q["runs"]] for q in st["requirements"]},
+                      "pass_rates": {q["metric"]: [q["passed"], q["runs"]] if q["evaluated"] else "NOT EVALUATED"
+                                     for q in st["requirements"]},
                       "report": str(args.out / "report.md")}))
     return 1 if st["failed"] else 0
