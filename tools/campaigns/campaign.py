@@ -53,6 +53,9 @@ FLIGHT_MODEL = {"spacecraft.inertia_kg_m2": "inertia_kg_m2",
                 "star_tracker.boresight_sbc": "star_tracker_boresight_sbc"}
 DEFAULT_RUNS = 50
 DEFAULT_SEED = 2024
+#: The most runs a campaign may have (file, --runs, --only): 10,000 runs are ~500 CPU-hours of whole
+#: missions, beyond any sign-off here; the bound keeps every per-run list the command builds small.
+MAX_RUNS = 10_000
 
 # The default mission dispersed as an engineer would (each with its reason). Products of inertia and
 # the onboard TLE's age are an option on top of it: tools/campaigns/mass-properties-and-orbit.toml.
@@ -149,11 +152,15 @@ class Campaign:
         base = {name: list(params.resolve(path, self.base).base) for path, name in FLIGHT_MODEL.items()}
         return {**base, "max_dipole_am2": self.base.params("torquer").max_dipole_am2, **told}
 
+    def seed_of(self, k: int) -> int:
+        """Run k's scenario seed (the ``seed`` column), without its draws."""
+        return _scenario_seed(np.random.SeedSequence(self.seed, spawn_key=(k,)).spawn(2)[1])
+
     def draw(self, k: int) -> tuple[int, dict[str, Any], dict[str, dict[str, Any]], dict[str, Any]]:
         """Run k: (scenario seed, {column: value}, scenario overrides, the flight's calibrated models)."""
         draws_seq, sim_seq = np.random.SeedSequence(self.seed, spawn_key=(k,)).spawn(2)
         rng = np.random.default_rng(draws_seq)
-        seed = int(sim_seq.generate_state(1, np.uint64)[0]) & (2**63 - 1)
+        seed = _scenario_seed(sim_seq)
         values: dict[str, Any] = {}
         overrides: dict[str, dict[str, Any]] = {"scenario": {"seed": seed}}
         if self.duration_s is not None:
@@ -171,6 +178,10 @@ class Campaign:
             told[FLIGHT_MODEL[f"{p.section}.{p.key}"]] = [float(x + e) for x, e in zip(true, residual)]
             values.update(zip(c.columns(), residual.tolist()))
         return seed, values, overrides, told
+
+
+def _scenario_seed(seq: np.random.SeedSequence) -> int:
+    return int(seq.generate_state(1, np.uint64)[0]) & (2**63 - 1)
 
 
 def _orbit_metrics(disps: list[distributions.Dispersion], base: scenario_mod.Scenario) -> bool:
@@ -280,17 +291,30 @@ def _check_extremes(disps: list[distributions.Dispersion], base: scenario_mod.Sc
             trial = json.loads(json.dumps(fixed))
             for section, values in (over or {}).items():
                 trial.setdefault(section, {}).update(values)
-            params.apply(trial, p, value, base)
             try:
-                scenario_mod.load(name, trial)
+                params.apply(trial, p, value, base)
+                loaded = scenario_mod.load(name, trial)
+                if p.section == "world":          # the dates the plant's and the flight's models hold
+                    _build_world(loaded)
             except ValueError as exc:
                 problems.append(f"[dispersions] {p.path} = {value!r} (an end of its {d.dist}): {exc}")
                 break
     return problems
 
 
+def _build_world(scn: scenario_mod.Scenario) -> None:
+    """The plant's world and the flight's orbit and time models of ``scn`` (ValueError naming the section)."""
+    from bus.catalogue import default_catalogue
+    from tools.composition.flight_system import build_flight
+    from tools.composition.plant_system import make_world
+    make_world(scn)
+    build_flight(default_catalogue(), scn)
+
+
 def load(path: Path | None, runs: int | None = None, duration_s: float | None = None) -> Campaign:
     """The campaign in ``path`` (None: the default campaign); ``runs`` / ``duration_s`` override the file."""
+    if runs is not None and not 1 <= runs <= MAX_RUNS:
+        raise ValueError(f"--runs {runs}: expected 1 .. {MAX_RUNS} (campaign.MAX_RUNS)")
     if path is None:
         return build("mission", DEFAULT_SEED, runs or DEFAULT_RUNS, duration_s, DEFAULT_DISPERSIONS, None,
                      "default campaign", DEFAULT_CALIBRATION)
@@ -319,8 +343,8 @@ def load(path: Path | None, runs: int | None = None, duration_s: float | None = 
         problems.append(f"[campaign].scenario: expected a scenario name or path, got {scn!r}")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         problems.append(f"[campaign].seed: expected an integer >= 0, got {seed!r}")
-    if not isinstance(file_runs, int) or isinstance(file_runs, bool) or file_runs < 1:
-        problems.append(f"[campaign].runs: expected an integer >= 1, got {file_runs!r}")
+    if not isinstance(file_runs, int) or isinstance(file_runs, bool) or not 1 <= file_runs <= MAX_RUNS:
+        problems.append(f"[campaign].runs: expected an integer 1 .. {MAX_RUNS}, got {file_runs!r}")
     if dur is not None and (not isinstance(dur, (int, float)) or isinstance(dur, bool) or not dur > 0):
         problems.append(f"[campaign].duration_s: expected a number > 0, got {dur!r}")
     if problems:

@@ -8,6 +8,11 @@
 ``scale = true`` (normal, uniform) multiplies the base value by the draw: a noise scale factor.
 For a vector parameter mean/sigma/low/high may be one number or one per element; elements are
 drawn independently, in order.
+
+Every value a distribution can give (each end of a normal's 3 sigma or a uniform's range, after
+``scale``; each choice or fixed number) lies within +-``MAX_ABS`` in the parameter's unit: the
+largest magnitude any parameter here has a use for (a start time of +-1e12 s is 31,700 years), and
+small enough that the plant's products and squares of it stay finite; beyond it a run overflows.
 """
 from __future__ import annotations
 
@@ -22,6 +27,7 @@ from tools.campaigns.params import Param
 KEYS = {"normal": {"mean", "sigma", "scale"}, "uniform": {"low", "high", "scale"}, "choice": {"values"},
         "fixed": {"value"}, "rotation": {"max_deg"}}
 TRUNCATION_SIGMA = 3.0
+MAX_ABS = 1e12
 
 
 @dataclass(frozen=True)
@@ -197,4 +203,28 @@ def parse(where: str, p: Param, spec: Any, problems: list[str]) -> Dispersion | 
                 problems.append(f"{where}: max_deg must be 0 .. 180, got {spec['max_deg']!r}")
             else:
                 args["max_deg"] = float(spec["max_deg"])
-    return Dispersion(p, dist, args) if len(problems) == before else None
+    if len(problems) != before:
+        return None
+    worst = _largest(p, dist, args)
+    if not worst <= MAX_ABS:
+        problems.append(f"{where}: reaches {worst:g}, beyond the +-{MAX_ABS:g} any dispersed value may have "
+                        "(the plant's arithmetic would overflow); expected a smaller spread")
+        return None
+    return Dispersion(p, dist, args)
+
+
+def _largest(p: Param, dist: str, args: dict[str, Any]) -> float:
+    """The largest magnitude ``dist`` can give, computed in floats (inf on overflow) before any cast."""
+    if dist in ("fixed", "choice"):
+        values = [args["value"]] if dist == "fixed" else args["values"]
+        flat = [x for v in values for x in (v if isinstance(v, tuple) else (v,))]
+        return max((abs(float(x)) for x in flat if _number(x)), default=0.0)
+    if dist == "rotation":
+        return 1.0
+    n = p.size or 1
+    scale = [abs(float(x)) for x in _elements(p)] if args.get("scale") else [1.0] * n
+    if dist == "normal":          # Python floats overflow to inf, they do not raise
+        ends = [abs(a) + TRUNCATION_SIGMA * s for a, s in zip(args["mean"], args["sigma"])]
+    else:
+        ends = [max(abs(lo), abs(hi)) for lo, hi in zip(args["low"], args["high"])]
+    return max(e * k for e, k in zip(ends, scale))

@@ -113,7 +113,11 @@ def apply(overrides: dict[str, dict[str, Any]], p: Param, value: Any, scn: scena
     """Put a drawn ``value`` for ``p`` into scenario ``overrides`` ({section: {key: value}})."""
     section = overrides.setdefault(p.section, {})
     if p.section == "world" and p.key == "start_utc":
-        when = start_epoch(scn) + timedelta(seconds=float(value))
+        try:
+            when = start_epoch(scn) + timedelta(seconds=float(value))
+        except OverflowError:
+            raise ValueError(f"{p.path}: {float(value):g} s after the base start is outside the calendar "
+                             "(years 1 .. 9999)") from None
         section[p.key] = when.astimezone(timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
     elif p.index is not None:
         vec = list(section.get(p.key, p.base))

@@ -22,9 +22,29 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tools.commands.cli import finite_positive, index_list, positive_int
+from tools.commands.cli import finite_positive, positive_int
 
 PROG = "adcs montecarlo"
+
+
+def run_list(text: str) -> list[int]:
+    """argparse type: integers >= 0 as ``1-10``, ``1,3,7`` or a mix (runs, seeds); sorted, unique, and at
+    most ``campaign.MAX_RUNS`` of them, counted before any list is made."""
+    from tools.campaigns.campaign import MAX_RUNS
+    spans: list[tuple[int, int]] = []
+    try:
+        for part in text.split(","):
+            lo, _, hi = part.strip().partition("-")
+            a, b = int(lo), int(hi) if hi else int(lo)
+            if a < 0 or b < a:
+                raise ValueError
+            spans.append((a, b))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected integers >= 0 like 1-10 or 1,3,7") from None
+    if sum(b - a + 1 for a, b in spans) > MAX_RUNS:
+        raise argparse.ArgumentTypeError(f"{text!r}: more than {MAX_RUNS} runs; expected at most {MAX_RUNS} "
+                                         "(campaign.MAX_RUNS)")
+    return sorted({k for a, b in spans for k in range(a, b + 1)})
 
 
 def add_engine_args(p: argparse.ArgumentParser) -> None:
@@ -46,7 +66,7 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, required=True, help="campaign folder")
     add_engine_args(p)
     p.add_argument("--resume", action="store_true", help="continue the campaign in OUT: run only the missing runs")
-    p.add_argument("--only", type=index_list, default=None, metavar="K[,K-L]",
+    p.add_argument("--only", type=run_list, default=None, metavar="K[,K-L]",
                    help="fly only these runs of the campaign, e.g. 4,17 (with --keep-runs: to look into them)")
     p.add_argument("--keep-runs", action="store_true",
                    help="keep each run's artefacts (telemetry.csv, plots, bus log) in OUT/runs/ "
@@ -80,8 +100,11 @@ def run(args: argparse.Namespace) -> int:
     sim_s = camp.base["scenario"]["duration_s"]
     timeout = args.run_timeout or max(600.0, sim_s)
     columns = [*store.FIXED, *camp.columns, *camp.metric_names]
+    store.check_folder(args.out)                 # before the claim leaves its lock in someone else's folder
     with outdir.claim(args.out):
-        journal = store.Journal(args.out, columns, camp.identity_json(), args.resume)
+        journal = store.Journal(args.out, columns, camp.identity_json(), args.resume, camp.seed_of)
+        for what in journal.dropped:
+            print(f"{PROG}: --resume: {journal.path} dropped {what}", file=sys.stderr)
         try:
             wanted = range(camp.runs) if args.only is None else args.only
             missing = [k for k in wanted if k not in journal.done]

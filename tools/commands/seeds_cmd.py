@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from tools.commands.cli import finite_positive, index_list
-from tools.commands.montecarlo_cmd import add_engine_args
+from tools.commands.cli import finite_positive
+from tools.commands.montecarlo_cmd import add_engine_args, run_list
 
 PROG = "adcs seeds"
 # the figures of the table, per window: (metric suffix, column title, requirement limit or None)
@@ -50,7 +50,7 @@ def register(sub) -> None:
     p = sub.add_parser("seeds", help="the mission over seeds 1-10: the per-seed pointing table",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="mission", help="scenario name or .toml path (default mission)")
-    p.add_argument("--seeds", type=index_list, default=list(range(1, 11)), help="seeds, e.g. 1-10 (default) or 1,4,7")
+    p.add_argument("--seeds", type=run_list, default=list(range(1, 11)), help="seeds, e.g. 1-10 (default) or 1,4,7")
     p.add_argument("--set", type=override, action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="a scenario parameter for every run (repeatable)")
     p.add_argument("--duration", type=finite_positive, default=None, help="cut each run short (simulated s)")
