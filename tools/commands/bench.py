@@ -141,7 +141,7 @@ def mission_bench(seconds: float) -> dict:
     system = PlantSystem(scn, flight_nodes=nodes)
     system.plant.measure_busy = system.fsw.measure_busy = True
     system.run()
-    adcs = app.scheduler.report()["adcs_1hz"]
+    adcs = app.scheduler.report(wall_clock=True)["adcs_1hz"]        # a speed bench: the wall clock is its figure
     return {"simulated_s": seconds, "wall_s": round(system.wall_s, 3),
             "real_time_factor": round(seconds / system.wall_s, 1), "frames": system.recorder.frames,
             "adcs_cycle_ms_max": adcs["max_run_ms"],

@@ -35,6 +35,10 @@ Definitions (summary.json):
     orbit_reference_error_arcsec_max the angle between those two positions at the Earth's centre: the
                                error of the onboard nadir (ORC) and ground-target directions that
                                the window figures cannot see (they judge against the onboard reference)
+    rate_groups                per flight rate group (flightsw/scheduler.py): runs, and slips in simulated
+                               time (releases not finished by their deadline tick: 0 unless SYNC ticks were
+                               missed); in real time only (``realtime``), also wall_slips and max_run_ms,
+                               the wall clock's figures, which a lockstep run cannot give meaning to
 
 truth.csv (next to summary.json): one row per dynamics step inside the windows (the rows the window
 figures are computed from, at full float precision, so recomputing them gives summary.json's values):
@@ -351,7 +355,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         **({"bus_model": model} if model else {}),
         "frames": system.recorder.frames, "frames_rejected": total_rejects(system.rejects()),
         "events": [{"t_s": e.t_s, "name": e.name, "severity": e.severity, "text": e.text} for e in app.events],
-        "rate_groups": app.scheduler.report(),
+        "rate_groups": app.scheduler.report(wall_clock=realtime),      # flightsw/scheduler.py: wall figures in real time only
         "real_time_factor": round(end_s / system.wall_s, 1), "wall_s": system.wall_s,
         **({"mavlink": link.report()} if link is not None else {}),
         **({"realtime": system.realtime} if realtime else {}),
