@@ -15,7 +15,7 @@ def test_a_small_budget_over_every_target_finds_no_crash(capsys):
 
 def test_the_budget_is_shared_exactly():
     plan = fuzz_cmd.split_budget(1_000_000, list(fuzz_cmd.SHARES))
-    assert sum(plan.values()) == 1_000_000 and min(plan.values()) >= 5000
+    assert sum(plan.values()) == 1_000_000 and min(plan.values()) >= 1000
 
 
 def test_a_permissive_hub_parser_is_caught(monkeypatch):
@@ -46,3 +46,31 @@ def test_a_loader_that_raises_something_else_is_a_crash(monkeypatch, tmp_path):
     assert main(["fuzz", "--budget", "300", "--only", "scenario", "--out", str(out)]) == 1
     crashes = json.loads(out.read_text())
     assert crashes and crashes[0]["error"] == "TypeError: planted" and crashes[0]["input"]
+
+
+def test_a_target_that_stops_counts_the_inputs_it_ran_not_its_plan(monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("planted: no link")
+    monkeypatch.setattr("flightsw.tmtc.link.MavlinkLink.__init__", broken)
+    report = fuzz_cmd.fuzz(2000, only=["mavlink", "key_files"])
+    link = report["targets"]["mavlink"]
+    assert link["inputs"] == 0 and link["planned"] > 0 and link["crashes"] == 1
+    assert report["inputs"] == report["targets"]["key_files"]["inputs"] == report["targets"]["key_files"]["planned"]
+
+
+def test_a_link_that_fails_inside_its_parser_is_a_crash(monkeypatch):
+    def fragile(self, m, addr):
+        raise KeyError("planted")
+    monkeypatch.setattr("flightsw.tmtc.link.MavlinkLink._dispatch", fragile)
+    report = fuzz_cmd.fuzz(300, only=["mavlink"])
+    assert report["crashes"] > 0 and "parser_error" in report["crash_inputs"][0]["error"]
+
+
+def test_a_resume_that_lets_csv_s_error_out_is_a_crash(monkeypatch):
+    import csv
+
+    def fragile(self, seed_of):                 # resume before issue 26.7: csv's own error escaped
+        raise csv.Error("field larger than field limit (131072)")
+    monkeypatch.setattr("tools.campaigns.store.Journal._recover", fragile)
+    report = fuzz_cmd.fuzz(20, only=["runs_csv"])
+    assert report["crashes"] == 20 and report["crash_inputs"][0]["error"].startswith("Error: field larger")

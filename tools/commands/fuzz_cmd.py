@@ -12,12 +12,23 @@ stream, one bus log line or one whole file):
                 forwards a frame with an invalid id
     bus_log     candump lines (mutated) through `adcs bus decode|stats`' reader: frames or ValueError
     scenario    mutated scenario files through tools/scenario.py: a Scenario or ValueError
-    campaign    mutated campaign files through tools/commands/faults_cmd.py: faults or ValueError
+    fault_campaign  mutated fault campaign files through tools/commands/faults_cmd.py: faults or ValueError
+    mc_campaign mutated Monte Carlo campaign files through tools/campaigns/campaign.py: a Campaign whose
+                runs stay within its limits, or ValueError
+    runs_csv    mutated runs.csv journals resumed by tools/campaigns/store.py: sound rows only (one
+                per run, every field, run k's seed) that survive a second resume unchanged, or ValueError
+    key_files   random and mutated key files (SecOC bus/secoc.py, MAVLink signing and passphrase
+                files flightsw/tmtc/keys.py): a key of the right length or ValueError
+    mavlink     datagrams at the flight's MAVLink link (flightsw/tmtc/link.py): random bytes, valid
+                packets cut, flipped, unsigned, signed with another key or glued together; the link
+                never raises, never fails inside its parser (its parser_error count stays 0), and obeys
+                none of them (mode and parameters unchanged)
 
 A crash is an exception other than the refusal a target documents, or a broken property. Inputs
-come from ``random.Random(seed)``: the same budget and seed give the same inputs. MAVLink input is
-fuzzed by its own tests (tests/flightsw/tmtc). Exit 0 with no crash, 1 otherwise; --json prints the
-report, --out writes each crash's input for replay.
+come from ``random.Random(seed)``: the same budget and seed give the same inputs. A target counts
+the inputs it ran, so one that stopped early (its setup failed: a crash) reports what it did, not
+its plan. Exit 0 with no crash, 1 otherwise; --json prints the report, --out writes each crash's
+input for replay.
 """
 from __future__ import annotations
 
@@ -36,8 +47,9 @@ from typing import Callable
 
 import can
 
-SHARES = {"codecs": 0.22, "receiver": 0.30, "hosts": 0.12, "hub_parser": 0.27, "hub_stream": 0.02,
-          "bus_log": 0.06, "scenario": 0.005, "campaign": 0.005}
+SHARES = {"codecs": 0.22, "receiver": 0.30, "hosts": 0.12, "hub_parser": 0.24, "hub_stream": 0.02,
+          "bus_log": 0.06, "scenario": 0.005, "fault_campaign": 0.005, "mc_campaign": 0.001, "runs_csv": 0.001,
+          "key_files": 0.002, "mavlink": 0.026}
 MAX_CRASHES_KEPT = 20
 HEXCHARS = "0123456789abcdefABCDEF"
 NOISE = "0123456789abcdefABCDEFxX-+_ <>#.()=[]{}\"'\\\n\t,zZ\x00\xff"
@@ -144,6 +156,7 @@ class Fuzzer:
         self.specs = [self.cat.by_id[i] for i in self.ids]
         self.crashes: list[dict] = []
         self.counts: Counter = Counter()
+        self.ran: Counter = Counter()            # inputs each target really ran
         self._tmp = tempfile.TemporaryDirectory(prefix="adcs-fuzz-")
         self.tmp = Path(self._tmp.name)
 
@@ -158,7 +171,8 @@ class Fuzzer:
             self.crashes.append({"target": target, "error": f"{type(exc).__name__}: {exc}"[:300], "at": where,
                                  "input": repr(data)[:2000]})
 
-    def guarded(self, target: str, data, action: Callable[[], None], allowed: tuple = ()) -> None:
+    def guarded(self, target: str, data, action: Callable[[], None], allowed: tuple = (), inputs: int = 1) -> None:
+        self.ran[target] += inputs
         try:
             action()
         except allowed:
@@ -340,6 +354,7 @@ class Fuzzer:
                         chunk = rng.randbytes(rng.randint(1, 300))
                     else:
                         chunk = b"<" + b"x" * rng.randint(200, 3000)          # over-long commands
+                    self.ran["hub_stream"] += 1
                     try:
                         s.sendall(chunk)
                     except OSError:
@@ -386,7 +401,7 @@ class Fuzzer:
                 for msg in _reader(path):
                     if not isinstance(msg, can.Message):
                         raise Crash("the reader yielded something else than a can.Message")
-            self.guarded("bus_log", text, read, (ValueError,))
+            self.guarded("bus_log", text, read, (ValueError,), inputs=len(lines))
 
     def scenario(self, rng: random.Random, n: int) -> None:
         from tools import scenario
@@ -405,7 +420,7 @@ class Fuzzer:
                     raise Crash(f"loaded a scenario of {scn.n_ticks} ticks of {scn.tick_s} s")
             self.guarded("scenario", text, load, (ValueError, FileNotFoundError))
 
-    def campaign(self, rng: random.Random, n: int) -> None:
+    def fault_campaign(self, rng: random.Random, n: int) -> None:
         from tools.commands.faults_cmd import DEFAULT_CAMPAIGN, FAULT_KEYS, load_campaign
         base = "\n".join(_toml_fault(f) for f in DEFAULT_CAMPAIGN)
         path = self.tmp / "campaign.toml"
@@ -417,7 +432,173 @@ class Fuzzer:
                 faults = load_campaign(path)
                 if not faults or not all(f["kind"] in FAULT_KEYS for f in faults):
                     raise Crash("a campaign loaded with an unknown kind")
-            self.guarded("campaign", text, load, (ValueError,))
+            self.guarded("fault_campaign", text, load, (ValueError,))
+
+    def mc_campaign(self, rng: random.Random, n: int) -> None:
+        from tools.campaigns import campaign
+        path = self.tmp / "montecarlo.toml"
+        for _ in range(n):
+            text = mutate_text(rng, rng.choice(MC_CAMPAIGNS), values=MC_VALUES, keys=MC_KEYS)
+            path.write_text(text, encoding="utf-8", errors="surrogatepass")
+
+            def load(path=path):
+                camp = campaign.load(path)
+                if not 1 <= camp.runs <= campaign.MAX_RUNS:
+                    raise Crash(f"a campaign of {camp.runs} runs loaded")
+                camp.draw(camp.runs - 1)                  # its last run can be drawn
+            self.guarded("mc_campaign", text, load, (ValueError,))
+
+    def runs_csv(self, rng: random.Random, n: int) -> None:
+        from tools.campaigns import store
+        out = self.tmp / "journal"
+        out.mkdir(exist_ok=True)
+        columns = [*store.FIXED, "x[0]", "m"]
+        seed_of = lambda k: 1000 + k                       # noqa: E731  (run k's seed in this journal)
+        good = [[str(k), str(seed_of(k)), "ok", "", "1.5", "NOMINAL", f"{k / 3!r}", "2.0"] for k in range(6)]
+        base = "\n".join([",".join(columns), *(",".join(r) for r in good)]) + "\n"
+        for _ in range(n):
+            text = mutate_text(rng, base, values=RUNS_CSV_VALUES, keys=["0", "7", "x"])
+            if rng.random() < 0.3:
+                text = text.rstrip("\n")                 # a torn last line
+            (out / "campaign.json").write_text("{}")
+            (out / "runs.csv").write_text(text, encoding="utf-8", errors="surrogatepass")
+
+            def resume(out=out):
+                j = store.Journal(out, columns, "{}", resume=True, seed_of=seed_of)
+                j.close()
+                rows = j.rows()
+                if any(list(r) != columns or r["seed"] != str(seed_of(int(r["run"]))) for r in rows):
+                    raise Crash("resume kept a row that is not sound")
+                again = store.Journal(out, columns, "{}", resume=True, seed_of=seed_of)
+                again.close()
+                if again.rows() != rows or again.dropped:
+                    raise Crash("a second resume of the rewritten journal changed it")
+            self.guarded("runs_csv", text, resume, (ValueError,))
+
+    def key_files(self, rng: random.Random, n: int) -> None:
+        from bus.secoc import KEY_MAX_BYTES, KEY_MIN_BYTES, load_key_file
+        from flightsw.tmtc.keys import KEY_BYTES, load_key, load_passphrase_file
+        path = self.tmp / "fuzz.key"
+        bases = [bytes(range(32)), bytes(range(32)).hex().encode() + b"\n", bytes(16).hex().encode(),
+                 bytes(64).hex().encode(), b"correct horse battery staple\nsecond line\n"]
+        for _ in range(n):
+            r = rng.random()
+            if r < 0.3:
+                data = rng.randbytes(rng.randint(0, 140))
+            else:
+                data = bytearray(rng.choice(bases))
+                for _ in range(rng.randint(1, 3)):
+                    i = rng.randrange(len(data) + 1)
+                    data[i:i + rng.randint(0, 2)] = rng.randbytes(rng.randint(0, 2))
+                data = bytes(data)
+            path.write_bytes(data)
+            path.chmod(0o600 if rng.random() < 0.9 else 0o644)
+            which = rng.randrange(3)
+
+            def load(path=path, which=which):
+                if which == 0:
+                    key = load_key_file(path, "[bus].secoc_key_file")
+                    ok = KEY_MIN_BYTES <= len(key) <= KEY_MAX_BYTES
+                else:
+                    key = load_key(path) if which == 1 else load_passphrase_file(path)
+                    ok = len(key) == KEY_BYTES
+                if not (isinstance(key, bytes) and ok):
+                    raise Crash(f"a key of {len(key)} bytes")
+            self.guarded("key_files", data, load, (ValueError,))
+
+    def mavlink(self, rng: random.Random, n: int) -> None:
+        from flightsw.tmtc.commands import COMMAND_IDS
+        from flightsw.tmtc.link import MavlinkLink
+        from flightsw.tmtc.signing import make_parser
+        from tools import scenario
+        from tools.composition.flight_system import build_flight
+        _nodes, app = build_flight(self.cat, scenario.load("mission", {"scenario": {"duration_s": 10.0}}))
+        key = bytes(range(32))
+        link = MavlinkLink(app, "udpin:127.0.0.1:0", key)
+        try:
+            mod = link.mod
+            packets = []
+            for sender_key in (None, bytes(range(1, 33))):          # unsigned, and signed with another key
+                out = _Packets()
+                mav = make_parser(mod, out, 255, 190, sender_key, sign_outgoing=sender_key is not None)
+                for msg in (mod.MAVLink_command_long_message(1, 1, COMMAND_IDS["SET_MODE"], 0, 1, 0, 0, 0, 0, 0, 0),
+                            mod.MAVLink_param_set_message(1, 1, b"CTRL_WN", 0.9, mod.MAV_PARAM_TYPE_REAL32),
+                            mod.MAVLink_param_request_list_message(1, 1),
+                            mod.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3),
+                            mod.MAVLink_statustext_message(6, b"hello", 0, 0)):
+                    mav.send(msg)
+                packets += out.packets
+            mode, params = app.modes.mode, dict(app.params)
+            addr = ("127.0.0.1", 40000)
+            for _ in range(n):
+                data = _datagram(rng, packets)
+
+                def receive(data=data):
+                    link.receive(data, addr)
+                    if link.malformed["parser_error"]:
+                        raise Crash("the MAVLink parser raised inside the link (parser_error)")
+                    if app.modes.mode != mode or dict(app.params) != params:
+                        raise Crash("the link obeyed a datagram that is unsigned, corrupt or signed with another key")
+                self.guarded("mavlink", data, receive)
+                link.malformed["parser_error"] = 0
+        finally:
+            link.close()
+
+
+class _Packets:
+    """A MAVLink parser's file: keeps the packets it writes."""
+
+    def __init__(self) -> None:
+        self.packets: list[bytes] = []
+
+    def write(self, buf: bytes) -> None:
+        self.packets.append(bytes(buf))
+
+
+def _datagram(rng: random.Random, packets: list[bytes]) -> bytes:
+    """Random bytes, or valid packets (unsigned, or with another key's signature) cut, flipped or glued."""
+    r = rng.random()
+    if r < 0.2:
+        return rng.randbytes(rng.randint(0, 300))
+    if r < 0.3:                              # an unknown message id
+        payload = rng.randbytes(rng.randint(1, 40))
+        return (bytes([0xFD, len(payload), 0, 0, rng.randrange(256), 255, 190])
+                + rng.randrange(40000, 0xFFFFFF).to_bytes(3, "little") + payload + rng.randbytes(2))
+    data = bytearray(b"".join(rng.choice(packets) for _ in range(rng.randint(1, 3))))
+    for _ in range(rng.randint(0, 3)):
+        k = rng.random()
+        if k < 0.4 and data:
+            data[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
+        elif k < 0.7:
+            data = data[:rng.randrange(len(data) + 1)]
+        else:
+            i = rng.randrange(len(data) + 1)
+            data[i:i] = rng.randbytes(rng.randint(1, 8))
+    return bytes(data)
+
+
+MC_CAMPAIGNS = [
+    '[campaign]\nseed = 7\nruns = 3\nduration_s = 10.0\n\n[dispersions]\n'
+    '"spacecraft.inertia_kg_m2" = { dist = "normal", sigma = [0.013, 0.015, 0.010] }\n'
+    '"magnetometer.noise_sigma_nt" = { dist = "uniform", low = 0.8, high = 1.25, scale = true }\n\n'
+    '[requirements]\n"detumble_time_s" = { max = 5671.0, source = "orbit" }\n',
+    '[campaign]\nruns = 2\n\n[dispersions]\n"spacecraft.initial_attitude" = { dist = "fixed", value = "quaternion" }\n'
+    '"spacecraft.initial_q_bi" = { dist = "rotation", max_deg = 10.0 }\n'
+    '"wheel.coulomb_friction_nm" = { dist = "choice", values = [0.0, 1e-5] }\n'
+    '"adcs.CTRL_WN" = { dist = "uniform", low = 0.1, high = 0.2 }\n',
+    '[campaign]\nruns = 4\n\n[dispersions]\n"world.start_utc" = { dist = "uniform", low = -30.0, high = 30.0 }\n'
+    '"star_tracker.boresight_sbc" = { dist = "normal", sigma = 0.0003 }\n\n'
+    '[calibration]\n"star_tracker.boresight_sbc" = { sigma = 4.8e-5 }\n',
+]
+MC_VALUES = [*TOML_VALUES, "1.7e308", "-1.7e308", "1e12", "-1e12", "2.5e11", "10001", "10000", "0.0003",
+             '{ dist = "normal", sigma = 1e300 }', '{ dist = "uniform", low = -1e12, high = 1e12 }',
+             '{ dist = "uniform", low = 1, high = 0 }', '{ dist = "rotation" }', '{ dist = "fixed" }',
+             '{ sigma = 1.0 }', '{ max = 1.0 }', '{ min = "x" }']
+MC_KEYS = [*TOML_KEYS, "runs", "scenario", '"spacecraft.cp_offset_m"', '"world.start_utc"', '"adcs.NOPE"',
+           '"spacecraft.inertia_kg_m2[3]"', '"scenario.seed"', '"onboard_tle.age_days"', "[dispersions]",
+           "[requirements]", "[calibration]", "[campaign]"]
+RUNS_CSV_VALUES = ["", "0", "1", "1000", "1001", "-1", "999999999999", "nan", '"', '"a,b"', "x" * 140_000,
+                   "ok", "failed", "\x00", "1,2,3", "ok,,1.0"]
 
 
 def _toml_value(v) -> str:
@@ -459,7 +640,8 @@ def fuzz(budget: int, seed: int = 1, only: list[str] | None = None) -> dict:
                 getattr(fuzzer, target)(rng, plan[target])
             except Exception as exc:            # the harness around a target failed: a crash too
                 fuzzer.crash(target, exc, "(setup)")
-            report["targets"][target] = {"inputs": plan[target], "crashes": fuzzer.counts[f"{target}_crashes"],
+            report["targets"][target] = {"inputs": fuzzer.ran[target], "planned": plan[target],
+                                         "crashes": fuzzer.counts[f"{target}_crashes"],
                                          "wall_s": round(time.perf_counter() - t0, 2)}
     finally:
         fuzzer.close()
@@ -479,7 +661,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(report, indent=2))
     else:
         for name, t in report["targets"].items():
-            print(f"  {name:<11} {t['inputs']:>9} inputs  {t['crashes']:>4} crashes  {t['wall_s']:>8.2f} s")
+            short = f" (of {t['planned']} planned: it stopped)" if t["inputs"] < t["planned"] else ""
+            print(f"  {name:<14} {t['inputs']:>9} inputs  {t['crashes']:>4} crashes  {t['wall_s']:>8.2f} s{short}")
         print(f"adcs fuzz: {report['inputs']} inputs, {report['crashes']} crashes in {report['wall_s']:.1f} s "
               f"(seed {args.seed})")
         for c in report["crash_inputs"]:
