@@ -46,7 +46,10 @@ def test_a_campaign_runs_and_finds_its_faults(tmp_path, capsys):
     assert "counter_skipped" in rows[1]["response"] and "TORQUER_COIL_OPEN" in rows[3]["response"]
     assert "frames reorder" in rows[2]["response"] and "counter_skipped" in rows[2]["response"]   # flight-side frames
     assert 0 < float(rows[4]["time_to_detect_s"]) < 4                 # heartbeat timeout 2 s
-    assert (tmp_path / "out" / "faults.md").read_text().startswith("| fault | detected")
+    md = (tmp_path / "out" / "faults.md").read_text()
+    assert md.startswith("Quick run: the quiet start, 30 s") and "\n| fault | detected | time_to_detect_s | injected |" in md
+    assert rows[4]["injected"] == "STR silent from 15 s" and rows[1]["injected"] == "drop 0.05 of RW_ENC_X from 0 s"
+    assert rows[0]["detumble_time_s"] == ""                           # no tumble in the quiet start: not measured
 
 
 def test_the_default_campaign_has_at_least_ten_checked_faults():

@@ -2,8 +2,12 @@
 
 Each fault runs the default mission scenario once, whole (tumbling start, detumbling, sun tracking,
 the imaging and target passes), beside one fault-free run; ``--quick`` runs instead the quiet start
-(nominal attitude, short flight timeouts, no passes, 120 s) with the timed faults no later than
-``QUICK_AT_S``. Runs are independent and go ``--jobs`` at a time; each is deterministic.
+(``quiet_start``: at rest, pointed at the Sun; short flight timeouts, no passes, ``QUICK_DURATION_S``,
+no bus log) with the timed faults no later than ``QUICK_AT_S``, when it has settled into fine sun
+tracking (NOMINAL FINE from ~10 s): its figures are those of the phase it reaches, from
+``QUICK_AT_S`` on (sun tracking and knowledge; no tumble, so no detumble time; no passes), every
+row's over the same span. A timed fault whose onset is at or after the run's end is not flown
+(its row says so). Runs are independent and go ``--workers`` at a time; each is deterministic.
 
     bus      frames of the named ids dropped / corrupted / duplicated / delayed / reordered with a
              probability (bus/fault_injector.py on every host's transmissions), from the start
@@ -17,11 +21,14 @@ the imaging and target passes), beside one fault-free run; ``--quick`` runs inst
 ``detected`` is yes when an FDIR event of warning severity or worse was raised, frames were
 rejected by the receivers' checks, or a driver refused samples (incomplete star-tracker samples,
 absurd magnetometer values); ``time_to_detect_s`` counts from the fault's start (empty when only a
-driver counter shows it); ``response`` is the events raised and the final mode (and, for a fault
-the campaign expects to pass unseen, its ``why_not``). Beside them, the run's mission figures
+driver counter shows it); ``injected`` is what the run actually did (the fault, its frames or node,
+its onset; for a stuck sensor the VALID flag of the frame it froze on); ``response`` is the events
+raised and the final mode (and, for a fault the campaign expects to pass unseen, its ``why_not``).
+Beside them, the run's mission figures
 (mission_run.py): detumble time, pointing error and stability (p95) in each pass, sun tracking
-and knowledge error. Writes DIR/faults.csv and DIR/faults.md, the fault-free run in the first row,
-and each run's own results in DIR/runs/.
+and knowledge error. Writes DIR/faults.csv and DIR/faults.md, the fault-free run in the first row
+(faults.md then says whether it meets the campaign's limits, metrics.DEFAULT_REQUIREMENTS, on the
+figures it reached), and each run's own results in DIR/runs/.
 """
 from __future__ import annotations
 
@@ -45,12 +52,13 @@ from tools.composition.plant_system import SENSOR_FRAMES
 
 SENSOR_SECTIONS = tuple(SENSOR_FRAMES)
 
+# a quiet start at the nominal attitude (ORC), short flight timeouts (the integration tests' start)
 QUIET = {"spacecraft": {"initial_rate_orc_deg_s": [0.0, 0.0, 0.0]},
          "adcs": {"DETUMBLE_HOLD_S": 5.0, "STALE_S": 2.0, "HB_TIMEOUT_S": 2.0}}
 FDIR_EVENTS = ("SENSOR_EXCLUDED", "SENSOR_FROZEN", "NODE_SILENT", "WHEEL_SATURATED", "WHEEL_OVER_LIMIT",
                "WHEEL_FRICTION_HIGH", "WHEEL_SEIZED", "ESTIMATOR_DIVERGED", "TORQUER_COIL_OPEN")
-QUICK_AT_S = 30.0            # --quick: when the timed faults (silence, sensor) start
-QUICK_DURATION_S = 120.0
+QUICK_AT_S = 15.0            # --quick: when the timed faults start; the quiet start is in fine sun tracking by ~10 s
+QUICK_DURATION_S = 30.0      # --quick: 15 s after the onset (detection takes 2-6 s: STALE_S, HB_TIMEOUT_S)
 AT_S = 1200.0                # default campaign: timed faults start in NOMINAL, after detumbling
 ENC = ["RW_ENC_X", "RW_ENC_Y", "RW_ENC_Z"]
 STR = ["STR_STAR1", "STR_STAR2", "STR_STAR3"]
@@ -101,7 +109,7 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, default=Path("out/faults"), help="output folder (default out/faults)")
     p.add_argument("--scenario", default="mission", help="mission-kind scenario (default mission)")
     p.add_argument("--quick", action="store_true",
-                   help=f"quiet start instead of the whole scenario: nominal attitude, no passes, timed faults "
+                   help=f"quiet start instead of the whole scenario: at rest pointed at the Sun, no passes, timed faults "
                         f"by {QUICK_AT_S:g} s, {QUICK_DURATION_S:g} s per run")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds per run (default: the scenario's, 120 with --quick)")
@@ -203,6 +211,26 @@ def load_campaign(path: Path | None, scn_name: str = "mission") -> list[dict]:
     return faults
 
 
+@functools.lru_cache(maxsize=8)
+def quiet_start(scn_name: str) -> dict:
+    """--quick's overrides: short flight timeouts and the spacecraft at rest in inertial space with its
+    -Y axis on the Sun (the attitude of NOMINAL fine sun tracking), so the run starts in the phase it
+    tests. w_BI = 0 gives, relative to ORC, w_BO = -A_BO w_OI with w_OI = [0, -w_o, 0] in ORC
+    (plant/spacecraft.py _initial_state, REFERENCE.md "Frames")."""
+    import numpy as np
+    from flightsw.adcs import quaternion as quat
+    from tools.composition.plant_system import make_world
+    w0 = make_world(scenario.load(scn_name, {"scenario": {"duration_s": 1.0}})).snapshot(0.0)
+    y = -np.asarray(w0.sun_eci) / np.linalg.norm(w0.sun_eci)
+    x = np.cross(y, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    a_bi = np.array([x, y, np.cross(x, y)])                  # rows: body axes in ECI
+    w_bo = -(a_bi @ np.asarray(w0.dcm_eci_to_orc).T @ np.array([0.0, -w0.orbit_rate_rad_s, 0.0]))
+    return {"spacecraft": {"initial_attitude": "quaternion", "initial_q_bi": [float(v) for v in quat.from_dcm(a_bi)],
+                           "initial_rate_orc_deg_s": [float(np.degrees(v)) for v in w_bo]},
+            "adcs": dict(QUIET["adcs"])}
+
+
 def _start_s(fault: dict | None, quick: bool) -> float:
     """When the fault starts (0: from the start)."""
     if fault is None or fault["kind"] not in ("silence", "sensor"):
@@ -214,6 +242,7 @@ def _start_s(fault: dict | None, quick: bool) -> float:
 def _setup(fault: dict | None, start: float, tick_s: float, seen: dict):
     """The run's fault injection and the per-tick watch of the receivers' reject counters."""
     def setup(system, app):
+        seen["system"] = system
         injectors = []
         if fault is not None and fault["kind"] == "bus":      # on every host: whoever sends the frames
             cat = default_catalogue()
@@ -236,6 +265,68 @@ def _setup(fault: dict | None, start: float, tick_s: float, seen: dict):
     return setup
 
 
+# the table's columns judged by the campaign's limits (tools/campaigns/metrics.py DEFAULT_REQUIREMENTS)
+LIMITED = {"detumble_time_s": "detumble_time_s", "sun_tracking_error_deg_p95": "sun_tracking_error_deg_p95",
+           "imaging_pointing_arcsec_p95": "imaging.pointing_error_arcsec_p95",
+           "imaging_stability_arcsec_s_p95": "imaging.stability_arcsec_s_p95",
+           "target_pointing_arcsec_p95": "target.pointing_error_arcsec_p95",
+           "target_stability_arcsec_s_p95": "target.stability_arcsec_s_p95"}
+
+
+def limits_line(row: dict) -> str:
+    """Whether a row (the fault-free one) meets the campaign's limits on the figures it has."""
+    from tools.campaigns.metrics import DEFAULT_REQUIREMENTS
+    reqs = {r.metric: r for r in DEFAULT_REQUIREMENTS}
+    met, missed, unmeasured = [], [], []
+    for col, metric in LIMITED.items():
+        req, value = reqs[metric], row.get(col)
+        ok = req.passes(value)
+        (unmeasured if ok is None else met if ok else missed).append(f"{col} {'' if value is None else value} "
+                                                                      f"({req.text().split(' ', 1)[1]})")
+    return (f"{row['fault']}: " + ("meets every limit it reached" if not missed else "MISSES " + "; ".join(missed))
+            + (f": {'; '.join(met)}" if met and not missed else "")
+            + (f". Not evaluated (not reached): {', '.join(c.split(' ')[0] for c in unmeasured)}" if unmeasured else "")
+            + ".")
+
+
+def injected(fault: dict | None, start: float, end_s: float, system) -> str:
+    """What the run actually injected (a stuck sensor: the VALID flag of the frame it froze on)."""
+    if fault is None:
+        return "nothing"
+    kind = fault["kind"]
+    if kind == "bus":
+        return f"{fault['fault']} {fault['probability']:g} of {', '.join(fault['frames'])} from 0 s"
+    if kind == "babble":
+        return f"{fault['per_tick']} frames a tick on id 0x{fault['id']:03X} from 0 s"
+    if kind == "device":
+        return "; ".join(f"{sec}.{k} = {v}" for sec, vals in fault["overrides"].items() for k, v in vals.items()) + " from 0 s"
+    what = f"{fault['node']} silent" if kind == "silence" else f"{fault['sensor']} {fault['mode']}"
+    if start >= end_s:
+        return f"not flown: {what} from {start:g} s, after the run's {end_s:g} s"
+    if kind == "sensor" and fault["mode"] == "stuck":
+        node = getattr(system, "sensors", {}).get(fault["sensor"])
+        held = getattr(node, "_held", {})                # plant/devices/sensor_fault.py: the frozen frames
+        cat = default_catalogue()
+        valid = sorted({f[i] for fid, f in held.items() for i, sig in enumerate(cat.by_id[fid].signals)
+                        if sig.name == "VALID"})
+        if valid:
+            what += f" on frames of VALID {'/'.join(map(str, valid))}"
+    return f"{what} from {start:g} s"
+
+
+def _after(telemetry: Path, start_s: float) -> dict:
+    """Sun tracking and knowledge p95 from telemetry.csv rows at or after ``start_s``, as mission_run.py
+    defines them (NOMINAL fine tracking in sunlight; NOMINAL)."""
+    import numpy as np
+    with open(telemetry, newline="") as f:
+        rows = [r for r in csv.DictReader(f) if "mode" in r and float(r["t_s"]) >= start_s and r["mode"] == "NOMINAL"]
+    sun = [float(r["sun_err_deg"]) for r in rows if r["submode"] == "FINE" and r["eclipse"] == "False"
+           and r["sun_err_deg"] not in ("", "nan")]
+    know = [float(r["knowledge_err_arcsec"]) for r in rows if r["knowledge_err_arcsec"] not in ("", "nan")]
+    return {"sun_tracking_error_deg_p95": round(float(np.percentile(sun, 95)), 3) if sun else None,
+            "knowledge_error_arcsec_p95": round(float(np.percentile(know, 95)), 1) if know else None}
+
+
 def _window_figures(windows: list[dict]) -> dict:
     out = {}
     for mode in ("IMAGING", "TARGET"):
@@ -247,7 +338,7 @@ def _window_figures(windows: list[dict]) -> dict:
 
 def run_one(scn_name: str, quick: bool, duration_s: float | None, fault: dict | None, out: Path) -> dict:
     """One run of the campaign (picklable arguments: it may run in a worker process)."""
-    over = {k: dict(v) for k, v in QUIET.items()} if quick else {}
+    over = {k: dict(v) for k, v in quiet_start(scn_name).items()} if quick else {}
     for section, values in (fault or {}).get("overrides", {}).items():
         over.setdefault(section, {}).update(values)
     start = _start_s(fault, quick)
@@ -256,11 +347,17 @@ def run_one(scn_name: str, quick: bool, duration_s: float | None, fault: dict | 
     if duration_s is not None or quick:
         over["scenario"] = {"duration_s": duration_s or QUICK_DURATION_S}
     scn = scenario.load(scn_name, over)
+    end_s = scn.n_ticks * scn.tick_s
+    name = fault["name"] if fault else "fault-free"
+    if fault is not None and fault["kind"] in ("silence", "sensor") and start >= end_s:
+        return {**_error_row(fault, f"not flown: its onset {start:g} s is at or after the run's end"),
+                "detected": "not flown", "injected": injected(fault, start, end_s, None)}
     if quick:
         scn.windows.clear()
     out.mkdir(parents=True, exist_ok=True)
     seen: dict = {}
-    summary = mission_run.run(scn, out, None, None, None, setup=_setup(fault, start, scn.tick_s, seen))
+    summary = mission_run.run(scn, out, None, None, None, setup=_setup(fault, start, scn.tick_s, seen),
+                              bus_log="none" if quick else "gz")
     (out / "summary.json").write_text(json.dumps({"fault": fault, **summary}, indent=2, default=str) + "\n")
     fdir = [e for e in summary["events"] if e["name"] in FDIR_EVENTS and e["t_s"] >= start]
     times = [e["t_s"] for e in fdir] + ([seen["rejected_s"]] if "rejected_s" in seen else [])
@@ -275,15 +372,18 @@ def run_one(scn_name: str, quick: bool, duration_s: float | None, fault: dict | 
     if fault is not None and fault["kind"] == "bus":
         response.insert(0, f"{seen['injected']()} frames {fault['fault']}")
     final_mode = summary["mode_timeline"][-1]["mode"] if summary["mode_timeline"] else "SAFE"
-    return {"fault": fault["name"] if fault else "fault-free", "detected": "yes" if detected else "no",
+    figures = {"sun_tracking_error_deg_p95": summary["sun_tracking_error_deg_p95"],
+               "knowledge_error_arcsec_p95": summary["knowledge_error_arcsec_p95_nominal"]}
+    if quick:                        # the phase the quick run reaches: from the timed faults' onset on
+        figures = _after(out / "telemetry.csv", min(QUICK_AT_S, end_s))
+    return {"fault": name, "detected": "yes" if detected else "no",
             "time_to_detect_s": round(min(times) - start, 2) if times else None,
+            "injected": injected(fault, start, end_s, seen.get("system")),
             "response": "; ".join(response + [f"final mode {final_mode}"]
                                   + ([f"not detected: {fault['why_not']}"] if fault and not detected
                                      and fault.get("why_not") else [])),
-            "detumble_time_s": summary["detumble_time_s"], **_window_figures(summary["windows"]),
-            "sun_tracking_error_deg_p95": summary["sun_tracking_error_deg_p95"],
-            "knowledge_error_arcsec_p95": summary["knowledge_error_arcsec_p95_nominal"],
-            "final_mode": final_mode}
+            "detumble_time_s": None if quick else summary["detumble_time_s"],     # quick: no tumble to measure
+            **_window_figures(summary["windows"]), **figures, "final_mode": final_mode}
 
 
 def _run_spec(spec: tuple) -> dict:
@@ -294,7 +394,7 @@ def _run_spec(spec: tuple) -> dict:
 def _error_row(fault: dict | None, error: str) -> dict:
     """The table row of a run that raised or whose worker died: the same columns, the error as response."""
     return {"fault": fault["name"] if fault else "fault-free", "detected": "error", "time_to_detect_s": None,
-            "response": error, "detumble_time_s": None, **_window_figures([]), "sun_tracking_error_deg_p95": None,
+            "injected": "", "response": error, "detumble_time_s": None, **_window_figures([]), "sun_tracking_error_deg_p95": None,
             "knowledge_error_arcsec_p95": None, "final_mode": None}
 
 
@@ -344,10 +444,16 @@ def run(args: argparse.Namespace) -> int:
         w.writerows(rows)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     lines += ["| " + " | ".join("" if r[c] is None else str(r[c]) for c in cols) + " |" for r in rows]
-    (args.out / "faults.md").write_text("\n".join(lines) + "\n")
+    head = ([f"Quick run: the quiet start, {sim_s:g} s, timed faults from {min(QUICK_AT_S, sim_s):g} s; sun "
+             f"tracking and knowledge over {min(QUICK_AT_S, sim_s):g}-{sim_s:g} s (the phase it reaches), no tumble, "
+             "no passes.", ""] if args.quick else [])
+    (args.out / "faults.md").write_text("\n".join([*head, *lines, "", limits_line(rows[0])]) + "\n")
+    print(f"adcs faults: {limits_line(rows[0])}", file=sys.stderr)
     undetected = [r["fault"] for r in rows[1:] if r["detected"] == "no"]
     errors = [r["fault"] for r in rows if r["detected"] == "error"]
-    print(json.dumps({"faults": len(faults), "detected": len(faults) - len(undetected) - len(errors),
+    unflown = [r["fault"] for r in rows if r["detected"] == "not flown"]
+    print(json.dumps({"faults": len(faults), "detected": len(faults) - len(undetected) - len(errors) - len(unflown),
                       "undetected": undetected, **({"errors": errors} if errors else {}),
+                      **({"not_flown": unflown} if unflown else {}),
                       "table": str(args.out / "faults.md")}))
     return 1 if errors else 0
