@@ -113,3 +113,20 @@ def test_resume_on_a_field_beyond_csv_s_limit_is_one_line_naming_the_file(tmp_pa
         _journal(tmp_path / "c", [["0", "100", "ok", "x" * (200 * 1024), "1.0", "NOMINAL", "5"]])
     text = str(exc.value)
     assert "runs.csv line" in text and "131072" in text and "\n" not in text
+
+
+@pytest.mark.parametrize("start, needle", [("9999-06-01T00:00:00Z", "year 10000 is out of range"),
+                                           ("1950-06-01T00:00:00Z", "tai_minus_utc_s")])
+def test_a_start_the_world_cannot_hold_is_one_world_line_and_leaves_no_bus_open(tmp_path, start, needle):
+    import subprocess
+    import sys
+    from tools import scenario
+    text = (scenario.SCENARIO_DIR / "mission.toml").read_text().replace("[world]\n", f'[world]\nstart_utc = "{start}"\n', 1)
+    path = tmp_path / "late.toml"
+    path.write_text(text)
+    run = subprocess.run([sys.executable, "-m", "tools.commands.cli", "sim", "--scenario", str(path), "--duration", "2",
+                          "--bus-log", "none", "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=300,
+                         cwd=Path(__file__).resolve().parents[2])
+    assert run.returncode == 2
+    assert run.stderr.strip().splitlines() == [f"adcs sim: error: late.toml [world]: {run.stderr.split('[world]: ')[1].strip()}"]
+    assert needle in run.stderr and "LockstepBus" not in run.stderr

@@ -44,6 +44,10 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
     if start is None and line1 != (world["tle_line1"] or REFERENCE_TLE_LINE1):
         start = OnboardOrbit(world["tle_line1"] or REFERENCE_TLE_LINE1,          # the run starts at the truth's
                              world["tle_line2"] or REFERENCE_TLE_LINE2).epoch_utc  # epoch, not the old TLE's
+    try:                        # the onboard orbit and time of [world]'s start: named as [world]'s, not [adcs]'s
+        OnboardOrbit(line1, line2, start, tick_s=scn.tick_s)
+    except ValueError as exc:
+        raise ValueError(f"{scn.path.name} [world]: {exc}") from None
     config = AdcsConfig(line1, line2, start, tuple(scn.flight_model.get("inertia_kg_m2", scn.params("spacecraft").inertia_kg_m2)),
                         scn.flight_model.get("max_dipole_am2", scn.params("torquer").max_dipole_am2), windows)
     drivers = {"wheel": WheelDriver(catalogue, secoc_config=scn.secoc), "mag": MagnetometerDriver(catalogue),

@@ -63,10 +63,10 @@ class PlantSystem(Composition):
         order = ["master", "plant", "recorder"] + (["flightsw"] if flight_nodes else []) + \
             (["frame_log"] if frame_log else [])
         bus_options = {**(bus_options or {}), **model_options(interface, scn["bus"], tick_s)}
+        self.world = make_world(scn)            # before the buses: a [world] error leaves none open
+        self.world.precompute(scn.n_ticks * tick_s)
         super().__init__(cat, tick_s, interface, channel, order, bus_options)
         seed = scn["scenario"]["seed"]
-        self.world = make_world(scn)
-        self.world.precompute(scn.n_ticks * tick_s)
         self.truth = Truth()
         self.wheels = {a: WheelNode(cat, a, scn.params("wheel"), tick_s) for a in AXES}
         self.torquer = TorquerNode(cat, scn.params("torquer"), tick_s)
