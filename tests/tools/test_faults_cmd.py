@@ -4,6 +4,7 @@ import csv
 import pytest
 
 from tools.commands.cli import main
+from tools.commands import faults_cmd
 from tools.commands.faults_cmd import DEFAULT_CAMPAIGN, load_campaign
 
 CAMPAIGN = '''
@@ -50,6 +51,8 @@ def test_a_campaign_runs_and_finds_its_faults(tmp_path, capsys):
     assert md.startswith("Quick run: the quiet start, 30 s") and "\n| fault | detected | time_to_detect_s | injected |" in md
     assert rows[4]["injected"] == "STR silent from 15 s" and rows[1]["injected"] == "drop 0.05 of RW_ENC_X from 0 s"
     assert rows[0]["detumble_time_s"] == ""                           # no tumble in the quiet start: not measured
+    assert 0 < float(rows[0]["sun_tracking_error_deg_p95"]) < 1.0      # fine sun tracking from the start
+    assert "\nfault-free: meets every limit it reached: sun_tracking_error_deg_p95" in md
 
 
 def test_the_default_campaign_has_at_least_ten_checked_faults():
@@ -72,3 +75,33 @@ def test_bad_campaigns_are_refused_naming_the_entry(tmp_path, text, match):
     path.write_text(text)
     with pytest.raises(ValueError, match=match):
         load_campaign(path)
+
+
+def test_a_timed_fault_after_the_run_s_end_is_not_flown(tmp_path):
+    stuck = next(f for f in DEFAULT_CAMPAIGN if f["name"] == "star tracker stuck (valid solution)")
+    row = faults_cmd.run_one("mission", True, 10.0, stuck, tmp_path / "r")
+    assert row["detected"] == "not flown" and row["injected"] == (
+        "not flown: star_tracker stuck from 15 s, after the run's 10 s")
+    assert not (tmp_path / "r").exists()                       # nothing was run
+
+
+def test_the_fault_free_row_is_judged_by_the_campaign_s_limits_on_what_it_reached():
+    row = {"fault": "fault-free", "detumble_time_s": None, "sun_tracking_error_deg_p95": 1.747}
+    assert faults_cmd.limits_line(row).startswith("fault-free: MISSES sun_tracking_error_deg_p95 1.747 (<= 1)")
+    row["sun_tracking_error_deg_p95"] = 0.2
+    line = faults_cmd.limits_line(row)
+    assert line.startswith("fault-free: meets every limit it reached") and "Not evaluated (not reached): detumble_time_s" in line
+
+
+def test_the_quick_start_is_at_rest_with_minus_y_on_the_sun():
+    import numpy as np
+    from flightsw.adcs import quaternion as quat
+    from tools import scenario
+    from tools.composition.plant_system import make_world
+    over = faults_cmd.quiet_start("mission")
+    w0 = make_world(scenario.load("mission")).snapshot(0.0)
+    a_bi = quat.to_dcm(np.array(over["spacecraft"]["initial_q_bi"]))
+    assert np.allclose(a_bi @ w0.sun_eci, [0.0, -1.0, 0.0], atol=1e-12)
+    w_bi = (np.radians(over["spacecraft"]["initial_rate_orc_deg_s"])      # plant/spacecraft.py _initial_state
+            + a_bi @ np.asarray(w0.dcm_eci_to_orc).T @ np.array([0.0, -w0.orbit_rate_rad_s, 0.0]))
+    assert np.allclose(w_bi, 0.0, atol=1e-15)

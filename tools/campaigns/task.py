@@ -34,7 +34,7 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
             summary = mission_run.run(scn, out, None, None, None, bus_log=spec.get("bus_log", "none"))
         else:
             with tempfile.TemporaryDirectory(prefix="adcs-mc-") as tmp:
-                summary = mission_run.run(scn, Path(tmp), None, None, None, bus_log="none")
+                summary = mission_run.run(scn, Path(tmp), None, None, None, bus_log="none", plots_too=False)
         summary.pop("rate_groups", None)
         result["metrics"] = metrics.flatten(summary, scn.windows, spec.get("orbit_metrics", False))
         result["summary"] = summary

@@ -3,7 +3,7 @@
 Each fault runs the default mission scenario once, whole (tumbling start, detumbling, sun tracking,
 the imaging and target passes), beside one fault-free run; ``--quick`` runs instead the quiet start
 (``quiet_start``: at rest, pointed at the Sun; short flight timeouts, no passes, ``QUICK_DURATION_S``,
-no bus log) with the timed faults no later than ``QUICK_AT_S``, when it has settled into fine sun
+no bus log, no plots) with the timed faults no later than ``QUICK_AT_S``, when it has settled into fine sun
 tracking (NOMINAL FINE from ~10 s): its figures are those of the phase it reaches, from
 ``QUICK_AT_S`` on (sun tracking and knowledge; no tumble, so no detumble time; no passes), every
 row's over the same span. A timed fault whose onset is at or after the run's end is not flown
@@ -357,7 +357,7 @@ def run_one(scn_name: str, quick: bool, duration_s: float | None, fault: dict | 
     out.mkdir(parents=True, exist_ok=True)
     seen: dict = {}
     summary = mission_run.run(scn, out, None, None, None, setup=_setup(fault, start, scn.tick_s, seen),
-                              bus_log="none" if quick else "gz")
+                              bus_log="none" if quick else "gz", plots_too=not quick)
     (out / "summary.json").write_text(json.dumps({"fault": fault, **summary}, indent=2, default=str) + "\n")
     fdir = [e for e in summary["events"] if e["name"] in FDIR_EVENTS and e["t_s"] >= start]
     times = [e["t_s"] for e in fdir] + ([seen["rejected_s"]] if "rejected_s" in seen else [])

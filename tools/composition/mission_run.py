@@ -295,10 +295,11 @@ def _mode_timeline(app, end_s: float) -> list[dict]:
 
 def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, progress,
         mavlink: tuple[str, bytes] | None = None, setup=None, realtime: bool = False, speed: float = 1.0,
-        busy_wait: bool = False, bus_log: str = "gz") -> dict:
+        busy_wait: bool = False, bus_log: str = "gz", plots_too: bool = True) -> dict:
     """``bus_log``: gz, text or none (bus/buslog.py). ``realtime``: SYNC paced by the wall clock at ``speed`` (bus/clock.py), else lockstep. ``mavlink``: (endpoint, signing key) to expose the ground link (flightsw/tmtc) during the run,
     as the last node of the flight host. ``setup(system, app)`` may alter the composed run before it
-    starts (fault injection) and return a per-tick hook."""
+    starts (fault injection) and return a per-tick hook. ``plots_too``: the mission's PNGs (a campaign's
+    runs that nobody looks at skip them: they cost as much as a short run's simulation)."""
     from bus.catalogue import default_catalogue
     nodes, app = build_flight(default_catalogue(), scn)
     link = None
@@ -336,7 +337,8 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
                     if MODES[int(r[1])] == NOMINAL and r[5] and r[6])
     windows = [_window_metrics(rec, k, w) for k, w in enumerate(scn.windows)]
     model = system.bus_model()
-    plots.mission(out, rec, _mode_timeline(app, end_s), windows)
+    if plots_too:
+        plots.mission(out, rec, _mode_timeline(app, end_s), windows)
     return {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": end_s,
         "firmware": scn["wheel"]["firmware"], "mode_timeline": _mode_timeline(app, end_s),
