@@ -112,7 +112,7 @@ def register(sub) -> None:
                    help=f"quiet start instead of the whole scenario: at rest pointed at the Sun, no passes, timed faults "
                         f"by {QUICK_AT_S:g} s, {QUICK_DURATION_S:g} s per run")
     p.add_argument("--duration", type=float, default=None,
-                   help="simulated seconds per run (default: the scenario's, 120 with --quick)")
+                   help=f"simulated seconds per run (default: the scenario's, {QUICK_DURATION_S:g} with --quick)")
     from tools.commands.montecarlo_cmd import add_engine_args
     add_engine_args(p)
     p.add_argument("--jobs", type=int, default=None, dest="jobs", help="the same as --workers (kept for old scripts)")
