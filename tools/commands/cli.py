@@ -55,19 +55,22 @@ def positive_int(text: str) -> int:
     return value
 
 
-def index_list(text: str) -> list[int]:
-    """argparse type: integers >= 0 as ``1-10``, ``1,3,7`` or a mix (seeds, run indices); sorted, unique."""
-    out: list[int] = []
+def index_list(text: str, limit: int | None = None) -> list[int]:
+    """argparse type: integers >= 0 as ``1-10``, ``1,3,7`` or a mix (seeds, run indices); sorted, unique;
+    at most ``limit`` of them, counted before any list is made."""
+    spans: list[tuple[int, int]] = []
     try:
         for part in text.split(","):
             lo, _, hi = part.strip().partition("-")
             a, b = int(lo), int(hi) if hi else int(lo)
             if a < 0 or b < a:
                 raise ValueError
-            out.extend(range(a, b + 1))
+            spans.append((a, b))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected integers >= 0 like 1-10 or 1,3,7") from None
-    return sorted(set(out))
+    if limit is not None and sum(b - a + 1 for a, b in spans) > limit:
+        raise argparse.ArgumentTypeError(f"{text!r}: more than {limit} runs; expected at most {limit}")
+    return sorted({k for a, b in spans for k in range(a, b + 1)})
 
 
 def port_number(text: str) -> int:

@@ -22,29 +22,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tools.commands.cli import finite_positive, positive_int
+from tools.commands.cli import finite_positive, index_list, positive_int
 
 PROG = "adcs montecarlo"
 
 
 def run_list(text: str) -> list[int]:
-    """argparse type: integers >= 0 as ``1-10``, ``1,3,7`` or a mix (runs, seeds); sorted, unique, and at
-    most ``campaign.MAX_RUNS`` of them, counted before any list is made."""
+    """argparse type: run indices or seeds (``cli.index_list``), at most ``campaign.MAX_RUNS`` of them."""
     from tools.campaigns.campaign import MAX_RUNS
-    spans: list[tuple[int, int]] = []
-    try:
-        for part in text.split(","):
-            lo, _, hi = part.strip().partition("-")
-            a, b = int(lo), int(hi) if hi else int(lo)
-            if a < 0 or b < a:
-                raise ValueError
-            spans.append((a, b))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected integers >= 0 like 1-10 or 1,3,7") from None
-    if sum(b - a + 1 for a, b in spans) > MAX_RUNS:
-        raise argparse.ArgumentTypeError(f"{text!r}: more than {MAX_RUNS} runs; expected at most {MAX_RUNS} "
-                                         "(campaign.MAX_RUNS)")
-    return sorted({k for a, b in spans for k in range(a, b + 1)})
+    return index_list(text, MAX_RUNS)
 
 
 def add_engine_args(p: argparse.ArgumentParser) -> None:
