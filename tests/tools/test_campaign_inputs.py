@@ -98,13 +98,14 @@ def test_resume_drops_disagreeing_duplicates_and_garbled_rows_and_says_so(tmp_pa
         ["2", "102", "ok", "", "1.0", "NOMINAL", "7"], ["2", "102", "ok", "", "1.0", "NOMINAL", "700"],  # disagree
         ["3", "999", "ok", "", "1.0", "NOMINAL", "8"],                     # not run 3's seed
         ["x4", "104", "ok"],                                              # torn in the middle
+        ["\u00b2", "102", "ok", "", "1.0", "NOMINAL", "7"],              # a digit int() does not read
     ])
     j.close()
     assert sorted(j.done) == [0, 1]
     said = " | ".join(j.dropped)
     assert "run 1: 1 duplicate row(s) of the same result" in said
     assert "run 2: 2 rows that disagree: all dropped, re-run" in said
-    assert "2 garbled row(s)" in said and "line(s) 7, 8" in said
+    assert "3 garbled row(s)" in said and "line(s) 7, 8, 9" in said
     assert [r[0] for r in csv.reader(open(tmp_path / "c" / "runs.csv"))] == ["run", "0", "1"]
 
 

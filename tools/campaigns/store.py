@@ -73,7 +73,7 @@ class Journal:
                 raise ValueError(f"--resume: {self.path} has other columns than this campaign's; expected the same "
                                  "campaign file")
             for fields in reader:
-                k = int(fields[0]) if fields and fields[0].isdigit() and len(fields[0]) <= 6 else None
+                k = int(fields[0]) if fields and fields[0].isascii() and fields[0].isdigit() and len(fields[0]) <= 6 else None
                 if (len(fields) != len(self.columns) or k is None
                         or (seed_of is not None and fields[1] != str(seed_of(k)))):
                     garbled.append(reader.line_num)
