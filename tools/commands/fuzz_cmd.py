@@ -598,7 +598,7 @@ MC_KEYS = [*TOML_KEYS, "runs", "scenario", '"spacecraft.cp_offset_m"', '"world.s
            '"spacecraft.inertia_kg_m2[3]"', '"scenario.seed"', '"onboard_tle.age_days"', "[dispersions]",
            "[requirements]", "[calibration]", "[campaign]"]
 RUNS_CSV_VALUES = ["", "0", "1", "1000", "1001", "-1", "999999999999", "nan", '"', '"a,b"', "x" * 140_000,
-                   "ok", "failed", "\x00", "1,2,3", "ok,,1.0"]
+                   "ok", "failed", "\x00", "\u00b2", "1,2,3", "ok,,1.0"]
 
 
 def _toml_value(v) -> str:
