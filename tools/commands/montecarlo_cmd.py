@@ -27,6 +27,12 @@ from tools.commands.cli import finite_positive, index_list, positive_int
 PROG = "adcs montecarlo"
 
 
+def run_list(text: str) -> list[int]:
+    """argparse type: run indices or seeds (``cli.index_list``), at most ``campaign.MAX_RUNS`` of them."""
+    from tools.campaigns.campaign import MAX_RUNS
+    return index_list(text, MAX_RUNS)
+
+
 def add_engine_args(p: argparse.ArgumentParser) -> None:
     """--workers / --scheduler, shared by every command that runs on the campaign engine."""
     g = p.add_mutually_exclusive_group()
@@ -46,7 +52,7 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, required=True, help="campaign folder")
     add_engine_args(p)
     p.add_argument("--resume", action="store_true", help="continue the campaign in OUT: run only the missing runs")
-    p.add_argument("--only", type=index_list, default=None, metavar="K[,K-L]",
+    p.add_argument("--only", type=run_list, default=None, metavar="K[,K-L]",
                    help="fly only these runs of the campaign, e.g. 4,17 (with --keep-runs: to look into them)")
     p.add_argument("--keep-runs", action="store_true",
                    help="keep each run's artefacts (telemetry.csv, plots, bus log) in OUT/runs/ "
@@ -80,8 +86,11 @@ def run(args: argparse.Namespace) -> int:
     sim_s = camp.base["scenario"]["duration_s"]
     timeout = args.run_timeout or max(600.0, sim_s)
     columns = [*store.FIXED, *camp.columns, *camp.metric_names]
+    store.check_folder(args.out)                 # before the claim leaves its lock in someone else's folder
     with outdir.claim(args.out):
-        journal = store.Journal(args.out, columns, camp.identity_json(), args.resume)
+        journal = store.Journal(args.out, columns, camp.identity_json(), args.resume, camp.seed_of)
+        for what in journal.dropped:
+            print(f"{PROG}: --resume: {journal.path} dropped {what}", file=sys.stderr)
         try:
             wanted = range(camp.runs) if args.only is None else args.only
             missing = [k for k in wanted if k not in journal.done]
@@ -119,7 +128,12 @@ def run(args: argparse.Namespace) -> int:
                   "simulated_s_per_run": sim_s, "engine": describe,
                   "this_invocation": f"{len(missing)} runs in {wall:.1f} s wall"}
         report.write(args.out, header, rows, st, camp.columns)
+    unjudged = stats.not_evaluated(st)
+    if unjudged:
+        print(f"{PROG}: {len(unjudged)} of {len(st['requirements'])} requirement(s) NOT EVALUATED, no run measured "
+              f"them (neither passed nor failed): {'; '.join(unjudged)}", file=sys.stderr)
     print(json.dumps({"runs": st["runs"], "failed": st["failed"],
-                      "pass_rates": {q["metric"]: [q["passed"], q["runs"]] for q in st["requirements"]},
+                      "pass_rates": {q["metric"]: [q["passed"], q["runs"]] if q["evaluated"] else "NOT EVALUATED"
+                                     for q in st["requirements"]},
                       "report": str(args.out / "report.md")}))
     return 1 if st["failed"] else 0

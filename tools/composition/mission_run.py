@@ -35,6 +35,10 @@ Definitions (summary.json):
     orbit_reference_error_arcsec_max the angle between those two positions at the Earth's centre: the
                                error of the onboard nadir (ORC) and ground-target directions that
                                the window figures cannot see (they judge against the onboard reference)
+    rate_groups                per flight rate group (flightsw/scheduler.py): runs, and slips in simulated
+                               time (releases not finished by their deadline tick: 0 unless SYNC ticks were
+                               missed); in real time only (``realtime``), also wall_slips and max_run_ms,
+                               the wall clock's figures, which a lockstep run cannot give meaning to
 
 truth.csv (next to summary.json): one row per dynamics step inside the windows (the rows the window
 figures are computed from, at full float precision, so recomputing them gives summary.json's values):
@@ -291,10 +295,11 @@ def _mode_timeline(app, end_s: float) -> list[dict]:
 
 def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, progress,
         mavlink: tuple[str, bytes] | None = None, setup=None, realtime: bool = False, speed: float = 1.0,
-        busy_wait: bool = False, bus_log: str = "gz") -> dict:
+        busy_wait: bool = False, bus_log: str = "gz", plots_too: bool = True) -> dict:
     """``bus_log``: gz, text or none (bus/buslog.py). ``realtime``: SYNC paced by the wall clock at ``speed`` (bus/clock.py), else lockstep. ``mavlink``: (endpoint, signing key) to expose the ground link (flightsw/tmtc) during the run,
     as the last node of the flight host. ``setup(system, app)`` may alter the composed run before it
-    starts (fault injection) and return a per-tick hook."""
+    starts (fault injection) and return a per-tick hook. ``plots_too``: the mission's PNGs (a campaign's
+    runs that nobody looks at skip them: they cost as much as a short run's simulation)."""
     from bus.catalogue import default_catalogue
     nodes, app = build_flight(default_catalogue(), scn)
     link = None
@@ -332,7 +337,8 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
                     if MODES[int(r[1])] == NOMINAL and r[5] and r[6])
     windows = [_window_metrics(rec, k, w) for k, w in enumerate(scn.windows)]
     model = system.bus_model()
-    plots.mission(out, rec, _mode_timeline(app, end_s), windows)
+    if plots_too:
+        plots.mission(out, rec, _mode_timeline(app, end_s), windows)
     return {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": end_s,
         "firmware": scn["wheel"]["firmware"], "mode_timeline": _mode_timeline(app, end_s),
@@ -351,7 +357,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         **({"bus_model": model} if model else {}),
         "frames": system.recorder.frames, "frames_rejected": total_rejects(system.rejects()),
         "events": [{"t_s": e.t_s, "name": e.name, "severity": e.severity, "text": e.text} for e in app.events],
-        "rate_groups": app.scheduler.report(),
+        "rate_groups": app.scheduler.report(wall_clock=realtime),      # flightsw/scheduler.py: wall figures in real time only
         "real_time_factor": round(end_s / system.wall_s, 1), "wall_s": system.wall_s,
         **({"mavlink": link.report()} if link is not None else {}),
         **({"realtime": system.realtime} if realtime else {}),
