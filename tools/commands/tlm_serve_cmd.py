@@ -3,7 +3,7 @@
     adcs tlm serve --link udpin:127.0.0.1:14550          live, from the flight's MAVLink telemetry
     adcs tlm serve --replay out/mission                   a run folder (truth figures included)
     adcs tlm serve --replay run.tlog                      a recorded tlog
-    ... --screenshot docs/img/page.png [--after S] [--at T]   render in headless Chromium, save, exit
+    ... --screenshot PAGE.png [--after S] [--at T]   render in headless Chromium, save, exit
 
 The page is served on 127.0.0.1 only (``--port``, default 0: a free port, printed on the first
 line). It is a display: commands go through `adcs cmd` and `adcs param`. See docs/telemetry-page.md.
