@@ -13,6 +13,9 @@ every node ran, the host sends its TICK_DONE(k) frame, which the lockstep time m
 (in real time the master only measures it). So the same nodes run unchanged in lockstep or real
 time, in one process or many.
 
+A node may also take frames raw, before any check (``raw_subscriptions() -> {frame name:
+tap(msg)}``, SYNC included, before the tick it starts runs): a board that runs its own checks.
+
 With SecOC on (``secoc_config``, bus/secoc.py), a node that subscribes to a secured command frame
 (RW_CMD, RW_PWM, MTQ_CMD) gets the fields of its authenticated twin once freshness and MAC are
 verified, in the plain frame's order; the plain frame itself is refused (``unauthenticated``).
@@ -42,6 +45,15 @@ class Node(Protocol):
     def on_sync(self, tick: int, send: Send) -> None: ...
 
 
+def _tapped(check: Callable[[can.Message], tuple | None], taps: tuple[Callable[[can.Message], None], ...]):
+    """``check`` of a frame that ``taps`` (raw subscribers) get first, as received."""
+    def tap_then_check(msg: can.Message) -> tuple | None:
+        for tap in taps:
+            tap(msg)
+        return check(msg)
+    return tap_then_check
+
+
 class NodeHost:
     """Dispatches received frames to its nodes and runs them on SYNC."""
 
@@ -68,6 +80,13 @@ class NodeHost:
                     handlers.setdefault(twin.frame_id, []).append(handler)
         # frame id -> (check, handlers): what this host validates and hands to its nodes
         self._routes = {i: (self.receiver.checker(catalogue.by_id[i]), tuple(h)) for i, h in handlers.items()}
+        raw: dict[int, list[Callable[[can.Message], None]]] = {}
+        for node in self.nodes:     # a board behind a CAN adapter (bus/slcan_board.py) takes frames raw
+            for frame_name, tap in getattr(node, "raw_subscriptions", dict)().items():
+                raw.setdefault(catalogue[frame_name].frame_id, []).append(tap)
+        for i, taps in raw.items():
+            check, subscribed = self._routes.get(i, (lambda msg: None, ()))
+            self._routes[i] = (_tapped(check, tuple(taps)), subscribed)
         self._known = frozenset(catalogue.by_id)
         self._tick_done = Transmitter(catalogue[tick_done]) if tick_done else None
         self._local: list[can.Message] = []

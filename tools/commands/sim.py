@@ -20,6 +20,7 @@ from tools import scenario
 from tools.analysis import outdir, plots, progress
 from tools.commands.cli import finite_positive
 from tools.analysis.wheel_analysis import analyse
+from tools.composition.wheel_firmware import board_report
 from tools.composition.wheel_system import WheelSystem
 
 DEFAULT_SCENARIO = "mission"
@@ -41,8 +42,9 @@ def register(sub) -> None:
                         "no late wake-ups)")
     p.add_argument("--bus-log", choices=tuple(buslog.LOG_FILES), default="gz",
                    help="bus log in OUT: gz (bus.log.gz, default), text (bus.log) or none; candump format")
-    p.add_argument("--firmware", choices=("python", "c"), default=None,
-                   help="wheel controller firmware: the Python reference or the C build (overrides [wheel] firmware)")
+    p.add_argument("--firmware", choices=("python", "c", "qemu"), default=None,
+                   help="wheel controller firmware: the Python reference, the C build, or the C board build on "
+                        "an emulated Cortex-M per wheel (QEMU, docs/processor-in-the-loop.md); overrides [wheel] firmware")
     p.add_argument("--interface", default=None, help="python-can interface (default: scenario, then python-can config)")
     p.add_argument("--channel", default=None, help="python-can channel")
     p.add_argument("--mavlink", default=None, metavar="ENDPOINT",
@@ -110,6 +112,7 @@ def _run_with(args: argparse.Namespace, scn: scenario.Scenario, out: Path, bar) 
         "firmware": scn["wheel"]["firmware"], "open_loop": open_loop, "closed_loop": closed_loop,
         "bus_load_pct": round(data.bus_load_pct, 3), "frames": data.frames,
         "frames_rejected": total_rejects(data.rejects), "real_time_factor": round(sim_s / data.wall_s, 1),
+        **board_report(system.controllers.values()),
     }
     if data.realtime is not None:
         summary["realtime"] = data.realtime

@@ -17,10 +17,10 @@ from flightsw.drivers.magnetometer import MagnetometerDriver
 from flightsw.drivers.star_tracker import StarTrackerDriver
 from flightsw.drivers.torquer import TorquerDriver
 from flightsw.drivers.wheel import WheelDriver
-from flightsw.wheel.c import wheel_controller
 from flightsw.adcs.onboard.orbit import OnboardOrbit
 from plant.world.tle import REFERENCE_TLE_LINE1, REFERENCE_TLE_LINE2
 from plant.world.tle_age import aged_tle
+from tools.composition.wheel_firmware import wheel_controllers
 from tools.scenario import Scenario
 
 MONITORED = ("RWC_X", "RWC_Y", "RWC_Z", "MAG", "CSS", "FSS", "STR", "MTQ")
@@ -57,6 +57,5 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
     except ValueError as exc:
         raise ValueError(f"{scn.path.name} [adcs]: {exc}") from None
     nodes = [drivers["hb"], drivers["mag"], drivers["css"], drivers["fss"], drivers["str"], app,
-             drivers["mtq"], drivers["wheel"], 
-             *(wheel_controller(catalogue, a, scn["wheel"]["firmware"], scn.secoc) for a in AXES)]
+             drivers["mtq"], drivers["wheel"], *wheel_controllers(catalogue, scn)]
     return nodes, app

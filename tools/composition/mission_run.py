@@ -65,6 +65,7 @@ from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from flightsw.adcs.modes import MODES, NOMINAL
 from tools.analysis import plots
 from tools.composition.flight_system import build_flight
+from tools.composition.wheel_firmware import board_report
 from tools.composition.plant_system import PlantSystem
 from tools.scenario import Scenario
 
@@ -350,6 +351,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         "bus_load_worst_case_pct": round(system.recorder.load.load_pct(end_s), 3),
         **({"bus_model": model} if model else {}),
         "frames": system.recorder.frames, "frames_rejected": total_rejects(system.rejects()),
+        **board_report(system.fsw.nodes),
         "events": [{"t_s": e.t_s, "name": e.name, "severity": e.severity, "text": e.text} for e in app.events],
         "rate_groups": app.scheduler.report(),
         "real_time_factor": round(end_s / system.wall_s, 1), "wall_s": system.wall_s,

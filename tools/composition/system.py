@@ -157,6 +157,11 @@ class Composition:
         return out
 
     def close(self) -> None:
+        """The recorder, the buses, and every node that holds a resource of its own (``shutdown``: a
+        board's link and emulator, tools/composition/wheel_firmware.py)."""
         self.recorder.close()
+        for host in self.hosts.values():
+            for node in host.nodes:
+                getattr(node, "shutdown", lambda: None)()
         for bus in self.buses.values():
             bus.shutdown()

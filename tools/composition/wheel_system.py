@@ -14,10 +14,10 @@ from bus.contract import TICKS_PER_S
 from bus.nodes import AXES
 from bus.transport import model_options
 from flightsw.drivers.wheel import WheelDriver
-from flightsw.wheel.c import wheel_controller
 from flightsw.wheel_test import WheelCommand, WheelTestSequence
 from plant.devices.wheel import WheelStandNode, WheelNode
 from tools.composition.system import Composition
+from tools.composition.wheel_firmware import wheel_controllers
 from tools.scenario import Scenario
 
 _run_ids = itertools.count()
@@ -59,7 +59,7 @@ class WheelSystem(Composition):
         self.driver = WheelDriver(cat, secoc_config=scn.secoc)
         timeline = [WheelCommand(round(e["t_s"] * TICKS_PER_S), e["axis"], e["mode"], e["value"])
                     for e in scn.timeline]
-        self.controllers = {a: wheel_controller(cat, a, scn["wheel"]["firmware"], scn.secoc) for a in AXES}
+        self.controllers = dict(zip(AXES, wheel_controllers(cat, scn)))
         hosts = {"plant": ([self.stand, *self.wheels.values()], "TICK_DONE_PLANT"),
                  "flightsw": ([WheelTestSequence(self.driver, timeline), self.driver, *self.controllers.values()],
                               "TICK_DONE_OBC")}

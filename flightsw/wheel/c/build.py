@@ -2,6 +2,7 @@
 
     python -m flightsw.wheel.c.build            the host library (make setup runs this)
     python -m flightsw.wheel.c.build --arm      also Cortex-M0 object files and their sizes
+    python -m flightsw.wheel.c.build --board    also the board images (QEMU mps2-an385) and their map sizes
 
 1. ``cantools generate_c_source --no-floating-point-numbers --node RWC_X`` writes adcs.h / adcs.c
    from the DBC (the one source of truth for frame layouts). The firmware uses axis X's codecs for
@@ -14,6 +15,11 @@
    -Wshadow -pedantic -Werror`` into ``build/<key>/libwheelfw.so`` beside this file (or the user
    cache when the package folder is read-only), where the key hashes sources, DBC, flags and the
    cantools version: a changed source builds a new library, a running process keeps its own.
+
+3. The board (``board/``, docs/processor-in-the-loop.md): start-up, CMSDK UART driver, SLCAN lines
+   and the main loop around the same rwc.c, linked by arm-none-eabi-gcc for the Cortex-M0's
+   instruction set with no C library (``-nostdlib``, libgcc for the 64-bit divisions) into one
+   ``rwc_board_<axis>.elf`` per axis and its ``.map`` (:func:`board_image`, :func:`map_sizes`).
 
 No compiler: :class:`FirmwareBuildError` naming what is missing; ``make setup`` only prints it (the
 Python firmware needs none), ``[wheel] firmware = "c"`` refuses to run with it.
@@ -47,6 +53,10 @@ ARM_FLAGS = ("-mcpu=cortex-m0", "-mthumb", "-Os", "-ffunction-sections", "-fdata
 AXIS_FRAMES = ("RW_ENC", "RW_CMD", "RW_PWM", "RW_TLM", "HB_RWC")
 LIB_NAME = "libwheelfw.so"
 CONTRACT_H = "contract.h"
+BOARD = HERE / "board"
+BOARD_C = ("startup.c", "uart_cmsdk.c", "slcan.c", "main.c")
+BOARD_FILES = (*BOARD_C, "board.h", "slcan.h", "mps2_an385.ld")
+BOARD_LINK = ("-nostdlib", "-Wl,--gc-sections", "-T")
 # the wheel controller's own timing, in ticks, that the C firmware takes from the Python firmware
 CONTROLLER_TIMING = ("SPEED_LOOP_TICKS", "CMD_TIMEOUT_TICKS", "ENCODER_TIMEOUT_TICKS")
 
@@ -185,9 +195,92 @@ def arm_objects(dst: Path, cc: str = ARM_CC) -> dict[str, dict[str, int]]:
     return sizes
 
 
+def _board_defines(axis: str) -> tuple[str, ...]:
+    from bus.slcan_board import BOARD_DONE_ID, BOARD_STATUS_ID
+    return (f"-DBOARD_AXIS={'XYZ'.index(axis)}", f"-DBOARD_DONE_ID=0x{BOARD_DONE_ID:03X}",
+            f"-DBOARD_STATUS_ID=0x{BOARD_STATUS_ID:03X}")
+
+
+def board_image(axis: str, cc: str = ARM_CC) -> Path:
+    """The board's ELF image for wheel ``axis`` ("X", "Y", "Z"), built first if this source state has
+    none yet; its link map is beside it (``.map``)."""
+    if axis not in ("X", "Y", "Z"):
+        raise ValueError(f"board axis {axis!r}, expected X, Y or Z")
+    if not shutil.which(cc):
+        raise FirmwareBuildError(f"{cc} not found: install the cross compiler (apt-get install gcc-arm-none-eabi), "
+                                 "or run the Python or C firmware")
+    flags = (*ARM_FLAGS, "-ffreestanding", "-g", *_board_defines(axis))
+    h = hashlib.sha256(_key(cc, flags).encode() + Path(__file__).read_bytes())
+    for name in BOARD_FILES:
+        h.update((BOARD / name).read_bytes())
+    root = _build_root()
+    target = root / h.hexdigest()[:16] / f"rwc_board_{axis}.elf"
+    if target.is_file():
+        return target
+    tmp = Path(tempfile.mkdtemp(prefix="board-", dir=root))
+    try:
+        for name in BOARD_FILES:
+            shutil.copy2(BOARD / name, tmp / name)
+        generate(tmp)
+        for name in SOURCES:
+            shutil.copy2(HERE / name, tmp / name)
+        objects = []
+        for name in (*FIRMWARE_C, *BOARD_C):          # one object per source: the map names each
+            objects.append(str(tmp / name.replace(".c", ".o")))
+            _run([cc, *WARNINGS, *flags, "-I", str(tmp), "-c", str(tmp / name), "-o", objects[-1]])
+        elf = tmp / target.name
+        _run([cc, *flags, *BOARD_LINK, str(tmp / "mps2_an385.ld"), f"-Wl,-Map={elf.with_suffix('.map')}",
+              *objects, "-lgcc", "-o", str(elf)])
+        target.parent.mkdir(exist_ok=True)
+        os.replace(elf.with_suffix(".map"), target.with_suffix(".map"))
+        os.replace(elf, target)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return target
+
+
+def map_sizes(map_path: Path) -> dict[str, dict[str, int]]:
+    """Bytes each input file puts in flash code (``text``: .text, .rodata, the vectors), initialised
+    data (``data``, in RAM and its copy in flash) and zeroed data (``bss``), from a GNU ld map."""
+    out: dict[str, dict[str, int]] = {}
+    kind = None
+    pending = None
+    for line in map_path.read_text().splitlines():
+        if line.startswith("."):
+            top = line.split()[0]
+            kind = {".text": "text", ".data": "data", ".bss": "bss"}.get(top)
+            continue
+        if kind is None or not line.startswith(" ") or line.startswith("  "):
+            if pending and line.startswith("  ") and line.split()[:1] and line.split()[0].startswith("0x"):
+                parts = line.split()
+                if len(parts) >= 3:
+                    _add(out, parts[2], kind, int(parts[1], 16))
+            pending = None
+            continue
+        parts = line.split()
+        if parts and parts[0].startswith(".") and not parts[0].startswith(".ARM"):
+            if len(parts) >= 4 and parts[1].startswith("0x"):
+                _add(out, parts[3], kind, int(parts[2], 16))
+                pending = None
+            else:
+                pending = parts[0]
+    return out
+
+
+def _add(out: dict[str, dict[str, int]], source: str, kind: str | None, size: int) -> None:
+    if kind is None or size == 0:
+        return
+    name = Path(source.split("(")[0]).name + (f"({source.split('(')[1]}" if "(" in source else "")
+    name = name.replace(".o", "").replace("libgcc.a(", "libgcc(")
+    entry = out.setdefault(name, {"text": 0, "data": 0, "bss": 0})
+    entry[kind] += size
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m flightsw.wheel.c.build", description=__doc__.splitlines()[0])
     p.add_argument("--arm", action="store_true", help="also build Cortex-M0 objects and print their sizes")
+    p.add_argument("--board", action="store_true", help="also build the board images (QEMU mps2-an385) and "
+                   "print their sizes from the map file")
     p.add_argument("--strict", action="store_true", help="exit 1 when the library cannot be built")
     args = p.parse_args(argv)
     try:
@@ -199,6 +292,16 @@ def main(argv: list[str] | None = None) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             for name, s in arm_objects(Path(tmp)).items():
                 print(f"{name}: text {s['text']} data {s['data']} bss {s['bss']} bytes (cortex-m0, -Os)")
+    if args.board:
+        try:
+            for axis in "XYZ":
+                elf = board_image(axis)
+            print(f"wheel firmware board images: {elf.parent}")
+            for name, s in sorted(map_sizes(elf.with_suffix(".map")).items()):
+                print(f"  {name}: text {s['text']} data {s['data']} bss {s['bss']} bytes")
+        except FirmwareBuildError as exc:
+            print(f"wheel firmware board not built: {exc}", file=sys.stderr)
+            return 1 if args.strict else 0
     return 0
 
 
