@@ -44,7 +44,8 @@ class SlcanBoardNode:
                  line_fault: Callable[[int, can.Message], can.Message | None] | None = None,
                  done_timeout_s: float = DONE_TIMEOUT_S) -> None:
         """``describe()``: why the board may have gone (its process's state), for :class:`BoardLost`;
-        ``line_fault(tick, msg)``: what the serial line carries of ``msg`` (None: lost), a fault model."""
+        ``line_fault(tick, msg)``: what the serial line carries of ``msg``, a fault model: a frame (its
+        line), bytes (written as they are, a line garbled past SLCAN's syntax) or None (lost)."""
         self.name = name
         self.bus = bus
         self.channel = channel
@@ -77,9 +78,12 @@ class SlcanBoardNode:
             if msg is None:
                 return
         try:
+            if isinstance(msg, bytes):
+                self.bus.serialPortOrig.write(msg)
+                return
             self.bus.send(msg)
-        except (can.CanError, OSError) as exc:
-            raise self._lost(f"cannot write to it ({exc})") from None
+        except (can.CanError, OSError):
+            raise self._lost("its serial link closed") from None
         if msg.arbitration_id == SYNC_ID and msg.dlc:
             self.pending.append(msg.data[0])
 
@@ -101,8 +105,8 @@ class SlcanBoardNode:
             except ValueError:                  # a line garbled on the way back: python-can's parse
                 self.unparsable += 1
                 continue
-            except (can.CanError, OSError) as exc:
-                raise self._lost(f"link closed ({exc})") from None
+            except (can.CanError, OSError):
+                raise self._lost("its serial link closed") from None
             if msg is None:
                 continue
             if msg.arbitration_id == BOARD_DONE_ID and len(msg.data) == 8:

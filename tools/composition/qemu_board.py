@@ -58,7 +58,7 @@ def _free_port() -> int:
 
 
 def qemu_command(elf: Path, port: int) -> list[str]:
-    return [QEMU, "-machine", MACHINE, "-nodefaults", "-display", "none", "-monitor", "none",
+    return [QEMU, "-machine", MACHINE, "-nodefaults", "-nic", "none", "-display", "none", "-monitor", "none",
             "-icount", f"shift={ICOUNT_SHIFT}", "-serial", f"tcp:127.0.0.1:{port},server=on,wait=on,nodelay=on",
             "-kernel", str(elf)]
 

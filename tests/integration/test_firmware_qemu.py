@@ -1,0 +1,133 @@
+"""Processor in the loop: the wheel firmware's board build, on an emulated Cortex-M per wheel (QEMU
+mps2-an385), on the bus through python-can's slcan interface, is bit-exact with the Python
+firmware; faults on the serial line are caught by the firmware's own checks; a board that dies
+ends the run with one line naming it, and no QEMU outlives the run (docs/processor-in-the-loop.md).
+
+Skipped where QEMU or the cross compiler is not installed (.ci/run installs both)."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from bus import slcan_board
+from flightsw.wheel.c import build
+from tools import scenario
+from tools.commands.cli import main
+from tools.composition.qemu_board import QEMU
+from tools.composition.wheel_system import WheelSystem
+
+pytestmark = pytest.mark.skipif(
+    shutil.which(QEMU) is None or shutil.which(build.ARM_CC) is None,
+    reason=f"processor in the loop needs {QEMU} and {build.ARM_CC} (apt-get install qemu-system-arm "
+           "gcc-arm-none-eabi; .ci/run installs them)")
+
+ROOT = Path(__file__).resolve().parents[2]
+WHEEL_STEP_S = "62"         # the duty steps and the first speed step (60 s) of wheel-step
+MISSION_S = "10"            # the mission's start: 120 s measured once (docs/processor-in-the-loop.md)
+
+
+def _sim(tmp_path, firmware: str, *args: str) -> tuple[bytes, dict]:
+    out = tmp_path / firmware
+    assert main(["sim", *args, "--firmware", firmware, "--bus-log", "text", "--out", str(out)]) == 0
+    return (out / "bus.log").read_bytes(), json.loads((out / "summary.json").read_text())
+
+
+def _qemu_children(pid: int) -> list[int]:
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[1]) == pid and b"qemu-system-arm" in (stat.parent / "cmdline").read_bytes():
+                found.append(int(stat.parent.name))
+        except (OSError, IndexError, ValueError):
+            continue
+    return found
+
+
+@pytest.mark.parametrize("args", [("--scenario", "wheel-step", "--duration", WHEEL_STEP_S), ("--duration", MISSION_S)],
+                         ids=["wheel-step", "mission-start"])
+def test_bus_log_is_byte_identical_with_the_firmware_on_emulated_boards(tmp_path, args):
+    log_py, summary_py = _sim(tmp_path, "python", *args)
+    log_q, summary_q = _sim(tmp_path, "qemu", *args)
+    assert summary_q["firmware"] == "qemu" and len(log_q) > 100_000 and log_q == log_py
+    for key in ("frames", "bus_load_pct", "frames_rejected"):
+        assert summary_q[key] == summary_py[key]
+    ticks = round(float(args[-1]) / 0.005)
+    for name in ("RWC_X", "RWC_Y", "RWC_Z"):           # every SYNC answered and stepped on the board
+        board = summary_q["boards"][name]
+        assert board["steps"] == ticks and board["done_timeouts"] == 0 and board["rx_rejects"] == {}
+        assert 0 < board["step_instructions_mean"] <= board["step_instructions_max"] <= board["tick_instructions_max"]
+        assert board["tick_budget_used_pct_max"] < 100
+
+
+def test_faults_on_the_serial_line_are_counted_by_the_firmwares_own_checks():
+    scn = scenario.load("wheel-step", {"scenario": {"duration_s": 2.0}, "wheel": {"firmware": "qemu", "firmware_axes": "X"}})
+    system = WheelSystem(scn)
+    board = system.controllers["X"]
+
+    def line(tick: int, msg: can.Message):
+        if msg.arbitration_id == 0x121 and tick == 100:
+            return None                                  # an encoder frame lost
+        if msg.arbitration_id == 0x121 and tick == 150:
+            data = bytearray(msg.data)
+            data[0] ^= 0x04                              # one bit flipped, still a well-formed line
+            return can.Message(arbitration_id=msg.arbitration_id, data=data, is_extended_id=False)
+        if msg.arbitration_id == 0x121 and tick == 200:
+            return b"t1214QZ10010\r"                    # garbled past the SLCAN syntax
+        if msg.arbitration_id == 0x080 and tick == 249:
+            return None                                  # SYNC(250) lost
+        return msg
+
+    board.line_fault = line
+    system.run()
+    # lost 100: 101 skipped; bad CRC at 150: 151 skipped; garbled at 200: 201 skipped; 102, 152, 202 resume
+    assert board.rx_rejects == {"bad_crc": 1, "counter_skipped": 3, "tick_out_of_window": 1}
+    assert board.line_errors == 1 and board.done_timeouts == 0
+    assert len(board.step_counts) == scn.n_ticks - 2     # SYNC 250 lost, 251 refused (out of window)
+    assert board.board.proc.poll() is not None           # QEMU gone with the run
+
+
+def test_a_board_that_dies_ends_the_run_with_one_line_naming_it(tmp_path, monkeypatch, capsys):
+    on_sync = slcan_board.SlcanBoardNode.on_sync
+
+    def dying(self, tick, send):
+        if self.name == "RWC_Y" and tick == 50:
+            os.kill(self.board.proc.pid, signal.SIGKILL)
+            self.board.proc.wait(timeout=10)
+        on_sync(self, tick, send)
+
+    monkeypatch.setattr(slcan_board.SlcanBoardNode, "on_sync", dying)
+    boards = []
+    monkeypatch.setattr(WheelSystem, "run", lambda self, *a, _run=WheelSystem.run, **k: (
+        boards.extend(self.controllers.values()), _run(self, *a, **k))[1])
+    assert main(["sim", "--scenario", "wheel-step", "--duration", "2", "--firmware", "qemu", "--out", str(tmp_path / "o")]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("adcs sim: error:")]
+    assert len(err) == 1 and "RWC_Y: the board stopped at tick 51" in err[0] and "exited with code -9" in err[0], err
+    assert all(b.board.proc.poll() is not None for b in boards)     # the other two killed as well
+
+
+def test_no_qemu_outlives_a_killed_run(tmp_path):
+    cmd = [sys.executable, "-m", "tools.commands.cli", "sim", "--scenario", "wheel-step", "--duration", "60",
+           "--firmware", "qemu", "--bus-log", "none", "--out", str(tmp_path / "o")]
+    run = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while len(children := _qemu_children(run.pid)) < 3 and time.monotonic() < deadline and run.poll() is None:
+            time.sleep(0.2)
+        assert len(children) == 3
+    finally:
+        run.kill()                                       # SIGKILL: no atexit, no finally in the run
+        run.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while any(Path(f"/proc/{pid}").exists() for pid in children) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [pid for pid in children if Path(f"/proc/{pid}").exists()]
