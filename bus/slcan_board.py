@@ -16,6 +16,7 @@ naming the board; a SYNC lost on the serial line costs one bounded wait (``done_
 from __future__ import annotations
 
 import errno
+import socket
 import time
 from typing import Callable
 
@@ -29,6 +30,22 @@ DONE_TIMEOUT_S = 2.0            # the longest wait for DONE: an emulated step ta
 RX_REASONS = ("wrong_length", "bad_crc", "counter_repeated", "counter_skipped", "out_of_range",
               "tick_out_of_window")     # rwc.h RWC_RX_1..6, named as bus/receiver.py names them
 RX_SYNC = 8                     # rwc.h RWC_RX_SYNC: the SYNC was accepted and the board stepped
+BOARD_VERSION = (1, 1)          # the board's answer to V (main.c): "V0101"
+
+
+def open_link(channel: str, timeout_s: float) -> can.BusABC:
+    """python-can's slcan bus on ``channel`` (a serial port, ``/dev/ttyUSB0@921600``, or pyserial's
+    ``socket://host:port``), once the board there answers V with :data:`BOARD_VERSION`; bounded by
+    ``timeout_s``. Raises ``can.CanInitializationError`` if the port does not open, TimeoutError if
+    nothing answers."""
+    bus = can.Bus(interface="slcan", channel=channel, sleep_after_open=0)
+    sock = getattr(bus.serialPortOrig, "_socket", None)      # pyserial's socket:// port
+    if sock is not None:            # a frame per line: no Nagle delay against the peer's delayed ACK
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    if bus.get_version(timeout_s) != BOARD_VERSION:
+        bus.shutdown()
+        raise TimeoutError(f"no wheel board answered on {channel} within {timeout_s:g} s (expected V0101 to V)")
+    return bus
 
 
 class BoardLost(ConnectionError):

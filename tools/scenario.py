@@ -58,7 +58,9 @@ def _device_sections() -> dict[str, tuple[type, dict[str, tuple]]]:
     sensor_extra = {"rate_hz": (float, 0.1, 200.0, 10.0), "enabled": (bool, None, None, True),
                     "fault": (str, None, None, "none"), "fault_at_s": (float, 0.0, 1e7, 0.0)}
     # the wheel controllers' firmware, on the axes firmware_axes names (the Python reference on the others)
-    wheel_extra = {"firmware": (str, None, None, "python"), "firmware_axes": (str, None, None, "XYZ")}
+    # (firmware = "slcan": board_channels, the boards' serial ports, one per axis of firmware_axes, comma separated)
+    wheel_extra = {"firmware": (str, None, None, "python"), "firmware_axes": (str, None, None, "XYZ"),
+                   "board_channels": (str, None, None, "")}
     from plant.wheel_disturbances import WheelDisturbanceConfig
     sections = {"wheel": (WheelParams, wheel_extra), "spacecraft": (SpacecraftParams, {}), "torquer": (TorquerParams, {}),
                 "wheel_disturbances": (WheelDisturbanceConfig, {})}   # imbalance, ripple (all off by default)
@@ -81,6 +83,10 @@ def _device_section(where: str, given: dict[str, Any], cls: type, extra: dict[st
     axes = out.get("firmware_axes", "XYZ")
     if not axes or set(axes) - set(AXES) or len(set(axes)) != len(axes):
         raise ValueError(f"{where}.firmware_axes: {axes!r}, expected some of X, Y, Z once each (\"XYZ\", \"X\", \"YZ\")")
+    channels = [c for c in out.get("board_channels", "").split(",") if c.strip()]
+    if out.get("firmware") == "slcan" and len(channels) != len(axes):
+        raise ValueError(f"{where}.board_channels: {out['board_channels']!r}, expected one serial port per axis of "
+                         f"firmware_axes {axes!r}, comma separated (\"/dev/ttyUSB0@921600\", \"socket://host:port\")")
     if out.get("fault", "none") not in SENSOR_FAULTS:
         raise ValueError(f"{where}.fault: {out['fault']!r}, expected one of {', '.join(SENSOR_FAULTS)}")
     kwargs = {}
@@ -113,8 +119,9 @@ WINDOW_SCHEMA = {"mode": (str, None, None, REQUIRED), "start_s": (float, 0.0, 1e
                  "lat_deg": (float, -90.0, 90.0, 0.0), "lon_deg": (float, -180.0, 180.0, 0.0),
                  "alt_m": (float, -500.0, 9000.0, 0.0)}
 SENSOR_FAULTS = ("none", "stuck", "nan")       # plant/devices/sensor_fault.py
-FIRMWARES = ("python", "c", "qemu")            # [wheel] firmware: flightsw/wheel/, flightsw/wheel/c/ in process
-                                               # or its board build under QEMU (tools/composition/wheel_firmware.py)
+FIRMWARES = ("python", "c", "qemu", "slcan")   # [wheel] firmware: flightsw/wheel/, flightsw/wheel/c/ in process,
+                                               # its board build under QEMU or a real board on a serial port
+                                               # (tools/composition/wheel_firmware.py)
 MODE_LIMITS = {"idle": 0.0, "duty": 1.0, "speed": 6000.0, "torque": 0.005}   # |value| limits
 
 
@@ -299,7 +306,7 @@ def _secoc(path: Path, sections: dict[str, dict[str, Any]]):
     if bool(bus["secoc_key"]) == bool(bus["secoc_key_file"]):
         raise ValueError(f"{where}: secoc = true needs exactly one of secoc_key (hex) and secoc_key_file, "
                          f"got {'both' if bus['secoc_key'] else 'neither'}")
-    if sections["wheel"]["firmware"] in ("c", "qemu"):
+    if sections["wheel"]["firmware"] in ("c", "qemu", "slcan"):
         from flightsw.wheel.c import C_FIRMWARE_NO_SECOC
         refusal = C_FIRMWARE_NO_SECOC.replace('firmware = "c"', f'firmware = "{sections["wheel"]["firmware"]}"', 1)
         raise ValueError(f"{path.name}: {refusal}")

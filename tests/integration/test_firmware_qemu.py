@@ -131,3 +131,25 @@ def test_no_qemu_outlives_a_killed_run(tmp_path):
     while any(Path(f"/proc/{pid}").exists() for pid in children) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not [pid for pid in children if Path(f"/proc/{pid}").exists()]
+
+
+def test_a_board_on_a_serial_port_takes_the_same_bridge(tmp_path):
+    """firmware = "slcan": the bridge on a port it is given (a real board; here a QEMU started by hand)."""
+    from tools.composition.qemu_board import QemuBoard
+    external = QemuBoard(build.board_image("Z"), "bench board")
+    external.bus.shutdown()                  # hand the port over: QEMU's server takes the next client
+    external.bus = None
+    try:
+        logs = {}
+        for firmware in ("python", "slcan"):
+            over = {"scenario": {"duration_s": 1.0}, "wheel": {"firmware": firmware, "firmware_axes": "Z",
+                                                               "board_channels": external.channel}}
+            log = tmp_path / f"{firmware}.log"
+            WheelSystem(scenario.load("wheel-step", over), log_path=log).run()
+            logs[firmware] = log.read_bytes()
+        assert logs["slcan"] == logs["python"]
+        assert external.proc.poll() is None     # a board the run did not start is not the run's to stop
+    finally:
+        external.close()
+    with pytest.raises(ValueError, match="one serial port per axis"):
+        scenario.load("wheel-step", {"wheel": {"firmware": "slcan", "firmware_axes": "XY", "board_channels": "/dev/ttyUSB0"}})

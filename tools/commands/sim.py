@@ -42,9 +42,10 @@ def register(sub) -> None:
                         "no late wake-ups)")
     p.add_argument("--bus-log", choices=tuple(buslog.LOG_FILES), default="gz",
                    help="bus log in OUT: gz (bus.log.gz, default), text (bus.log) or none; candump format")
-    p.add_argument("--firmware", choices=("python", "c", "qemu"), default=None,
+    p.add_argument("--firmware", choices=scenario.FIRMWARES, default=None,
                    help="wheel controller firmware: the Python reference, the C build, or the C board build on "
-                        "an emulated Cortex-M per wheel (QEMU, docs/processor-in-the-loop.md); overrides [wheel] firmware")
+                        "an emulated Cortex-M per wheel (qemu) or real boards on [wheel] board_channels (slcan), "
+                        "docs/processor-in-the-loop.md; overrides [wheel] firmware")
     p.add_argument("--interface", default=None, help="python-can interface (default: scenario, then python-can config)")
     p.add_argument("--channel", default=None, help="python-can channel")
     p.add_argument("--mavlink", default=None, metavar="ENDPOINT",

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import can
 
+from bus.slcan_board import open_link
+
 QEMU = "qemu-system-arm"
 MACHINE = "mps2-an385"
 ICOUNT_SHIFT = 0                    # 2**0 ns of virtual time per instruction
@@ -94,17 +96,11 @@ class QemuBoard:
             if self.proc.poll() is not None:
                 return None
             try:
-                bus = can.Bus(interface="slcan", channel=self.channel, sleep_after_open=0)
-            except can.CanInitializationError:
+                return open_link(self.channel, max(0.1, deadline - time.monotonic()))
+            except can.CanInitializationError:          # QEMU not listening yet
                 time.sleep(0.05)
-                continue
-            sock = getattr(bus.serialPortOrig, "_socket", None)    # pyserial's socket:// port
-            if sock is not None:        # a frame per line: no Nagle delay against the peer's delayed ACK
-                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            if bus.get_version(max(0.1, deadline - time.monotonic())) == (1, 1):
-                return bus
-            bus.shutdown()
-            break
+            except TimeoutError:
+                break
         self.close()
         raise BoardStartError(f"{self.name}: the board did not answer on {self.channel} within the start "
                               f"timeout: {self.describe()}")

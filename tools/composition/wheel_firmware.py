@@ -4,7 +4,8 @@
 the others: "python" (flightsw/wheel/), "c" (flightsw/wheel/c/, in process through ctypes) or
 "qemu", the board build of the same rwc.c on an emulated Cortex-M per axis
 (tools/composition/qemu_board.py), on the bus through python-can's slcan interface as a board
-behind a USB-CAN adapter (bus/slcan_board.py). docs/processor-in-the-loop.md.
+behind a USB-CAN adapter (bus/slcan_board.py), or "slcan": a real board (or a QEMU started by
+hand) on each of ``board_channels``, through the same bridge. docs/processor-in-the-loop.md.
 """
 from __future__ import annotations
 
@@ -12,9 +13,11 @@ from statistics import mean
 
 from bus.catalogue import Catalogue
 from bus.nodes import AXES
-from bus.slcan_board import SlcanBoardNode
+import can
+
+from bus.slcan_board import SlcanBoardNode, open_link
 from flightsw.wheel.c import wheel_controller
-from tools.composition.qemu_board import INSTRUCTIONS_PER_COUNT, BoardStartError, QemuBoard
+from tools.composition.qemu_board import INSTRUCTIONS_PER_COUNT, START_TIMEOUT_S, BoardStartError, QemuBoard
 from tools.scenario import Scenario
 
 BOARD_FRAMES = ("SYNC", "RW_ENC_{}", "RW_CMD_{}")     # what a wheel board listens to (its filter)
@@ -38,14 +41,31 @@ def board_node(axis: str) -> SlcanBoardNode:
     return node
 
 
+def serial_board_node(axis: str, channel: str) -> SlcanBoardNode:
+    """The board of ``axis`` on the serial port ``channel`` (hardware in the loop)."""
+    try:
+        bus = open_link(channel, START_TIMEOUT_S)
+    except (can.CanError, TimeoutError, ValueError) as exc:
+        raise BoardStartError(f'[wheel] firmware = "slcan": RWC_{axis}: {exc}') from None
+    node = SlcanBoardNode(f"RWC_{axis}", bus, tuple(f.format(axis) for f in BOARD_FRAMES), channel)
+    node.shutdown = bus.shutdown
+    return node
+
+
 def wheel_controllers(catalogue: Catalogue, scn: Scenario) -> list:
     """The controllers of X, Y, Z in order; boards already started are closed if one fails."""
     wheel = scn["wheel"]
+    channels = dict(zip(wheel["firmware_axes"], (c.strip() for c in wheel["board_channels"].split(",") if c.strip())))
     out = []
     try:
         for axis in AXES:
             firmware = wheel["firmware"] if axis in wheel["firmware_axes"] else "python"
-            out.append(board_node(axis) if firmware == "qemu" else wheel_controller(catalogue, axis, firmware, scn.secoc))
+            if firmware == "qemu":
+                out.append(board_node(axis))
+            elif firmware == "slcan":
+                out.append(serial_board_node(axis, channels[axis]))
+            else:
+                out.append(wheel_controller(catalogue, axis, firmware, scn.secoc))
     except BaseException:
         for node in out:
             getattr(node, "shutdown", lambda: None)()

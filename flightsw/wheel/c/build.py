@@ -297,6 +297,9 @@ def main(argv: list[str] | None = None) -> int:
             for axis in "XYZ":
                 elf = board_image(axis)
             print(f"wheel firmware board images: {elf.parent}")
+            if not shutil.which("qemu-system-arm"):
+                print("note: qemu-system-arm not found: [wheel] firmware = \"qemu\" needs it "
+                      "(apt-get install qemu-system-arm)", file=sys.stderr)
             for name, s in sorted(map_sizes(elf.with_suffix(".map")).items()):
                 print(f"  {name}: text {s['text']} data {s['data']} bss {s['bss']} bytes")
         except FirmwareBuildError as exc:

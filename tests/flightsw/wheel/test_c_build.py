@@ -207,3 +207,22 @@ def test_the_firmware_follows_a_changed_contract(cc, tmp_path, monkeypatch, cata
     assert beats(tmp_path / "as_is") == 400 // contract.HEARTBEAT_TICKS
     monkeypatch.setattr(contract, "HEARTBEAT_TICKS", 40)
     assert beats(tmp_path / "changed") == 10
+
+
+@pytest.mark.skipif(shutil.which(build.ARM_CC) is None, reason="arm-none-eabi-gcc not installed")
+def test_board_images_carry_the_same_rwc_c_with_no_c_library_and_the_map_accounts_for_them():
+    elf = build.board_image("Y")
+    assert build.board_image("Y") == elf                 # built once per source state
+    sizes = build.map_sizes(elf.with_suffix(".map"))
+    assert {"rwc", "adcs", "startup", "uart_cmsdk", "slcan", "main"} <= set(sizes)
+    assert not [name for name in sizes if "libc" in name]          # no C library, so no malloc either
+    assert sizes["rwc"]["data"] == sizes["rwc"]["bss"] == 0       # rwc.c keeps its state in the caller's struct
+    out = subprocess.run([build.ARM_CC.replace("gcc", "size"), "-A", str(elf)], capture_output=True, text=True,
+                         check=True).stdout
+    sections = {line.split()[0]: int(line.split()[1]) for line in out.splitlines()[2:] if line.strip()}
+    for kind in ("text", "bss"):                         # the map's files add up to the sections, but for fill
+        assert 0 <= sections[f".{kind}"] - sum(s[kind] for s in sizes.values()) < 16
+    nm = subprocess.run([build.ARM_CC.replace("gcc", "nm"), str(elf)], capture_output=True, text=True, check=True).stdout
+    assert "rwc_step" in nm and "malloc" not in nm and "__aeabi_d" not in nm
+    with pytest.raises(ValueError, match="expected X, Y or Z"):
+        build.board_image("W")
