@@ -19,10 +19,12 @@ import can
 import pytest
 
 from bus import slcan_board
+from bus.catalogue import default_catalogue
 from flightsw.wheel.c import build
 from tools import scenario
 from tools.commands.cli import main
 from tools.composition.qemu_board import QEMU
+from tools.composition.wheel_firmware import board_report
 from tools.composition.wheel_system import WheelSystem
 
 pytestmark = pytest.mark.skipif(
@@ -31,14 +33,8 @@ pytestmark = pytest.mark.skipif(
            "gcc-arm-none-eabi; .ci/run installs them)")
 
 ROOT = Path(__file__).resolve().parents[2]
-WHEEL_STEP_S = "62"         # the duty steps and the first speed step (60 s) of wheel-step
-MISSION_S = "10"            # the mission's start: 120 s measured once (docs/processor-in-the-loop.md)
-
-
-def _sim(tmp_path, firmware: str, *args: str) -> tuple[bytes, dict]:
-    out = tmp_path / firmware
-    assert main(["sim", *args, "--firmware", firmware, "--bus-log", "text", "--out", str(out)]) == 0
-    return (out / "bus.log").read_bytes(), json.loads((out / "summary.json").read_text())
+WHEEL_STEP_SPEEDUP = 20     # wheel-step's timeline 20 times faster: its duty and speed steps in 8.5 s
+MISSION_S = "10"            # the mission's start (the full 120 s: docs/processor-in-the-loop.md)
 
 
 def _qemu_children(pid: int) -> list[int]:
@@ -53,20 +49,48 @@ def _qemu_children(pid: int) -> list[int]:
     return found
 
 
-@pytest.mark.parametrize("args", [("--scenario", "wheel-step", "--duration", WHEEL_STEP_S), ("--duration", MISSION_S)],
-                         ids=["wheel-step", "mission-start"])
-def test_bus_log_is_byte_identical_with_the_firmware_on_emulated_boards(tmp_path, args):
-    log_py, summary_py = _sim(tmp_path, "python", *args)
-    log_q, summary_q = _sim(tmp_path, "qemu", *args)
-    assert summary_q["firmware"] == "qemu" and len(log_q) > 100_000 and log_q == log_py
-    for key in ("frames", "bus_load_pct", "frames_rejected"):
-        assert summary_q[key] == summary_py[key]
-    ticks = round(float(args[-1]) / 0.005)
-    for name in ("RWC_X", "RWC_Y", "RWC_Z"):           # every SYNC answered and stepped on the board
-        board = summary_q["boards"][name]
+def _modes(log: bytes, name: str) -> set[int]:
+    spec = default_catalogue()[name]
+    tag = f"{spec.frame_id:03X}#".encode()
+    return {spec.unpack(bytes.fromhex(line.split(tag)[1].split()[0].decode()))[0]
+            for line in log.splitlines() if tag in line}
+
+
+def _check_boards(boards: dict, ticks: int) -> None:
+    assert set(boards) == {"RWC_X", "RWC_Y", "RWC_Z"}
+    for board in boards.values():                     # every SYNC answered and stepped on the board
         assert board["steps"] == ticks and board["done_timeouts"] == 0 and board["rx_rejects"] == {}
         assert 0 < board["step_instructions_mean"] <= board["step_instructions_max"] <= board["tick_instructions_max"]
         assert board["tick_budget_used_pct_max"] < 100
+
+
+def test_wheel_step_bus_log_is_byte_identical_with_the_firmware_on_emulated_boards(tmp_path):
+    logs = {}
+    for firmware in ("python", "qemu"):
+        scn = scenario.load("wheel-step", {"scenario": {"duration_s": 170.0 / WHEEL_STEP_SPEEDUP},
+                                           "wheel": {"firmware": firmware}})
+        for event in scn.timeline:
+            event["t_s"] /= WHEEL_STEP_SPEEDUP
+        system = WheelSystem(scn, log_path=tmp_path / f"{firmware}.log")
+        system.run()
+        logs[firmware] = (tmp_path / f"{firmware}.log").read_bytes()
+        if firmware == "qemu":
+            _check_boards(board_report(system.controllers.values())["boards"], scn.n_ticks)
+    assert len(logs["qemu"]) > 300_000 and logs["qemu"] == logs["python"]
+    assert _modes(logs["qemu"], "RW_CMD_X") >= {1, 2}        # duty, then speed commands on the test stand
+
+
+def test_mission_start_bus_log_is_byte_identical_with_the_firmware_on_emulated_boards(tmp_path):
+    summaries, logs = {}, {}
+    for firmware in ("python", "qemu"):
+        out = tmp_path / firmware
+        assert main(["sim", "--duration", MISSION_S, "--firmware", firmware, "--bus-log", "text", "--out", str(out)]) == 0
+        logs[firmware] = (out / "bus.log").read_bytes()
+        summaries[firmware] = json.loads((out / "summary.json").read_text())
+    assert summaries["qemu"]["firmware"] == "qemu" and len(logs["qemu"]) > 300_000 and logs["qemu"] == logs["python"]
+    for key in ("frames", "bus_load_pct", "frames_rejected", "mode_timeline"):
+        assert summaries["qemu"][key] == summaries["python"][key]
+    _check_boards(summaries["qemu"]["boards"], round(float(MISSION_S) / 0.005))
 
 
 def test_faults_on_the_serial_line_are_counted_by_the_firmwares_own_checks():
