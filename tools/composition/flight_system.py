@@ -7,7 +7,6 @@ from __future__ import annotations
 from datetime import datetime
 
 from bus.catalogue import Catalogue
-from bus.nodes import AXES
 from flightsw.adcs.app import AdcsApp, AdcsConfig
 from flightsw.adcs.modes import Window
 from flightsw.drivers.css import CssDriver
