@@ -26,7 +26,8 @@ from bus.nodes import SYNC_ID
 
 BOARD_DONE_ID = 0x7F0           # board -> bridge: one per SYNC line (main.c documents the bytes)
 BOARD_STATUS_ID = 0x7F1         # board -> bridge: rwc_receive's reject counters, when one changed
-DONE_TIMEOUT_S = 2.0            # the longest wait for DONE: an emulated step takes milliseconds
+DONE_TIMEOUT_S = 10.0           # the longest wait for DONE: a step takes milliseconds, 0.6 s seen on a
+                                # host loaded 12 times over its cores; a wait cut short loses frames
 RX_REASONS = ("wrong_length", "bad_crc", "counter_repeated", "counter_skipped", "out_of_range",
               "tick_out_of_window")     # rwc.h RWC_RX_1..6, named as bus/receiver.py names them
 RX_SYNC = 8                     # rwc.h RWC_RX_SYNC: the SYNC was accepted and the board stepped
