@@ -15,6 +15,7 @@ from typing import Callable
 
 from bus.catalogue import Catalogue
 from bus.frame import Frame
+from bus.slcan_board import RX_REASONS, RX_SYNC
 from flightsw.wheel.controller import ROTOR_INERTIA_NKGM2, WheelController
 
 FIRMWARES = ("python", "c")
@@ -22,9 +23,7 @@ C_FIRMWARE_NO_SECOC = ('[wheel] firmware = "c" does not implement SecOC ([bus] s
                        'authenticate RW_PWM nor verify RW_CMD; use firmware = "python" or secoc = false')
 AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 MAX_FRAMES = 3
-RX_REASONS = ("wrong_length", "bad_crc", "counter_repeated", "counter_skipped", "out_of_range",
-              "tick_out_of_window")
-RX_OK, RX_NOT_MINE, RX_SYNC = 0, 7, 8
+RX_OK, RX_NOT_MINE = 0, 7      # rwc_receive's results; its reject reasons and RX_SYNC: the board protocol's
 
 _i64, _i32, _u32, _u16, _u8 = ctypes.c_int64, ctypes.c_int32, ctypes.c_uint32, ctypes.c_uint16, ctypes.c_uint8
 

@@ -26,7 +26,7 @@
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
 #define SYST_ENABLE_CPU_CLOCK 5u
 #define SYST_MASK 0xFFFFFFu
-#define STATUS_LEN 6u
+#define STATUS_LEN ((uint8_t)(sizeof(((rwc_state_t *)0)->rx_rejects) / sizeof(uint32_t)))   /* rwc.h */
 #define DONE_LEN 8u
 
 static rwc_state_t st;
