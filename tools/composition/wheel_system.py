@@ -59,7 +59,12 @@ class WheelSystem(Composition):
         self.driver = WheelDriver(cat, secoc_config=scn.secoc)
         timeline = [WheelCommand(round(e["t_s"] * TICKS_PER_S), e["axis"], e["mode"], e["value"])
                     for e in scn.timeline]
-        self.controllers = dict(zip(AXES, wheel_controllers(cat, scn)))
+        try:
+            self.controllers = dict(zip(AXES, wheel_controllers(cat, scn)))
+        except BaseException:               # a board that did not start: the buses opened above close
+            for bus in self.buses.values():
+                bus.shutdown()
+            raise
         hosts = {"plant": ([self.stand, *self.wheels.values()], "TICK_DONE_PLANT"),
                  "flightsw": ([WheelTestSequence(self.driver, timeline), self.driver, *self.controllers.values()],
                               "TICK_DONE_OBC")}
