@@ -180,6 +180,7 @@ def _wheel_step(scn, out: Path, interface, channel, bar, realtime, speed, busy_w
     from bus.receiver import total_rejects
     from tools.analysis import plots
     from tools.analysis.wheel_analysis import RAD_S_TO_RPM, analyse
+    from tools.composition.wheel_firmware import board_report
     from tools.composition.wheel_system import WheelSystem
     system = WheelSystem(scn, interface, channel, log_path=buslog.log_path(out, bus_log))
     data = system.run(realtime=realtime, speed=speed, progress=bar, busy_wait=busy_wait)
@@ -197,7 +198,7 @@ def _wheel_step(scn, out: Path, interface, channel, bar, realtime, speed, busy_w
         "firmware": scn["wheel"]["firmware"], "open_loop": open_loop, "closed_loop": closed_loop,
         "bus_load_pct": round(data.bus_load_pct, 3), "frames": data.frames,
         "frames_rejected": total_rejects(data.rejects), "real_time_factor": round(sim_s / data.wall_s, 1),
-        "wall_s": data.wall_s,
+        "wall_s": data.wall_s, **board_report(system.controllers.values()),
     }
     if data.realtime is not None:
         summary["realtime"] = data.realtime

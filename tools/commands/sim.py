@@ -17,7 +17,7 @@ from pathlib import Path
 
 from bus.buslog import LOG_FILES
 from flightsw.tmtc import keys
-from tools import api
+from tools import api, scenario
 from tools.commands.cli import finite_positive
 
 DEFAULT_SCENARIO = "mission"
@@ -39,8 +39,10 @@ def register(sub) -> None:
                         "no late wake-ups)")
     p.add_argument("--bus-log", choices=tuple(LOG_FILES), default="gz",
                    help="bus log in OUT: gz (bus.log.gz, default), text (bus.log) or none; candump format")
-    p.add_argument("--firmware", choices=("python", "c"), default=None,
-                   help="wheel controller firmware: the Python reference or the C build (overrides [wheel] firmware)")
+    p.add_argument("--firmware", choices=scenario.FIRMWARES, default=None,
+                   help="wheel controller firmware: the Python reference, the C build, or the C board build on "
+                        "an emulated Cortex-M per wheel (qemu) or real boards on [wheel] board_channels (slcan), "
+                        "docs/processor-in-the-loop.md; overrides [wheel] firmware")
     p.add_argument("--interface", default=None, help="python-can interface (default: scenario, then python-can config)")
     p.add_argument("--channel", default=None, help="python-can channel")
     p.add_argument("--mavlink", default=None, metavar="ENDPOINT",

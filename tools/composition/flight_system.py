@@ -7,7 +7,6 @@ from __future__ import annotations
 from datetime import datetime
 
 from bus.catalogue import Catalogue
-from bus.nodes import AXES
 from flightsw.adcs.app import AdcsApp, AdcsConfig
 from flightsw.adcs.modes import Window
 from flightsw.drivers.css import CssDriver
@@ -18,10 +17,10 @@ from flightsw.drivers.magnetometer import MagnetometerDriver
 from flightsw.drivers.star_tracker import StarTrackerDriver
 from flightsw.drivers.torquer import TorquerDriver
 from flightsw.drivers.wheel import WheelDriver
-from flightsw.wheel.c import wheel_controller
 from flightsw.adcs.onboard.orbit import OnboardOrbit
 from plant.world.tle import REFERENCE_TLE_LINE1, REFERENCE_TLE_LINE2
 from plant.world.tle_age import aged_tle
+from tools.composition.wheel_firmware import wheel_controllers
 from tools.scenario import Scenario
 
 MONITORED = ("RWC_X", "RWC_Y", "RWC_Z", "MAG", "CSS", "FSS", "STR", "MTQ")
@@ -63,6 +62,5 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
         raise ValueError(f"{scn.path.name} [adcs]: {exc}") from None
     drivers["link"] = LinkMonitor(catalogue, drivers["wheel"], scn.tick_s, app.fdir)
     nodes = [drivers["hb"], drivers["link"], drivers["mag"], drivers["css"], drivers["fss"], drivers["str"], app,
-             drivers["mtq"], drivers["wheel"], 
-             *(wheel_controller(catalogue, a, scn["wheel"]["firmware"], scn.secoc) for a in AXES)]
+             drivers["mtq"], drivers["wheel"], *wheel_controllers(catalogue, scn)]
     return nodes, app
