@@ -32,6 +32,7 @@ from tools.ground.telemetry_page.store import SERIES, TelemetryStore
 UPDATE_MS = 1000
 POINTS_PER_UPDATE = 10          # per series and update: a 50 Hz stream is drawn at 10 points a second
 DISPLAY_POINTS = 7_200          # per series in the browser: 12 min at 10 points a second
+X_STEP_S = 60.0                 # live: the time axis ends at the next whole minute, so it moves once a minute
 WIDTH = 1100
 MODE_COLOURS = {"SAFE": "#d62728", "NOMINAL": "#2ca02c", "IMAGING": "#1f77b4", "TARGET": "#9467bd"}
 AXIS_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c")
@@ -72,6 +73,7 @@ class Page:
         # recomputed, and every plot repainted, once per streamed source (7 x 7 repaints a second)
         self.x = Range1d(0.0, 1.0)
         self.y_ranges: list[tuple[Range1d, str, tuple[str, ...]]] = []
+        self._y_set: dict[int, bool] = {}
         self.cursor_lines: list[Span] = []
         self.values = {key: Div(text="-", name=f"value-{key}", styles={"font-family": "monospace"})
                        for key in ("source", "t-sim", "wall", "mode", "att-error", "sigma", "speed-x", "speed-y",
@@ -224,19 +226,26 @@ class Page:
             self.events.data = events
 
     def _follow(self) -> None:
-        """The shared time axis from the oldest sample held to now; each linear plot's y range around
-        what it holds (5 % margin)."""
+        """The shared time axis from the oldest sample held to the next whole ``X_STEP_S`` after now, and
+        each linear plot's y range grown (never shrunk, 20 % headroom) to what it holds: a range moves
+        rarely, since every move repaints every plot sharing it."""
         t0, t1 = self._time_span()
-        if t1 > t0 and (self.x.start, self.x.end) != (t0, t1):
-            self.x.update(start=t0, end=t1)
+        end = (math.floor(t1 / X_STEP_S) + 1) * X_STEP_S
+        if t1 > t0 and (self.x.start, self.x.end) != (t0, end):
+            if self.replay or end != self.x.end or self.x.start > t0:
+                self.x.update(start=t0, end=t1 if self.replay else end)
         for y, name, columns in self.y_ranges:
             data = self.sources[name].data
             values = [v for c in columns for v in data[c] if v is not None and math.isfinite(v)]
-            if values:
-                lo, hi = min(values), max(values)
-                pad = 0.05 * (hi - lo) or 1.0
-                if (y.start, y.end) != (lo - pad, hi + pad):
-                    y.update(start=lo - pad, end=hi + pad)
+            if not values:
+                continue
+            lo, hi = min(values), max(values)
+            if self.replay or not self._y_set.get(id(y)):
+                y.update(start=lo - (0.05 * (hi - lo) or 1.0), end=hi + (0.05 * (hi - lo) or 1.0))
+                self._y_set[id(y)] = True
+            elif lo < y.start or hi > y.end:
+                pad = 0.2 * (max(hi, y.end) - min(lo, y.start)) or 1.0
+                y.update(start=min(lo, y.start) - pad, end=max(hi, y.end) + pad)
 
     def show_until(self, t: float) -> None:
         """Replay: the run up to simulation time ``t``; the header the values at it."""
