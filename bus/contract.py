@@ -20,6 +20,13 @@ Coil window, from MTQ_CMD ``ON_X`` (scale ms per count, [min|max] in ms):
     for at most MAX_ON_COUNTS * ON_TIME_LSB_MS = 800 ms from the period start, so ticks
     [COIL_FREE_START_TICKS, MAGNETIC_PERIOD_TICKS) = [160, 200) are coil-free for the magnetometer.
 PWM: PWM_FULL_SCALE = RW_PWM_* ``DUTY`` raw maximum (1023 = full duty; the DBC scale is 1/1023).
+Wheel encoder, from RW_ENC_* ``ANGLE``: ENCODER_BITS = its length (12), ENCODER_COUNTS = 2**12 = 4096
+counts a turn (the DBC scale, 360/4096 deg, checked).
+Wheel command limits, |SETPOINT| by RW_CMD_* MODE (the frame's comment states the unit and limit of
+each mode; its numbers are read and checked against the signals):
+    duty: PWM_FULL_SCALE counts; speed: WHEEL_SPEED_LIMIT_HALF_RPM = SETPOINT's raw maximum (12000) in
+    the setpoint's 0.5 rpm, i.e. WHEEL_SPEED_LIMIT_RPM = 6000 rpm, checked to be the encoder's aliasing
+    limit, half a turn per tick = 60 / (2 TICK_S) rpm; torque: WHEEL_TORQUE_LIMIT_UNM = 5000 uN m.
 
 ``check_tick_s(tick_s)``: a run's tick must be this tick. The wheel firmware's units (counts per
 tick), its 100 ms loop, the rate groups and the torquer's 10 ms on-time grid are all counted in
@@ -29,6 +36,8 @@ tick), its 100 ms loop, the rate groups and the torquer's 10 ms on-time grid are
 from __future__ import annotations
 
 import math
+import re
+from fractions import Fraction
 
 from bus.catalogue import default_catalogue
 from bus.nodes import AXES
@@ -107,6 +116,42 @@ _DUTY = {default_catalogue()[f"RW_PWM_{a}"].signal("DUTY").raw_max for a in AXES
 if len(_DUTY) != 1:
     raise ValueError(f"bus/adcs.dbc: RW_PWM_* DUTY must share one full scale, found {sorted(_DUTY)}")
 PWM_FULL_SCALE: int = _DUTY.pop()
+
+_ANGLE = {(s.length, s.scale, s.offset, s.signed) for s in
+          (default_catalogue()[f"RW_ENC_{a}"].signal("ANGLE") for a in AXES)}
+if len(_ANGLE) != 1:
+    raise ValueError(f"bus/adcs.dbc: RW_ENC_* ANGLE must share one layout, found {sorted(_ANGLE)}")
+ENCODER_BITS, _angle_scale, _angle_offset, _angle_signed = _ANGLE.pop()
+ENCODER_COUNTS: int = 1 << ENCODER_BITS
+if _angle_signed or _angle_offset != 0 or _angle_scale * ENCODER_COUNTS != 360.0:
+    raise ValueError(f"bus/adcs.dbc: RW_ENC_* ANGLE must be unsigned counts of 360/{ENCODER_COUNTS} deg, "
+                     f"no offset; found scale {_angle_scale}, offset {_angle_offset}")
+
+_LIMITS_TEXT = re.compile(r"duty counts of 1/(\d+) \(\|sp\| <= (\d+)\); speed ([\d.]+) rpm "
+                          r"\(\|sp\| <= (\d+)\); torque 1 uNm \(\|sp\| <= (\d+)\)")
+
+
+def _setpoint_limits() -> tuple[int, int]:
+    """(speed limit in setpoint units, torque limit in uN m) as RW_CMD_X's comment (the Y and Z frames
+    have its layout) and every RW_CMD_* SETPOINT range say."""
+    words = _LIMITS_TEXT.search(_DB.get_message_by_name("RW_CMD_X").comment or "")
+    if words is None:
+        raise ValueError("bus/adcs.dbc: RW_CMD_X's comment must state each mode's SETPOINT limit as "
+                         "'duty counts of 1/N (|sp| <= N); speed L rpm (|sp| <= S); torque 1 uNm (|sp| <= T)'")
+    full, duty, lsb_rpm, speed, torque = words.groups()
+    ranges = {(s.raw_min, s.raw_max) for s in (default_catalogue()[f"RW_CMD_{a}"].signal("SETPOINT") for a in AXES)}
+    if int(full) != PWM_FULL_SCALE or int(duty) != PWM_FULL_SCALE:
+        raise ValueError(f"bus/adcs.dbc: RW_CMD_X duty limit {duty} of 1/{full}, expected {PWM_FULL_SCALE} "
+                         "(RW_PWM_* DUTY's full scale)")
+    if ranges != {(-int(speed), int(speed))} or Fraction(lsb_rpm) * int(speed) != Fraction(60 * TICKS_PER_S, 2):
+        raise ValueError(f"bus/adcs.dbc: RW_CMD_* speed limit {speed} x {lsb_rpm} rpm, SETPOINT ranges "
+                         f"{sorted(ranges)}: expected the encoder's aliasing limit, {60 * TICKS_PER_S // 2} rpm, "
+                         "as every SETPOINT's symmetric range")
+    return int(speed), int(torque)
+
+
+WHEEL_SPEED_LIMIT_HALF_RPM, WHEEL_TORQUE_LIMIT_UNM = _setpoint_limits()
+WHEEL_SPEED_LIMIT_RPM: int = 60 * TICKS_PER_S // 2
 
 
 def check_tick_s(tick_s: float, where: str = "tick_s") -> float:

@@ -20,8 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from bus.arbitration import TX_BACKLOG_FRAMES
-from bus.contract import TICK_S, check_tick_s
+from bus.contract import TICK_S, WHEEL_SPEED_LIMIT_RPM, WHEEL_TORQUE_LIMIT_UNM, check_tick_s
 from bus.load import NOMINAL_BITRATE
+from bus.nodes import AXES
 from bus.secoc import DEFAULT_WINDOW as SECOC_DEFAULT_WINDOW, MAX_WINDOW as SECOC_MAX_WINDOW
 from plant.world.tle_age import MAX_AGE_DAYS
 
@@ -101,7 +102,6 @@ def _device_section(where: str, given: dict[str, Any], cls: type, extra: dict[st
 
 TIMELINE_SCHEMA = {"t_s": (float, 0.0, 1e7, REQUIRED), "axis": (str, None, None, REQUIRED),
                    "mode": (str, None, None, REQUIRED), "value": (float, -1e4, 1e4, 0.0)}
-AXES = ("X", "Y", "Z")
 KINDS = ("wheel-step", "plant", "mission")   # wheels on a test stand; the plant alone; flight software + plant
 WINDOW_SCHEMA = {"mode": (str, None, None, REQUIRED), "start_s": (float, 0.0, 1e7, REQUIRED),
                  "end_s": (float, 0.0, 1e7, REQUIRED), "approach_s": (float, 0.0, 3600.0, 0.0),
@@ -110,7 +110,8 @@ WINDOW_SCHEMA = {"mode": (str, None, None, REQUIRED), "start_s": (float, 0.0, 1e
                  "alt_m": (float, -500.0, 9000.0, 0.0)}
 SENSOR_FAULTS = ("none", "stuck", "nan")       # plant/devices/sensor_fault.py
 FIRMWARES = ("python", "c")                    # [wheel] firmware: flightsw/wheel/ or flightsw/wheel/c/
-MODE_LIMITS = {"idle": 0.0, "duty": 1.0, "speed": 6000.0, "torque": 0.005}   # |value| limits
+# |value| limits: full duty, and the wheel command limits of bus/contract.py in rpm and N m
+MODE_LIMITS = {"idle": 0.0, "duty": 1.0, "speed": float(WHEEL_SPEED_LIMIT_RPM), "torque": WHEEL_TORQUE_LIMIT_UNM / 1e6}
 
 
 @dataclass

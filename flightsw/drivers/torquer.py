@@ -27,9 +27,9 @@ from dataclasses import dataclass
 from bus import secoc
 from bus.catalogue import Catalogue
 from bus.contract import MAGNETIC_PERIOD_TICKS, MAX_ON_COUNTS, ON_TIME_LSB_MS, cycle_ticks
+from bus.nodes import AXES
 
 CMD_FRAME, TLM_FRAME = "MTQ_CMD", "MTQ_TLM"
-AXES = ("X", "Y", "Z")
 MAX_COUNTS = MAX_ON_COUNTS           # at most 80 % of a 1 s period (MTQ_CMD range, bus/contract.py)
 PERIOD_TICKS = MAGNETIC_PERIOD_TICKS  # 1 s magnetic control period (MTQ_CMD cycle)
 DEFAULT_STALE_TICKS = 2 * cycle_ticks(TLM_FRAME)   # two missed telemetry frames (400)

@@ -30,7 +30,8 @@ from __future__ import annotations
 
 from bus import secoc
 from bus.catalogue import Catalogue
-from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, TICK_MS, TICKS_PER_S, WHEEL_LOOP_TICKS
+from bus.contract import (HB_OPERATIONAL, HEARTBEAT_TICKS, TICK_MS, TICKS_PER_S, WHEEL_LOOP_TICKS,
+                          WHEEL_SPEED_LIMIT_HALF_RPM, WHEEL_TORQUE_LIMIT_UNM)
 from bus.transmitter import Transmitter, heartbeat_transmitter
 from flightsw.fixedpoint import saturate_sym, shift_round, div_round
 from flightsw.wheel.encoder import Encoder
@@ -39,7 +40,8 @@ from flightsw.wheel.speed_loop import DUTY_MAX, SpeedLoop
 
 MODE_IDLE, MODE_DUTY, MODE_SPEED, MODE_TORQUE = 0, 1, 2, 3
 STATUS_SATURATED, STATUS_CMD_TIMEOUT, STATUS_ENCODER_FAULT, STATUS_CMD_REJECTED = 1, 2, 4, 8
-SETPOINT_LIMIT = {MODE_IDLE: 0, MODE_DUTY: DUTY_MAX, MODE_SPEED: 12000, MODE_TORQUE: 5000}
+SETPOINT_LIMIT = {MODE_IDLE: 0, MODE_DUTY: DUTY_MAX, MODE_SPEED: WHEEL_SPEED_LIMIT_HALF_RPM,   # bus/contract.py
+                  MODE_TORQUE: WHEEL_TORQUE_LIMIT_UNM}
 
 SPEED_LOOP_TICKS = WHEEL_LOOP_TICKS   # 100 ms (RW_PWM / RW_TLM cycle, bus/contract.py)
 CMD_TIMEOUT_TICKS = TICKS_PER_S       # 1 s without a valid command

@@ -9,7 +9,8 @@ lost frame never turns into a doubled speed.
 """
 from __future__ import annotations
 
-ENCODER_BITS = 12
+from bus.contract import ENCODER_BITS      # 12, RW_ENC ANGLE (bus/contract.py)
+
 SAMPLE_COUNTER_BITS = 8
 ANGLE_MASK = (1 << ENCODER_BITS) - 1
 HALF_TURN = 1 << (ENCODER_BITS - 1)

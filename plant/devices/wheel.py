@@ -39,12 +39,11 @@ from typing import Protocol
 
 from bus.catalogue import Catalogue
 from bus.checks import is_finite_real
-from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE
+from bus.contract import ENCODER_COUNTS, HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE
 from bus.transmitter import Transmitter, heartbeat_transmitter
 from plant.wheel_disturbances import ROTOR_INERTIA_KG_M2
 
 TWO_PI = 2.0 * math.pi
-ENCODER_COUNTS = 4096
 COUNTS_PER_RAD = ENCODER_COUNTS / TWO_PI
 
 

@@ -38,3 +38,52 @@ def test_a_tick_the_firmware_cannot_follow_is_refused(tick_s):
     with pytest.raises(ValueError, match=r"expected 0.005 \(the DBC's SYNC tick\)"):
         contract.check_tick_s(tick_s)
     assert contract.check_tick_s(0.005) == 0.005
+
+
+def test_the_wheel_limits_are_read_from_the_dbc():
+    db = default_catalogue().db
+    angle = db.get_message_by_name("RW_ENC_Z").get_signal_by_name("ANGLE")
+    assert contract.ENCODER_COUNTS == 2 ** angle.length == round(360 / angle.scale) == 4096
+    sp = db.get_message_by_name("RW_CMD_Y").get_signal_by_name("SETPOINT")
+    assert contract.WHEEL_SPEED_LIMIT_HALF_RPM == sp.maximum == -sp.minimum == 12000
+    assert contract.WHEEL_SPEED_LIMIT_RPM == 6000 == contract.WHEEL_SPEED_LIMIT_HALF_RPM // 2
+    # the aliasing limit: half a turn per tick
+    assert contract.WHEEL_SPEED_LIMIT_RPM == 60 * (contract.ENCODER_COUNTS // 2) / contract.ENCODER_COUNTS \
+        / contract.TICK_S
+    assert contract.WHEEL_TORQUE_LIMIT_UNM == 5000
+    assert "torque 1 uNm (|sp| <= 5000)" in db.get_message_by_name("RW_CMD_X").comment
+
+
+def test_every_side_takes_the_wheel_limits_from_the_contract():
+    from flightsw.wheel import controller, encoder
+    from plant.devices import wheel as plant_wheel
+    from tools import scenario
+    assert controller.SETPOINT_LIMIT[controller.MODE_SPEED] == contract.WHEEL_SPEED_LIMIT_HALF_RPM
+    assert controller.SETPOINT_LIMIT[controller.MODE_TORQUE] == contract.WHEEL_TORQUE_LIMIT_UNM
+    assert 2 ** encoder.ENCODER_BITS == plant_wheel.ENCODER_COUNTS == contract.ENCODER_COUNTS
+    assert scenario.MODE_LIMITS["speed"] == contract.WHEEL_SPEED_LIMIT_RPM
+    assert scenario.MODE_LIMITS["torque"] == contract.WHEEL_TORQUE_LIMIT_UNM * 1e-6
+
+
+@pytest.mark.parametrize("old, new, match", [
+    ("torque 1 uNm (|sp| <= 5000)", "torque up to 5000 uNm", "must state each mode's SETPOINT limit"),
+    ("speed 0.5 rpm (|sp| <= 12000)", "speed 0.25 rpm (|sp| <= 12000)", "aliasing limit, 6000 rpm"),
+    ("(1,0) [-12000|12000] \"\" RWC_Z", "(1,0) [-12000|11000] \"\" RWC_Z", "symmetric range"),
+    ("duty counts of 1/1023 (|sp| <= 1023)", "duty counts of 1/1000 (|sp| <= 1000)", "RW_PWM_\\* DUTY"),
+])
+def test_a_dbc_that_breaks_a_wheel_limit_is_refused(old, new, match, tmp_path, monkeypatch):
+    """The rules hold for the DBC actually read: a broken copy of it makes the contract refuse to load."""
+    import importlib
+
+    import bus.catalogue as cat
+    text = cat.DBC_PATH.read_text()
+    assert old in text
+    broken = tmp_path / "adcs.dbc"
+    broken.write_text(text.replace(old, new))
+    monkeypatch.setattr(cat, "default_catalogue", lambda: cat.Catalogue(broken))
+    try:
+        with pytest.raises(ValueError, match=match):
+            importlib.reload(contract)
+    finally:
+        monkeypatch.undo()
+        importlib.reload(contract)

@@ -19,6 +19,7 @@ import secrets
 from typing import Any, Callable
 
 from bus.catalogue import default_catalogue
+from bus.contract import MAGNETIC_PERIOD_TICKS
 from flightsw.tmtc.link import MavlinkLink
 from tools import scenario
 from tools.composition.flight_system import build_flight
@@ -110,8 +111,8 @@ class FlightTestApi:
                     return m.param_value
         raise AssertionError(f"PARAM_SET {name}: no PARAM_VALUE within {timeout_s:g} s (simulation)")
 
-    def step_to_phase(self, phase: int, period: int = 200) -> None:
-        """Step until ``tick % period == phase`` (e.g. just after an ADCS cycle)."""
+    def step_to_phase(self, phase: int, period: int = MAGNETIC_PERIOD_TICKS) -> None:
+        """Step until ``tick % period == phase`` (e.g. just after an ADCS cycle: one a magnetic period)."""
         self.step((phase - self.tick) % period)
 
     def send_command(self, name: str, *args: float) -> None:

@@ -24,10 +24,11 @@
 #define HALF_RPM_TO_Q16_DEN 375
 #define TORQUE_RAMP_NUM ((int64_t)2048 * 65536 * 113)
 #define TORQUE_RAMP_DEN_PER_NKGM2 710
-#define SPEED_LIMIT_HALF_RPM 12000
+#define SPEED_LIMIT_HALF_RPM ((int32_t)CONTRACT_WHEEL_SPEED_LIMIT_HALF_RPM)
 #define TLM_SPEED_Q 8u               /* RW_TLM SPEED: Q8 counts per 5 ms (0.0114 rpm) */
-#define TORQUE_LIMIT_UNM 5000
-#define REF_LIMIT_Q16 134217728     /* div_round(12000 * 2**22, 375) */
+#define TORQUE_LIMIT_UNM ((int32_t)CONTRACT_WHEEL_TORQUE_LIMIT_UNM)
+#define REF_LIMIT_Q16 (((int64_t)SPEED_LIMIT_HALF_RPM * HALF_RPM_TO_Q16_NUM + HALF_RPM_TO_Q16_DEN / 2) \
+                       / HALF_RPM_TO_Q16_DEN)   /* div_round(limit * 2**22, 375) = 134217728 */
 /* frame ids of axis X; axis Y and Z are + 1 and + 2 (checked by build.py) */
 #define ID_ENC ADCS_RW_ENC_X_FRAME_ID
 #define ID_CMD ADCS_RW_CMD_X_FRAME_ID

@@ -4,9 +4,9 @@ from __future__ import annotations
 import pytest
 
 from bus.catalogue import DBC_PATH, Catalogue
+from bus.nodes import AXES
 from flightsw.drivers.wheel import WheelDriver
 
-AXES = ("X", "Y", "Z")
 
 
 def test_the_driver_reads_speed_and_reference_with_the_dbc_scales(catalogue):

@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bus.frame import Frame
+from bus.nodes import AXES
 from bus.receiver import Receiver
 from flightsw.wheel.c import (AXIS_INDEX, RX_NOT_MINE, RX_OK, RX_REASONS, RX_SYNC, WheelControllerC, load,
                               python_state, wheel_controller)
@@ -14,7 +15,6 @@ from flightsw.wheel.c import build
 from flightsw.fixedpoint import div_round, shift_round
 from flightsw.wheel.controller import WheelController
 
-AXES = ("X", "Y", "Z")
 
 # A run is a list of segments: a command (or none) at its start, then ``ticks`` SYNCs with the
 # encoder behaving one way (in sequence, silent, invalid, skipping a counter, a sample twice, a
