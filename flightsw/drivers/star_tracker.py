@@ -8,10 +8,9 @@ Frame to value (bus/adcs.dbc, BO_ 820 / 948 / 1076): centroid x, y = X, Y raw * 
     r_eci = star_catalogue.direction_eci(STAR_ID)       reference (ECI, J2000)
 
 so that u_sbc ~ A_BI r_eci.  Mounting M_sb (rows X_s, Y_s, Z_s in body axes) is a flight-software
-parameter built by the same fixed construction the tracker documents (plant/devices/star_tracker.py):
-Z_s = boresight b, X_s = body X projected on the plane normal to b and normalised (body Y instead
-when b is within 1 deg of body X), Y_s = Z_s x X_s.  Default b = [0, 1/sqrt2, -1/sqrt2] (seed), giving
-X_s = [1, 0, 0], Y_s = [0, -1/sqrt2, -1/sqrt2].  A calibrated ``m_sb`` may be given instead.
+parameter built from the boresight b by the construction the tracker measures in, shared with it
+(bus/star_tracker_frame.py ``sensor_from_body``: Z_s = b, X_s = body X projected normal to b, Y_s =
+Z_s x X_s).  Default b = [0, 1/sqrt2, -1/sqrt2] (seed).  A calibrated ``m_sb`` may be given instead.
 
 One sample is the three frames of one tracker solution: same arrival tick and same alive COUNTER
 (the three transmitters count together).  Frames of an older tick still waiting when a newer one
@@ -32,29 +31,14 @@ import numpy as np
 from bus.catalogue import Catalogue
 from flightsw.drivers.freshness import Freshness
 from bus.star_catalogue import StarCatalogue, default_star_catalogue
+from bus.star_tracker_frame import NOMINAL_BORESIGHT_SBC, sensor_from_body
 
 FRAMES = ("STR_STAR1", "STR_STAR2", "STR_STAR3")
 FOCAL_LENGTH_MM = 6.28                                  # seed
-INV_SQRT2 = 1.0 / math.sqrt(2.0)
-BORESIGHT_SBC = (0.0, INV_SQRT2, -INV_SQRT2)            # seed: 45 deg between +Y and -Z
-AXIS_FALLBACK_DEG = 1.0                                 # sensor X from body Y when b is this near body X
+BORESIGHT_SBC = NOMINAL_BORESIGHT_SBC                   # seed (bus/star_tracker_frame.py)
 SIGMA_DEG = 0.02                                        # seed: across-boresight, 1 sigma
 DEFAULT_STALE_TICKS = 300                               # three missed samples at 2 Hz
 ORTHONORMAL_TOL = 1e-9
-
-
-def sensor_from_body(boresight_sbc=BORESIGHT_SBC) -> np.ndarray:
-    """M_sb of the tracker's mounting construction (module docstring); rows X_s, Y_s, Z_s."""
-    z = np.asarray(boresight_sbc, dtype=float)
-    if z.shape != (3,) or not np.all(np.isfinite(z)) or not np.linalg.norm(z) > 0:
-        raise ValueError(f"boresight_sbc: {boresight_sbc!r} must be a finite non-zero 3-vector")
-    z = z / np.linalg.norm(z)
-    ref = np.array([1.0, 0.0, 0.0])
-    if abs(float(z @ ref)) > math.cos(math.radians(AXIS_FALLBACK_DEG)):
-        ref = np.array([0.0, 1.0, 0.0])
-    x = ref - float(ref @ z) * z
-    x /= np.linalg.norm(x)
-    return np.array([x, np.cross(z, x), z])
 
 
 @dataclass(frozen=True)

@@ -4,13 +4,9 @@ Model (thesis Sec. 4.4.3, docs/reference.md "Sensors"): the tracker reports thre
 centroids on its image plane; the flight software turns each centroid back into a measured unit
 vector and pairs it with the catalogue direction of the same ``STAR_ID`` (bus/star_catalogue.py).
 
-Sensor frame (fixed construction, the flight software must use the same one):
-    Z_s = boresight b (unit, body frame),
-    X_s = the body X axis projected onto the plane normal to b, normalised
-          (body Y instead if b is within ``_AXIS_FALLBACK_DEG`` of body X),
-    Y_s = Z_s x X_s.
-``M_sb`` has rows X_s, Y_s, Z_s, so ``v_sensor = M_sb v_sbc`` and ``v_sbc = M_sb^T v_sensor``.
-For the default boresight [0, 1/sqrt2, -1/sqrt2]: X_s = [1, 0, 0], Y_s = [0, -1/sqrt2, -1/sqrt2].
+Sensor frame: built from the boresight b by the construction shared with the flight software
+(bus/star_tracker_frame.py ``sensor_from_body``: Z_s = b, X_s = body X projected normal to b, Y_s =
+Z_s x X_s; ``v_sensor = M_sb v_sbc``).
 
 One sample, at the truth of its SYNC tick:
  1. Exclusions (no solution): body rate |w_bi| > ``max_rate_deg_s``; the Sun (when any of its disc is
@@ -61,13 +57,12 @@ from bus.catalogue import Catalogue, FrameSpec
 from bus.checks import is_finite_real
 from bus.contract import HEARTBEAT_TICKS
 from bus.star_catalogue import StarCatalogue, default_star_catalogue
+from bus.star_tracker_frame import NOMINAL_BORESIGHT_SBC, sensor_from_body
 from plant.devices.sampled_sensor import SampledSensorNode
 
-INV_SQRT2 = 1.0 / math.sqrt(2.0)
 # WGS-84 equatorial radius (as plant/world/frames.py), for the Earth's apparent disc.
 EARTH_RADIUS_M = 6378137.0
 STAR_FRAMES = ("STR_STAR1", "STR_STAR2", "STR_STAR3")     # bus/adcs.dbc
-_AXIS_FALLBACK_DEG = 1.0                                  # sensor X from body Y when b is this near body X
 
 STAR_CHOICES = ("spread", "brightest")
 EXCLUDED_RATE, EXCLUDED_SUN, EXCLUDED_EARTH, TOO_FEW_STARS = "rate", "sun", "earth", "stars"
@@ -95,7 +90,7 @@ class StarTrackerParams:
     across_sigma_deg: float = 0.02
     pixel_pitch_mm: float = 0.0056
     fov_radius_deg: float = 20.0
-    boresight_sbc: tuple[float, float, float] = (0.0, INV_SQRT2, -INV_SQRT2)
+    boresight_sbc: tuple[float, float, float] = NOMINAL_BORESIGHT_SBC
     stars_used: int = 3
     roll_sigma_deg: float = 0.0
     sun_margin_deg: float = 10.0
@@ -145,19 +140,6 @@ class StarTrackerParams:
     @property
     def centroid_sigma_pixels(self) -> float:
         return self.centroid_sigma_mm / self.pixel_pitch_mm
-
-
-def sensor_from_body_matrix(boresight_sbc) -> np.ndarray:
-    """M_sb (rows X_s, Y_s, Z_s in body axes) of the fixed construction in the module docstring."""
-    z = np.asarray(boresight_sbc, dtype=float)
-    z = z / np.linalg.norm(z)
-    ref = np.array([1.0, 0.0, 0.0])
-    if abs(float(z @ ref)) > math.cos(math.radians(_AXIS_FALLBACK_DEG)):
-        ref = np.array([0.0, 1.0, 0.0])
-    x = ref - float(ref @ z) * z
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    return np.array([x, y, z])
 
 
 def project_to_image(v_sensor: np.ndarray, focal_length_mm: float) -> tuple[np.ndarray, np.ndarray]:
@@ -211,7 +193,7 @@ class StarTrackerModel:
                  stars: StarCatalogue | None = None) -> None:
         self.p = params
         self.stars = default_star_catalogue() if stars is None else stars
-        self.m_sb = sensor_from_body_matrix(params.boresight_sbc)
+        self.m_sb = sensor_from_body(params.boresight_sbc)
         self.boresight_sbc = self.m_sb[2].copy()
         self.lsb_mm = lsb_mm
         self.raw_min, self.raw_max = raw_min, raw_max

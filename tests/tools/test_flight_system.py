@@ -49,7 +49,7 @@ def test_a_bad_onboard_tle_age_is_refused_naming_it():
 
 
 def test_the_flight_is_built_with_the_tracker_mounting_it_was_told():
-    from flightsw.drivers.star_tracker import sensor_from_body
+    from bus.star_tracker_frame import sensor_from_body
     scn = scenario.load("mission", {"star_tracker": {"boresight_sbc": [0.001, 0.7071, -0.7071]}})
     cat = default_catalogue()
     _, app = build_flight(cat, scn)                        # told nothing: the scenario's (true) mounting

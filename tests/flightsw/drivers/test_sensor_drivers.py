@@ -10,11 +10,12 @@ from bus.star_catalogue import default_star_catalogue
 from flightsw.drivers.css import CssDriver
 from flightsw.drivers.fss import FssDriver, sigma_deg_for_incidence
 from flightsw.drivers.magnetometer import MagnetometerDriver, in_coil_free_window
-from flightsw.drivers.star_tracker import FRAMES as STAR_FRAMES, StarTrackerDriver, sensor_from_body
+from bus.star_tracker_frame import sensor_from_body
+from flightsw.drivers.star_tracker import FRAMES as STAR_FRAMES, StarTrackerDriver
 from plant.devices.css import CssNode, CssParams
 from plant.devices.fss import FssNode, FssParams
 from plant.devices.magnetometer import MagnetometerNode, MagnetometerParams
-from plant.devices.star_tracker import StarTrackerNode, StarTrackerParams, sensor_from_body_matrix
+from plant.devices.star_tracker import StarTrackerNode, StarTrackerParams
 from plant.truth import Truth
 
 MAG_LSB_NT = 5.0                 # bus/adcs.dbc MAG_DATA
@@ -242,14 +243,6 @@ def star_run(catalogue, params, dcm_bi, tick=0, driver=None):
     drv = driver or StarTrackerDriver(catalogue)
     run_tick(catalogue, tick, node, drv)
     return node, drv
-
-
-def test_star_tracker_mounting_matches_the_plant_construction():
-    for b in ([0.0, 1.0, -1.0], [1.0, 0.0, 0.001], [0.3, -0.2, 0.9], [0.0, 0.0, -1.0]):
-        assert np.allclose(sensor_from_body(b), sensor_from_body_matrix(b), atol=1e-15)
-    m = sensor_from_body()
-    assert np.allclose(m, [[1, 0, 0], [0, -1 / math.sqrt(2), -1 / math.sqrt(2)],
-                           [0, 1 / math.sqrt(2), -1 / math.sqrt(2)]])
 
 
 def test_star_vectors_match_the_truth_without_noise(catalogue):

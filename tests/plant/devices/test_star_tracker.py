@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from bus.star_catalogue import direction_eci
+from bus.star_tracker_frame import sensor_from_body
 from plant.devices.star_tracker import (EXCLUDED_EARTH, EXCLUDED_RATE, EXCLUDED_SUN, StarTrackerModel,
                                         StarTrackerNode, StarTrackerParams, centroid_to_body_vector,
-                                        centroid_to_sensor_vector, perturb_centroids, project_to_image,
-                                        sensor_from_body_matrix)
+                                        centroid_to_sensor_vector, perturb_centroids, project_to_image)
 from plant.truth import Truth
 from plant.world.environment import World
 
@@ -87,20 +87,9 @@ def test_seed_defaults_and_centroid_sigma():
     assert p.roll_sigma_deg == 0.0 and p.star_choice == "spread"         # roll from geometry only
 
 
-def test_sensor_frame_is_right_handed_with_z_on_the_boresight():
-    m = sensor_from_body_matrix(BORESIGHT_SBC)
-    assert np.allclose(m @ m.T, np.eye(3), atol=1e-12) and np.linalg.det(m) == pytest.approx(1.0)
-    assert np.allclose(m[2], BORESIGHT_SBC)
-    assert np.allclose(m[0], [1.0, 0.0, 0.0])                   # body X projected on the image plane
-    # boresight 45 deg from +Y and from -Z body
-    assert angle_deg(m[2], [0, 1, 0]) == pytest.approx(45.0) and angle_deg(m[2], [0, 0, -1]) == pytest.approx(45.0)
-    m2 = sensor_from_body_matrix([1.0, 0.0, 0.0])               # along body X: the fallback reference
-    assert np.allclose(m2 @ m2.T, np.eye(3), atol=1e-12) and np.allclose(m2[0], [0.0, 1.0, 0.0])
-
-
 def test_projection_and_inverse_round_trip():
     rng = np.random.default_rng(3)
-    m = sensor_from_body_matrix(BORESIGHT_SBC)
+    m = sensor_from_body(BORESIGHT_SBC)
     for _ in range(50):
         off = math.radians(rng.uniform(0, FOV_DEG))
         az = rng.uniform(0, 2 * math.pi)
@@ -407,7 +396,7 @@ def test_node_frames_decode_to_the_sample(catalogue):
     ids = {catalogue[n].frame_id: n for n in ("STR_STAR1", "STR_STAR2", "STR_STAR3")}
     assert [ids[m.arbitration_id] for m in sent] == ["STR_STAR1", "STR_STAR2", "STR_STAR3"]
     s = node.last_sample
-    m_sb = sensor_from_body_matrix(BORESIGHT_SBC)
+    m_sb = sensor_from_body(BORESIGHT_SBC)
     for k, msg in enumerate(sent):
         name = ids[msg.arbitration_id]
         star_id, valid, x_raw, y_raw, counter = catalogue[name].unpack(msg.data)
