@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Iterator, Sequence
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -123,6 +123,15 @@ def gravity_gradient_torque_sbc(r_sbc_m: Sequence[float], inertia_sbc_kgm2: Sequ
     return (k * (ry * jz - rz * jy), k * (rz * jx - rx * jz), k * (rx * jy - ry * jx))
 
 
+def _lit_facets(facets: Sequence[Facet], ux: float, uy: float, uz: float) -> Iterator[tuple[Facet, float]]:
+    """The facets that face the unit direction u (the flow's or the Sun's), each with cos = n . u > 0."""
+    for fc in facets:
+        n = fc.normal_sbc
+        c = n[0] * ux + n[1] * uy + n[2] * uz
+        if not c <= 0.0:
+            yield fc, c
+
+
 def aerodynamic_force_torque_sbc(v_rel_sbc_m_s: Sequence[float], density_kg_m3: float,
                                  facets: Sequence[Facet] = BOX_FACETS,
                                  drag_coefficient: float = DRAG_COEFFICIENT,
@@ -142,11 +151,7 @@ def aerodynamic_force_torque_sbc(v_rel_sbc_m_s: Sequence[float], density_kg_m3: 
     ux, uy, uz = vx / speed, vy / speed, vz / speed
     qd = 0.5 * density_kg_m3 * drag_coefficient * speed * speed
     forces = []
-    for fc in facets:
-        n = fc.normal_sbc
-        c = n[0] * ux + n[1] * uy + n[2] * uz
-        if c <= 0.0:
-            continue
+    for fc, c in _lit_facets(facets, ux, uy, uz):
         m = -qd * fc.area_m2 * c
         forces.append((fc.centroid_sbc_m, (m * ux, m * uy, m * uz)))
     return _sum_force_torque(forces, cp_offset_sbc_m)
@@ -184,11 +189,8 @@ def solar_radiation_force_torque_sbc(sun_sbc: Sequence[float], sunlit_fraction: 
     sx, sy, sz = sx / n_s, sy / n_s, sz / n_s
     p = pressure_1au_n_m2 * sunlit_fraction / (sun_distance_au * sun_distance_au)
     forces = []
-    for fc in facets:
+    for fc, c in _lit_facets(facets, sx, sy, sz):
         n = fc.normal_sbc
-        c = n[0] * sx + n[1] * sy + n[2] * sz
-        if c <= 0.0:
-            continue
         rs, rd = fc.specular_reflectivity, fc.diffuse_reflectivity
         a = -p * fc.area_m2 * c
         ks = a * (1.0 - rs)
