@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
-from flightsw.drivers.freshness import Freshness
+from flightsw.drivers.sampled_sensor import SampledSensorDriver
 
 FRAME = "CSS_DATA"
 READINGS = ("I_PX", "I_MX", "I_PY", "I_MY", "I_PZ", "I_MZ")
@@ -43,40 +43,33 @@ class CssSample:
     arrival_tick: int
 
 
-class CssDriver(Freshness):
+class CssDriver(SampledSensorDriver):
     """The OBC's view of the coarse sun sensor."""
 
     name = "OBC CSS driver"
+    FRAME = FRAME
 
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS, min_sum: float = MIN_SUM,
                  sigma_deg: float = SIGMA_DEG) -> None:
-        self.start_freshness(stale_ticks)
+        self.start_sampled(catalogue, stale_ticks, READINGS)
         if isinstance(min_sum, bool) or not isinstance(min_sum, (int, float)) or not 0.0 < min_sum <= 6.0:
             raise ValueError(f"min_sum: {min_sum!r} must be a reading sum in (0, 6]")
         if isinstance(sigma_deg, bool) or not isinstance(sigma_deg, (int, float)) or not 0.0 < sigma_deg < 90.0:
             raise ValueError(f"sigma_deg: {sigma_deg!r} must be an angle in (0, 90) deg")
         self.min_sum = float(min_sum)
         self.sigma_rad = math.radians(sigma_deg)
-        spec = catalogue[FRAME]
-        sig = {s.name: s for s in spec.signals}
-        self._readings = spec.getter(*READINGS)
-        self._valid_field = spec.getter("VALID")
-        self._scale = tuple(sig[n].scale for n in READINGS)
         self.latest: CssSample | None = None           # latest frame, valid or not
         self.sample: CssSample | None = None           # latest valid sample
         self.not_valid = self.dark = 0
 
-    def subscriptions(self):
-        return {FRAME: self._on_frame}
-
     def _on_frame(self, fields: tuple) -> None:
         arrival = self.frame_arrived()
-        raw = self._readings(fields)
-        i = tuple(r * s for r, s in zip(raw, self._scale))
+        raw, values = self.measured(fields)
+        i = tuple(values)
         total = sum(i)
         d = np.array([i[0] - i[1], i[2] - i[3], i[4] - i[5]])
         norm = math.sqrt(float(d @ d))
-        flag = self._valid_field(fields) == 1
+        flag = self.flagged_valid(fields)
         ok = flag and total >= self.min_sum and norm > 0.0
         if not flag:
             self.not_valid += 1
@@ -85,9 +78,7 @@ class CssDriver(Freshness):
         s = CssSample(i, d / norm if ok else None, ok, total, arrival - 1, arrival)
         self.latest = s
         if ok:
-            self.note_sample(raw)
-            self.keep(s)
-            self.last_tick = arrival
+            self.accept(raw, s, arrival)
 
 
     @property

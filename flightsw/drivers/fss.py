@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus.catalogue import Catalogue
-from flightsw.drivers.freshness import Freshness
+from flightsw.drivers.sampled_sensor import SampledSensorDriver
 
 FRAME = "FSS_DATA"
 BORESIGHT_SBC = (0.0, -1.0, 0.0)                       # seed: -Y facet
@@ -49,15 +49,16 @@ class FssSample:
         return math.radians(self.sigma_deg)
 
 
-class FssDriver(Freshness):
+class FssDriver(SampledSensorDriver):
     """The OBC's view of the fine sun sensor."""
 
     name = "OBC FSS driver"
+    FRAME = FRAME
 
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS,
                  boresight_sbc=BORESIGHT_SBC, sigma_bands_deg=SIGMA_BANDS_DEG,
                  max_norm_error: float = MAX_NORM_ERROR) -> None:
-        self.start_freshness(stale_ticks)
+        self.start_sampled(catalogue, stale_ticks, ("SX", "SY", "SZ"))
         b = np.asarray(boresight_sbc, dtype=float)
         if b.shape != (3,) or not np.all(np.isfinite(b)) or not np.linalg.norm(b) > 0:
             raise ValueError(f"boresight_sbc: {boresight_sbc!r} must be a finite non-zero 3-vector")
@@ -80,25 +81,17 @@ class FssDriver(Freshness):
         self.boresight_sbc = b / np.linalg.norm(b)
         self.sigma_bands_deg = tuple(bands)
         self.max_norm_error = float(max_norm_error)
-        spec = catalogue[FRAME]
-        sig = {s.name: s for s in spec.signals}
-        self._s_fields = spec.getter("SX", "SY", "SZ")
-        self._valid_field = spec.getter("VALID")
-        self._scale = tuple(sig[n].scale for n in ("SX", "SY", "SZ"))
         self.sample: FssSample | None = None           # latest valid sample
         self.not_valid = self.rejected = 0
-
-    def subscriptions(self):
-        return {FRAME: self._on_frame}
 
     def _on_frame(self, fields: tuple) -> None:
         arrival = self.frame_arrived()
         self.latest_valid = False
-        if self._valid_field(fields) != 1:
+        if not self.flagged_valid(fields):
             self.not_valid += 1
             return
-        raw = self._s_fields(fields)
-        s = np.array([r * c for r, c in zip(raw, self._scale)], dtype=float)
+        raw, values = self.measured(fields)
+        s = np.array(values, dtype=float)
         norm = math.sqrt(float(s @ s))
         if not abs(norm - 1.0) <= self.max_norm_error:
             self.rejected += 1
@@ -110,10 +103,8 @@ class FssDriver(Freshness):
         if sigma is None:
             self.rejected += 1
             return
-        self.note_sample(raw)
-        self.keep(FssSample(s, beta, sigma, arrival - 1, arrival))
+        self.accept(raw, FssSample(s, beta, sigma, arrival - 1, arrival), arrival)
         self.latest_valid = True
-        self.last_tick = arrival
 
 
     @property

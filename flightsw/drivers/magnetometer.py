@@ -25,7 +25,7 @@ import numpy as np
 from bus.catalogue import Catalogue
 from bus.checks import is_finite_real
 from bus.contract import COIL_FREE_START_TICKS, MAGNETIC_PERIOD_TICKS, cycle_ticks
-from flightsw.drivers.freshness import Freshness
+from flightsw.drivers.sampled_sensor import SampledSensorDriver
 
 FRAME = "MAG_DATA"
 NOISE_SIGMA_NT = 500.0              # seed: 0.5 uT per axis (1 sigma), for the estimator
@@ -54,15 +54,16 @@ class MagSample:
     clean: bool                   # taken in the coil-free window
 
 
-class MagnetometerDriver(Freshness):
+class MagnetometerDriver(SampledSensorDriver):
     """The OBC's view of the magnetometer (a bus node: ``subscriptions`` and ``on_sync``)."""
 
     name = "OBC magnetometer driver"
+    FRAME = FRAME
 
     def __init__(self, catalogue: Catalogue, stale_ticks: int = DEFAULT_STALE_TICKS,
                  period_ticks: int = MAGNETIC_PERIOD_TICKS, window_start_ticks: int = COIL_FREE_START_TICKS,
                  max_field_nt: float = MAX_FIELD_NT, noise_sigma_nt: float = NOISE_SIGMA_NT) -> None:
-        self.start_freshness(stale_ticks)
+        self.start_sampled(catalogue, stale_ticks, ("BX", "BY", "BZ"), unit="nT")
         self.period_ticks = _int_param("period_ticks", period_ticks, 1)
         self.window_start_ticks = _int_param("window_start_ticks", window_start_ticks, 0, self.period_ticks - 1)
         for pname, v in (("max_field_nt", max_field_nt), ("noise_sigma_nt", noise_sigma_nt)):
@@ -70,42 +71,30 @@ class MagnetometerDriver(Freshness):
                 raise ValueError(f"{pname}: {v!r} must be a positive number of nT")
         self.max_field_nt = float(max_field_nt)
         self.noise_sigma_nt = float(noise_sigma_nt)
-        spec = catalogue[FRAME]
-        sig = {s.name: s for s in spec.signals}
-        if any(sig[a].unit != "nT" for a in ("BX", "BY", "BZ")):
-            raise ValueError(f"{FRAME}: BX, BY, BZ must be in nT in the DBC")
-        self._b_fields = spec.getter("BX", "BY", "BZ")
-        self._valid_field = spec.getter("VALID")
-        self._scale = tuple(sig[a].scale for a in ("BX", "BY", "BZ"))
         self.sample: MagSample | None = None           # latest valid sample
         self.clean_sample: MagSample | None = None     # latest valid sample from the coil-free window
         self.not_valid = self.absurd = 0
 
-    def subscriptions(self):
-        return {FRAME: self._on_frame}
-
     def _on_frame(self, fields: tuple) -> None:
         arrival = self.frame_arrived()
-        if self._valid_field(fields) != 1:
+        if not self.flagged_valid(fields):
             self.not_valid += 1
             self.latest_valid = False
             return
-        raw = self._b_fields(fields)
-        b = np.array([r * s for r, s in zip(raw, self._scale)], dtype=float)
+        raw, values = self.measured(fields)
+        b = np.array(values, dtype=float)
         norm = math.sqrt(float(b @ b))
         if not math.isfinite(norm) or norm == 0.0 or norm > self.max_field_nt:
             self.absurd += 1
             self.latest_valid = False
             return
-        self.note_sample(raw)
         sample_tick = arrival - 1
         s = MagSample(b, sample_tick, arrival,
                       in_coil_free_window(sample_tick, self.period_ticks, self.window_start_ticks))
-        self.keep(s)
+        self.accept(raw, s, arrival)
         if s.clean:
             self.clean_sample = s
         self.latest_valid = True
-        self.last_tick = arrival
 
 
     # --- queries ------------------------------------------------------------------------------
