@@ -25,15 +25,13 @@ from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
 from bus.socketcand_hub import DEFAULT_MAX_CLIENTS, DEFAULT_PORT
 from tools.commands.cli import port_number, positive_int
+from tools.commands.parsers import actions, command_parser
 
 CANDUMP_SUFFIXES = (".log", ".candump")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bus", help="decode a bus log or count what is in it", description=__doc__,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    bsub = p.add_subparsers(dest="bus_command", metavar="ACTION")
-    bsub.required = True
+    bsub = actions(command_parser(sub, "bus", "decode a bus log or count what is in it", __doc__), "bus_command")
     d = bsub.add_parser("decode", help="print frames by name and signal")
     d.add_argument("file", type=Path)
     d.add_argument("--json", action="store_true", help="one JSON object per line")

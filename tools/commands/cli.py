@@ -14,6 +14,8 @@ import signal
 import sys
 import threading
 
+from tools.commands.parsers import actions
+
 # subcommand name -> module under tools/
 SUBCOMMANDS = {
     "sim": "tools.commands.sim",
@@ -98,8 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="adcs", description="ADCS flight-software emulator: flight code over CAN against a simulated spacecraft.")
     parser.add_argument("--version", action="version", version=f"adcs {_version()}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    sub.required = True
+    sub = actions(parser, "command", metavar="COMMAND")
     for name, module in SUBCOMMANDS.items():
         importlib.import_module(module).register(sub)
     return parser

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import argparse
 
+from tools.commands.parsers import command_parser
 from tools.ground.station import add_link_args, command_id, open_link, print_reply
 
 
 def register(sub) -> None:
-    p = sub.add_parser("cmd", help="send a flight command over MAVLink",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "cmd", "send a flight command over MAVLink", __doc__)
     p.add_argument("name", help="command name (SET_MODE, CLEAR_FAULTS, SET_TARGET, WHEEL_TEST, TORQUER_TEST) or MAV_CMD id")
     p.add_argument("args", nargs="*", type=float, help="arguments (param1..param7)")
     add_link_args(p)

@@ -8,14 +8,13 @@ from __future__ import annotations
 import argparse
 import json
 
+from tools.commands.parsers import actions, command_parser
 from tools.ground.station import EXIT_OK, add_link_args, check_param_id, open_link, print_reply
 
 
 def register(sub) -> None:
-    p = sub.add_parser("param", help="list, read or set flight parameters over MAVLink",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ps = p.add_subparsers(dest="param_command", metavar="ACTION")
-    ps.required = True
+    ps = actions(command_parser(sub, "param", "list, read or set flight parameters over MAVLink", __doc__),
+                 "param_command")
     a = ps.add_parser("list", help="every parameter and its value")
     add_link_args(a)
     a.set_defaults(func=run_list)

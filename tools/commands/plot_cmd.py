@@ -17,6 +17,7 @@ import argparse
 import re
 from pathlib import Path
 
+from tools.commands.parsers import command_parser
 from tools.ground.station import read_tlog
 
 EXIT_NO_DATA = 1
@@ -24,8 +25,7 @@ _FIELD = re.compile(r"^([A-Z0-9_]+)\.([a-z0-9_]+)(?:\[(\d+)\])?$")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("plot", help="plot tlog fields to a PNG", description=__doc__,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "plot", "plot tlog fields to a PNG", __doc__)
     p.add_argument("file", type=Path)
     p.add_argument("fields", nargs="+")
     p.add_argument("--out", type=Path, required=True, help="PNG file")
