@@ -62,3 +62,9 @@ def test_the_clock_starts_with_the_run_loop_and_ends_on_the_runners_wall_time():
     clock.t += 9.0
     p.close(complete=True, wall_s=8.0)             # the loop's own wall time
     assert out.getvalue().strip() == "adcs sim mission: 100.0 %, 10 s simulated in 0:08, 1.25x real time"
+
+
+def test_clock_text_is_minutes_then_hours_rounded_to_the_second():
+    from tools.analysis.progress import clock_text
+    assert [clock_text(s) for s in (-3.0, 0.4, 59.6, 61.0, 3599.4, 3600.0, 36125.0)] == \
+        ["0:00", "0:00", "1:00", "1:01", "59:59", "1:00:00", "10:02:05"]

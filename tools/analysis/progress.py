@@ -9,6 +9,7 @@ systems do every 2000 ticks, from tick 0); ``tick_s`` turns ticks into simulated
 starts at the first call, when the run loop starts, so elapsed time, speed and ETA are the loop's,
 not the set-up's; ``close(wall_s=...)`` ends on the runner's own measure of the loop (the ``wall_s``
 `adcs sim` prints), so the last progress line and the command's final line give the same figures.
+``clock_text`` and ``PLAIN_PERIOD_S`` are shared with the campaign's progress (tools/campaigns/progress.py).
 """
 from __future__ import annotations
 
@@ -22,11 +23,15 @@ BAR_FORMAT = ("{desc} {percentage:5.1f}%|{bar:16}| {n:.0f}/{total:.0f} s sim "
 MIN_COLUMNS = 100                # width when the terminal reports none (or an unusably narrow one)
 
 
-def _clock_text(seconds: float) -> str:
+def clock_text(seconds: float) -> str:
+    """Wall seconds as ``m:ss``, or ``h:mm:ss`` from an hour (rounded to the second, never negative)."""
     seconds = max(0, int(round(seconds)))
     h, rest = divmod(seconds, 3600)
     m, s = divmod(rest, 60)
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
+
+
+_clock_text = clock_text     # the name tools/campaigns/progress.py imports until it takes clock_text
 
 
 class Progress:
@@ -96,8 +101,8 @@ class Progress:
         eta = self.eta_s()
         pct = 100.0 * self.done / self.total if self.total else 0.0
         self.stream.write(f"{self.label}: {pct:5.1f} %, {self.done * self.tick_s:.0f} / "
-                          f"{self.total * self.tick_s:.0f} s simulated, elapsed {_clock_text(self.elapsed_s())}, "
-                          f"{self._factor_text()}, ETA {'-' if eta is None else _clock_text(eta)}\n")
+                          f"{self.total * self.tick_s:.0f} s simulated, elapsed {clock_text(self.elapsed_s())}, "
+                          f"{self._factor_text()}, ETA {'-' if eta is None else clock_text(eta)}\n")
         self.stream.flush()
 
     def close(self, complete: bool = True, wall_s: float | None = None) -> None:
@@ -119,7 +124,7 @@ class Progress:
             return
         if complete:
             self.stream.write(f"{self.label}: 100.0 %, {self.total * self.tick_s:.0f} s simulated in "
-                              f"{_clock_text(self.elapsed_s())}, {self._factor_text()}\n")
+                              f"{clock_text(self.elapsed_s())}, {self._factor_text()}\n")
         else:
             self.stream.write(f"{self.label}: stopped at {100.0 * self.done / self.total:.1f} %, "
                               f"{self.done * self.tick_s:.0f} s simulated\n")
