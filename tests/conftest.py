@@ -3,8 +3,10 @@ from ``--can-interface`` / ``--can-channel`` or python-can's configuration (CAN_
 by default everything runs in one process on the ``lockstep`` bus."""
 from __future__ import annotations
 
+import math
 import os
 
+import numpy as np
 import pytest
 from hypothesis import settings
 
@@ -29,6 +31,45 @@ def catalogue():
 
 
 @pytest.fixture(scope="session")
+def run_sim(tmp_path_factory):
+    """``run_sim(scenario, duration_s)``: the output folder of ``adcs sim`` run on it (asserted to succeed)."""
+    from tools.commands.cli import main
+
+    def run(scenario: str, duration_s: float):
+        out = tmp_path_factory.mktemp(scenario)
+        assert main(["sim", "--scenario", scenario, "--duration", f"{duration_s:g}", "--out", str(out)]) == 0
+        return out
+    return run
+
+
+@pytest.fixture(scope="session")
 def can_bus_options(pytestconfig):
     return {"interface": pytestconfig.getoption("--can-interface"),
             "channel": pytestconfig.getoption("--can-channel")}
+
+
+def _random_dcm(rng: np.random.Generator) -> np.ndarray:
+    """A uniformly random proper rotation matrix (QR of a Gaussian matrix, signs fixed)."""
+    q, r = np.linalg.qr(rng.standard_normal((3, 3)))
+    q = q * np.sign(np.diag(r))
+    if np.linalg.det(q) < 0:
+        q[:, 0] = -q[:, 0]
+    return q
+
+
+def _angle_deg(a, b) -> float:
+    """The angle between two vectors, deg."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return math.degrees(math.acos(max(-1.0, min(1.0, float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b))))))
+
+
+@pytest.fixture(scope="session")
+def random_dcm():
+    """``random_dcm(rng)``: a uniformly random rotation matrix."""
+    return _random_dcm
+
+
+@pytest.fixture(scope="session")
+def angle_deg():
+    """``angle_deg(a, b)``: the angle between two vectors, deg."""
+    return _angle_deg

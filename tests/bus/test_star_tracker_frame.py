@@ -8,12 +8,7 @@ from bus.catalogue import default_catalogue
 from bus.star_tracker_frame import NOMINAL_BORESIGHT_SBC, sensor_from_body
 
 
-def angle_deg(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return math.degrees(math.acos(max(-1.0, min(1.0, float(a @ b) / np.linalg.norm(a) / np.linalg.norm(b)))))
-
-
-def test_sensor_frame_is_right_handed_with_z_on_the_boresight():
+def test_sensor_frame_is_right_handed_with_z_on_the_boresight(angle_deg):
     m = sensor_from_body()
     assert np.allclose(m @ m.T, np.eye(3), atol=1e-12) and np.linalg.det(m) == pytest.approx(1.0)
     assert np.allclose(m[2], NOMINAL_BORESIGHT_SBC)

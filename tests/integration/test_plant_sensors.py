@@ -8,10 +8,8 @@ from tools.commands.cli import main
 
 
 @pytest.fixture(scope="module")
-def sensors_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sensors")
-    assert main(["sim", "--scenario", "sensors", "--duration", "60", "--out", str(out)]) == 0
-    return out
+def sensors_out(run_sim):
+    return run_sim("sensors", 60)
 
 
 def test_every_sensor_frame_crossed_the_bus_and_matches_its_spec(sensors_out):

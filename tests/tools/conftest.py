@@ -41,3 +41,38 @@ def _served_link(endpoint: str, key: bytes):
 def served_link():
     """``served_link(endpoint, key)``: a context manager yielding (app, link), see ``_served_link``."""
     return _served_link
+
+
+FAULT_CAMPAIGN = '''
+[[fault]]
+name = "encoder frames lost"
+kind = "bus"
+fault = "drop"
+frames = ["RW_ENC_X"]
+probability = 0.05
+
+[[fault]]
+name = "wheel telemetry reordered"
+kind = "bus"
+fault = "reorder"
+frames = ["RW_TLM_X"]
+probability = 0.2
+
+[[fault]]
+name = "torquer coil Z open"
+kind = "device"
+overrides = { torquer = { open_coil = [false, false, true] } }
+
+[[fault]]
+name = "star tracker silent"
+kind = "silence"
+node = "STR"
+at_s = 15.0
+'''
+
+
+@pytest.fixture
+def fault_campaign() -> str:
+    """A campaign file's text with four faults of three kinds (bus drop and reorder, device, silence),
+    each of which `adcs faults --quick` detects in 30 s (tests/tools/test_faults_cmd.py)."""
+    return FAULT_CAMPAIGN

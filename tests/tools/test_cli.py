@@ -8,10 +8,8 @@ from tools.commands.cli import SUBCOMMANDS, build_parser, main
 
 
 @pytest.fixture(scope="module")
-def sim_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sim")
-    assert main(["sim", "--scenario", "wheel-step", "--duration", "30", "--out", str(out)]) == 0
-    return out
+def sim_out(run_sim):
+    return run_sim("wheel-step", 30)
 
 
 def test_help_on_every_level(capsys):

@@ -6,37 +6,9 @@ import pytest
 from tools.commands.cli import main
 from tools.commands.faults_cmd import DEFAULT_CAMPAIGN, load_campaign
 
-CAMPAIGN = '''
-[[fault]]
-name = "encoder frames lost"
-kind = "bus"
-fault = "drop"
-frames = ["RW_ENC_X"]
-probability = 0.05
-
-[[fault]]
-name = "wheel telemetry reordered"
-kind = "bus"
-fault = "reorder"
-frames = ["RW_TLM_X"]
-probability = 0.2
-
-[[fault]]
-name = "torquer coil Z open"
-kind = "device"
-overrides = { torquer = { open_coil = [false, false, true] } }
-
-[[fault]]
-name = "star tracker silent"
-kind = "silence"
-node = "STR"
-at_s = 15.0
-'''
-
-
-def test_a_campaign_runs_and_finds_its_faults(tmp_path, capsys):
+def test_a_campaign_runs_and_finds_its_faults(tmp_path, capsys, fault_campaign):
     path = tmp_path / "campaign.toml"
-    path.write_text(CAMPAIGN)
+    path.write_text(fault_campaign)
     assert main(["faults", "--campaign", str(path), "--out", str(tmp_path / "out"), "--duration", "30", "--quick", "--jobs", "2"]) == 0
     rows = list(csv.DictReader(open(tmp_path / "out" / "faults.csv")))
     assert [r["fault"] for r in rows] == ["fault-free", "encoder frames lost", "wheel telemetry reordered",

@@ -15,14 +15,15 @@ BUDGET = 300
 VALUES = ['""', '"x"', '"Y"', '"stuck"', '"nan"', "0", "-1", "1", "2", "1e300", "-1e-300", "nan", "inf", "-inf",
           "true", "false", "[]", "[1, 2]", "[1.0, 2.0, 3.0]", '["a"]', "{}", "{ a = 1 }", "[[1]]",
           "1979-05-27T07:32:00Z", '"2014-08-01T03:01:16Z"', "0x7FF", "9223372036854775807"]
-CAMPAIGN = '''
+# beside the shared campaign (tests/tools/conftest.py): the kinds and options it does not have
+MORE_FAULTS = '''
 [[fault]]
-name = "encoder frames lost"
+name = "magnetometer frames held"
 kind = "bus"
-fault = "drop"
-frames = ["RW_ENC_X"]
-probability = 0.05
+frames = ["MAG_DATA"]
 hold = 3
+fault = "drop"
+probability = 0.05
 
 [[fault]]
 name = "babbler"
@@ -31,22 +32,11 @@ id = 1
 per_tick = 5
 
 [[fault]]
-name = "star tracker silent"
-kind = "silence"
-node = "STR"
-at_s = 15.0
-
-[[fault]]
 name = "magnetometer stuck"
 kind = "sensor"
 sensor = "magnetometer"
 mode = "stuck"
 at_s = 10.0
-
-[[fault]]
-name = "coil open"
-kind = "device"
-overrides = { torquer = { open_coil = [false, false, true] } }
 '''
 
 
@@ -100,8 +90,9 @@ def test_fuzzed_scenario_files_load_or_are_refused_clearly(tmp_path, text):
 
 
 @FUZZ
-@given(text=mutations(CAMPAIGN))
-def test_fuzzed_campaign_files_load_or_are_refused_clearly(tmp_path, text):
+@given(data=st.data())
+def test_fuzzed_campaign_files_load_or_are_refused_clearly(tmp_path, fault_campaign, data):
+    text = data.draw(mutations(fault_campaign + MORE_FAULTS))
     path = tmp_path / "campaign.toml"
     path.write_text(text)
     try:

@@ -26,18 +26,6 @@ FOCAL_MM = 6.28
 DEG = math.pi / 180.0
 
 
-def random_dcm(rng):
-    q, r = np.linalg.qr(rng.standard_normal((3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
-
-
-def angle_deg(a, b):
-    return math.degrees(math.acos(max(-1.0, min(1.0, float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b))))))
-
-
 def deliver(catalogue, driver, frames):
     """Hand plant frames to the driver's handlers as a NodeHost would (decoded raw fields)."""
     subs = driver.subscriptions()
@@ -126,7 +114,7 @@ def test_mag_invalid_and_absurd_samples_are_flagged_and_counted(catalogue):
     assert drv.valid and drv.b_sbc_nt[0] == 100000.0
 
 
-def test_mag_driver_reconstructs_the_plant_field(catalogue):
+def test_mag_driver_reconstructs_the_plant_field(catalogue, random_dcm):
     b_eci = np.array([12000.0, -25000.0, 31000.0])
     truth = Truth(world=SimpleNamespace(b_eci_nt=b_eci))
     truth.dcm_bi = random_dcm(np.random.default_rng(3))
@@ -170,7 +158,7 @@ def test_css_reconstruction_validity_and_eclipse(catalogue):
         CssDriver(catalogue, min_sum=0.0)
 
 
-def test_css_driver_against_the_plant_node(catalogue):
+def test_css_driver_against_the_plant_node(catalogue, random_dcm, angle_deg):
     rng = np.random.default_rng(11)
     truth = Truth(world=SimpleNamespace(sun_eci=np.array([0.0, 0.0, 1.0]), sunlit_fraction=1.0))
     node = CssNode(catalogue, CssParams(), truth, np.random.default_rng(1), period_ticks=1)
@@ -194,7 +182,7 @@ def fss_fields(catalogue, s, valid=1, counter=1):
     return spec.unpack(spec.message(*raw, valid, counter).data)
 
 
-def test_fss_vector_incidence_and_sigma_bands(catalogue):
+def test_fss_vector_incidence_and_sigma_bands(catalogue, angle_deg):
     drv = FssDriver(catalogue)
     handler = drv.subscriptions()["FSS_DATA"]
     drv.on_sync(10, None)
@@ -215,7 +203,7 @@ def test_fss_vector_incidence_and_sigma_bands(catalogue):
         FssDriver(catalogue, sigma_bands_deg=((40.0, 0.1), (30.0, 0.3)))
 
 
-def test_fss_driver_against_the_plant_node(catalogue):
+def test_fss_driver_against_the_plant_node(catalogue, random_dcm, angle_deg):
     rng = np.random.default_rng(5)
     truth = Truth(world=SimpleNamespace(sun_eci=np.array([0.0, -1.0, 0.0]), sunlit_fraction=1.0))
     node = FssNode(catalogue, FssParams(), truth, np.random.default_rng(2), period_ticks=1)
@@ -245,7 +233,7 @@ def star_run(catalogue, params, dcm_bi, tick=0, driver=None):
     return node, drv
 
 
-def test_star_vectors_match_the_truth_without_noise(catalogue):
+def test_star_vectors_match_the_truth_without_noise(catalogue, random_dcm, angle_deg):
     params = StarTrackerParams(across_sigma_deg=0.0, roll_sigma_deg=0.0)
     rng = np.random.default_rng(21)
     for k in range(10):
@@ -260,7 +248,7 @@ def test_star_vectors_match_the_truth_without_noise(catalogue):
             assert angle_deg(u, sensor_from_body()[2]) <= 20.0 + 1e-6   # inside the 20 deg FOV
 
 
-def test_star_vectors_error_matches_the_seed_sigma(catalogue):
+def test_star_vectors_error_matches_the_seed_sigma(catalogue, random_dcm, angle_deg):
     params = StarTrackerParams(roll_sigma_deg=0.0)                  # across-boresight noise only
     rng = np.random.default_rng(8)
     errs = []

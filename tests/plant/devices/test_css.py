@@ -21,11 +21,7 @@ def reconstruct(raw):
     return v / np.linalg.norm(v)
 
 
-def angle_deg(a, b):
-    return np.degrees(np.arccos(np.clip(np.dot(a, b), -1.0, 1.0)))
-
-
-def test_worst_case_reconstruction_error_is_about_9_deg():
+def test_worst_case_reconstruction_error_is_about_9_deg(angle_deg):
     rng = np.random.default_rng(2024)
     dirs = rng.standard_normal((N, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)          # attitudes uniform over the sphere
@@ -36,7 +32,7 @@ def test_worst_case_reconstruction_error_is_about_9_deg():
     assert np.median(err) < SEED_MAX_ERROR_DEG / 2                 # a coarse sensor, not a broken one
 
 
-def test_noiseless_readings_are_cosines_and_reconstruct_exactly():
+def test_noiseless_readings_are_cosines_and_reconstruct_exactly(angle_deg):
     p = CssParams(noise_sigma=0.0)
     s = np.array([0.6, 0.0, -0.8])
     r = measure_readings(p, s, 1.0, np.random.default_rng(0))
@@ -111,18 +107,13 @@ def make_truth(sun_eci=(0.6, 0.0, 0.8), sunlit=1.0, r_eci=(0.0, 0.0, -6_878e3), 
     return Truth(dcm_bi=np.array(dcm), world=world)
 
 
-def test_node_sends_readings_on_its_period_and_phase(run_sync):
+def test_node_sends_readings_on_its_period_and_phase(scheduled_data):
     cat = default_catalogue()
     node = CssNode(cat, CssParams(noise_sigma=0.0), make_truth(), np.random.default_rng(1),
                    period_ticks=20, phase_ticks=3)
     assert node.name == "CSS" and node.subscriptions() == {}
-    frames = run_sync(node, range(401))
-    spec, hb_spec = cat["CSS_DATA"], cat["HB_CSS"]
-    data = [(t, m) for t, m in frames if m.arbitration_id == spec.frame_id]
-    hb = [(t, m) for t, m in frames if m.arbitration_id == hb_spec.frame_id]
-    assert len(frames) == len(data) + len(hb)
+    data, spec = scheduled_data(node, "CSS_DATA"), cat["CSS_DATA"]
     assert [t for t, _ in data] == list(range(3, 401, 20))
-    assert [t for t, _ in hb] == [0, 200, 400] and all(hb_spec.unpack(m.data)[0] == 5 for _, m in hb)
     for k, (_, m) in enumerate(data):
         assert not isinstance(spec.decode(bytes(m.data)), int)
         fields = spec.unpack(m.data)

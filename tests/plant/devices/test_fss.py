@@ -94,18 +94,13 @@ def make_truth(sun_eci, sunlit=1.0, dcm=np.eye(3)):
     return Truth(dcm_bi=np.array(dcm), world=world)
 
 
-def test_node_sends_the_sun_vector_on_its_period_and_phase(run_sync):
+def test_node_sends_the_sun_vector_on_its_period_and_phase(scheduled_data):
     cat = default_catalogue()
     s = sun_at(30.0)
     node = FssNode(cat, NOISELESS, make_truth(s), np.random.default_rng(1), period_ticks=20, phase_ticks=19)
     assert node.name == "FSS" and node.subscriptions() == {}
-    frames = run_sync(node, range(401))
-    spec, hb_spec = cat["FSS_DATA"], cat["HB_FSS"]
-    data = [(t, m) for t, m in frames if m.arbitration_id == spec.frame_id]
-    hb = [(t, m) for t, m in frames if m.arbitration_id == hb_spec.frame_id]
-    assert len(frames) == len(data) + len(hb)
+    data, spec = scheduled_data(node, "FSS_DATA"), cat["FSS_DATA"]
     assert [t for t, _ in data] == list(range(19, 401, 20))
-    assert [t for t, _ in hb] == [0, 200, 400] and all(hb_spec.unpack(m.data)[0] == 5 for _, m in hb)
     expected = tuple(int(round(c * 30000)) for c in s)
     for k, (_, m) in enumerate(data):
         assert not isinstance(spec.decode(bytes(m.data)), int)

@@ -79,20 +79,14 @@ def make_truth(b_eci=(10_000.0, 20_000.0, -30_000.0), dcm=DCM_Z90):
     return Truth(dcm_bi=np.array(dcm), world=world)
 
 
-def test_node_sends_rotated_field_on_its_period_and_phase(run_sync):
+def test_node_sends_rotated_field_on_its_period_and_phase(scheduled_data):
     cat = default_catalogue()
     truth = make_truth()
     node = MagnetometerNode(cat, MagnetometerParams(noise_sigma_nt=0.0), truth, np.random.default_rng(1),
                             period_ticks=40, phase_ticks=7)
     assert node.name == "MAG" and node.subscriptions() == {}
-    frames = run_sync(node, range(401))
-    data = [(t, m) for t, m in frames if m.arbitration_id == cat["MAG_DATA"].frame_id]
-    hb = [(t, m) for t, m in frames if m.arbitration_id == cat["HB_MAG"].frame_id]
-    assert len(frames) == len(data) + len(hb)
+    data, spec = scheduled_data(node, "MAG_DATA"), cat["MAG_DATA"]
     assert [t for t, _ in data] == list(range(7, 401, 40))
-    assert [t for t, _ in hb] == [0, 200, 400]
-    assert all(cat["HB_MAG"].unpack(m.data)[0] == 5 for _, m in hb)
-    spec = cat["MAG_DATA"]
     for k, (_, m) in enumerate(data):
         assert not isinstance(spec.decode(bytes(m.data)), int)          # length and CRC good
         bx, by, bz, valid, counter = spec.unpack(m.data)

@@ -31,14 +31,6 @@ LSB_MM = 1e-4
 R_EARTH_M = 6378137.0
 
 
-def random_dcm(rng):
-    q, r = np.linalg.qr(rng.standard_normal((3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
-
-
 def dcm_pointing(boresight_eci, body_boresight=BORESIGHT_SBC, seed_axis=(0.3, -0.5, 0.8)):
     """A body attitude dcm_bi with dcm_bi @ boresight_eci = body_boresight."""
     def triad(a, ref):
@@ -64,10 +56,6 @@ def roll_frame(angle_rad):
 
 def model(params=StarTrackerParams()):
     return StarTrackerModel(params, LSB_MM, -32768, 32767)
-
-
-def angle_deg(a, b):
-    return math.degrees(math.acos(np.clip(np.dot(a, b) / np.linalg.norm(a) / np.linalg.norm(b), -1, 1)))
 
 
 @pytest.fixture(scope="module")
@@ -122,7 +110,7 @@ def test_centroid_noise_at_the_image_centre_is_0p02_deg_per_axis():
 
 
 @pytest.fixture(scope="module")
-def random_samples():
+def random_samples(random_dcm):
     """Samples at random attitudes (no world: only the rate is checked), default parameters."""
     p = StarTrackerParams()
     m = model(p)
@@ -137,7 +125,7 @@ def random_samples():
     return m, out
 
 
-def test_three_stars_in_the_fov_always_separated(random_samples):
+def test_three_stars_in_the_fov_always_separated(random_samples, angle_deg):
     m, samples = random_samples
     for dcm, s in samples[:500]:
         b_eci = dcm.T @ BORESIGHT_SBC
@@ -198,7 +186,7 @@ def test_roll_error_is_what_the_star_geometry_gives(random_samples):
     assert math.degrees(np.std(rolls)) > 1.5 * ACROSS_SIGMA_DEG          # the roll is the weak axis
 
 
-def test_an_extra_common_roll_adds_in_quadrature():
+def test_an_extra_common_roll_adds_in_quadrature(random_dcm):
     p = StarTrackerParams(roll_sigma_deg=0.1)
     m = model(p)
     rng_att, rng = np.random.default_rng(7), np.random.default_rng(8)
@@ -269,7 +257,7 @@ def test_solved_attitude_error_matches_the_star_geometry(random_samples):
     assert roll_rms > 1.5 * cross_rms
 
 
-def test_quantisation_is_the_dbc_lsb_and_saturates():
+def test_quantisation_is_the_dbc_lsb_and_saturates(random_dcm):
     p = StarTrackerParams()
     m = model(p)
     s = m.sample(Truth(), np.random.default_rng(1))
@@ -308,7 +296,7 @@ def truth_pointing(st, boresight_eci, rate_rad_s=0.0):
 @pytest.mark.parametrize("offset_deg, reason", [(0.0, EXCLUDED_SUN), (25.0, EXCLUDED_SUN),
                                                 (FOV_DEG + SUN_MARGIN_DEG - 0.5, EXCLUDED_SUN),
                                                 (FOV_DEG + SUN_MARGIN_DEG + 0.5, None), (60.0, None)])
-def test_sun_in_or_near_the_fov_is_excluded(world, offset_deg, reason):
+def test_sun_in_or_near_the_fov_is_excluded(world, offset_deg, reason, angle_deg):
     st = sunlit_time(world)
     zenith = st.r_eci_m / np.linalg.norm(st.r_eci_m)
     axis = np.cross(st.sun_eci, zenith)                       # tilt the boresight from the Sun to zenith
@@ -327,7 +315,7 @@ def test_eclipsed_sun_does_not_exclude(world):
 
 @pytest.mark.parametrize("offset_deg, reason", [(0.0, EXCLUDED_EARTH), (60.0, EXCLUDED_EARTH),
                                                 (-0.5, EXCLUDED_EARTH), (+0.5, None)])
-def test_earth_disc_near_the_fov_is_excluded(world, offset_deg, reason):
+def test_earth_disc_near_the_fov_is_excluded(world, offset_deg, reason, angle_deg):
     """Excluded while angle(boresight, nadir) < asin(R_E/|r|) + FOV + margin (offset relative to it)."""
     st = dataclasses.replace(world.snapshot(1000.0), sunlit_fraction=0.0)    # Sun out of the way
     r = np.linalg.norm(st.r_eci_m)
@@ -389,7 +377,7 @@ def run_node(catalogue, truth, ticks, period=200, phase=0, seed=1, params=StarTr
     return node, frames
 
 
-def test_node_frames_decode_to_the_sample(catalogue):
+def test_node_frames_decode_to_the_sample(catalogue, random_dcm, angle_deg):
     truth = Truth(dcm_bi=random_dcm(np.random.default_rng(4)))
     node, frames = run_node(catalogue, truth, [1], period=1)
     (_, sent), = frames
@@ -442,7 +430,7 @@ def test_node_without_solution_sends_three_invalid_frames(catalogue):
     assert node.invalid_reasons == {EXCLUDED_RATE: 1}
 
 
-def test_node_is_reproducible_from_its_seed(catalogue):
+def test_node_is_reproducible_from_its_seed(catalogue, random_dcm):
     truth = Truth(dcm_bi=random_dcm(np.random.default_rng(8)))
     a = [bytes(m.data) for _, s in run_node(catalogue, truth, range(50), period=5, seed=3)[1] for m in s]
     b = [bytes(m.data) for _, s in run_node(catalogue, truth, range(50), period=5, seed=3)[1] for m in s]
