@@ -54,24 +54,6 @@ def test_no_floats(path):
     assert offences(path) == []
 
 
-@pytest.mark.parametrize("source", [
-    "import math", "x = 0.5", "y = 3 / 2", "y /= 2", "z = float(1)", "x = 2 ** -1", "x = 2 ** n", "x **= -1",
-    "x = pow(2, -1)", "x = pow(2, 3)", "import operator\nx = operator.truediv(1, 2)",
-    "from operator import truediv", "x = (3).__truediv__(2)", "import statistics",
-    "from statistics import mean", "x = getattr(operator, 'truediv')"])
-def test_the_checker_catches_floats(tmp_path, source):
-    bad = tmp_path / "bad.py"
-    bad.write_text(source + "\n")
-    assert offences(bad), source
-
-
-def test_the_checker_allows_integer_arithmetic(tmp_path):
-    good = tmp_path / "good.py"
-    good.write_text("import operator\nx = 2 ** 16\ny = 7 // 2\nz = operator.floordiv(7, 2)\nw = x >> 3\n"
-                    '"""a docstring with 0.5 and 2**-17"""\n')
-    assert offences(good) == []
-
-
 # The C firmware (flightsw/wheel/c/): the same rule read from its tokens. Comments and string
 # literals are dropped first; then no float or double type, no floating literal, and no header but
 # <stdint.h>, <string.h> and the firmware's own (rwc.h, the generated adcs.h and contract.h). The machine code is
@@ -109,17 +91,29 @@ def test_no_floats_in_the_generated_contract_header(tmp_path):
     assert "#define CONTRACT_TICK_MS" in header.read_text() and c_offences(header) == []
 
 
-@pytest.mark.parametrize("source", ["double x;", "static float f(void);", "int x = 1.5;", "int y = .5;",
-                                    "int z = 1e3;", "int w = 2.f;", "#include <math.h>", "#include <stdio.h>",
-                                    "long double q;"])
-def test_the_c_checker_catches_floats(tmp_path, source):
-    bad = tmp_path / "bad.c"
+# Each checker against sources written to catch it out, and against integer code it must let pass.
+PY_FLOATS = [
+    "import math", "x = 0.5", "y = 3 / 2", "y /= 2", "z = float(1)", "x = 2 ** -1", "x = 2 ** n", "x **= -1",
+    "x = pow(2, -1)", "x = pow(2, 3)", "import operator\nx = operator.truediv(1, 2)",
+    "from operator import truediv", "x = (3).__truediv__(2)", "import statistics",
+    "from statistics import mean", "x = getattr(operator, 'truediv')"]
+C_FLOATS = ["double x;", "static float f(void);", "int x = 1.5;", "int y = .5;", "int z = 1e3;", "int w = 2.f;",
+            "#include <math.h>", "#include <stdio.h>", "long double q;"]
+
+
+@pytest.mark.parametrize("suffix, source", [(".py", s) for s in PY_FLOATS] + [(".c", s) for s in C_FLOATS])
+def test_the_checkers_catch_floats(tmp_path, suffix, source):
+    bad = tmp_path / f"bad{suffix}"
     bad.write_text(source + "\n")
-    assert c_offences(bad), source
+    assert (offences if suffix == ".py" else c_offences)(bad), source
 
 
-def test_the_c_checker_allows_integer_code(tmp_path):
-    good = tmp_path / "good.c"
-    good.write_text('#include <stdint.h>\n#include "rwc.h"\n/* a 0.5 in a comment, a double too */\n'
-                    "int32_t x = 0x1e5 + 10u + 3UL; // 2.5 here\nconst char *s = \"0.5 double\";\n")
-    assert c_offences(good) == []
+@pytest.mark.parametrize("suffix, source", [
+    (".py", "import operator\nx = 2 ** 16\ny = 7 // 2\nz = operator.floordiv(7, 2)\nw = x >> 3\n"
+            '"""a docstring with 0.5 and 2**-17"""\n'),
+    (".c", '#include <stdint.h>\n#include "rwc.h"\n/* a 0.5 in a comment, a double too */\n'
+            "int32_t x = 0x1e5 + 10u + 3UL; // 2.5 here\nconst char *s = \"0.5 double\";\n")])
+def test_the_checkers_allow_integer_code(tmp_path, suffix, source):
+    good = tmp_path / f"good{suffix}"
+    good.write_text(source)
+    assert (offences if suffix == ".py" else c_offences)(good) == []
