@@ -46,6 +46,7 @@ import numpy as np
 
 from bus.checks import is_finite_real
 from bus.contract import TICK_S
+from bus.nodes import AXES
 from plant.dynamics import Gyrostat, GyrostatParameters
 from plant.wheel_disturbances import (
     DYNAMIC_IMBALANCE_KGM2,
@@ -197,7 +198,7 @@ def fit_amplitude(t_s: np.ndarray, y: np.ndarray, freq_rad_s: float) -> float:
     return float(math.hypot(coef[0], coef[1]))
 
 
-_AXES = ("x", "y", "z")
+_AXES = tuple(a.lower() for a in AXES)      # "x", "y", "z": the keys of the per-axis results
 
 
 def _gyrostat(p: JitterParameters, cfg: WheelDisturbanceConfig, wheel: int,
