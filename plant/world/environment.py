@@ -48,6 +48,12 @@ DEFAULT_FIELD_STEP_S = 10.0
 _REAL_TYPES = (int, float, np.integer, np.floating)
 
 
+def _times(m: tuple[float, ...], x: float, y: float, z: float) -> tuple[float, float, float]:
+    """A 3x3 matrix given row-major as 9 numbers (``m``) times [x, y, z]."""
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = m
+    return (m00 * x + m01 * y + m02 * z, m10 * x + m11 * y + m12 * z, m20 * x + m21 * y + m22 * z)
+
+
 @dataclass(slots=True)
 class WorldState:
     """The world at one instant.  Treat as read-only (its arrays are); it may be shared."""
@@ -148,15 +154,9 @@ class World:
             self._update_window(window)
 
         # TEME -> ECI
-        m00, m01, m02, m10, m11, m12, m20, m21, m22 = self._m_teme
         tx, ty, tz = r_km[0] * KM_TO_M, r_km[1] * KM_TO_M, r_km[2] * KM_TO_M
-        ux, uy, uz = v_km_s[0] * KM_TO_M, v_km_s[1] * KM_TO_M, v_km_s[2] * KM_TO_M
-        rx = m00 * tx + m01 * ty + m02 * tz
-        ry = m10 * tx + m11 * ty + m12 * tz
-        rz = m20 * tx + m21 * ty + m22 * tz
-        vx = m00 * ux + m01 * uy + m02 * uz
-        vy = m10 * ux + m11 * uy + m12 * uz
-        vz = m20 * ux + m21 * uy + m22 * uz
+        rx, ry, rz = _times(self._m_teme, tx, ty, tz)
+        vx, vy, vz = _times(self._m_teme, v_km_s[0] * KM_TO_M, v_km_s[1] * KM_TO_M, v_km_s[2] * KM_TO_M)
 
         # TEME -> ECEF with GMST (IAU-1982), then WGS-84 geodetic (Bowring, two passes)
         t_ut1 = ((self._jd0 - JD_J2000) + fr + self._dut1_day) / DAYS_PER_JULIAN_CENTURY
@@ -186,10 +186,7 @@ class World:
         # Sun (mean of date -> ECI) and the conical shadow
         n_days = (self._jd0 - JD_J2000) + fr + self._tt_minus_utc_day
         qx, qy, qz = sun_position_mod_m_scalar(n_days)
-        p00, p01, p02, p10, p11, p12, p20, p21, p22 = self._m_mod
-        sx = p00 * qx + p01 * qy + p02 * qz
-        sy = p10 * qx + p11 * qy + p12 * qz
-        sz = p20 * qx + p21 * qy + p22 * qz
+        sx, sy, sz = _times(self._m_mod, qx, qy, qz)
         dx, dy, dz = sx - rx, sy - ry, sz - rz
         d_norm = math.sqrt(dx * dx + dy * dy + dz * dz)
         fraction = sunlit_fraction_xyz(rx, ry, rz, sx, sy, sz)
