@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from bus.star_catalogue import direction_eci
+from bus.star_tracker_frame import sensor_from_body
 from plant.devices.star_tracker import (EXCLUDED_EARTH, EXCLUDED_RATE, EXCLUDED_SUN, StarTrackerModel,
                                         StarTrackerNode, StarTrackerParams, centroid_to_body_vector,
-                                        centroid_to_sensor_vector, perturb_centroids, project_to_image,
-                                        sensor_from_body_matrix)
+                                        centroid_to_sensor_vector, perturb_centroids, project_to_image)
 from plant.truth import Truth
 from plant.world.environment import World
 
@@ -29,14 +29,6 @@ MAX_RATE_DEG_S = 1.0
 # DBC: STR_STAR*.X/Y 16-bit signed, 0.0001 mm
 LSB_MM = 1e-4
 R_EARTH_M = 6378137.0
-
-
-def random_dcm(rng):
-    q, r = np.linalg.qr(rng.standard_normal((3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
 
 
 def dcm_pointing(boresight_eci, body_boresight=BORESIGHT_SBC, seed_axis=(0.3, -0.5, 0.8)):
@@ -66,10 +58,6 @@ def model(params=StarTrackerParams()):
     return StarTrackerModel(params, LSB_MM, -32768, 32767)
 
 
-def angle_deg(a, b):
-    return math.degrees(math.acos(np.clip(np.dot(a, b) / np.linalg.norm(a) / np.linalg.norm(b), -1, 1)))
-
-
 @pytest.fixture(scope="module")
 def world():
     return World()
@@ -87,20 +75,9 @@ def test_seed_defaults_and_centroid_sigma():
     assert p.roll_sigma_deg == 0.0 and p.star_choice == "spread"         # roll from geometry only
 
 
-def test_sensor_frame_is_right_handed_with_z_on_the_boresight():
-    m = sensor_from_body_matrix(BORESIGHT_SBC)
-    assert np.allclose(m @ m.T, np.eye(3), atol=1e-12) and np.linalg.det(m) == pytest.approx(1.0)
-    assert np.allclose(m[2], BORESIGHT_SBC)
-    assert np.allclose(m[0], [1.0, 0.0, 0.0])                   # body X projected on the image plane
-    # boresight 45 deg from +Y and from -Z body
-    assert angle_deg(m[2], [0, 1, 0]) == pytest.approx(45.0) and angle_deg(m[2], [0, 0, -1]) == pytest.approx(45.0)
-    m2 = sensor_from_body_matrix([1.0, 0.0, 0.0])               # along body X: the fallback reference
-    assert np.allclose(m2 @ m2.T, np.eye(3), atol=1e-12) and np.allclose(m2[0], [0.0, 1.0, 0.0])
-
-
 def test_projection_and_inverse_round_trip():
     rng = np.random.default_rng(3)
-    m = sensor_from_body_matrix(BORESIGHT_SBC)
+    m = sensor_from_body(BORESIGHT_SBC)
     for _ in range(50):
         off = math.radians(rng.uniform(0, FOV_DEG))
         az = rng.uniform(0, 2 * math.pi)
@@ -133,7 +110,7 @@ def test_centroid_noise_at_the_image_centre_is_0p02_deg_per_axis():
 
 
 @pytest.fixture(scope="module")
-def random_samples():
+def random_samples(random_dcm):
     """Samples at random attitudes (no world: only the rate is checked), default parameters."""
     p = StarTrackerParams()
     m = model(p)
@@ -148,7 +125,7 @@ def random_samples():
     return m, out
 
 
-def test_three_stars_in_the_fov_always_separated(random_samples):
+def test_three_stars_in_the_fov_always_separated(random_samples, angle_deg):
     m, samples = random_samples
     for dcm, s in samples[:500]:
         b_eci = dcm.T @ BORESIGHT_SBC
@@ -209,7 +186,7 @@ def test_roll_error_is_what_the_star_geometry_gives(random_samples):
     assert math.degrees(np.std(rolls)) > 1.5 * ACROSS_SIGMA_DEG          # the roll is the weak axis
 
 
-def test_an_extra_common_roll_adds_in_quadrature():
+def test_an_extra_common_roll_adds_in_quadrature(random_dcm):
     p = StarTrackerParams(roll_sigma_deg=0.1)
     m = model(p)
     rng_att, rng = np.random.default_rng(7), np.random.default_rng(8)
@@ -280,7 +257,7 @@ def test_solved_attitude_error_matches_the_star_geometry(random_samples):
     assert roll_rms > 1.5 * cross_rms
 
 
-def test_quantisation_is_the_dbc_lsb_and_saturates():
+def test_quantisation_is_the_dbc_lsb_and_saturates(random_dcm):
     p = StarTrackerParams()
     m = model(p)
     s = m.sample(Truth(), np.random.default_rng(1))
@@ -319,7 +296,7 @@ def truth_pointing(st, boresight_eci, rate_rad_s=0.0):
 @pytest.mark.parametrize("offset_deg, reason", [(0.0, EXCLUDED_SUN), (25.0, EXCLUDED_SUN),
                                                 (FOV_DEG + SUN_MARGIN_DEG - 0.5, EXCLUDED_SUN),
                                                 (FOV_DEG + SUN_MARGIN_DEG + 0.5, None), (60.0, None)])
-def test_sun_in_or_near_the_fov_is_excluded(world, offset_deg, reason):
+def test_sun_in_or_near_the_fov_is_excluded(world, offset_deg, reason, angle_deg):
     st = sunlit_time(world)
     zenith = st.r_eci_m / np.linalg.norm(st.r_eci_m)
     axis = np.cross(st.sun_eci, zenith)                       # tilt the boresight from the Sun to zenith
@@ -338,7 +315,7 @@ def test_eclipsed_sun_does_not_exclude(world):
 
 @pytest.mark.parametrize("offset_deg, reason", [(0.0, EXCLUDED_EARTH), (60.0, EXCLUDED_EARTH),
                                                 (-0.5, EXCLUDED_EARTH), (+0.5, None)])
-def test_earth_disc_near_the_fov_is_excluded(world, offset_deg, reason):
+def test_earth_disc_near_the_fov_is_excluded(world, offset_deg, reason, angle_deg):
     """Excluded while angle(boresight, nadir) < asin(R_E/|r|) + FOV + margin (offset relative to it)."""
     st = dataclasses.replace(world.snapshot(1000.0), sunlit_fraction=0.0)    # Sun out of the way
     r = np.linalg.norm(st.r_eci_m)
@@ -400,14 +377,14 @@ def run_node(catalogue, truth, ticks, period=200, phase=0, seed=1, params=StarTr
     return node, frames
 
 
-def test_node_frames_decode_to_the_sample(catalogue):
+def test_node_frames_decode_to_the_sample(catalogue, random_dcm, angle_deg):
     truth = Truth(dcm_bi=random_dcm(np.random.default_rng(4)))
     node, frames = run_node(catalogue, truth, [1], period=1)
     (_, sent), = frames
     ids = {catalogue[n].frame_id: n for n in ("STR_STAR1", "STR_STAR2", "STR_STAR3")}
     assert [ids[m.arbitration_id] for m in sent] == ["STR_STAR1", "STR_STAR2", "STR_STAR3"]
     s = node.last_sample
-    m_sb = sensor_from_body_matrix(BORESIGHT_SBC)
+    m_sb = sensor_from_body(BORESIGHT_SBC)
     for k, msg in enumerate(sent):
         name = ids[msg.arbitration_id]
         star_id, valid, x_raw, y_raw, counter = catalogue[name].unpack(msg.data)
@@ -453,7 +430,7 @@ def test_node_without_solution_sends_three_invalid_frames(catalogue):
     assert node.invalid_reasons == {EXCLUDED_RATE: 1}
 
 
-def test_node_is_reproducible_from_its_seed(catalogue):
+def test_node_is_reproducible_from_its_seed(catalogue, random_dcm):
     truth = Truth(dcm_bi=random_dcm(np.random.default_rng(8)))
     a = [bytes(m.data) for _, s in run_node(catalogue, truth, range(50), period=5, seed=3)[1] for m in s]
     b = [bytes(m.data) for _, s in run_node(catalogue, truth, range(50), period=5, seed=3)[1] for m in s]
