@@ -7,7 +7,7 @@ channels with their sources (flightsw/adcs/telemetry.py ``DERIVED_CHANNELS``).
 """
 from __future__ import annotations
 
-from bus.contract import MAX_ON_COUNTS
+from bus.contract import MAX_ON_COUNTS, WHEEL_SPEED_LIMIT_RPM
 from flightsw.adcs.fdir import FDIR_EVENTS
 from flightsw.adcs.modes import SAFE
 from flightsw.adcs.telemetry import DERIVED_CHANNELS
@@ -64,9 +64,9 @@ PARAMS = (
     Param("USE_STR", 1, 0, 1, "star tracker in estimation"),
     Param("STALE_S", 3.0, 0.5, 60.0, "a sensor without a valid sample this long is excluded"),
     Param("HB_TIMEOUT_S", 3.0, 0.5, 60.0, "a node without heartbeat this long is silent"),
-    Param("WHEEL_SAT_RPM", 3800.0, 100.0, 6000.0,
+    Param("WHEEL_SAT_RPM", 3800.0, 100.0, float(WHEEL_SPEED_LIMIT_RPM),
           "wheel speed that asks for momentum dumping (the motor tops out at 4300 rpm, docs/reference.md)"),
-    Param("WHEEL_LIMIT_RPM", 4250.0, 100.0, 6000.0, "wheel speed that forces SAFE"),
+    Param("WHEEL_LIMIT_RPM", 4250.0, 100.0, float(WHEEL_SPEED_LIMIT_RPM), "wheel speed that forces SAFE"),
     Param("WHEEL_FRIC_MNM", 1.0, 0.05, 10.0, "wheel friction estimate that is reported "
           "(flightsw/adcs/wheel_health.py; a healthy wheel is near 0, stall torque 4.97 mN m)"),
     Param("WHEEL_SEIZE_MNM", 3.0, 0.1, 10.0, "friction estimate of a seized wheel: SAFE until CLEAR_FAULTS"),
