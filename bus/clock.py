@@ -33,6 +33,8 @@ REMOTE_WAIT_SLICE_S = 0.05      # longest single wait for input from another pro
 MAX_OVERRUN_EVENTS = 100        # overrun events kept in a report (the count has them all)
 GC_EVERY_TICKS = 200            # real time: a young-generation collection about once a second...
 GC_SLACK_FRACTION = 0.5         # ...run in a tick's slack, when at least this share of the period is left
+POLL_SLEEP_S = 0.0005           # real time: longest sleep between polls of the bus before a SYNC...
+SPIN_S = 0.0003                 # ...and the last stretch before it, polled without sleeping (sleep-then-spin)
 log = logging.getLogger(__name__)
 
 
@@ -180,10 +182,12 @@ class TimeMaster:
                      on_tick: Callable[[int], None] | None = None, busy_wait: bool = False) -> RealtimeReport:
         """Pace SYNC by the wall clock (``speed`` simulated seconds per wall second).
 
-        Between ticks the master polls and sleeps 0.5 ms at a time; ``busy_wait`` polls without
-        sleeping (one core at 100 %): a sleep can wake up several ms late on a busy or virtual
-        machine, which alone makes SYNCs late (measured here: 34 wake-ups more than 3 ms late in a
-        minute, up to 13.6 ms; none with busy waiting).
+        Between ticks the master polls and sleeps ``POLL_SLEEP_S`` at a time until ``SPIN_S`` before
+        the SYNC is due, then polls without sleeping (sleep-then-spin: a wake-up a little late still
+        lands before the deadline); ``busy_wait`` never sleeps (one core at 100 %). At normal
+        priority a sleep can wake up several ms late on a busy or virtual machine (measured here: 34
+        wake-ups more than 3 ms late in a minute, up to 13.6 ms); under SCHED_FIFO (``--priority``,
+        tools/realtime_priority.py) sleep-then-spin held a p99 lateness of 0.0065 ms.
 
         The garbage collector is taken off the clock: what exists at the start is frozen out of
         collections, automatic collection is off, and the young generations (0 and 1) are
@@ -226,9 +230,9 @@ class TimeMaster:
                     pump()
                 self.collect(0.0)
                 if not busy_wait:
-                    remaining = deadline - time.perf_counter()
+                    remaining = deadline - time.perf_counter() - SPIN_S
                     if remaining > 0:
-                        time.sleep(min(remaining, 0.0005))
+                        time.sleep(min(remaining, POLL_SLEEP_S))
             lateness = now - deadline
             late = [] if i == 0 else [self._names[k] for k, d in self._done.items() if d < tick - 1]
             if late:

@@ -15,16 +15,20 @@ nobody listening, one ``adcs tlm record`` client in another process at the defau
 every stream at 50 Hz; messages sent, received and lost. ``--what two-process``: ``adcs fsw`` and
 ``adcs plant`` as separate processes in lockstep over the socketcand hub on 127.0.0.1.
 
-``--what realtime`` (not part of ``all``: it runs on the wall clock, ten minutes by default): the
-default mission in one process with SYNC paced by the wall clock (busy waiting), at speed 1 for
-``--realtime-seconds`` (and one probe sleeping between ticks, for comparison), then a search for the highest speed factor without an overrun: doubling
-from 2 until a probe overruns, then three bisection steps (``--probe-seconds`` wall seconds per
-probe, each from the mission's start).
+``--what realtime`` (not part of ``all``: it runs on the wall clock, ten minutes by default): first
+the machine's own floor, the wake-up latency of a 5 ms timer loop (``cyclictest`` from rt-tests, at
+``--priority`` or normal priority; a bare Python sleep loop where it is missing), then the default
+mission in one process with SYNC paced by the wall clock at speed 1 for ``--realtime-seconds``
+(busy waiting, and one probe sleeping between ticks for comparison; with ``--priority N``:
+SCHED_FIFO N, memory locked, sleep-then-spin), then a search for the highest speed factor without
+an overrun: doubling from 2 until a probe overruns, then three bisection steps (``--probe-seconds``
+wall seconds per probe, each from the mission's start).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import socket
 import subprocess
 import sys
@@ -34,7 +38,7 @@ from pathlib import Path
 
 import can
 
-from tools import scenario
+from tools import realtime_priority, scenario
 from tools.composition.wheel_system import WheelSystem
 
 
@@ -50,6 +54,10 @@ def register(sub) -> None:
                    help="wall seconds of the speed-1 real-time run (--what realtime; default 600)")
     p.add_argument("--probe-seconds", type=float, default=60.0,
                    help="wall seconds of each speed probe (--what realtime; default 60)")
+    p.add_argument("--floor-seconds", type=float, default=60.0,
+                   help="wall seconds of the machine's own timer floor (--what realtime: cyclictest, else a "
+                        "bare loop; default 60)")
+    realtime_priority.add_argument(p)
     p.add_argument("--link-seconds", type=float, default=300.0, help="simulated seconds of each link run")
     p.add_argument("--two-process-seconds", type=float, default=60.0,
                    help="simulated seconds of the two-process run (--what two-process)")
@@ -272,14 +280,58 @@ def realtime_run(seconds: float, speed: float, busy_wait: bool = True) -> dict:
             "overrun_causes": causes, "adcs_cycle_ms_max": summary["rate_groups"]["adcs_1hz"]["max_run_ms"]}
 
 
-def realtime_bench(wall_seconds: float, probe_wall_s: float) -> dict:
-    """Speed 1 for ``wall_seconds``, then probes of ``probe_wall_s`` wall seconds each: doubling from 2
-    while a probe holds zero overruns, then bisecting between the last good and the first bad."""
-    main = realtime_run(wall_seconds, 1.0)
-    probes = [realtime_run(probe_wall_s, 1.0, busy_wait=False)]          # the same, sleeping between ticks
+FLOOR_INTERVAL_US = 5000        # the timer floor's period: one tick of bus/contract.py's TICK_S at speed 1
+
+
+def cyclictest_floor(seconds: float, priority: int | None) -> dict | None:
+    """``cyclictest -m -p P -i 5000 -D S -q -h 5000``: wake-up latency (us) of a 5 ms timer thread and
+    how many wake-ups came more than a period late (its histogram's overflows); None without it."""
+    exe = shutil.which("cyclictest")
+    if exe is None:
+        return None
+    cmd = [exe, "-m", "-i", str(FLOOR_INTERVAL_US), "-D", str(max(1, round(seconds))), "-q",
+           "-h", str(FLOOR_INTERVAL_US)] + (["-p", str(priority)] if priority is not None else [])
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds + 30)
+    fields = dict(line[2:].split(": ", 1) for line in proc.stdout.splitlines()
+                  if line.startswith("# ") and ": " in line)
+    try:
+        return {"tool": " ".join(["cyclictest", *cmd[1:]]), "samples": int(fields["Total"]),
+                "min_us": int(fields["Min Latencies"]), "avg_us": int(fields["Avg Latencies"]),
+                "max_us": int(fields["Max Latencies"]), "late": int(fields["Histogram Overflows"])}
+    except (KeyError, ValueError):
+        return None                 # refused (e.g. -p without permission) or an unknown output: bare loop
+
+
+def bare_loop_floor(seconds: float) -> dict:
+    """The same as cyclictest in this process (at its priority): sleep to each 5 ms deadline, record
+    how late the wake-up was."""
+    period, lat = FLOOR_INTERVAL_US / 1e6, []
+    start = time.perf_counter()
+    for i in range(1, int(seconds / period) + 1):
+        deadline = start + i * period
+        time.sleep(max(0.0, deadline - time.perf_counter()))
+        lat.append(time.perf_counter() - deadline)
+    us = sorted(x * 1e6 for x in lat)
+    return {"tool": "python sleep loop", "samples": len(us), "min_us": round(us[0]),
+            "avg_us": round(sum(us) / len(us)), "max_us": round(us[-1]),
+            "late": sum(x > FLOOR_INTERVAL_US for x in us)}
+
+
+def realtime_bench(wall_seconds: float, probe_wall_s: float, floor_s: float = 60.0,
+                   priority: int | None = None) -> dict:
+    """The timer floor, then speed 1 for ``wall_seconds``, then probes of ``probe_wall_s`` wall seconds
+    each: doubling from 2 while a probe holds zero overruns, then bisecting between the last good and
+    the first bad. With ``priority``: SCHED_FIFO and locked memory first, pacing by sleep-then-spin."""
+    notes = realtime_priority.apply(priority) if priority is not None else []
+    for note in notes:
+        print(f"adcs bench: {note}", file=sys.stderr, flush=True)
+    floor = cyclictest_floor(floor_s, priority) or bare_loop_floor(floor_s)
+    busy = priority is None
+    main = realtime_run(wall_seconds, 1.0, busy_wait=busy)
+    probes = [] if priority is not None else [realtime_run(probe_wall_s, 1.0, busy_wait=False)]  # sleeping
 
     def probe(speed: float) -> bool:
-        probes.append(realtime_run(probe_wall_s * speed, speed))
+        probes.append(realtime_run(probe_wall_s * speed, speed, busy_wait=busy))
         return probes[-1]["overruns"] == 0
 
     good, bad, speed = None, None, 2.0
@@ -287,14 +339,14 @@ def realtime_bench(wall_seconds: float, probe_wall_s: float) -> dict:
         good, bad = (speed, None) if probe(speed) else (good, speed)
         speed *= 2
     lo = good if good is not None else 1.0
-    for _ in range(3):
+    for _ in range(3 if bad is not None else 0):
         mid = round((lo + bad) / 2, 3)
         if probe(mid):
             good = lo = mid
         else:
             bad = mid
-    return {"speed_1": main, "probes": probes, "highest_zero_overrun_speed": good,
-            "lowest_overrun_speed": bad}
+    return {"floor": floor, "priority": priority, "priority_notes": notes, "speed_1": main, "probes": probes,
+            "highest_zero_overrun_speed": good, "lowest_overrun_speed": bad}
 
 
 def _vs_bare(run: dict, bare_us: float) -> dict:
@@ -306,6 +358,11 @@ def _vs_bare(run: dict, bare_us: float) -> dict:
 def run(args: argparse.Namespace) -> int:
     if not args.seconds > 0:
         raise ValueError(f"--seconds must be > 0, got {args.seconds}")
+    if args.priority is not None and args.what != "realtime":
+        raise ValueError(f"--priority {args.priority}: only --what realtime runs on the wall clock; expected "
+                         "--what realtime --priority N")
+    if not args.floor_seconds > 0:
+        raise ValueError(f"--floor-seconds must be > 0, got {args.floor_seconds}")
     result: dict = {}
     bare = None
     if args.what in ("all", "wheel", "plant", "mission"):
@@ -332,7 +389,8 @@ def run(args: argparse.Namespace) -> int:
     if args.what == "two-process":
         result["two_process"] = two_process_bench(args.two_process_seconds)
     if args.what == "realtime":
-        result["realtime"] = realtime_bench(args.realtime_seconds, args.probe_seconds)
+        result["realtime"] = realtime_bench(args.realtime_seconds, args.probe_seconds, args.floor_seconds,
+                                            args.priority)
     if args.what == "firmware":
         result["firmware"] = firmware_bench()
     if args.json:
@@ -370,6 +428,11 @@ def _print(result: dict) -> None:
               f"wheel loop {f['wheel_loop_real_time_factor']}x real time")
     if "realtime" in result:
         r = result["realtime"]
+        f = r["floor"]
+        print(f"machine floor ({f['tool']}): wake-up latency min/avg/max {f['min_us']}/{f['avg_us']}/"
+              f"{f['max_us']} us, {f['late']} of {f['samples']} more than {FLOOR_INTERVAL_US} us late")
+        print(f"priority: {'normal' if r['priority'] is None else 'SCHED_FIFO ' + str(r['priority'])}"
+              + "".join(f"; {n}" for n in r["priority_notes"]))
         for p in [r["speed_1"], *r["probes"]]:
             print(f"real time x{p['speed']:<6} {'busy' if p['busy_wait'] else 'sleep'} {p['wall_s']:>7} s wall: lateness p50/p99/max "
                   f"{p['lateness_ms_p50']}/{p['lateness_ms_p99']}/{p['lateness_ms_max']} ms, "

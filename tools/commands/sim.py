@@ -19,6 +19,7 @@ from tools.composition import mission_run, sensors_run
 from tools import scenario
 from tools.analysis import outdir, plots, progress
 from tools.commands.cli import finite_positive
+from tools import realtime_priority
 from tools.analysis.wheel_analysis import analyse
 from tools.composition.wheel_system import WheelSystem
 
@@ -39,6 +40,7 @@ def register(sub) -> None:
     p.add_argument("--busy-wait", action="store_true",
                    help="with --realtime: poll between ticks instead of sleeping (one core at 100 %%, "
                         "no late wake-ups)")
+    realtime_priority.add_argument(p)
     p.add_argument("--bus-log", choices=tuple(buslog.LOG_FILES), default="gz",
                    help="bus log in OUT: gz (bus.log.gz, default), text (bus.log) or none; candump format")
     p.add_argument("--firmware", choices=("python", "c"), default=None,
@@ -74,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
     if args.speed != 1.0 and not args.realtime:
         raise ValueError(f"--speed {args.speed:g}: has no effect without --realtime (lockstep runs as fast "
                          "as it can); expected --realtime --speed F")
+    realtime_priority.apply_from_args(args, "adcs sim")
     out = args.out or Path("out") / f"{scn.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     with outdir.claim(out):
         return _run(args, scn, out)

@@ -32,7 +32,7 @@ from bus.host import NodeHost
 from bus.socketcand_hub import DEFAULT_PORT, LOOPBACK
 from bus.transport import open_bus
 from flightsw.tmtc import keys
-from tools import scenario
+from tools import realtime_priority, scenario
 from tools.analysis import outdir, progress
 from tools.commands.cli import finite_positive, port_number
 from tools.composition.flight_system import build_flight
@@ -60,6 +60,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "side serves it as in lockstep")
     p.add_argument("--speed", type=finite_positive, default=1.0,
                    help="real-time speed factor (with --realtime), a finite number > 0")
+    realtime_priority.add_argument(p)
 
 
 def register_fsw(sub) -> None:
@@ -104,6 +105,7 @@ def _scenario(args: argparse.Namespace) -> scenario.Scenario:
                          "the flight/plant split needs kind mission")
     if args.realtime and not args.speed > 0:
         raise ValueError(f"--speed {args.speed}: expected > 0")
+    realtime_priority.apply_from_args(args, f"adcs {args.command}")
     return scn
 
 
