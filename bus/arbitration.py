@@ -44,6 +44,7 @@ from bus.frame_bits import WORST_BITS, frame_bits, frame_bits_packed
 
 TX_BACKLOG_FRAMES = 3          # frames per identifier that may wait into the next tick (see above)
 BULK_TICKS = 4096              # fast ticks kept before their statistics are computed at once
+REALTIME_BULK_TICKS = 32       # in real time: a flush of this many ticks fits in one tick's slack (4096: 10 ms)
 BITS_CACHE = 4096              # frames whose actual length is remembered (a babbler repeats one frame)
 _N_IDS = 0x800
 _SYNC, _EXEMPT, _ARBITRATED = 0, 1, 2     # order of a tick's frames on the wire (bulk statistics)
@@ -71,6 +72,7 @@ class Arbiter:
             raise ValueError(f"backlog_frames {backlog_frames!r}: expected an integer >= 0")
         self.bitrate = bitrate
         self.tick_s = tick_s
+        self.bulk_ticks = BULK_TICKS       # REALTIME_BULK_TICKS for a paced run: the same figures, smaller flushes
         self.budget = int(round(bitrate * tick_s))
         self.exempt = frozenset(exempt_ids)
         self.backlog_frames = backlog_frames
@@ -141,7 +143,7 @@ class Arbiter:
             self._tick_row = len(ids)
             delivered = items[:]
             items.clear()
-            if len(self._b_rows) >= BULK_TICKS:
+            if len(self._b_rows) >= self.bulk_ticks:
                 self._flush_bulk()
         else:
             delivered = self._arbitrate(self._take_open_tick())

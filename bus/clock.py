@@ -34,7 +34,8 @@ MAX_OVERRUN_EVENTS = 100        # overrun events kept in a report (the count has
 GC_EVERY_TICKS = 200            # real time: a young-generation collection about once a second...
 GC_SLACK_FRACTION = 0.5         # ...run in a tick's slack, when at least this share of the period is left
 POLL_SLEEP_S = 0.0005           # real time: longest sleep between polls of the bus before a SYNC...
-SPIN_S = 0.0003                 # ...and the last stretch before it, polled without sleeping (sleep-then-spin)
+SPIN_S = 0.0003                 # ...and the last stretch before it, polled without sleeping (sleep-then-spin),
+SPIN_FRACTION = 0.25            # at most this share of the period (a SCHED_FIFO task busy 95 % of a second is throttled)
 log = logging.getLogger(__name__)
 
 
@@ -183,8 +184,10 @@ class TimeMaster:
         """Pace SYNC by the wall clock (``speed`` simulated seconds per wall second).
 
         Between ticks the master polls and sleeps ``POLL_SLEEP_S`` at a time until ``SPIN_S`` before
-        the SYNC is due, then polls without sleeping (sleep-then-spin: a wake-up a little late still
-        lands before the deadline); ``busy_wait`` never sleeps (one core at 100 %). At normal
+        the SYNC is due (at most ``SPIN_FRACTION`` of the period), then polls without sleeping
+        (sleep-then-spin: a wake-up a little late still lands before the deadline); ``busy_wait``
+        never sleeps (one core at 100 %; under SCHED_FIFO the kernel's real-time throttling,
+        ``sched_rt_runtime_us`` 950000 of 1000000, then stops the process ~50 ms a second). At normal
         priority a sleep can wake up several ms late on a busy or virtual machine (measured here: 34
         wake-ups more than 3 ms late in a minute, up to 13.6 ms); under SCHED_FIFO (``--priority``,
         tools/realtime_priority.py) sleep-then-spin held a p99 lateness of 0.0065 ms.
@@ -216,6 +219,7 @@ class TimeMaster:
     def _paced(self, first_tick: int, n_ticks: int, period: float, report: RealtimeReport,
                pump: Pump | None, on_tick: Callable[[int], None] | None, busy_wait: bool) -> None:
         t0 = time.perf_counter()
+        spin = min(SPIN_S, SPIN_FRACTION * period)
         gc_due = GC_EVERY_TICKS
         for i in range(n_ticks):
             tick = first_tick + i
@@ -230,7 +234,7 @@ class TimeMaster:
                     pump()
                 self.collect(0.0)
                 if not busy_wait:
-                    remaining = deadline - time.perf_counter() - SPIN_S
+                    remaining = deadline - time.perf_counter() - spin
                     if remaining > 0:
                         time.sleep(min(remaining, POLL_SLEEP_S))
             lateness = now - deadline

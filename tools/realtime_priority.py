@@ -57,8 +57,22 @@ def apply_from_args(args: argparse.Namespace, who: str) -> None:
     if not args.realtime:
         raise ValueError(f"--priority {args.priority}: has no effect without --realtime (lockstep waits for "
                          "nobody's clock); expected --realtime --priority N")
-    for note in apply(args.priority):
+    notes = apply(args.priority)
+    if getattr(args, "busy_wait", False) and rt_throttled():
+        notes.append("--busy-wait under SCHED_FIFO: the kernel's real-time throttling "
+                     "(/proc/sys/kernel/sched_rt_runtime_us) stops a process that never sleeps ~50 ms each "
+                     "second; leave --busy-wait off (sleep-then-spin)")
+    for note in notes:
         print(f"{who}: {note}", file=sys.stderr, flush=True)
+
+
+def rt_throttled() -> bool:
+    """True if the kernel limits real-time tasks to less than the whole of each period."""
+    try:
+        with open("/proc/sys/kernel/sched_rt_runtime_us", encoding="ascii") as f:
+            return int(f.read()) >= 0
+    except (OSError, ValueError):
+        return False
 
 
 def apply(priority: int) -> list[str]:

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 from typing import Callable, Iterable
 
+from bus.arbitration import REALTIME_BULK_TICKS
 from bus.buslog import REALTIME_BATCH_FRAMES, BusRecorder
 from bus.catalogue import Catalogue
 from bus.clock import TimeMaster
@@ -135,6 +136,9 @@ class Composition:
 
         if realtime:
             self.recorder.batch_frames = REALTIME_BATCH_FRAMES
+            arbiter = getattr(self.master.bus, "arbiter", None)
+            if arbiter is not None:
+                arbiter.bulk_ticks = REALTIME_BULK_TICKS
         start = time.perf_counter()
         try:
             if realtime:
