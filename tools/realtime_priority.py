@@ -44,17 +44,22 @@ def _fifo_range() -> tuple[int, int]:
     return os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
 
 
-def add_argument(parser: argparse.ArgumentParser) -> None:
+REALTIME_HELP = "with --realtime: "
+PROCESS_HELP = ("with --realtime, or in lockstep across processes (each tick then waits for the other "
+                "processes' wake-ups, which a loaded machine delays by ms): ")
+
+
+def add_argument(parser: argparse.ArgumentParser, when: str = REALTIME_HELP) -> None:
     parser.add_argument("--priority", type=priority_number, default=None, metavar="N",
-                        help="with --realtime: run at SCHED_FIFO priority N (1..99) with memory locked, "
-                             "where the OS permits it (else a one-line note and normal priority)")
+                        help=when + "run at SCHED_FIFO priority N (1..99) with memory locked, where the OS "
+                                    "permits it (else a one-line note and normal priority)")
 
 
-def apply_from_args(args: argparse.Namespace, who: str) -> None:
-    """Apply ``args.priority`` for a real-time run; ValueError (exit 2) if given without --realtime."""
+def apply_from_args(args: argparse.Namespace, who: str, needs_realtime: bool = True) -> None:
+    """Apply ``args.priority``; ValueError (exit 2) if it needs --realtime and was given without."""
     if args.priority is None:
         return
-    if not args.realtime:
+    if needs_realtime and not args.realtime:
         raise ValueError(f"--priority {args.priority}: has no effect without --realtime (lockstep waits for "
                          "nobody's clock); expected --realtime --priority N")
     notes = apply(args.priority)

@@ -24,8 +24,7 @@ def test_a_priority_outside_the_fifo_range_is_refused(text, expected):
 @pytest.mark.parametrize("argv, expected", [
     ([*WHEEL, "--priority", "80"], "--priority 80: has no effect without --realtime"),
     ([*WHEEL, "--realtime", "--priority", "0"], "--priority: 0: expected a SCHED_FIFO priority 1..99"),
-    (["plant", "--duration", "1", "--priority", "5"], "--priority 5: has no effect without --realtime"),
-    (["bench", "--what", "wheel", "--priority", "5"], "only --what realtime runs on the wall clock"),
+    (["bench", "--what", "wheel", "--priority", "5"], "only --what realtime and --what two-process use it"),
 ])
 def test_bad_priority_arguments_are_one_line_and_exit_2(argv, expected, tmp_path, capsys):
     try:
@@ -75,3 +74,16 @@ def test_where_permitted_the_process_runs_under_sched_fifo():
 def _child_apply(priority: int):
     notes = realtime_priority.apply(priority)
     return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, notes
+
+
+def test_across_processes_the_priority_also_serves_lockstep(monkeypatch):
+    """`adcs fsw`/`adcs plant`/`adcs bus hub` take --priority without --realtime: in lockstep each tick
+    waits for the other processes' wake-ups."""
+    from tools.commands.cli import build_parser
+    applied = []
+    monkeypatch.setattr(realtime_priority, "apply", lambda p: applied.append(p) or [])
+    from tools.composition.process_run import _scenario
+    for side in ("plant", "fsw"):
+        args = build_parser().parse_args([side, "--duration", "0.1", "--priority", "5"])
+        _scenario(args)
+    assert applied == [5, 5]

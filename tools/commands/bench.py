@@ -13,7 +13,8 @@ machine-independent figure).
 ``--what link``: the ground-link figures (300 s of the mission by default): no link, the link with
 nobody listening, one ``adcs tlm record`` client in another process at the default streams, and
 every stream at 50 Hz; messages sent, received and lost. ``--what two-process``: ``adcs fsw`` and
-``adcs plant`` as separate processes in lockstep over the socketcand hub on 127.0.0.1.
+``adcs plant`` as separate processes in lockstep over the socketcand hub on 127.0.0.1 (with
+``--priority N``: two rounds, each at normal priority and then with all three at SCHED_FIFO N).
 
 ``--what realtime`` (not part of ``all``: it runs on the wall clock, ten minutes by default): first
 the machine's own floor, the wake-up latency of a 5 ms timer loop (``cyclictest`` from rt-tests, at
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import socket
 import subprocess
@@ -241,13 +243,18 @@ def link_bench(seconds: float) -> list[dict]:
         return [link_run(seconds, case, Path(tmp)) for case in ("none", "idle", "default", "all50")]
 
 
-def two_process_bench(seconds: float) -> dict:
-    """``adcs fsw`` and ``adcs plant`` in lockstep as two processes over the hub on 127.0.0.1."""
+def two_process_bench(seconds: float, priority: int | None = None) -> dict:
+    """``adcs fsw`` and ``adcs plant`` in lockstep as two processes over the hub on 127.0.0.1; with
+    ``priority`` all three (the hub a thread here) at SCHED_FIFO ``priority``."""
     from bus.socketcand_hub import LOOPBACK, SocketcandHub
+    notes = _set_policy(priority)
     hub = SocketcandHub()
-    port = hub.start()
+    port = hub.start()                     # its thread takes this thread's policy
+    _set_policy(None)
     common = ["--scenario", "mission", "--duration", str(seconds), "--interface", "socketcand",
               "--channel", "can0", "--host", LOOPBACK, "--port", str(port)]
+    if priority is not None:
+        common += ["--priority", str(priority)]
     procs: list[subprocess.Popen] = []
     try:
         procs.append(subprocess.Popen([sys.executable, "-m", "tools.commands.cli", "fsw", *common],
@@ -263,8 +270,24 @@ def two_process_bench(seconds: float) -> dict:
                 p.kill()
         hub.stop()
     plant = json.loads(outs[0][0].strip().splitlines()[-1])
-    return {"simulated_s": seconds, "wall_s": plant["wall_s"], "real_time_factor": plant["real_time_factor"],
-            "frames": plant["frames"], "hub_frames_in": hub.stats.frames_in, "error": plant["error"]}
+    return {"simulated_s": seconds, "priority": priority, "priority_notes": notes, "wall_s": plant["wall_s"],
+            "real_time_factor": plant["real_time_factor"], "frames": plant["frames"],
+            "hub_frames_in": hub.stats.frames_in, "error": plant["error"]}
+
+
+def two_process_rounds(seconds: float, priority: int | None, rounds: int = 2) -> list[dict]:
+    """Interleaved: normal priority, then (with ``priority``) SCHED_FIFO, ``rounds`` times."""
+    cases = [None, priority] if priority is not None else [None]
+    return [two_process_bench(seconds, p) for _ in range(rounds) for p in cases]
+
+
+def _set_policy(priority: int | None) -> list[str]:
+    """This thread at SCHED_FIFO ``priority`` (notes where refused), or back to normal for None."""
+    if priority is not None:
+        return realtime_priority.apply(priority)
+    if hasattr(os, "SCHED_OTHER"):
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return []
 
 
 def realtime_run(seconds: float, speed: float, busy_wait: bool = True) -> dict:
@@ -358,9 +381,9 @@ def _vs_bare(run: dict, bare_us: float) -> dict:
 def run(args: argparse.Namespace) -> int:
     if not args.seconds > 0:
         raise ValueError(f"--seconds must be > 0, got {args.seconds}")
-    if args.priority is not None and args.what != "realtime":
-        raise ValueError(f"--priority {args.priority}: only --what realtime runs on the wall clock; expected "
-                         "--what realtime --priority N")
+    if args.priority is not None and args.what not in ("realtime", "two-process"):
+        raise ValueError(f"--priority {args.priority}: only --what realtime and --what two-process use it; "
+                         "expected --what realtime|two-process --priority N")
     if not args.floor_seconds > 0:
         raise ValueError(f"--floor-seconds must be > 0, got {args.floor_seconds}")
     result: dict = {}
@@ -387,7 +410,7 @@ def run(args: argparse.Namespace) -> int:
     if args.what == "link":
         result["link"] = link_bench(args.link_seconds)
     if args.what == "two-process":
-        result["two_process"] = two_process_bench(args.two_process_seconds)
+        result["two_process"] = two_process_rounds(args.two_process_seconds, args.priority)
     if args.what == "realtime":
         result["realtime"] = realtime_bench(args.realtime_seconds, args.probe_seconds, args.floor_seconds,
                                             args.priority)
@@ -418,10 +441,11 @@ def _print(result: dict) -> None:
         extra = (f", {r['received']} of {r['sent']} received ({r['received_per_wall_s']}/s), {r['lost']} lost"
                  if "received" in r else "")
         print(f"ground link {r['case']:>7}: {r['real_time_factor']}x real time{extra}")
-    if "two_process" in result:
-        t = result["two_process"]
-        print(f"two processes over the hub: {t['simulated_s']} s in {t['wall_s']} s = {t['real_time_factor']}x "
-              f"real time{'' if t['error'] is None else ', error: ' + t['error']}")
+    for t in result.get("two_process", []):
+        prio = "normal priority" if t["priority"] is None else f"SCHED_FIFO {t['priority']}"
+        print(f"two processes over the hub, {prio}: {t['simulated_s']} s in {t['wall_s']} s = "
+              f"{t['real_time_factor']}x real time" + "".join(f"; {n}" for n in t["priority_notes"])
+              + ("" if t["error"] is None else ", error: " + t["error"]))
     for name in ("python", "c") if "firmware" in result else ():
         f = result["firmware"][name]
         print(f"wheel firmware {name:>6}: {f['node_us_per_tick']} us per tick (node alone), "

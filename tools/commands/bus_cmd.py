@@ -24,6 +24,7 @@ from bus.load import NOMINAL_BITRATE, BusLoad
 from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
 from bus.socketcand_hub import DEFAULT_MAX_CLIENTS, DEFAULT_PORT
+from tools import realtime_priority
 from tools.commands.cli import port_number, positive_int
 
 CANDUMP_SUFFIXES = (".log", ".candump")
@@ -54,6 +55,7 @@ def register(sub) -> None:
     h.add_argument("--no-arbitration", action="store_true",
                    help="forward every frame at once instead of modelling arbitration and bit time per tick "
                         "(bus/arbitration.py; the model: 1 Mbit/s, 5 ms ticks)")
+    realtime_priority.add_argument(h, "for lockstep runs across processes: ")
     h.set_defaults(func=hub)
 
 
@@ -171,6 +173,7 @@ def stats(args: argparse.Namespace) -> int:
 
 def hub(args: argparse.Namespace) -> int:
     from bus.socketcand_hub import serve
+    realtime_priority.apply_from_args(args, "adcs bus hub", needs_realtime=False)   # the hub's thread inherits it
     try:
         serve(args.port, verbose=not args.quiet, max_clients=args.max_clients,
               arbitration=not args.no_arbitration)

@@ -60,7 +60,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "side serves it as in lockstep")
     p.add_argument("--speed", type=finite_positive, default=1.0,
                    help="real-time speed factor (with --realtime), a finite number > 0")
-    realtime_priority.add_argument(p)
+    realtime_priority.add_argument(p, realtime_priority.PROCESS_HELP)
 
 
 def register_fsw(sub) -> None:
@@ -105,7 +105,7 @@ def _scenario(args: argparse.Namespace) -> scenario.Scenario:
                          "the flight/plant split needs kind mission")
     if args.realtime and not args.speed > 0:
         raise ValueError(f"--speed {args.speed}: expected > 0")
-    realtime_priority.apply_from_args(args, f"adcs {args.command}")
+    realtime_priority.apply_from_args(args, f"adcs {args.command}", needs_realtime=False)
     return scn
 
 
