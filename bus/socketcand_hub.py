@@ -30,13 +30,15 @@ Bound to loopback only.
 Arbitration (bus/arbitration.py, on unless ``arbitration=False`` / ``adcs bus hub --no-arbitration``):
 once a channel carries a valid SYNC (length, CRC, the next tick: the receivers' check), it is
 modelled at ``bitrate`` with ``tick_s`` ticks. Each valid SYNC ends the tick: the frames of the
-tick that won arbitration go out, in the order they came, then the SYNC itself. TICK_DONE frames
-are forwarded at once (the lockstep master needs them before it can end the tick) and charged in
+tick that won arbitration go out, grouped by sender (``HOST_ORDER``) and in the order they came
+within a sender, then the SYNC itself. TICK_DONE frames go to the time master at once (the lockstep
+master needs them before it can end the tick), to the others in their place, and are charged in
 their tick; extended, remote and other frames outside the catalogue's time frames are modelled as
 standard frames of their data. Before the first SYNC, and after the client that sent the SYNCs
 left (the tick it opened is delivered then), frames are forwarded at once. No SYNC follows a
 run's last tick, so a tick holding frames that sees no new frame for ``IDLE_END_S`` of wall time
-is ended then (mid-run that only delivers a tick's frames earlier, still before the next SYNC).
+is ended then, once every host that ended a tick before sent its TICK_DONE for this one (so a
+process that a loaded machine holds up 50 ms does not split a tick).
 The hub sees ticks through TCP: in real time a process that lags sends several ticks' frames in a
 burst, and asyncio reads one connection's buffered commands before the time master's SYNCs
 (measured: 127 frames in one tick of a 2 s real-time pair), so the hub carries up to
@@ -71,6 +73,10 @@ SHUTDOWN_WAIT_S = 1.0           # stop(): how long client handlers get to finish
 HUB_BACKLOG_FRAMES = 200       # frames per id carried into the next tick before the hub drops (see below)
 IDLE_END_S = 0.05               # a tick holding frames that sees nothing new this long is ended (a run's end)
 STREAM_LIMIT_BYTES = 4 * MAX_COMMAND_BYTES   # no ">" within this many bytes: the client is disconnected
+# A tick's frames go out grouped by sender, the groups in the order of the TICK_DONE each sender ends its
+# tick with: the order in which one process runs its hosts in a tick (tools/composition/plant_system.py:
+# plant, then flight software), so a lockstep pair logs the bus byte for byte as one process does.
+HOST_ORDER = ("TICK_DONE_PLANT", "TICK_DONE_OBC")
 
 
 @dataclass
@@ -88,7 +94,7 @@ class HubStats:
 
 
 class _Client:
-    __slots__ = ("writer", "channel", "name", "bad_frames", "dropped", "backlogged")
+    __slots__ = ("writer", "channel", "name", "bad_frames", "dropped", "backlogged", "rank")
 
     def __init__(self, writer: asyncio.StreamWriter, name: str) -> None:
         self.writer = writer
@@ -97,6 +103,7 @@ class _Client:
         self.bad_frames = 0             # invalid sends from this client
         self.dropped = 0                # frames to this client dropped (its backlog full)
         self.backlogged = False         # dropping now
+        self.rank = len(HOST_ORDER)     # its frames' place in a tick: its TICK_DONE's in HOST_ORDER (else last)
 
 
 HEX = frozenset("0123456789abcdefABCDEF")
@@ -146,11 +153,14 @@ class SocketcandHub:
         self._model_args = (bitrate, tick_s, tx_backlog_frames)
         cat = default_catalogue()
         self._handshake = tick_done_ids(cat)
+        self._rank = {cat[name].frame_id: i for i, name in enumerate(HOST_ORDER)}
         self._sync_spec = cat.by_id[SYNC_ID]
         self.arbiters: dict[str, Arbiter] = {}              # channel -> its model, once it had SYNCs
         self._sync_checks: dict[str, object] = {}
         self._sync_sender: dict[str, _Client] = {}
         self._last_queued: dict[str, float] = {}           # channel -> when it last held a new frame
+        self._hosts: dict[str, set[int]] = {}              # channel -> the TICK_DONE ids seen on it
+        self._tick_done: dict[str, set[int]] = {}          # channel -> those in the open tick
         self._idle_timers: dict[str, asyncio.TimerHandle] = {}
         self._channels: dict[str, list[_Client]] = {}
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -342,16 +352,22 @@ class SocketcandHub:
             frame_id, payload = int(can_id, 16), bytes.fromhex(data.decode("ascii"))
             if frame_id == SYNC_ID and len(can_id) == 4 and self._is_next_sync(channel, payload):
                 self._end_tick(channel)
+                self._tick_done[channel] = set()
                 self._sync_sender[channel] = sender
                 self.arbiters[channel].open_tick(frame_id, payload)
             elif channel in self._sync_sender:
                 exempt = frame_id in self._handshake and len(can_id) == 4
-                self.arbiters[channel].queue(frame_id & 0x7FF, payload, None if exempt else (sender, line), exempt)
+                self.arbiters[channel].queue(frame_id & 0x7FF, payload, (sender, line, exempt), exempt)
                 self._last_queued[channel] = time.monotonic()
                 if channel not in self._idle_timers:
                     self._idle_timers[channel] = self._loop.call_later(IDLE_END_S, self._idle_check, channel)
                 if not exempt:
                     return
+                sender.rank = self._rank.get(frame_id, sender.rank)
+                self._hosts.setdefault(channel, set()).add(frame_id)
+                self._tick_done.setdefault(channel, set()).add(frame_id)
+                self._deliver(sender, line, only=self._sync_sender[channel])   # a TICK_DONE: to the time
+                return                                   # master at once, to the others in its place in the tick
         self._deliver(sender, line)
 
     def _is_next_sync(self, channel: str, payload: bytes) -> bool:
@@ -371,20 +387,30 @@ class SocketcandHub:
             self._idle_timers[channel] = self._loop.call_later(left, self._idle_check, channel)
             return
         self._idle_timers.pop(channel, None)
+        if channel in self._sync_sender and not self._hosts_done(channel):
+            return            # a host still works on the tick (a slow process, not a run's end): wait for it
         self._end_tick(channel)
+
+    def _hosts_done(self, channel: str) -> bool:
+        """Every host that ever ended a tick on the channel ended the open one (its TICK_DONE is in)."""
+        return self._tick_done.get(channel, set()) >= self._hosts.get(channel, set())
 
     def _end_tick(self, channel: str) -> None:
         arbiter = self.arbiters.get(channel)
         if arbiter is None:
             return
-        for item in arbiter.end_tick():
-            if item is not None:
-                self._deliver(*item)
+        items = [item for item in arbiter.end_tick() if item is not None]
+        items.sort(key=lambda item: item[0].rank)            # stable: queue order within a sender
+        master = self._sync_sender.get(channel)
+        for sender, line, exempt in items:
+            self._deliver(sender, line, master if exempt else None)
 
-    def _deliver(self, sender: _Client, line: bytes) -> None:
+    def _deliver(self, sender: _Client, line: bytes, already: _Client | None = None,
+                 only: _Client | None = None) -> None:
+        """To every client on the sender's channel (or ``only``) but the sender and ``already``."""
         stats = self.stats
-        for client in self._channels[sender.channel]:
-            if client is sender:
+        for client in self._channels[sender.channel] if only is None else (only,):
+            if client is sender or client is already:
                 continue
             transport = client.writer.transport
             if transport.is_closing():

@@ -86,7 +86,8 @@ def in_process(tmp_path_factory):
     nodes, app = build_flight(default_catalogue(), scn)
     ps = PlantSystem(scn, "lockstep", CHANNEL, log_path=out / "bus.log", flight_nodes=nodes)
     ps.run()
-    return {"app": app, "system": ps, "log": list(can.LogReader(str(out / "bus.log")))}
+    return {"app": app, "system": ps, "log": list(can.LogReader(str(out / "bus.log"))),
+            "log_bytes": (out / "bus.log").read_bytes()}
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +108,8 @@ def two_process(tmp_path_factory):
         stop(fsw)
         hub.stop()
     return {"plant": (plant_rc, plant_report, plant_err), "fsw": (fsw_rc, fsw_report, fsw_err),
-            "hub": hub.stats, "log": list(can.LogReader(str(out / "bus.log")))}
+            "hub": hub.stats, "log": list(can.LogReader(str(out / "bus.log"))),
+            "log_bytes": (out / "bus.log").read_bytes()}
 
 
 def test_both_sides_finish_every_tick(two_process):
@@ -146,6 +148,19 @@ def test_results_match_the_in_process_run(two_process, in_process):
     assert plant["q_bi"] == [float(x) for x in ps.truth.q_bi]            # bit for bit: lockstep
     assert plant["w_bi_sbc"] == [float(x) for x in ps.truth.w_bi_sbc]
     assert per_tick(two_process["log"]) == per_tick(in_process["log"])    # same frames in the same ticks
+
+
+def test_the_bus_log_is_byte_identical_to_the_in_process_run(two_process, in_process):
+    assert two_process["log_bytes"] == in_process["log_bytes"]
+
+
+def test_at_sched_fifo_the_pair_still_writes_the_in_process_bus_log(tmp_path, in_process):
+    """`--priority` (tools/realtime_priority.py) changes who waits how long, never what is on the bus;
+    where SCHED_FIFO is refused the run says so in one line and goes on at normal priority."""
+    (prc, plant, perr), (frc, fsw, ferr) = run_pair(tmp_path, "--priority", "1", plant_args=("--priority", "1"))
+    assert prc == 0 and frc == 0, perr + ferr
+    assert all("Traceback" not in err for err in (perr, ferr))
+    assert (tmp_path / "bus.log").read_bytes() == in_process["log_bytes"]
 
 
 LONG_S = "120"                   # a run that is interrupted long before its end
