@@ -9,8 +9,7 @@ not granted and why, and the run goes on at normal priority; it never fails for 
 
 Memory is locked only with CAP_IPC_LOCK or an unlimited RLIMIT_MEMLOCK: with MCL_FUTURE under a
 finite limit, allocations beyond it would fail later, mid-run, as MemoryError.
-Measured on the shared 2-core machine (docs/real-time-and-processes.md): cyclictest's worst wake-up
-13.6 ms at normal priority, 1.5 ms at SCHED_FIFO 80.
+What it changes on this machine, beside the machine's own floor: docs/real-time-and-processes.md.
 """
 from __future__ import annotations
 
@@ -63,7 +62,8 @@ def apply_from_args(args: argparse.Namespace, who: str, needs_realtime: bool = T
         raise ValueError(f"--priority {args.priority}: has no effect without --realtime (lockstep waits for "
                          "nobody's clock); expected --realtime --priority N")
     notes = apply(args.priority)
-    if getattr(args, "busy_wait", False) and rt_throttled():
+    fifo = hasattr(os, "SCHED_FIFO") and os.sched_getscheduler(0) == os.SCHED_FIFO
+    if fifo and getattr(args, "busy_wait", False) and rt_throttled():
         notes.append("--busy-wait under SCHED_FIFO: the kernel's real-time throttling "
                      "(/proc/sys/kernel/sched_rt_runtime_us) stops a process that never sleeps ~50 ms each "
                      "second; leave --busy-wait off (sleep-then-spin)")

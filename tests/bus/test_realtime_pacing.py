@@ -62,3 +62,17 @@ def test_a_paced_system_flushes_the_arbitration_figures_in_small_batches():
     arbiter = system.master.bus.arbiter
     system.run(realtime=True, speed=1e5)
     assert arbiter.bulk_ticks == REALTIME_BULK_TICKS
+
+
+def test_the_machine_floor_is_measured_by_cyclictest_or_a_bare_loop():
+    import shutil
+    from tools.commands.bench import FLOOR_INTERVAL_US, bare_loop_floor, cyclictest_floor
+    bare = bare_loop_floor(0.05)
+    assert bare["samples"] == 10 and 0 <= bare["min_us"] <= bare["avg_us"] <= bare["max_us"]
+    assert bare["late"] == 0 or bare["max_us"] > FLOOR_INTERVAL_US
+    cyc = cyclictest_floor(1.0, None)
+    if shutil.which("cyclictest") is None:
+        assert cyc is None
+    else:
+        assert cyc["tool"].startswith("cyclictest -m -i 5000 -D 1")
+        assert 150 <= cyc["samples"] <= 201 and cyc["min_us"] <= cyc["avg_us"] <= cyc["max_us"]

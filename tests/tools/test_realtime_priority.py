@@ -51,6 +51,7 @@ def test_a_refused_scheduler_and_memory_lock_are_notes_not_failures(monkeypatch)
 def test_the_notes_go_to_stderr_one_line_each_and_the_run_goes_on(monkeypatch, capsys):
     monkeypatch.setattr(realtime_priority, "apply", lambda p: ["--priority 7: SCHED_FIFO not permitted"])
     monkeypatch.setattr(realtime_priority, "rt_throttled", lambda: True)
+    monkeypatch.setattr(os, "sched_getscheduler", lambda pid: os.SCHED_FIFO)
     args = argparse.Namespace(priority=7, realtime=True, busy_wait=True)
     realtime_priority.apply_from_args(args, "adcs sim")
     lines = capsys.readouterr().err.strip().splitlines()

@@ -59,7 +59,7 @@ def register(sub) -> None:
     p.add_argument("--floor-seconds", type=float, default=60.0,
                    help="wall seconds of the machine's own timer floor (--what realtime: cyclictest, else a "
                         "bare loop; default 60)")
-    realtime_priority.add_argument(p)
+    realtime_priority.add_argument(p, "with --what realtime or two-process: ")
     p.add_argument("--link-seconds", type=float, default=300.0, help="simulated seconds of each link run")
     p.add_argument("--two-process-seconds", type=float, default=60.0,
                    help="simulated seconds of the two-process run (--what two-process)")
@@ -314,7 +314,10 @@ def cyclictest_floor(seconds: float, priority: int | None) -> dict | None:
         return None
     cmd = [exe, "-m", "-i", str(FLOOR_INTERVAL_US), "-D", str(max(1, round(seconds))), "-q",
            "-h", str(FLOOR_INTERVAL_US)] + (["-p", str(priority)] if priority is not None else [])
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds + 30)
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds + 30)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
     fields = dict(line[2:].split(": ", 1) for line in proc.stdout.splitlines()
                   if line.startswith("# ") and ": " in line)
     try:
@@ -330,7 +333,7 @@ def bare_loop_floor(seconds: float) -> dict:
     how late the wake-up was."""
     period, lat = FLOOR_INTERVAL_US / 1e6, []
     start = time.perf_counter()
-    for i in range(1, int(seconds / period) + 1):
+    for i in range(1, max(1, int(seconds / period)) + 1):
         deadline = start + i * period
         time.sleep(max(0.0, deadline - time.perf_counter()))
         lat.append(time.perf_counter() - deadline)
