@@ -11,7 +11,8 @@ Protocol subset (what python-can's client speaks; socketcand's own daemon speaks
     hub -> client   < hi >                       on connect
     client -> hub   < open CHANNEL >             hub: < ok >
     client -> hub   < rawmode >                  hub: < ok >, then a short pause (the client
-                                                 reads its handshake replies with one recv each)
+                                                 reads its handshake replies with one recv each);
+                                                 frames sent in the pause are held and follow it
     client -> hub   < send ID DLC B0 B1 ... >    ID 3 hex digits (11 bit) or 8 (29 bit)
     hub -> client   < frame ID SECS.USECS DATAHEX >
 
@@ -64,6 +65,7 @@ from bus.receiver import Receiver
 LOOPBACK = "127.0.0.1"
 DEFAULT_PORT = 29536
 HANDSHAKE_PAUSE_S = 0.02        # after the last < ok >, before the first frame (separate TCP segments)
+JOIN_HOLD_FRAMES = 4096         # frames held for a client in that pause (a full bus sends ~400 in it)
 MAX_BACKLOG_BYTES = 1 << 20     # per client: beyond this, frames to it are dropped and counted
 DEFAULT_MAX_CLIENTS = 32        # connections at a time; worst-case memory: 32 MiB of backlog
 FULL_GRACE_S, FULL_GRACE_STEPS = 0.5, 10   # at the limit: wait this long for a leaving client first
@@ -94,7 +96,7 @@ class HubStats:
 
 
 class _Client:
-    __slots__ = ("writer", "channel", "name", "bad_frames", "dropped", "backlogged", "rank")
+    __slots__ = ("writer", "channel", "name", "bad_frames", "dropped", "backlogged", "rank", "done_id", "joining")
 
     def __init__(self, writer: asyncio.StreamWriter, name: str) -> None:
         self.writer = writer
@@ -104,6 +106,8 @@ class _Client:
         self.dropped = 0                # frames to this client dropped (its backlog full)
         self.backlogged = False         # dropping now
         self.rank = len(HOST_ORDER)     # its frames' place in a tick: its TICK_DONE's in HOST_ORDER (else last)
+        self.done_id: int | None = None  # the TICK_DONE it sends (a host), if any
+        self.joining: list[bytes] | None = None   # frames held for it during the handshake pause
 
 
 HEX = frozenset("0123456789abcdefABCDEF")
@@ -306,10 +310,14 @@ class SocketcandHub:
                 elif verb == "rawmode" and client.channel is not None and not raw:
                     writer.write(b"< ok >")
                     await writer.drain()
-                    await asyncio.sleep(HANDSHAKE_PAUSE_S)
+                    client.joining = []                 # on the bus from its < ok >: what it misses in
+                    self._channels.setdefault(client.channel, []).append(client)   # the pause is held
                     raw = True
-                    self._channels.setdefault(client.channel, []).append(client)
                     self.stats.clients += 1
+                    await asyncio.sleep(HANDSHAKE_PAUSE_S)
+                    held, client.joining = client.joining, None
+                    if held and not writer.transport.is_closing():
+                        writer.write(b"".join(held))
                     self._log(f"{client.name} on channel {client.channel} ({self.stats.clients} clients)")
                 else:
                     self.stats.bad_commands += 1
@@ -326,6 +334,7 @@ class SocketcandHub:
                     del self._sync_sender[client.channel]          # unmodelled until a SYNC again
                     self._sync_checks.pop(client.channel, None)
                 self._channels[client.channel].remove(client)
+                self._hosts.get(client.channel, set()).discard(client.done_id)   # a host gone: not waited for
                 self.stats.clients -= 1
             counts = [f"{n} {what}" for n, what in ((client.bad_frames, "invalid frames not forwarded"),
                                                      (client.dropped, "frames to it dropped (not reading)")) if n]
@@ -363,7 +372,7 @@ class SocketcandHub:
                     self._idle_timers[channel] = self._loop.call_later(IDLE_END_S, self._idle_check, channel)
                 if not exempt:
                     return
-                sender.rank = self._rank.get(frame_id, sender.rank)
+                sender.rank, sender.done_id = self._rank.get(frame_id, sender.rank), frame_id
                 self._hosts.setdefault(channel, set()).add(frame_id)
                 self._tick_done.setdefault(channel, set()).add(frame_id)
                 self._deliver(sender, line, only=self._sync_sender[channel])   # a TICK_DONE: to the time
@@ -411,6 +420,10 @@ class SocketcandHub:
         stats = self.stats
         for client in self._channels[sender.channel] if only is None else (only,):
             if client is sender or client is already:
+                continue
+            if client.joining is not None and len(client.joining) < JOIN_HOLD_FRAMES:
+                client.joining.append(line)
+                stats.frames_out += 1
                 continue
             transport = client.writer.transport
             if transport.is_closing():
