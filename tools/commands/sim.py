@@ -19,6 +19,7 @@ from bus.buslog import LOG_FILES
 from flightsw.tmtc import keys
 from tools import api, scenario
 from tools.commands.cli import finite_positive
+from tools import realtime_priority
 
 DEFAULT_SCENARIO = "mission"
 
@@ -37,6 +38,7 @@ def register(sub) -> None:
     p.add_argument("--busy-wait", action="store_true",
                    help="with --realtime: poll between ticks instead of sleeping (one core at 100 %%, "
                         "no late wake-ups)")
+    realtime_priority.add_argument(p)
     p.add_argument("--bus-log", choices=tuple(LOG_FILES), default="gz",
                    help="bus log in OUT: gz (bus.log.gz, default), text (bus.log) or none; candump format")
     p.add_argument("--firmware", choices=scenario.FIRMWARES, default=None,
@@ -61,6 +63,7 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     if not (args.speed > 0 and math.isfinite(args.speed)):
         raise ValueError(f"--speed {args.speed}: expected a finite real-time speed factor > 0")
+    realtime_priority.apply_from_args(args, "adcs sim")
     mavlink = (lambda out: _link(args, out)) if getattr(args, "mavlink", None) else None
     summary = api.simulate(args.scenario, out=args.out, duration=args.duration, seed=args.seed,
                            firmware=args.firmware, bus_log=args.bus_log, interface=args.interface,
