@@ -40,6 +40,7 @@ import re
 from fractions import Fraction
 
 from bus.catalogue import default_catalogue
+from bus.integrity import RESYNC_FRAMES  # noqa: F401  (time frames in a row that re-synchronise: contract.h)
 from bus.nodes import AXES
 
 _DB = default_catalogue().db

@@ -34,7 +34,7 @@ class State(ctypes.Structure):
                 ("y", _i32), ("u", _i32), ("y_prev", _i32), ("kp", _i32), ("ki", _i32), ("ref", _i32),
                 ("setpoint", _i32), ("duty", _i32), ("enc_gaps", _u32), ("enc_age", _u32),
                 ("rejected_commands", _u32), ("sync_tick", _u32), ("rx_last_sync", _u32),
-                ("rx_pend_sync", _u32),
+                ("rx_pend_sync", _u32), ("rx_pend_run", _u32),
                 ("rx_rejects", _u32 * 6), ("enc_angle", _u16), ("pend_angle", _u16), ("axis", _u8),
                 ("phase", _u8), ("enc_counter", _u8), ("enc_referenced", _u8), ("pend", _u8),
                 ("pend_valid", _u8), ("pend_counter", _u8), ("saturated", _u8), ("mode", _u8),

@@ -346,17 +346,23 @@ int rwc_receive(rwc_state_t *st, uint16_t id, const uint8_t *data, uint8_t len)
         r = check_intact(st, id, data, len, ADCS_SYNC_LENGTH);
         if (r != RWC_RX_OK) return r;
         (void)adcs_sync_unpack(&m, data, len);
-        /* a time frame (bus/integrity.py): only the next tick; two out-of-sequence ticks in a row
-         * that follow each other re-synchronise (a restarted master), one alone is refused */
+        /* a time frame (bus/integrity.py follows_candidate): only the next tick; CONTRACT_RESYNC_FRAMES
+         * out-of-sequence ticks in a row re-synchronise (a restarted master), fewer are refused */
         if ((st->rx_have & RX_SYNC) && (uint32_t)(m.tick - st->rx_last_sync) != 1u) {
             if (m.tick == st->rx_last_sync) return reject(st, RWC_RX_COUNTER_REPEATED);
-            if (!((st->rx_have & RX_SYNC_PENDING) && (uint32_t)(m.tick - st->rx_pend_sync) == 1u)) {
+            if ((st->rx_have & RX_SYNC_PENDING) && (uint32_t)(m.tick - st->rx_pend_sync) == 1u) {
+                st->rx_pend_run++;
+            } else {
+                st->rx_pend_run = 1u;
+            }
+            if (st->rx_pend_run < (uint32_t)CONTRACT_RESYNC_FRAMES) {
                 st->rx_pend_sync = m.tick;
                 st->rx_have = (uint8_t)(st->rx_have | RX_SYNC_PENDING);
                 return reject(st, RWC_RX_TICK_OUT_OF_WINDOW);
             }
         }
         st->rx_have = (uint8_t)((st->rx_have | RX_SYNC) & ~RX_SYNC_PENDING);
+        st->rx_pend_run = 0u;
         st->rx_last_sync = m.tick;
         st->sync_tick = m.tick;
         return RWC_RX_SYNC;

@@ -69,6 +69,7 @@ typedef struct {
     uint32_t sync_tick;                 /* tick of the last SYNC rwc_receive accepted */
     uint32_t rx_last_sync;              /* last accepted alive counters (rwc_receive) */
     uint32_t rx_pend_sync;              /* the last out-of-sequence SYNC tick (RX_SYNC_PENDING) */
+    uint32_t rx_pend_run;               /* consecutive ticks ending at rx_pend_sync (CONTRACT_RESYNC_FRAMES) */
     uint32_t rx_rejects[6];             /* by reason, index = RWC_RX_* - 1 */
     uint16_t enc_angle;                 /* last encoder angle, 12 bits */
     uint16_t pend_angle;                /* encoder sample received for the next step */
