@@ -83,7 +83,7 @@ def test_across_processes_the_priority_also_serves_lockstep(monkeypatch):
     from tools.commands.cli import build_parser
     applied = []
     monkeypatch.setattr(realtime_priority, "apply", lambda p: applied.append(p) or [])
-    from tools.composition.process_run import _scenario
+    from tools.commands.process_cmd import _scenario
     for side in ("plant", "fsw"):
         args = build_parser().parse_args([side, "--duration", "0.1", "--priority", "5"])
         _scenario(args)

@@ -1,2 +1,2 @@
-"""`adcs plant`: the plant, time master and bus recorder in their own process (see tools/composition/process_run.py)."""
-from tools.composition.process_run import register_plant as register  # noqa: F401
+"""`adcs plant`: the plant, time master and bus recorder in their own process (see tools/commands/process_cmd.py)."""
+from tools.commands.process_cmd import register_plant as register  # noqa: F401
