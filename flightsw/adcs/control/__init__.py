@@ -23,6 +23,7 @@ naming the field.  The helpers below are that validation, shared by the modules 
 """
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -68,6 +69,36 @@ def check_quaternion(name: str, value: Sequence[float]) -> np.ndarray:
     if n < 1e-9:
         raise ValueError(f"{name}: quaternion has zero norm")
     return q / n
+
+
+def check_vector3_f(name: str, value: Sequence[float]) -> tuple[float, float, float]:
+    """:func:`check_vector3` without numpy: a finite 3-vector as a tuple of floats."""
+    try:
+        if isinstance(value, (str, bytes)):
+            raise TypeError
+        v = tuple(map(float, value.tolist() if isinstance(value, np.ndarray) else value))
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected three finite numbers, got {value!r}") from None
+    if len(v) != 3 or not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
+        raise ValueError(f"{name}: expected three finite numbers, got {value!r}")
+    return v
+
+
+def check_quaternion_f(name: str, value: Sequence[float]) -> tuple[float, float, float, float]:
+    """:func:`check_quaternion` without numpy: the normalised quaternion as a tuple of floats."""
+    try:
+        if isinstance(value, (str, bytes)):
+            raise TypeError
+        q = tuple(map(float, value.tolist() if isinstance(value, np.ndarray) else value))
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a quaternion [x, y, z, w], got {value!r}") from None
+    if len(q) != 4 or not all(map(math.isfinite, q)):
+        raise ValueError(f"{name}: expected a finite quaternion [x, y, z, w], got {value!r}")
+    x, y, z, w = q
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if n < 1e-9:
+        raise ValueError(f"{name}: quaternion has zero norm")
+    return (x / n, y / n, z / n, w / n)
 
 
 def check_matrix3(name: str, value: Sequence[Sequence[float]]) -> np.ndarray:

@@ -59,7 +59,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from flightsw.adcs import quaternion as quat
-from flightsw.adcs.control import check_matrix3, check_positive, check_quaternion, check_vector3
+from flightsw.adcs.control import check_matrix3, check_positive, check_quaternion_f, check_vector3_f
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 #: REFERENCE.md inertia, whole spacecraft including the rotors, kg m^2.
@@ -146,14 +146,56 @@ class AttitudeCommand:
 
 def attitude_error(q_bi: Sequence[float], q_ti: Sequence[float]) -> np.ndarray:
     """``q_bt = q_bi (x) q_ti^-1`` with a non-negative scalar part."""
-    return quat.error(check_quaternion("q_ti", q_ti), check_quaternion("q_bi", q_bi))
+    return np.array(quat.error_f(check_quaternion_f("q_ti", q_ti), check_quaternion_f("q_bi", q_bi)))
+
+
+# The control step works on plain floats (flightsw/adcs/quaternion.py: numpy's per-call cost
+# dominates at 3 elements); the public functions return arrays.  The operations are numpy's, in
+# its order, except ``A v`` of a full matrix: OpenBLAS's gemv rounds it with fused multiply-adds
+# (its kernel is chosen at run time for the CPU), a row sum here rounds each product (<= 1 ulp
+# apart; J and the wheel axes, diagonal and unit in the flight, give the same bits either way).
+
+def _wheel_momentum(om: Sequence[float], params: AttitudeControlParams) -> tuple[float, float, float]:
+    iw = params.wheel_inertia_kgm2
+    return quat.mat_t_vec_f(_flat(params.wheel_axes_sbc), (iw * om[0], iw * om[1], iw * om[2]))
 
 
 def wheel_momentum_sbc(wheel_speed_rad_s: Sequence[float],
                        params: AttitudeControlParams = AttitudeControlParams()) -> np.ndarray:
     """``h_w = W^T Iw Omega``: the wheels' momentum relative to the body, body frame (N m s)."""
-    om = check_vector3("wheel_speed_rad_s", wheel_speed_rad_s)
-    return np.asarray(params.wheel_axes_sbc, dtype=float).T @ (params.wheel_inertia_kgm2 * om)
+    return np.array(_wheel_momentum(check_vector3_f("wheel_speed_rad_s", wheel_speed_rad_s), params))
+
+
+def _flat(m) -> tuple[float, ...]:
+    """A 3x3 nested tuple (the params' form) flat row-major."""
+    (a, b, c), (d, e, f), (g, h, i) = m
+    return (float(a), float(b), float(c), float(d), float(e), float(f), float(g), float(h), float(i))
+
+
+def _control_torque(q_bi, w, q_ti, wt_t, hw, params: AttitudeControlParams,
+                    dwt_t) -> tuple[tuple[float, float, float], bool, float]:
+    q_e = quat.error_f(check_quaternion_f("q_ti", q_ti), check_quaternion_f("q_bi", q_bi))
+    a_bt = quat.to_dcm_f(q_e)
+    w_t = quat.mat_vec_f(a_bt, wt_t)
+    w_e = (w[0] - w_t[0], w[1] - w_t[1], w[2] - w_t[2])
+    k = -(params.kp / params.kd)
+    w_c = (k * q_e[0], k * q_e[1], k * q_e[2])
+    n_c = quat.norm_f(w_c)
+    w_max = params.max_slew_rate_rad_s
+    limited = n_c > w_max
+    if limited:
+        f = w_max / n_c
+        w_c = (w_c[0] * f, w_c[1] * f, w_c[2] * f)
+    j = _flat(params.inertia_sbc_kgm2)
+    kd = -params.kd
+    jd = quat.mat_vec_f(j, (w_e[0] - w_c[0], w_e[1] - w_c[1], w_e[2] - w_c[2]))
+    jw = quat.mat_vec_f(j, w)
+    gyro = quat.cross_f(w, (jw[0] + hw[0], jw[1] + hw[1], jw[2] + hw[2]))
+    a_dw = quat.mat_vec_f(a_bt, dwt_t)
+    c = quat.cross_f(w_e, w_t)
+    ff = quat.mat_vec_f(j, (a_dw[0] - c[0], a_dw[1] - c[1], a_dw[2] - c[2]))
+    n = (kd * jd[0] + gyro[0] + ff[0], kd * jd[1] + gyro[1] + ff[1], kd * jd[2] + gyro[2] + ff[2])
+    return n, limited, quat.angle_rad_f(q_e)
 
 
 def control_torque(q_bi: Sequence[float], w_bi_sbc: Sequence[float], q_ti: Sequence[float],
@@ -164,24 +206,38 @@ def control_torque(q_bi: Sequence[float], w_bi_sbc: Sequence[float], q_ti: Seque
 
     ``w_ti_t`` target rate (rad/s, target axes), ``dw_ti_t`` its derivative (rad/s^2, target axes).
     """
-    w = check_vector3("w_bi_sbc", w_bi_sbc)
-    hw = check_vector3("h_wheels_sbc_nms", h_wheels_sbc_nms)
-    wt_t = check_vector3("w_ti_t", w_ti_t)
-    dwt_t = check_vector3("dw_ti_t", dw_ti_t)
-    q_e = attitude_error(q_bi, q_ti)
-    a_bt = quat.to_dcm(q_e)
-    w_t = a_bt @ wt_t
-    w_e = w - w_t
-    e = q_e[:3]
-    w_c = -(params.kp / params.kd) * e
-    n_c = float(np.linalg.norm(w_c))
-    limited = n_c > params.max_slew_rate_rad_s
-    if limited:
-        w_c *= params.max_slew_rate_rad_s / n_c
-    j = np.asarray(params.inertia_sbc_kgm2, dtype=float)
-    n = (-params.kd * (j @ (w_e - w_c)) + quat.cross3(w, j @ w + hw)
-         + j @ (a_bt @ dwt_t - quat.cross3(w_e, w_t)))
-    return n, limited, quat.angle_rad(q_e)
+    w = check_vector3_f("w_bi_sbc", w_bi_sbc)
+    hw = check_vector3_f("h_wheels_sbc_nms", h_wheels_sbc_nms)
+    wt_t = check_vector3_f("w_ti_t", w_ti_t)
+    dwt_t = check_vector3_f("dw_ti_t", dw_ti_t)
+    n, limited, angle = _control_torque(q_bi, w, q_ti, wt_t, hw, params, dwt_t)
+    return np.array(n), limited, angle
+
+
+_AXES_INVERSE: dict[tuple, Optional[tuple[float, ...]]] = {}
+
+
+def _axes_inverse(axes) -> Optional[tuple[float, ...]]:
+    """(W^T)^-1 flat row-major, None for the identity (then tau = -N exactly, as LAPACK's solve
+    gives it); cached per axes."""
+    a = _flat(axes)
+    if a not in _AXES_INVERSE:
+        identity = a == (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        _AXES_INVERSE[a] = None if identity else tuple(np.linalg.inv(np.reshape(a, (3, 3)).T).ravel().tolist())
+    return _AXES_INVERSE[a]
+
+
+def _limit_torque(n: Sequence[float], params: AttitudeControlParams) -> tuple[tuple, tuple, float]:
+    inv = _axes_inverse(params.wheel_axes_sbc)
+    if inv is None:
+        tau = (-n[0], -n[1], -n[2])
+    else:
+        t0, t1, t2 = quat.mat_vec_f(inv, n)
+        tau = (-t0, -t1, -t2)
+    peak = max(abs(tau[0]), abs(tau[1]), abs(tau[2]))
+    scale = params.max_wheel_torque_nm / peak if peak > params.max_wheel_torque_nm else 1.0
+    return ((n[0] * scale, n[1] * scale, n[2] * scale), (tau[0] * scale, tau[1] * scale, tau[2] * scale),
+            scale)
 
 
 def limit_torque(body_torque_nm: Sequence[float],
@@ -190,23 +246,23 @@ def limit_torque(body_torque_nm: Sequence[float],
 
     Returns (limited body torque N, wheel torques tau, scale factor <= 1).
     """
-    n = check_vector3("body_torque_nm", body_torque_nm)
-    wt = np.asarray(params.wheel_axes_sbc, dtype=float).T
-    tau = -np.linalg.solve(wt, n)
-    peak = float(np.max(np.abs(tau)))
-    scale = params.max_wheel_torque_nm / peak if peak > params.max_wheel_torque_nm else 1.0
-    return n * scale, tau * scale, scale
+    n, tau, scale = _limit_torque(check_vector3_f("body_torque_nm", body_torque_nm), params)
+    return np.array(n), np.array(tau), scale
+
+
+def _wheel_speed_command(om, tau, params: AttitudeControlParams) -> tuple[tuple, tuple[bool, bool, bool]]:
+    t, iw, lim = params.period_s, params.wheel_inertia_kgm2, params.max_wheel_speed_rpm
+    ref = [(om[i] + tau[i] * t / iw) * RPM_PER_RAD_S for i in range(3)]
+    sat = (abs(ref[0]) > lim, abs(ref[1]) > lim, abs(ref[2]) > lim)
+    return tuple(min(max(x, -lim), lim) for x in ref), sat
 
 
 def wheel_speed_command(wheel_speed_rad_s: Sequence[float], wheel_torque_nm: Sequence[float],
                         params: AttitudeControlParams = AttitudeControlParams()) -> tuple[np.ndarray, tuple[bool, bool, bool]]:
     """``Omega_ref = Omega + tau T / Iw`` in rpm, clipped to +-max_wheel_speed_rpm; per-wheel clip flags."""
-    om = check_vector3("wheel_speed_rad_s", wheel_speed_rad_s)
-    tau = check_vector3("wheel_torque_nm", wheel_torque_nm)
-    ref = (om + tau * params.period_s / params.wheel_inertia_kgm2) * RPM_PER_RAD_S
-    lim = params.max_wheel_speed_rpm
-    sat = tuple(bool(abs(x) > lim) for x in ref)
-    return np.clip(ref, -lim, lim), sat  # type: ignore[return-value]
+    ref, sat = _wheel_speed_command(check_vector3_f("wheel_speed_rad_s", wheel_speed_rad_s),
+                                    check_vector3_f("wheel_torque_nm", wheel_torque_nm), params)
+    return np.array(ref), sat
 
 
 class QuaternionFeedback:
@@ -229,19 +285,24 @@ class QuaternionFeedback:
         ``h_wheels_sbc_nms`` is given; with neither it is taken as zero and no speed command is made.
         """
         p = self.params
+        om = None if wheel_speed_rad_s is None else check_vector3_f("wheel_speed_rad_s", wheel_speed_rad_s)
         if h_wheels_sbc_nms is not None:
-            hw = check_vector3("h_wheels_sbc_nms", h_wheels_sbc_nms)
-        elif wheel_speed_rad_s is not None:
-            hw = wheel_momentum_sbc(wheel_speed_rad_s, p)
+            hw = check_vector3_f("h_wheels_sbc_nms", h_wheels_sbc_nms)
+        elif om is not None:
+            hw = _wheel_momentum(om, p)
         else:
-            hw = np.zeros(3)
-        n, limited, angle = control_torque(q_bi, w_bi_sbc, q_ti, w_ti_t, hw, p, dw_ti_t)
+            hw = (0.0, 0.0, 0.0)
+        n, limited, angle = _control_torque(q_bi, check_vector3_f("w_bi_sbc", w_bi_sbc), q_ti,
+                                            check_vector3_f("w_ti_t", w_ti_t), hw, p,
+                                            check_vector3_f("dw_ti_t", dw_ti_t))
         if disturbance_nm is not None:
-            n = n - check_vector3("disturbance_nm", disturbance_nm)
-        n_lim, tau, scale = limit_torque(n, p)
+            d = check_vector3_f("disturbance_nm", disturbance_nm)
+            n = (n[0] - d[0], n[1] - d[1], n[2] - d[2])
+        n_lim, tau, scale = _limit_torque(n, p)
         ref, sat = (None, (False, False, False))
-        if wheel_speed_rad_s is not None:
-            ref, sat = wheel_speed_command(wheel_speed_rad_s, tau, p)
-        return AttitudeCommand(body_torque_nm=n_lim, wheel_torque_nm=tau, wheel_speed_ref_rpm=ref,
+        if om is not None:
+            ref, sat = _wheel_speed_command(om, tau, p)
+            ref = np.array(ref)
+        return AttitudeCommand(body_torque_nm=np.array(n_lim), wheel_torque_nm=np.array(tau), wheel_speed_ref_rpm=ref,
                                error_angle_rad=angle, rate_limited=limited, torque_saturated=scale < 1.0,
                                torque_scale=scale, speed_saturated=sat)

@@ -71,7 +71,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from flightsw.adcs import quaternion as quat
-from flightsw.adcs.control import check_finite, check_positive, check_vector3
+from flightsw.adcs.control import check_finite, check_positive, check_vector3_f
 
 EcefToEci = Callable[[float], np.ndarray]
 
@@ -140,27 +140,50 @@ class Reference:
 
 
 # ----------------------------------------------------------------------------- helpers
+# Plain floats and tuples inside (flightsw/adcs/quaternion.py: numpy's per-call cost dominates at
+# 3 elements), in the order of operations of the earlier numpy form, so the same bits.
 
-def _unit(name: str, v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
+Vec3 = tuple[float, float, float]
+
+
+def _unit(name: str, v: Sequence[float]) -> Vec3:
+    n = quat.norm_f(v)
     if n < 1e-12:
         raise ValueError(f"{name}: zero vector")
-    return v / n
+    v0, v1, v2 = v
+    return (v0 / n, v1 / n, v2 / n)
 
 
-def _state(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-    r = check_vector3("r_eci_m", r_eci_m)
-    v = check_vector3("v_eci_m_s", v_eci_m_s)
-    if np.linalg.norm(r) < 1e3:
-        raise ValueError(f"r_eci_m: {r!r} is not an orbit position (m)")
-    if np.linalg.norm(np.cross(r, v)) < 1e-9 * np.linalg.norm(r) * max(np.linalg.norm(v), 1e-30):
+def _neg_unit(v: Sequence[float]) -> Vec3:
+    """-v / |v| (as numpy's ``-v / norm(v)``)."""
+    n = quat.norm_f(v)
+    v0, v1, v2 = v
+    return (-v0 / n, -v1 / n, -v2 / n)
+
+
+def _state(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float]) -> tuple[Vec3, Vec3]:
+    r = check_vector3_f("r_eci_m", r_eci_m)
+    v = check_vector3_f("v_eci_m_s", v_eci_m_s)
+    nr = quat.norm_f(r)
+    if nr < 1e3:
+        raise ValueError(f"r_eci_m: {np.array(r)!r} is not an orbit position (m)")
+    if quat.norm_f(quat.cross_f(r, v)) < 1e-9 * nr * max(quat.norm_f(v), 1e-30):
         raise ValueError("v_eci_m_s: parallel to r_eci_m (no orbit plane)")
     return r, v
 
 
-def frame_quaternion(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+def frame_quaternion(x: Sequence[float], y: Sequence[float], z: Sequence[float]) -> np.ndarray:
     """Quaternion ``q_ti`` of the frame whose axes are the ECI unit vectors x, y, z (rows of A)."""
-    return quat.from_dcm(np.vstack([x, y, z]))
+    return np.array(quat.from_axes_f(*(quat._floats(a) for a in (x, y, z))))
+
+
+def _rate_from_attitudes(q_before: Sequence[float], q_after: Sequence[float], dt_s: float) -> Vec3:
+    dq = quat.normalise_f(quat.multiply_f(q_after, quat.conjugate_f(q_before)))
+    s = quat.norm_f(dq[:3])
+    if s < 1e-15:
+        return (0.0, 0.0, 0.0)
+    phi = 2.0 * math.atan2(s, dq[3])
+    return ((dq[0] / s) * phi / dt_s, (dq[1] / s) * phi / dt_s, (dq[2] / s) * phi / dt_s)
 
 
 def rate_from_attitudes(q_before: Sequence[float], q_after: Sequence[float], dt_s: float) -> np.ndarray:
@@ -170,94 +193,122 @@ def rate_from_attitudes(q_before: Sequence[float], q_after: Sequence[float], dt_
     ``w = u phi / dt``; used as a central difference over 2 dt it is second-order accurate at the
     middle.
     """
-    dq = quat.normalise(quat.multiply(np.asarray(q_after, float), quat.conjugate(np.asarray(q_before, float))))
-    s = float(np.linalg.norm(dq[:3]))
-    if s < 1e-15:
-        return np.zeros(3)
-    phi = 2.0 * math.atan2(s, dq[3])
-    return dq[:3] / s * phi / dt_s
+    return np.array(_rate_from_attitudes(np.asarray(q_before, float).tolist(),
+                                         np.asarray(q_after, float).tolist(), dt_s))
+
+
+def _two_body(r: Sequence[float], v: Sequence[float], h: float, gm: float) -> tuple[Vec3, Vec3]:
+    """:func:`propagate_two_body` on floats (same operations, same order)."""
+    ngm = -gm
+
+    def acc(x0, x1, x2):
+        n3 = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2) ** 3
+        return (ngm * x0 / n3, ngm * x1 / n3, ngm * x2 / n3)
+    r0, r1, r2 = r
+    v0, v1, v2 = v
+    hh = 0.5 * h
+    a1 = acc(r0, r1, r2)                                   # k1v; k1r = v
+    b0, b1, b2 = v0 + hh * a1[0], v1 + hh * a1[1], v2 + hh * a1[2]          # k2r
+    a2 = acc(r0 + hh * v0, r1 + hh * v1, r2 + hh * v2)     # k2v
+    c0, c1, c2 = v0 + hh * a2[0], v1 + hh * a2[1], v2 + hh * a2[2]          # k3r
+    a3 = acc(r0 + hh * b0, r1 + hh * b1, r2 + hh * b2)     # k3v
+    d0, d1, d2 = v0 + h * a3[0], v1 + h * a3[1], v2 + h * a3[2]             # k4r
+    a4 = acc(r0 + h * c0, r1 + h * c1, r2 + h * c2)        # k4v
+    h6 = h / 6.0
+    return ((r0 + h6 * (v0 + 2 * b0 + 2 * c0 + d0), r1 + h6 * (v1 + 2 * b1 + 2 * c1 + d1),
+             r2 + h6 * (v2 + 2 * b2 + 2 * c2 + d2)),
+            (v0 + h6 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0]), v1 + h6 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1]),
+             v2 + h6 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])))
 
 
 def propagate_two_body(r_eci_m: np.ndarray, v_eci_m_s: np.ndarray, dt_s: float,
                        gm_m3_s2: float = EarthModel().gm_m3_s2) -> tuple[np.ndarray, np.ndarray]:
     """One classical RK4 step of ``r'' = -GM r / |r|^3`` over ``dt_s`` (either sign)."""
-    def acc(r):
-        return -gm_m3_s2 * r / float(np.linalg.norm(r)) ** 3
-    r, v, h = np.asarray(r_eci_m, float), np.asarray(v_eci_m_s, float), float(dt_s)
-    k1r, k1v = v, acc(r)
-    k2r, k2v = v + 0.5 * h * k1v, acc(r + 0.5 * h * k1r)
-    k3r, k3v = v + 0.5 * h * k2v, acc(r + 0.5 * h * k2r)
-    k4r, k4v = v + h * k3v, acc(r + h * k3r)
-    return (r + h / 6.0 * (k1r + 2 * k2r + 2 * k3r + k4r),
-            v + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v))
+    r, v = _two_body(np.asarray(r_eci_m, float).tolist(), np.asarray(v_eci_m_s, float).tolist(),
+                     float(dt_s), gm_m3_s2)
+    return np.array(r), np.array(v)
 
 
-def _fd_rate(frame_at: Callable[[np.ndarray, np.ndarray, float], np.ndarray],
-             r: np.ndarray, v: np.ndarray, t_s: float, params: ReferenceParams) -> np.ndarray:
+def _fd_rate(frame_at: Callable[[Vec3, Vec3, float], Sequence[float]],
+             r: Vec3, v: Vec3, t_s: float, params: ReferenceParams) -> Vec3:
     dt = params.rate_dt_s
-    rm, vm = propagate_two_body(r, v, -dt, params.earth.gm_m3_s2)
-    rp, vp = propagate_two_body(r, v, dt, params.earth.gm_m3_s2)
-    return rate_from_attitudes(frame_at(rm, vm, t_s - dt), frame_at(rp, vp, t_s + dt), 2.0 * dt)
+    rm, vm = _two_body(r, v, -dt, params.earth.gm_m3_s2)
+    rp, vp = _two_body(r, v, dt, params.earth.gm_m3_s2)
+    return _rate_from_attitudes(frame_at(rm, vm, t_s - dt), frame_at(rp, vp, t_s + dt), 2.0 * dt)
 
 
 # ----------------------------------------------------------------------------- (a) nadir
 
+def _orc_axes(r: Vec3, v: Vec3) -> tuple[Vec3, Vec3, Vec3]:
+    z = _neg_unit(r)
+    c0, c1, c2 = quat.cross_f(r, v)
+    y = _unit("r x v", (-c0, -c1, -c2))
+    return quat.cross_f(y, z), y, z
+
+
 def orc_axes(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float]) -> np.ndarray:
     """``A_oi``: rows X_o, Y_o, Z_o of the orbit reference frame in ECI."""
-    r, v = _state(r_eci_m, v_eci_m_s)
-    z = -r / np.linalg.norm(r)
-    y = _unit("r x v", -quat.cross3(r, v))
-    return np.vstack([quat.cross3(y, z), y, z])
+    return np.array(_orc_axes(*_state(r_eci_m, v_eci_m_s)))
+
+
+def _orbit_rate(r: Vec3, v: Vec3) -> float:
+    return quat.norm_f(quat.cross_f(r, v)) / quat.dot_f(r, r)
 
 
 def orbit_rate(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float]) -> float:
     """``w_o = |r x v| / |r|^2`` (rad/s), the ORC frame's instantaneous rate about -Y_o."""
-    r, v = _state(r_eci_m, v_eci_m_s)
-    return float(np.linalg.norm(np.cross(r, v)) / (r @ r))
+    return _orbit_rate(*_state(r_eci_m, v_eci_m_s))
 
 
 def nadir(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float]) -> Reference:
     """(a) Nadir pointing: the ORC frame, rate ``[0, -w_o, 0]``."""
-    a = orc_axes(r_eci_m, v_eci_m_s)
-    return Reference(quat.from_dcm(a), np.array([0.0, -orbit_rate(r_eci_m, v_eci_m_s), 0.0]), "nadir")
+    r, v = _state(r_eci_m, v_eci_m_s)
+    return Reference(np.array(quat.from_axes_f(*_orc_axes(r, v))), np.array([0.0, -_orbit_rate(r, v), 0.0]), "nadir")
 
 
 # ----------------------------------------------------------------------------- (b) sun tracking
 
-def _sun_frame(r: np.ndarray, v: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, bool]:
-    n = -r / np.linalg.norm(r)
-    y = -s
-    zp = n - (n @ s) * s
-    degenerate = float(np.linalg.norm(zp)) < 1e-6
+def _sun_frame(r: Vec3, v: Vec3, s: Vec3) -> tuple[tuple[float, float, float, float], bool]:
+    n0, n1, n2 = _neg_unit(r)
+    s0, s1, s2 = s
+    y = (-s0, -s1, -s2)
+    c = n0 * s0 + n1 * s1 + n2 * s2
+    zp = (n0 - c * s0, n1 - c * s1, n2 - c * s2)
+    degenerate = quat.norm_f(zp) < 1e-6
     if degenerate:
-        vh = v / np.linalg.norm(v)
-        zp = vh - (vh @ s) * s
-    z = zp / np.linalg.norm(zp)
-    return frame_quaternion(quat.cross3(y, z), y, z), degenerate
+        h0, h1, h2 = _unit("v_eci_m_s", v)
+        c = h0 * s0 + h1 * s1 + h2 * s2
+        zp = (h0 - c * s0, h1 - c * s1, h2 - c * s2)
+    nz = quat.norm_f(zp)
+    z = (zp[0] / nz, zp[1] / nz, zp[2] / nz)
+    return quat.from_axes_f(quat.cross_f(y, z), y, z), degenerate
 
 
 def sun_tracking(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float], sun_eci: Sequence[float],
                  t_s: float = 0.0, params: ReferenceParams = ReferenceParams()) -> Reference:
     """(b) -Y toward the sun, +Z nearest nadir; rate by central difference."""
     r, v = _state(r_eci_m, v_eci_m_s)
-    s = _unit("sun_eci", check_vector3("sun_eci", sun_eci))
+    s = _unit("sun_eci", check_vector3_f("sun_eci", sun_eci))
     check_finite("t_s", t_s)
     q, degenerate = _sun_frame(r, v, s)
     w = _fd_rate(lambda rr, vv, _t: _sun_frame(rr, vv, s)[0], r, v, t_s, params)
-    return Reference(q, w, "sun_tracking", degenerate=degenerate)
+    return Reference(np.array(q), np.array(w), "sun_tracking", degenerate=degenerate)
 
 
 # ----------------------------------------------------------------------------- (c) FMC imaging
 
-def fmc_geometry(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float],
-                 earth: EarthModel = EarthModel()) -> tuple[float, float]:
-    """Ground speed ``Vg = |v| R / |r|`` (m/s) and height ``h = |r| - R`` (m), spherical earth."""
-    r, v = _state(r_eci_m, v_eci_m_s)
-    rn = float(np.linalg.norm(r))
+def _fmc_geometry(r: Vec3, v: Vec3, earth: EarthModel) -> tuple[float, float]:
+    rn = quat.norm_f(r)
     h = rn - earth.mean_radius_m
     if h <= 0.0:
         raise ValueError(f"r_eci_m: |r| = {rn!r} m is below the earth's surface")
-    return float(np.linalg.norm(v)) * earth.mean_radius_m / rn, h
+    return quat.norm_f(v) * earth.mean_radius_m / rn, h
+
+
+def fmc_geometry(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float],
+                 earth: EarthModel = EarthModel()) -> tuple[float, float]:
+    """Ground speed ``Vg = |v| R / |r|`` (m/s) and height ``h = |r| - R`` (m), spherical earth."""
+    return _fmc_geometry(*_state(r_eci_m, v_eci_m_s), earth)
 
 
 def fmc_pitch(t_s: float, t_centre_s: float, ground_speed_m_s: float, height_m: float,
@@ -303,16 +354,20 @@ def _rot_y(a: float) -> np.ndarray:
 def fmc_imaging(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float], t_s: float, t_centre_s: float,
                 roll_offset_rad: float = 0.0, params: ReferenceParams = ReferenceParams()) -> Reference:
     """(c) FMC imaging: ORC, then the roll offset about X, then the FMC pitch about the rolled Y."""
-    a_oi = orc_axes(r_eci_m, v_eci_m_s)
-    w_o = orbit_rate(r_eci_m, v_eci_m_s)
-    vg, h = fmc_geometry(r_eci_m, v_eci_m_s, params.earth)
+    r, v = _state(r_eci_m, v_eci_m_s)
+    a_oi = np.array(_orc_axes(r, v))
+    w_o = _orbit_rate(r, v)
+    vg, h = _fmc_geometry(r, v, params.earth)
     theta, theta_dot, inside = fmc_pitch(t_s, t_centre_s, vg, h, roll_offset_rad, params)
     a_ro = _rot_x(float(roll_offset_rad))
     a_tr = _rot_y(theta)
-    a_ti = a_tr @ a_ro @ a_oi
-    w = np.array([0.0, theta_dot, 0.0]) + a_tr @ a_ro @ np.array([0.0, -w_o, 0.0])
-    return Reference(quat.from_dcm(a_ti), w, "fmc_imaging", pitch_rad=theta, pitch_rate_rad_s=theta_dot,
-                     in_window=inside)
+    # the two rotations stay numpy products: OpenBLAS rounds them with fused multiply-adds, which
+    # plain floats (no math.fma before Python 3.13) cannot reproduce bit for bit
+    a_tro = a_tr @ a_ro
+    a_ti = a_tro @ a_oi
+    w0, w1, w2 = (a_tro @ np.array([0.0, -w_o, 0.0])).tolist()
+    return Reference(np.array(quat.from_dcm_f(a_ti.ravel().tolist())), np.array([0.0 + w0, theta_dot + w1, 0.0 + w2]),
+                     "fmc_imaging", pitch_rad=theta, pitch_rate_rad_s=theta_dot, in_window=inside)
 
 
 # ----------------------------------------------------------------------------- (d) target tracking
@@ -332,23 +387,27 @@ def geodetic_to_ecef(lat_rad: float, lon_rad: float, height_m: float,
     return np.array([(n + h) * cl * math.cos(lon), (n + h) * cl * math.sin(lon), (n * (1.0 - e2) + h) * sl])
 
 
-def _target_frame(r: np.ndarray, v: np.ndarray, r_tgt: np.ndarray) -> np.ndarray:
-    z = _unit("line of sight", r_tgt - r)
-    y_o = -np.cross(r, v)
-    y_o = y_o / np.linalg.norm(y_o)
-    yp = y_o - (y_o @ z) * z
-    if np.linalg.norm(yp) < 1e-9:       # target along the orbit normal: keep X near the velocity
-        x0 = v / np.linalg.norm(v)
-        yp = np.cross(z, x0)
-    y = yp / np.linalg.norm(yp)
-    return frame_quaternion(np.cross(y, z), y, z)
+def _target_frame(r: Vec3, v: Vec3, r_tgt: Sequence[float]) -> tuple[float, float, float, float]:
+    t0, t1, t2 = r_tgt
+    z = _unit("line of sight", (t0 - r[0], t1 - r[1], t2 - r[2]))
+    c0, c1, c2 = quat.cross_f(r, v)
+    n = quat.norm_f((-c0, -c1, -c2))
+    y_o = (-c0 / n, -c1 / n, -c2 / n)
+    c = quat.dot_f(y_o, z)
+    yp = (y_o[0] - c * z[0], y_o[1] - c * z[1], y_o[2] - c * z[2])
+    if quat.norm_f(yp) < 1e-9:       # target along the orbit normal: keep X near the velocity
+        nv = quat.norm_f(v)
+        yp = quat.cross_f(z, (v[0] / nv, v[1] / nv, v[2] / nv))
+    ny = quat.norm_f(yp)
+    y = (yp[0] / ny, yp[1] / ny, yp[2] / ny)
+    return quat.from_axes_f(quat.cross_f(y, z), y, z)
 
 
-def _target_eci(ecef_to_eci: EcefToEci, t: float, r_ecef: np.ndarray) -> np.ndarray:
+def _target_eci(ecef_to_eci: EcefToEci, t: float, r_ecef: np.ndarray) -> list[float]:
     m = np.asarray(ecef_to_eci(t), dtype=float)
     if m.shape != (3, 3) or not np.all(np.isfinite(m)):
         raise ValueError(f"ecef_to_eci: expected a finite 3x3 matrix at t = {t!r}, got {m!r}")
-    return m @ r_ecef
+    return (m @ r_ecef).tolist()         # a numpy product: OpenBLAS's fused multiply-adds (see fmc_imaging)
 
 
 def target_tracking(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float], t_s: float,
@@ -361,6 +420,6 @@ def target_tracking(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float], t_s: f
     r_tgt = _target_eci(ecef_to_eci, t, r_ecef)
     q = _target_frame(r, v, r_tgt)
     w = _fd_rate(lambda rr, vv, tt: _target_frame(rr, vv, _target_eci(ecef_to_eci, tt, r_ecef)), r, v, t, params)
-    los = r - r_tgt
-    visible = bool(los @ r_tgt > 0.0)
-    return Reference(q, w, "target_tracking", visible=visible, range_m=float(np.linalg.norm(los)))
+    los = (r[0] - r_tgt[0], r[1] - r_tgt[1], r[2] - r_tgt[2])
+    visible = bool(quat.dot_f(los, r_tgt) > 0.0)
+    return Reference(np.array(q), np.array(w), "target_tracking", visible=visible, range_m=quat.norm_f(los))
