@@ -74,7 +74,7 @@ DETUMBLED_DEG_S = 0.5
 
 def _angle(q1, q2) -> float:
     """The rotation angle (rad, [0, pi]) between two attitudes q1 and q2 (the angle of q2 (x) q1^-1)."""
-    return quat.angle_rad(quat.error(np.asarray(q1), np.asarray(q2)))
+    return quat.angle_rad_f(quat.error_f(quat._floats(q1), quat._floats(q2)))
 
 
 def pointing_error_rad(q_true, q_target) -> float:
@@ -89,14 +89,18 @@ def knowledge_error_rad(q_est, q_true) -> float:
 
 def target_rate_body(q_true, q_target, w_ti_t) -> np.ndarray:
     """The target rate w_TI (rad/s) given in target axes, brought into body axes: A_BT w_TI, with
-    A_BT = A(q_BI) A(q_TI)^T the DCM of the error quaternion q_BI (x) q_TI^-1."""
-    return quat.to_dcm(quat.error(np.asarray(q_target), np.asarray(q_true))) @ np.asarray(w_ti_t, dtype=float)
+    A_BT = A(q_BI) A(q_TI)^T the DCM of the error quaternion q_BI (x) q_TI^-1.  (The product stays
+    numpy's, so truth.csv keeps its bits: OpenBLAS rounds it with fused multiply-adds.)"""
+    a_bt = np.array(quat.to_dcm_f(quat.error_f(quat._floats(q_target), quat._floats(q_true)))).reshape(3, 3)
+    return a_bt @ np.asarray(w_ti_t, dtype=float)
 
 
 def stability_rad_s(w_true, w_target_body) -> float:
     """Stability (rad/s): |w_BI - A_BT w_TI|, the body's rate relative to the target frame (both in
     body axes), which is the rate of the pointing error."""
-    return float(np.linalg.norm(np.asarray(w_true) - np.asarray(w_target_body)))
+    a0, a1, a2 = quat._floats(w_true)
+    b0, b1, b2 = quat._floats(w_target_body)
+    return quat.norm_f((a0 - b0, a1 - b1, a2 - b2))
 
 
 def window_figures(pointing_rad, stability_rad_per_s, knowledge_rad) -> dict:
@@ -189,7 +193,7 @@ class MissionRecorder:
             return
         self.fast.append(self._fast_row(truth.t_s, truth.q_bi, truth.w_bi_sbc, truth.world, rate_bo, coils))
 
-    def _estimate_at(self, t: float) -> np.ndarray | None:
+    def _estimate_at(self, t: float) -> tuple[float, ...] | None:
         """The flight's estimate of q_BI at time ``t`` s: the latest Q_EST propagated from its own
         epoch (``app.estimate_time_s``, the last fused sample) to ``t`` with W_EST (rad/s, body
         axes); None before the EKF has an estimate."""
@@ -197,7 +201,7 @@ class MissionRecorder:
         q, w, t_est = tlm.get("Q_EST"), tlm.get("W_EST"), self.app.estimate_time_s
         if not isinstance(q, list) or not isinstance(w, list) or t_est is None:
             return None
-        return quat.propagate(np.asarray(q), np.asarray(w), t - t_est)
+        return quat.propagate_f(q, w, t - t_est)
 
     def _pass_row(self, k: int, t: float, q_bi, w_bi) -> tuple[float, float]:
         """Window ``k``'s figures at time ``t`` against the continuous reference of its mode, kept in
@@ -223,7 +227,7 @@ class MissionRecorder:
         if k is not None:
             err, rate_err = self._pass_row(k, t, q_bi, w_bi)
         elif isinstance(q_t, list) and isinstance(w_t, list):
-            q_now = quat.propagate(np.asarray(q_t), np.asarray(w_t), t - self._cycle_t)
+            q_now = quat.propagate_f(q_t, w_t, t - self._cycle_t)
             err = pointing_error_rad(q_bi, q_now)
             rate_err = stability_rad_s(w_bi, target_rate_body(q_bi, q_now, w_t))
         return (t, tlm.get("MODE", 0), err, rate_err, rate_bo, world.sunlit_fraction > 0, coils)

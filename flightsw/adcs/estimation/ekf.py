@@ -394,16 +394,74 @@ def error_dynamics_matrix(w_bi: np.ndarray, inertia: np.ndarray, h_wheels_sbc: n
         if torque_sbc is None:
             raise ValueError("torque_sbc: the inertia-state columns need the total torque (N m, body axes)")
         d = np.asarray(moments_kg_m2, dtype=float)
-        accel = jinv @ (np.asarray(torque_sbc, dtype=float) - np.cross(w, ld))
+        accel = jinv @ (np.asarray(torque_sbc, dtype=float) - quat.cross3(w, ld))
         f[3:6, k:k + 3] = -jinv @ (np.diag(d * accel) + wx * (d * w))
     return f
+
+
+def _error_dynamics_diagonal(w: Sequence[float], j: Sequence[float], jinv: Sequence[float],
+                             hw: Sequence[float], n: int, torque_states: bool,
+                             field: Sequence[float] | None, moments: Sequence[float] | None,
+                             torque: Sequence[float]) -> np.ndarray:
+    """:func:`error_dynamics_matrix` for a diagonal inertia (``j``, ``jinv``: the diagonals), written
+    out on floats and made in one array.  With a diagonal J every entry of the numpy products is a
+    single product (the others are exact zeros), so the entries are the same bits whichever way the
+    products are summed (tests/flightsw/adcs/test_ekf_batched.py)."""
+    w0, w1, w2 = w
+    j0, j1, j2 = j
+    k0, k1, k2 = jinv
+    h0, h1, h2 = hw
+    l0, l1, l2 = j0 * w0 + h0, j1 * w1 + h1, j2 * w2 + h2          # L = J w + h_w
+    f = [0.0] * (n * n)
+    f[0:6] = [-0.0, w2, -w1, 1.0, 0.0, 0.0]                        # -[w x], I
+    f[n:n + 6] = [-w2, -0.0, w0, 0.0, 1.0, 0.0]
+    f[2 * n:2 * n + 6] = [w1, -w0, -0.0, 0.0, 0.0, 1.0]
+    # J^-1 ([L x] - [w x] J): [w x] J has entries wx_ik j_k
+    r3, r4, r5 = 3 * n + 3, 4 * n + 3, 5 * n + 3
+    f[r3:r3 + 3] = [k0 * (0.0 - 0.0 * j0), k0 * (-l2 - -w2 * j1), k0 * (l1 - w1 * j2)]
+    f[r4:r4 + 3] = [k1 * (l2 - w2 * j0), k1 * (0.0 - 0.0 * j1), k1 * (-l0 - -w0 * j2)]
+    f[r5:r5 + 3] = [k2 * (-l1 - -w1 * j0), k2 * (l0 - w0 * j1), k2 * (0.0 - 0.0 * j2)]
+    c = 6                                                          # the next block's first column
+    if torque_states:
+        f[r3 + 3], f[r4 + 4], f[r5 + 5] = k0, k1, k2
+        c = 9
+    if field is not None:                                          # -J^-1 [B x]
+        b0, b1, b2 = field
+        m0, m1, m2 = -k0, -k1, -k2
+        f[r3 + c - 3:r3 + c] = [m0 * 0.0, m0 * -b2, m0 * b1]
+        f[r4 + c - 3:r4 + c] = [m1 * b2, m1 * 0.0, m1 * -b0]
+        f[r5 + c - 3:r5 + c] = [m2 * -b1, m2 * b0, m2 * 0.0]
+        c += 3
+    if moments is not None:                                        # -J^-1 (D diag(a) + [w x] D diag(w))
+        d0, d1, d2 = moments
+        t0, t1, t2 = torque
+        x0, x1, x2 = quat.cross_f((w0, w1, w2), (l0, l1, l2))
+        a0, a1, a2 = k0 * (t0 - x0), k1 * (t1 - x1), k2 * (t2 - x2)
+        u0, u1, u2 = d0 * w0, d1 * w1, d2 * w2
+        m0, m1, m2 = -k0, -k1, -k2
+        f[r3 + c - 3:r3 + c] = [m0 * (d0 * a0 + 0.0 * u0), m0 * (0.0 + -w2 * u1), m0 * (0.0 + w1 * u2)]
+        f[r4 + c - 3:r4 + c] = [m1 * (0.0 + w2 * u0), m1 * (d1 * a1 + 0.0 * u1), m1 * (0.0 + -w0 * u2)]
+        f[r5 + c - 3:r5 + c] = [m2 * (0.0 + -w1 * u0), m2 * (0.0 + w0 * u1), m2 * (d2 * a2 + 0.0 * u2)]
+    return np.array(f).reshape(n, n)
+
+
+_EYE: dict[int, np.ndarray] = {}
+
+
+def _eye(n: int) -> np.ndarray:
+    """The n x n identity, made once (read only)."""
+    if n not in _EYE:
+        e = np.eye(n)
+        e.flags.writeable = False
+        _EYE[n] = e
+    return _EYE[n]
 
 
 def transition_matrix(f: np.ndarray, dt: float) -> np.ndarray:
     """``Phi = I + F dt + (F dt)^2/2 + (F dt)^3/6`` (the size of F)."""
     a = f * dt
     a2 = a @ a
-    return np.eye(len(f)) + a + 0.5 * a2 + (a2 @ a) / 6.0
+    return _eye(len(f)) + a + 0.5 * a2 + (a2 @ a) / 6.0
 
 
 def _rk4_step(q: Sequence[float], w: Sequence[float], h: float, jf: Sequence[float],
@@ -465,10 +523,22 @@ class _Inertia:
     jf: tuple = ()
     kf: tuple = ()
     jmin: float = 1.0
+    diag: tuple | None = None       # (diag J, diag J^-1) when J is diagonal
 
 
 def _inertia_of(j: np.ndarray, name: str) -> _Inertia:
-    """The cached forms of a symmetric positive definite inertia ``j`` (ValueError naming ``name``)."""
+    """The cached forms of a symmetric positive definite inertia ``j`` (ValueError naming ``name``).
+    A diagonal ``j`` (the flight's) skips LAPACK: its eigenvalues are the diagonal and its inverse
+    is ``1 / J_ii``, the very numbers LAPACK returns for it."""
+    jl = j.tolist()
+    (a, b, c), (d, e, f), (g, h, i) = jl
+    if b == c == d == f == g == h == 0.0:
+        if not min(a, e, i) > 0.0:
+            raise ValueError(f"{name} must be positive definite")
+        inv = (1.0 / a, 1.0 / e, 1.0 / i)
+        jinv = np.diag(inv)
+        return _Inertia(j.copy(), jinv, tuple(j.ravel().tolist()), tuple(jinv.ravel().tolist()), min(a, e, i),
+                        ((a, e, i), inv))
     if np.max(np.abs(j - j.T)) > 1e-9 * float(np.max(np.abs(j))):
         raise ValueError(f"{name} must be symmetric")
     jmin = float(np.linalg.eigvalsh(j)[0])
@@ -511,6 +581,7 @@ class Ekf:
         self._nis_clip = p.gate_chi2 if math.isfinite(p.gate_chi2) else math.inf
         sw2, sa2 = p.rate_random_walk_rad_s_sqrt_s ** 2, p.attitude_noise_rad_sqrt_s ** 2
         self._q_coeffs = (sa2, sw2)
+        self._qd_cache: dict[tuple, np.ndarray] = {}
         self.rejected_by_gate = 0
         self.accepted_count = 0
         self.update_count = 0
@@ -699,7 +770,35 @@ class Ekf:
                 math.ceil(wn * dt / p.max_substep_rotation_rad - 1e-9))
         n = min(n, p.max_substeps)
         h = dt / n
+        qd = self._process_noise(h)
+        tq = tq + self._b
+        hw_t, tq_t = tuple(hw.tolist()), tuple(tq.tolist())
+        q, w = tuple(self._q.tolist()), tuple(self._w.tolist())
+        pm = self._p
+        fb = None if field_b is None else tuple(field_b.tolist())
+        mo = None if moments is None else tuple(moments.tolist())
+        for _ in range(n):
+            if c.diag is not None:
+                f = _error_dynamics_diagonal(w, c.diag[0], c.diag[1], hw_t, self._n, self._torque_states,
+                                             fb, mo, tq_t)
+            else:
+                f = error_dynamics_matrix(np.array(w), c.j, hw, c.jinv, self._torque_states, field_b, moments, tq)
+            phi = transition_matrix(f, h)
+            pm = phi @ pm @ phi.T + qd
+            q, w = _rk4_step(q, w, h, c.jf, c.kf, hw_t, tq_t)
+        self._q = quat.normalise(np.array(q))
+        self._w = np.array(w)
+        self._p = self._condition(pm)
+        self.propagate_count += 1
+
+    def _process_noise(self, h: float) -> np.ndarray:
+        """Q over a sub-step ``h`` (module docstring), kept per (h, rate noise): the read-only array."""
         sa2, sw2 = self._q_coeffs
+        key = (h, sa2, sw2)
+        qd = self._qd_cache.get(key)
+        if qd is not None:
+            return qd
+        p = self.params
         qd = np.zeros((self._n, self._n))
         qaa, qaw, qww = sa2 * h + sw2 * h ** 3 / 3.0, 0.5 * sw2 * h * h, sw2 * h
         for i in range(3):
@@ -712,19 +811,11 @@ class Ekf:
                 qd[self._im + i, self._im + i] = p.dipole_random_walk_am2_sqrt_s ** 2 * h
             if self._inertia_states:
                 qd[self._ie + i, self._ie + i] = p.inertia_random_walk_sqrt_s ** 2 * h
-        tq = tq + self._b
-        hw_t, tq_t = tuple(hw.tolist()), tuple(tq.tolist())
-        q, w = tuple(self._q.tolist()), tuple(self._w.tolist())
-        pm = self._p
-        for _ in range(n):
-            phi = transition_matrix(error_dynamics_matrix(np.array(w), c.j, hw, c.jinv, self._torque_states,
-                                                          field_b, moments, tq), h)
-            pm = phi @ pm @ phi.T + qd
-            q, w = _rk4_step(q, w, h, c.jf, c.kf, hw_t, tq_t)
-        self._q = quat.normalise(np.array(q))
-        self._w = np.array(w)
-        self._p = self._condition(pm)
-        self.propagate_count += 1
+        qd.flags.writeable = False
+        if len(self._qd_cache) >= 16:                # bounded: a few step lengths recur
+            self._qd_cache.clear()
+        self._qd_cache[key] = qd
+        return qd
 
     # ------------------------------------------------------------------ update
     def update(self, measurements: Sequence[VectorMeasurement]) -> list[MeasurementResult]:
@@ -817,9 +908,26 @@ class Ekf:
         floor = self.params.covariance_eigen_floor
         if not np.all(np.isfinite(pm)):
             return pm                        # reported by health_reason; never hidden
+        if self._clearly_above_floor(pm, floor):
+            return pm
         evals, evecs = np.linalg.eigh(pm)
         if evals[0] < floor:
             self.covariance_repairs += 1
             pm = (evecs * np.maximum(evals, floor)) @ evecs.T
             pm = 0.5 * (pm + pm.T)
         return pm
+
+    @staticmethod
+    def _clearly_above_floor(pm: np.ndarray, floor: float) -> bool:
+        """True when the smallest eigenvalue of ``pm`` is surely above ``floor``: the Cholesky factor
+        of ``pm - c I`` exists with ``c = floor + 2 n (n + 1) eps trace(pm)``, which exceeds the
+        backward errors of the factorisation and of ``eigh`` (both ``O(n eps |P|)``, Golub & Van
+        Loan 2013, Secs. 4.2.6 and 8.4), so ``eigh`` would find nothing to repair either.  About
+        10x cheaper than ``eigh``; when False, ``eigh`` decides."""
+        n = len(pm)
+        c = floor + 2.0 * n * (n + 1) * np.finfo(float).eps * float(np.trace(pm))
+        try:
+            np.linalg.cholesky(pm - c * _eye(n))
+        except np.linalg.LinAlgError:
+            return False
+        return True

@@ -24,35 +24,64 @@ MAX_STEP_S = 0.05
 
 
 class MomentumPropagator:
+    """Plain floats inside (flightsw/adcs/quaternion.py), numpy's operations in its order; the one
+    difference is ``A(q) H_I``, which OpenBLAS's gemv rounds with fused multiply-adds and a row sum
+    here does not (<= 1 ulp; the diagonal ``J^-1`` gives the same bits either way)."""
+
     def __init__(self, inertia_kgm2: np.ndarray) -> None:
         self.set_inertia(inertia_kgm2)
         self.t_s: float | None = None
-        self.q = np.array([0.0, 0.0, 0.0, 1.0])
-        self.h_i = np.zeros(3)
-        self.torque_i = np.zeros(3)
+        self._q: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0)
+        self._h_i: tuple[float, ...] = (0.0, 0.0, 0.0)
+        self._torque_i: tuple[float, ...] = (0.0, 0.0, 0.0)
 
     def set_inertia(self, inertia_kgm2: np.ndarray) -> None:
         """The mass model (kg m^2, 3x3); call it before :meth:`seed` (the held momentum is J w + h_w)."""
         self.j = np.asarray(inertia_kgm2, dtype=float)
         self.j_inv = np.linalg.inv(self.j)
+        self._jf = tuple(self.j.ravel().tolist())
+        self._jinvf = tuple(self.j_inv.ravel().tolist())
 
     @property
     def seeded(self) -> bool:
         return self.t_s is not None
 
+    @property
+    def q(self) -> np.ndarray:
+        return np.array(self._q)
+
+    @property
+    def h_i(self) -> np.ndarray:
+        """The held total momentum in inertial axes at ``t_s`` (N m s)."""
+        return np.array(self._h_i)
+
+    @property
+    def torque_i(self) -> np.ndarray:
+        """The known external torque held fixed in inertial axes (N m)."""
+        return np.array(self._torque_i)
+
     def seed(self, t_s: float, q_bi: np.ndarray, w_bi: np.ndarray, h_w: np.ndarray,
              known_torque_sbc: np.ndarray) -> None:
         """Start from the estimate at ``t_s``; the known external torque (body axes, N m) is held
         fixed in inertial axes until the next seed."""
-        a = quat.to_dcm(q_bi)
-        self.t_s, self.q = t_s, np.asarray(q_bi, dtype=float)
-        self.h_i = a.T @ (self.j @ np.asarray(w_bi, dtype=float) + h_w)
-        self.torque_i = a.T @ np.asarray(known_torque_sbc, dtype=float)
+        q = tuple(np.asarray(q_bi, dtype=float).tolist())
+        a = quat.to_dcm_f(q)
+        jw = quat.mat_vec_f(self._jf, quat._floats(np.asarray(w_bi, dtype=float)))
+        hw = quat._floats(np.asarray(h_w, dtype=float))
+        self.t_s, self._q = t_s, q
+        self._h_i = quat.mat_t_vec_f(a, (jw[0] + hw[0], jw[1] + hw[1], jw[2] + hw[2]))
+        self._torque_i = quat.mat_t_vec_f(a, quat._floats(np.asarray(known_torque_sbc, dtype=float)))
+
+    def _rate(self, q, t_s: float, h_w_at: Callable[[float], np.ndarray]) -> tuple[float, float, float]:
+        dt = t_s - self.t_s
+        (h0, h1, h2), (n0, n1, n2) = self._h_i, self._torque_i
+        l0, l1, l2 = quat.rotate_f(q, (h0 + n0 * dt, h1 + n1 * dt, h2 + n2 * dt))
+        w0, w1, w2 = quat._floats(h_w_at(t_s))
+        return quat.mat_vec_f(self._jinvf, (l0 - w0, l1 - w1, l2 - w2))
 
     def rate(self, t_s: float, h_w_at: Callable[[float], np.ndarray]) -> np.ndarray:
         """w at the current attitude, at time ``t_s`` (rad/s, body axes)."""
-        h_i = self.h_i + self.torque_i * (t_s - self.t_s)
-        return self.j_inv @ (quat.to_dcm(self.q) @ h_i - h_w_at(t_s))
+        return np.array(self._rate(self._q, t_s, h_w_at))
 
     def advance(self, t_s: float, h_w_at: Callable[[float], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Attitude and rate at ``t_s`` (>= the last time), with ``h_w_at(t)`` the wheel momentum."""
@@ -62,11 +91,11 @@ class MomentumPropagator:
         n = max(1, math.ceil(span / MAX_STEP_S - 1e-9)) if span > 0 else 0
         for _ in range(n):
             h = span / n
-            w0 = self.rate(self.t_s, h_w_at)
-            q_mid = quat.propagate(self.q, w0, 0.5 * h)
-            q_keep, self.q = self.q, q_mid
-            w_mid = self.rate(self.t_s + 0.5 * h, h_w_at)
-            self.h_i = self.h_i + self.torque_i * h
-            self.q = quat.propagate(q_keep, w_mid, h)
+            w0 = self._rate(self._q, self.t_s, h_w_at)
+            q_mid = quat.propagate_f(self._q, w0, 0.5 * h)
+            w_mid = self._rate(q_mid, self.t_s + 0.5 * h, h_w_at)
+            (h0, h1, h2), (n0, n1, n2) = self._h_i, self._torque_i
+            self._h_i = (h0 + n0 * h, h1 + n1 * h, h2 + n2 * h)
+            self._q = quat.propagate_f(self._q, w_mid, h)
             self.t_s += h
-        return self.q, self.rate(self.t_s, h_w_at)
+        return np.array(self._q), np.array(self._rate(self._q, self.t_s, h_w_at))
