@@ -28,7 +28,7 @@ import numpy as np
 Vec = Sequence[float]
 
 
-def _floats(x) -> Sequence[float]:
+def as_floats(x) -> Sequence[float]:
     """``x`` as a sequence of Python floats (an ndarray's elements unpack as slower numpy scalars)."""
     return x.tolist() if isinstance(x, np.ndarray) else x
 
@@ -176,23 +176,23 @@ def propagate_f(q: Vec, w: Vec, dt: float) -> tuple[float, ...]:
 
 def skew(v: np.ndarray) -> np.ndarray:
     """[v x], so that skew(a) @ b = a x b."""
-    v0, v1, v2 = _floats(v)
+    v0, v1, v2 = as_floats(v)
     return np.array([[0.0, -v2, v1], [v2, 0.0, -v0], [-v1, v0, 0.0]])
 
 
 def cross3(a, b) -> np.ndarray:
     """a x b of two 3-vectors: the same products and differences as ``np.cross`` (so the same
     bits), without its axis handling, which costs 10 us a call."""
-    return np.array(cross_f(_floats(a), _floats(b)))
+    return np.array(cross_f(as_floats(a), as_floats(b)))
 
 
 def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """p (x) q with A(p (x) q) = A(p) A(q)."""
-    return np.array(multiply_f(_floats(p), _floats(q)))
+    return np.array(multiply_f(as_floats(p), as_floats(q)))
 
 
 def conjugate(q: np.ndarray) -> np.ndarray:
-    return np.array(conjugate_f(_floats(q)))
+    return np.array(conjugate_f(as_floats(q)))
 
 
 def normalise(q: np.ndarray) -> np.ndarray:
@@ -200,7 +200,7 @@ def normalise(q: np.ndarray) -> np.ndarray:
 
 
 def to_dcm(q: np.ndarray) -> np.ndarray:
-    return np.array(to_dcm_f(_floats(q))).reshape(3, 3)
+    return np.array(to_dcm_f(as_floats(q))).reshape(3, 3)
 
 
 def from_dcm(a: np.ndarray) -> np.ndarray:
@@ -214,19 +214,19 @@ def from_axis_angle(axis: np.ndarray, angle_rad: float) -> np.ndarray:
 
 def error(q_target: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Error quaternion q_e = q (x) q_target^-1: the rotation from the target frame to the body."""
-    return np.array(error_f(_floats(q_target), _floats(q)))
+    return np.array(error_f(as_floats(q_target), as_floats(q)))
 
 
 def angle_rad(q_e: np.ndarray) -> float:
     """Rotation angle of a quaternion, [0, pi]."""
-    return angle_rad_f(_floats(q_e))
+    return angle_rad_f(as_floats(q_e))
 
 
 def propagate(q: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
     """Exact propagation with a constant body rate w (rad/s, body axes) over dt:
     q(t+dt) = [w/|w| sin(|w|dt/2), cos(|w|dt/2)] (x) q, the solution of dq/dt = 1/2 [w; 0] (x) q.
     Returns ``q`` itself when |w| dt < 1e-12."""
-    wf = _floats(w)
+    wf = as_floats(w)
     if norm_f(wf) * dt < 1e-12:
         return q
-    return np.array(propagate_f(_floats(q), wf, dt))
+    return np.array(propagate_f(as_floats(q), wf, dt))

@@ -74,7 +74,7 @@ DETUMBLED_DEG_S = 0.5
 
 def _angle(q1, q2) -> float:
     """The rotation angle (rad, [0, pi]) between two attitudes q1 and q2 (the angle of q2 (x) q1^-1)."""
-    return quat.angle_rad_f(quat.error_f(quat._floats(q1), quat._floats(q2)))
+    return quat.angle_rad_f(quat.error_f(quat.as_floats(q1), quat.as_floats(q2)))
 
 
 def pointing_error_rad(q_true, q_target) -> float:
@@ -91,15 +91,15 @@ def target_rate_body(q_true, q_target, w_ti_t) -> np.ndarray:
     """The target rate w_TI (rad/s) given in target axes, brought into body axes: A_BT w_TI, with
     A_BT = A(q_BI) A(q_TI)^T the DCM of the error quaternion q_BI (x) q_TI^-1.  (The product stays
     numpy's, so truth.csv keeps its bits: OpenBLAS rounds it with fused multiply-adds.)"""
-    a_bt = np.array(quat.to_dcm_f(quat.error_f(quat._floats(q_target), quat._floats(q_true)))).reshape(3, 3)
+    a_bt = np.array(quat.to_dcm_f(quat.error_f(quat.as_floats(q_target), quat.as_floats(q_true)))).reshape(3, 3)
     return a_bt @ np.asarray(w_ti_t, dtype=float)
 
 
 def stability_rad_s(w_true, w_target_body) -> float:
     """Stability (rad/s): |w_BI - A_BT w_TI|, the body's rate relative to the target frame (both in
     body axes), which is the rate of the pointing error."""
-    a0, a1, a2 = quat._floats(w_true)
-    b0, b1, b2 = quat._floats(w_target_body)
+    a0, a1, a2 = quat.as_floats(w_true)
+    b0, b1, b2 = quat.as_floats(w_target_body)
     return quat.norm_f((a0 - b0, a1 - b1, a2 - b2))
 
 

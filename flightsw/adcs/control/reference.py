@@ -174,7 +174,7 @@ def _state(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float]) -> tuple[Vec3, 
 
 def frame_quaternion(x: Sequence[float], y: Sequence[float], z: Sequence[float]) -> np.ndarray:
     """Quaternion ``q_ti`` of the frame whose axes are the ECI unit vectors x, y, z (rows of A)."""
-    return np.array(quat.from_axes_f(*(quat._floats(a) for a in (x, y, z))))
+    return np.array(quat.from_axes_f(*(quat.as_floats(a) for a in (x, y, z))))
 
 
 def _rate_from_attitudes(q_before: Sequence[float], q_after: Sequence[float], dt_s: float) -> Vec3:

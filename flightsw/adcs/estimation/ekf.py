@@ -446,6 +446,7 @@ def _error_dynamics_diagonal(w: Sequence[float], j: Sequence[float], jinv: Seque
 
 
 _EYE: dict[int, np.ndarray] = {}
+_EPS = float(np.finfo(float).eps)
 
 
 def _eye(n: int) -> np.ndarray:
@@ -925,7 +926,7 @@ class Ekf:
         Loan 2013, Secs. 4.2.6 and 8.4), so ``eigh`` would find nothing to repair either.  About
         10x cheaper than ``eigh``; when False, ``eigh`` decides."""
         n = len(pm)
-        c = floor + 2.0 * n * (n + 1) * np.finfo(float).eps * float(np.trace(pm))
+        c = floor + 2.0 * n * (n + 1) * _EPS * float(np.trace(pm))
         try:
             np.linalg.cholesky(pm - c * _eye(n))
         except np.linalg.LinAlgError:

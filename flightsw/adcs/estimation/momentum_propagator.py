@@ -66,17 +66,17 @@ class MomentumPropagator:
         fixed in inertial axes until the next seed."""
         q = tuple(np.asarray(q_bi, dtype=float).tolist())
         a = quat.to_dcm_f(q)
-        jw = quat.mat_vec_f(self._jf, quat._floats(np.asarray(w_bi, dtype=float)))
-        hw = quat._floats(np.asarray(h_w, dtype=float))
+        jw = quat.mat_vec_f(self._jf, quat.as_floats(np.asarray(w_bi, dtype=float)))
+        hw = quat.as_floats(np.asarray(h_w, dtype=float))
         self.t_s, self._q = t_s, q
         self._h_i = quat.mat_t_vec_f(a, (jw[0] + hw[0], jw[1] + hw[1], jw[2] + hw[2]))
-        self._torque_i = quat.mat_t_vec_f(a, quat._floats(np.asarray(known_torque_sbc, dtype=float)))
+        self._torque_i = quat.mat_t_vec_f(a, quat.as_floats(np.asarray(known_torque_sbc, dtype=float)))
 
     def _rate(self, q, t_s: float, h_w_at: Callable[[float], np.ndarray]) -> tuple[float, float, float]:
         dt = t_s - self.t_s
         (h0, h1, h2), (n0, n1, n2) = self._h_i, self._torque_i
         l0, l1, l2 = quat.rotate_f(q, (h0 + n0 * dt, h1 + n1 * dt, h2 + n2 * dt))
-        w0, w1, w2 = quat._floats(h_w_at(t_s))
+        w0, w1, w2 = quat.as_floats(h_w_at(t_s))
         return quat.mat_vec_f(self._jinvf, (l0 - w0, l1 - w1, l2 - w2))
 
     def rate(self, t_s: float, h_w_at: Callable[[float], np.ndarray]) -> np.ndarray:
