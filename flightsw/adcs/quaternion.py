@@ -15,8 +15,9 @@ Two forms of every operation:
 
 Both do the very operations numpy did in this module's earlier numpy-only form, in the same order
 (sums left to right, as numpy's 3- and 4-element dot and norm do), so they give the same bits; the
-tests (tests/flightsw/adcs/test_quaternion_float.py) compare them with an independent numpy
-formulation.  A DCM is a flat row-major 9-tuple (``a00, a01, a02, a10, ...``).
+tests (tests/flightsw/adcs/test_float_algebra.py) compare them with numpy formulations.  One
+product is left to numpy where bits matter: a full matrix times a vector (``mat_vec_blas``), which
+OpenBLAS rounds with fused multiply-adds.  A DCM is a flat row-major 9-tuple (``a00, a01, ...``).
 """
 from __future__ import annotations
 
@@ -100,6 +101,13 @@ def mat_t_vec_f(a: Sequence[float], v: Vec) -> tuple[float, float, float]:
     a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
     v0, v1, v2 = v
     return (a00 * v0 + a10 * v1 + a20 * v2, a01 * v0 + a11 * v1 + a21 * v2, a02 * v0 + a12 * v1 + a22 * v2)
+
+
+def mat_vec_blas(a: Sequence[float], v: Vec) -> list[float]:
+    """A v of a flat row-major 3x3 ``a`` computed by numpy's matmul, i.e. OpenBLAS's gemv, which
+    rounds with fused multiply-adds: plain floats (no ``math.fma`` before Python 3.13) cannot give
+    its bits, so the flight's ``A v`` with a full matrix stays this one numpy product."""
+    return (np.array(a).reshape(3, 3) @ np.array(v)).tolist()
 
 
 def rotate_f(q: Vec, v: Vec) -> tuple[float, float, float]:

@@ -151,9 +151,9 @@ def attitude_error(q_bi: Sequence[float], q_ti: Sequence[float]) -> np.ndarray:
 
 # The control step works on plain floats (flightsw/adcs/quaternion.py: numpy's per-call cost
 # dominates at 3 elements); the public functions return arrays.  The operations are numpy's, in
-# its order, except ``A v`` of a full matrix: OpenBLAS's gemv rounds it with fused multiply-adds
-# (its kernel is chosen at run time for the CPU), a row sum here rounds each product (<= 1 ulp
-# apart; J and the wheel axes, diagonal and unit in the flight, give the same bits either way).
+# its order, so the same bits: the DCM products stay numpy's (``quat.mat_vec_blas``: OpenBLAS
+# rounds them with fused multiply-adds); J's are row sums, the same bits for the flight's diagonal
+# J (one product per row), within an ulp for another.
 
 def _wheel_momentum(om: Sequence[float], params: AttitudeControlParams) -> tuple[float, float, float]:
     iw = params.wheel_inertia_kgm2
@@ -176,7 +176,7 @@ def _control_torque(q_bi, w, q_ti, wt_t, hw, params: AttitudeControlParams,
                     dwt_t) -> tuple[tuple[float, float, float], bool, float]:
     q_e = quat.error_f(check_quaternion_f("q_ti", q_ti), check_quaternion_f("q_bi", q_bi))
     a_bt = quat.to_dcm_f(q_e)
-    w_t = quat.mat_vec_f(a_bt, wt_t)
+    w_t = quat.mat_vec_blas(a_bt, wt_t)
     w_e = (w[0] - w_t[0], w[1] - w_t[1], w[2] - w_t[2])
     k = -(params.kp / params.kd)
     w_c = (k * q_e[0], k * q_e[1], k * q_e[2])
@@ -191,7 +191,7 @@ def _control_torque(q_bi, w, q_ti, wt_t, hw, params: AttitudeControlParams,
     jd = quat.mat_vec_f(j, (w_e[0] - w_c[0], w_e[1] - w_c[1], w_e[2] - w_c[2]))
     jw = quat.mat_vec_f(j, w)
     gyro = quat.cross_f(w, (jw[0] + hw[0], jw[1] + hw[1], jw[2] + hw[2]))
-    a_dw = quat.mat_vec_f(a_bt, dwt_t)
+    a_dw = quat.mat_vec_blas(a_bt, dwt_t)
     c = quat.cross_f(w_e, w_t)
     ff = quat.mat_vec_f(j, (a_dw[0] - c[0], a_dw[1] - c[1], a_dw[2] - c[2]))
     n = (kd * jd[0] + gyro[0] + ff[0], kd * jd[1] + gyro[1] + ff[1], kd * jd[2] + gyro[2] + ff[2])

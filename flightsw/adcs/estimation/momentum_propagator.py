@@ -24,9 +24,9 @@ MAX_STEP_S = 0.05
 
 
 class MomentumPropagator:
-    """Plain floats inside (flightsw/adcs/quaternion.py), numpy's operations in its order; the one
-    difference is ``A(q) H_I``, which OpenBLAS's gemv rounds with fused multiply-adds and a row sum
-    here does not (<= 1 ulp; the diagonal ``J^-1`` gives the same bits either way)."""
+    """Plain floats inside (flightsw/adcs/quaternion.py), numpy's operations in its order, so the
+    same bits: ``A(q) H_I`` stays numpy's product (``quat.mat_vec_blas``), ``J^-1`` (diagonal) a row
+    sum."""
 
     def __init__(self, inertia_kgm2: np.ndarray) -> None:
         self.set_inertia(inertia_kgm2)
@@ -75,7 +75,7 @@ class MomentumPropagator:
     def _rate(self, q, t_s: float, h_w_at: Callable[[float], np.ndarray]) -> tuple[float, float, float]:
         dt = t_s - self.t_s
         (h0, h1, h2), (n0, n1, n2) = self._h_i, self._torque_i
-        l0, l1, l2 = quat.rotate_f(q, (h0 + n0 * dt, h1 + n1 * dt, h2 + n2 * dt))
+        l0, l1, l2 = quat.mat_vec_blas(quat.to_dcm_f(q), (h0 + n0 * dt, h1 + n1 * dt, h2 + n2 * dt))
         w0, w1, w2 = quat.as_floats(h_w_at(t_s))
         return quat.mat_vec_f(self._jinvf, (l0 - w0, l1 - w1, l2 - w2))
 
