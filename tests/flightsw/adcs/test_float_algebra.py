@@ -1,9 +1,9 @@
 """The flight-code style (plain float) attitude algebra, reference, control law and momentum
 propagator against numpy formulations written here, over random inputs.
 
-Where the float code does numpy's elementwise operations in numpy's order the results must be the
-same bits (``==``); where numpy rounds differently (OpenBLAS's matrix-vector product uses fused
-multiply-adds) or the formulation is an independent one, within a few ulp or the stated tolerance.
+Where the float code does numpy's operations in numpy's order the results must be the same bits
+(``==``); where the formulation is an independent one (the float row sum against OpenBLAS's fused
+multiply-add product, integrated kinematics, composed DCMs), within the stated tolerance.
 """
 import math
 
@@ -99,6 +99,7 @@ def test_rotations_against_the_dcm(q, v):
     assert ulps(quat.rotate_f(q, v), a @ np.array(v), 8) or np.allclose(quat.rotate_f(q, v), a @ np.array(v),
                                                                        rtol=0, atol=1e-12 * (1 + max(map(abs, v))))
     assert quat.rotate_t_f(q, v) == tuple((a.T @ np.array(v)).tolist())          # numpy's order for A^T v
+    assert quat.mat_vec_blas(quat.to_dcm_f(q), v) == (a @ np.array(v)).tolist()
 
 
 @given(quats())
@@ -264,7 +265,7 @@ def test_control_torque_against_numpy(q_bi, q_ti, w, wt, hw, dwt):
     hw = np.array(hw) * 0.02
     n, limited, ang = control_torque(q_bi, w, q_ti, wt, hw, p, dwt)
     want = np_control_torque(np.array(q_bi), w, np.array(q_ti), wt, hw, p, dwt)
-    assert np.allclose(n, want, rtol=1e-12, atol=1e-17)
+    assert np.array_equal(n, want)                    # numpy's bits (diagonal J, DCM products numpy's)
     assert ang == quat.angle_rad(np_attitude_error(q_bi, q_ti))
     omega = hw / p.wheel_inertia_kgm2                  # wheel speeds whose momentum is hw
     cmd = QuaternionFeedback(p).update(q_bi, w, q_ti, wt, wheel_speed_rad_s=omega, dw_ti_t=dwt)
@@ -306,12 +307,13 @@ def test_momentum_propagator_against_numpy(q, w, hw, torque, span):
     n = max(1, math.ceil(span / 0.05 - 1e-9))
     qn, t = np.array(q), 0.0
 
-    def rate(qq, tt):
-        return np.linalg.inv(j) @ (np_dcm(qq) @ (h_i + n_i * tt) - h_w_at(tt))
+    def rate(qq, tt):           # the momentum held at t, brought to tt by the inertially fixed torque
+        return np.linalg.inv(j) @ (np_dcm(qq) @ (h_i + n_i * (tt - t)) - h_w_at(tt))
     for _ in range(n):
         h = span / n
         q_mid = quat.propagate(qn, rate(qn, t), 0.5 * h)
         qn = quat.propagate(qn, rate(q_mid, t + 0.5 * h), h)
+        h_i = h_i + n_i * h
         t += h
-    assert np.allclose(got_q, qn, rtol=0, atol=1e-13)
-    assert np.allclose(got_w, rate(qn, t), rtol=1e-12, atol=1e-16)
+    assert np.array_equal(got_q, qn)
+    assert np.array_equal(got_w, rate(qn, t))
