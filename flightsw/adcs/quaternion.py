@@ -90,7 +90,8 @@ def to_dcm_f(q: Vec) -> tuple[float, ...]:
 
 
 def mat_vec_f(a: Sequence[float], v: Vec) -> tuple[float, float, float]:
-    """A v of a flat row-major 3x3 ``a``, each row summed left to right."""
+    """A v of a flat row-major 3x3 ``a``, each row summed left to right (numpy's bits when each row
+    has one non-zero, as the flight's diagonal inertia; for a full matrix see ``mat_vec_blas``)."""
     a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
     v0, v1, v2 = v
     return (a00 * v0 + a01 * v1 + a02 * v2, a10 * v0 + a11 * v1 + a12 * v2, a20 * v0 + a21 * v1 + a22 * v2)
@@ -108,16 +109,6 @@ def mat_vec_blas(a: Sequence[float], v: Vec) -> list[float]:
     rounds with fused multiply-adds: plain floats (no ``math.fma`` before Python 3.13) cannot give
     its bits, so the flight's ``A v`` with a full matrix stays this one numpy product."""
     return (np.array(a).reshape(3, 3) @ np.array(v)).tolist()
-
-
-def rotate_f(q: Vec, v: Vec) -> tuple[float, float, float]:
-    """A(q) v: the components in frame b of the a-frame vector v."""
-    return mat_vec_f(to_dcm_f(q), v)
-
-
-def rotate_t_f(q: Vec, v: Vec) -> tuple[float, float, float]:
-    """A(q)^T v: the components in frame a of the b-frame vector v."""
-    return mat_t_vec_f(to_dcm_f(q), v)
 
 
 def from_dcm_f(a: Sequence[float]) -> tuple[float, float, float, float]:

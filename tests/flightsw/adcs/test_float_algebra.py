@@ -59,11 +59,6 @@ def np_conj(q):
     return np.array([-q[0], -q[1], -q[2], q[3]])
 
 
-def ulps(a, b, n=4):
-    """|a - b| within n ulp of the larger magnitude involved (scale: the sum of |terms|)."""
-    return np.all(np.abs(np.asarray(a) - np.asarray(b)) <= n * np.spacing(np.maximum(np.abs(a), np.abs(b)) + 1e-300))
-
-
 # ------------------------------------------------------------------ quaternion algebra
 
 @given(vec_big, vec_big)
@@ -94,12 +89,14 @@ def test_dcm_normalise_conjugate_are_numpys_bits(q):
 
 
 @given(quats(), vec_big)
-def test_rotations_against_the_dcm(q, v):
+def test_matrix_vector_products_against_the_dcm(q, v):
     a = np_dcm(q)
-    assert ulps(quat.rotate_f(q, v), a @ np.array(v), 8) or np.allclose(quat.rotate_f(q, v), a @ np.array(v),
-                                                                       rtol=0, atol=1e-12 * (1 + max(map(abs, v))))
-    assert quat.rotate_t_f(q, v) == tuple((a.T @ np.array(v)).tolist())          # numpy's order for A^T v
-    assert quat.mat_vec_blas(quat.to_dcm_f(q), v) == (a @ np.array(v)).tolist()
+    a9 = quat.to_dcm_f(q)
+    assert np.allclose(quat.mat_vec_f(a9, v), a @ np.array(v), rtol=0, atol=1e-12 * (1 + max(map(abs, v))))
+    assert quat.mat_vec_blas(a9, v) == (a @ np.array(v)).tolist()            # numpy's product itself
+    assert quat.mat_t_vec_f(a9, v) == tuple((a.T @ np.array(v)).tolist())    # numpy's order for A^T v
+    d = (0.4, 0.0, 0.0, 0.0, 0.45, 0.0, 0.0, 0.0, 0.3)                     # a diagonal J: numpy's bits
+    assert quat.mat_vec_f(d, v) == tuple((np.reshape(d, (3, 3)) @ np.array(v)).tolist())
 
 
 @given(quats())
