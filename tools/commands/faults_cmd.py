@@ -216,7 +216,7 @@ def quiet_start(scn_name: str) -> dict:
     """--quick's overrides: short flight timeouts and the spacecraft at rest in inertial space with its
     -Y axis on the Sun (the attitude of NOMINAL fine sun tracking), so the run starts in the phase it
     tests. w_BI = 0 gives, relative to ORC, w_BO = -A_BO w_OI with w_OI = [0, -w_o, 0] in ORC
-    (plant/spacecraft.py _initial_state, REFERENCE.md "Frames")."""
+    (plant/spacecraft.py _initial_state, docs/reference.md "Frames")."""
     import numpy as np
     from flightsw.adcs import quaternion as quat
     from tools.composition.plant_system import make_world
