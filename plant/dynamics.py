@@ -470,7 +470,8 @@ class Gyrostat:
 
     def _step_rk4(self, tau_m: Sequence[float], tau_e: Sequence[float], h: float,
                   fn: TorqueFn | None) -> None:
-        """One RK4 step in (w, q) with exact rotor momenta; no imbalance forcing."""
+        """One RK4 step in (w, q) with exact rotor momenta; no imbalance forcing. The truth's
+        equations: the OBC's estimator has its own model (flightsw/adcs/estimation/ekf.py) on purpose."""
         j00, j01, j02, j10, j11, j12, j20, j21, j22 = self._jeff_flat
         k00, k01, k02, k10, k11, k12, k20, k21, k22 = self._kinv_flat
         a00, a01, a02, a10, a11, a12, a20, a21, a22 = self._axes_flat

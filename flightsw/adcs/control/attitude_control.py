@@ -58,6 +58,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from bus.contract import WHEEL_SPEED_LIMIT_RPM
 from flightsw.adcs import quaternion as quat
 from flightsw.checks import check_matrix3, check_positive, check_quaternion_f, check_vector3_f
 
@@ -85,7 +86,7 @@ class AttitudeControlParams:
     damping_ratio: float = 0.8
     max_slew_rate_rad_s: float = math.radians(2.0)
     max_wheel_torque_nm: float = 5e-3
-    max_wheel_speed_rpm: float = 6000.0
+    max_wheel_speed_rpm: float = float(WHEEL_SPEED_LIMIT_RPM)
     period_s: float = 1.0
     inertia_sbc_kgm2: tuple = INERTIA_SBC_KGM2
     wheel_inertia_kgm2: float = WHEEL_INERTIA_KGM2

@@ -468,7 +468,9 @@ def transition_matrix(f: np.ndarray, dt: float) -> np.ndarray:
 def _rk4_step(q: Sequence[float], w: Sequence[float], h: float, jf: Sequence[float],
               kf: Sequence[float], hw: Sequence[float], n: Sequence[float]):
     """One RK4 step of (q, w) with held ``h_w`` and torque; unrolled floats (numpy's per-call cost
-    dominates at this size, see plant/dynamics.py).  ``jf``, ``kf``: J and J^-1 row-major."""
+    dominates at this size, see plant/dynamics.py).  ``jf``, ``kf``: J and J^-1 row-major.
+    The flight software's own rigid-body model, kept apart from the truth's (plant/dynamics.py) on
+    purpose: the estimator must not share the plant's code or its errors."""
     j00, j01, j02, j10, j11, j12, j20, j21, j22 = jf
     k00, k01, k02, k10, k11, k12, k20, k21, k22 = kf
     hx, hy, hz = hw
