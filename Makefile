@@ -16,6 +16,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet --no-deps $$($(BIN)/python -c "import tomllib; print(' '.join(tomllib.load(open('pyproject.toml', 'rb'))['project']['optional-dependencies']['gcs']))")   # MAVProxy without its 3D map (extra gcs)
 	$(BIN)/python -m flightsw.tmtc.dialect
 	$(BIN)/python -m flightsw.wheel.c.build   # the C wheel firmware; only a note without a C compiler
+	$(BIN)/python -m plant.c                  # the plant's C twins (docs/tick-engine.md); likewise
 	touch $(STAMP)
 
 setup: $(STAMP)

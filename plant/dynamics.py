@@ -290,7 +290,10 @@ class Gyrostat:
                  w_bi_sbc: Sequence[float] = (0.0, 0.0, 0.0),
                  wheel_speed_rad_s: Sequence[float] = (0.0, 0.0, 0.0),
                  wheel_angle_rad: Sequence[float] = (0.0, 0.0, 0.0),
-                 t_s: float = 0.0) -> None:
+                 t_s: float = 0.0, compiled: bool | None = None) -> None:
+        """``compiled``: step with the C twin (plant/c/gyrostat.c, the same bits) where it applies
+        (no resolved forcing, no torque callback): True requires it, None uses it when it builds and
+        the body is free (a held body's Python step costs less than the crossing into C)."""
         self.params = params if params is not None else GyrostatParameters()
         p = self.params
         self.q_bi = list(quat_normalise(q_bi))
@@ -312,6 +315,7 @@ class Gyrostat:
         self._basis = [transverse_basis(a) for a in self._axes]
         self._pos: Mat3 = tuple(tuple(float(x) for x in r) for r in p.wheel_positions_sbc_m)  # type: ignore
         self.substeps_last = 1
+        self._c = self._compiled_step(compiled)
         # the last step, for wheel_angle_at: start time, length, start angles and speeds,
         # unwrapped angle advances, end speeds
         self._seg_t0 = self.t_s
@@ -320,6 +324,26 @@ class Gyrostat:
         self._seg_om0 = list(self.wheel_speed_rad_s)
         self._seg_dth = [0.0, 0.0, 0.0]
         self._seg_om1 = list(self.wheel_speed_rad_s)
+
+    def _compiled_step(self, compiled: bool | None):
+        p = self.params
+        if compiled is False or (compiled is None and p.body_held):    # held body: Python's step is cheaper
+            return None
+        if not p.body_held and p.wheel_disturbances.imbalance_enabled and p.resolve_wheel_forcing:
+            if compiled:
+                raise ValueError("the C gyrostat steps at the step mean only: resolve_wheel_forcing needs "
+                                 "the Python step (compiled=False or None)")
+            return None
+        from plant import c as twins          # not at import: the library builds on first use
+        if compiled is None and twins.available() is not None:
+            return None
+        return twins.GyrostatC(self._jeff, self._kinv, self._axes, self._iw, self._basis, self._pos,
+                               p.wheel_disturbances, p.body_held)
+
+    @property
+    def compiled(self) -> bool:
+        """True when :meth:`step` runs the C twin (for calls without ``torque_ext_fn``)."""
+        return self._c is not None
 
     # --------------------------------------------------------------- derived quantities
     def wheel_axial_momentum_nms(self) -> Vec3:
@@ -396,6 +420,10 @@ class Gyrostat:
         ``torque_ext_fn(t_s, q_bi, w_bi_sbc)``, if given, is added at each RK4 stage.
         """
         h = self.params.step_s if dt_s is None else float(dt_s)
+        if self._c is not None and torque_ext_fn is None:
+            self.substeps_last = 1
+            self._c.step(self, motor_torque_nm, torque_ext_sbc_nm, h)
+            return
         p = self.params
         th0, om0, t0 = list(self.wheel_angle_rad), list(self.wheel_speed_rad_s), self.t_s
         n = self.substeps_for(h, motor_torque_nm)

@@ -131,9 +131,10 @@ class SpacecraftNode:
 
     def __init__(self, params: SpacecraftParams, world: World, wheels: dict[str, WheelNode],
                  torquer: TorquerNode | None, truth: Truth, tick_s: float,
-                 wheel_disturbances: WheelDisturbanceConfig | None = None) -> None:
+                 wheel_disturbances: WheelDisturbanceConfig | None = None, compiled: bool | None = None) -> None:
         """``wheel_disturbances``: the [wheel_disturbances] section (None: all off). The rotor
-        inertias come from the wheels' parameters ([wheel] rotor_inertia_kg_m2)."""
+        inertias come from the wheels' parameters ([wheel] rotor_inertia_kg_m2). ``compiled``: the
+        gyrostat's C twin (``Gyrostat(compiled=...)``: False the Python step, None the C one where built)."""
         self.name = "PLANT spacecraft"
         self.p = params
         self.world = world
@@ -156,7 +157,8 @@ class SpacecraftNode:
             wheel_inertia_kgm2=tuple(w.motor.p.rotor_inertia_kg_m2 for w in self.wheels),
             wheel_positions_sbc_m=wheel_positions_sbc_m(self.wheel_disturbances.lever_arm_m),
             wheel_disturbances=self.wheel_disturbances, resolve_wheel_forcing=params.resolve_wheel_forcing),
-            q_bi=q_bi, w_bi_sbc=w_bi, wheel_speed_rad_s=[s * rpm for s in params.initial_wheel_speed_rpm])
+            q_bi=q_bi, w_bi_sbc=w_bi, wheel_speed_rad_s=[s * rpm for s in params.initial_wheel_speed_rpm],
+            compiled=compiled)
         for wheel, speed in zip(self.wheels, self.gyro.wheel_speed_rad_s):
             if wheel.motor.seized and speed != 0:
                 raise ValueError(f"spacecraft.initial_wheel_speed_rpm: wheel {wheel.axis} is seized "

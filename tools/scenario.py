@@ -40,6 +40,9 @@ SCHEMA: dict[str, dict[str, tuple]] = {
             # authenticated command frames (bus/secoc.py): off by default; the key as hex or a file of hex
             "secoc": (bool, None, None, False), "secoc_key": (str, None, None, ""),
             "secoc_key_file": (str, None, None, ""), "secoc_window": (int, 1, SECOC_MAX_WINDOW, SECOC_DEFAULT_WINDOW)},
+    # what carries the 5 ms path: "python" (the reference) or "c" (the C twins, the tick engine:
+    # docs/tick-engine.md); "" is "c" where it builds, else "python" (tools/composition/engine.py)
+    "engine": {"kind": (str, None, None, "")},
     "analysis": {"steady_window_s": (float, 0.1, 100.0, 5.0), "settle_band_rpm": (float, 0.01, 100.0, 1.0)},
     "world": {"tle_line1": (str, None, None, None), "tle_line2": (str, None, None, None),
               "start_utc": (str, None, None, ""), "field_step_s": (float, 1.0, 600.0, 10.0),
@@ -109,6 +112,7 @@ WINDOW_SCHEMA = {"mode": (str, None, None, REQUIRED), "start_s": (float, 0.0, 1e
                  "lat_deg": (float, -90.0, 90.0, 0.0), "lon_deg": (float, -180.0, 180.0, 0.0),
                  "alt_m": (float, -500.0, 9000.0, 0.0)}
 SENSOR_FAULTS = ("none", "stuck", "nan")       # plant/devices/sensor_fault.py
+ENGINES = ("python", "c")                      # [engine] kind
 FIRMWARES = ("python", "c")                    # [wheel] firmware: flightsw/wheel/ or flightsw/wheel/c/
 MODE_LIMITS = {"idle": 0.0, "duty": 1.0, "speed": 6000.0, "torque": 0.005}   # |value| limits
 
@@ -241,6 +245,9 @@ def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) 
     if sections["scenario"]["kind"] not in KINDS:
         raise ValueError(f"{path.name} [scenario].kind: {sections['scenario']['kind']!r}, "
                          f"expected one of {', '.join(KINDS)}")
+    if sections["engine"]["kind"] not in ("", *ENGINES):
+        raise ValueError(f"{path.name} [engine].kind: {sections['engine']['kind']!r}, expected one of "
+                         f"{', '.join(ENGINES)}")
     for name, (cls, extra) in devices.items():
         sections[name] = _device_section(f"{path.name} [{name}]", raw.get(name, {}), cls, extra)
     world = sections["world"]

@@ -43,6 +43,9 @@ def register(sub) -> None:
                    help="bus log in OUT: gz (bus.log.gz, default), text (bus.log) or none; candump format")
     p.add_argument("--firmware", choices=("python", "c"), default=None,
                    help="wheel controller firmware: the Python reference or the C build (overrides [wheel] firmware)")
+    p.add_argument("--engine", choices=("python", "c"), default=None,
+                   help="what carries the 5 ms path: the pure-Python reference or the C engine (overrides "
+                        "[engine] kind; default: c where it builds, docs/tick-engine.md)")
     p.add_argument("--interface", default=None, help="python-can interface (default: scenario, then python-can config)")
     p.add_argument("--channel", default=None, help="python-can channel")
     p.add_argument("--mavlink", default=None, metavar="ENDPOINT",
@@ -64,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         overrides["scenario"]["duration_s"] = args.duration
     if args.firmware is not None:
         overrides["wheel"] = {"firmware": args.firmware}
+    if args.engine is not None:
+        overrides["engine"] = {"kind": args.engine}
     if not (args.speed > 0 and math.isfinite(args.speed)):
         raise ValueError(f"--speed {args.speed}: expected a finite real-time speed factor > 0")
     scn = scenario.load(args.scenario, overrides)
@@ -107,7 +112,8 @@ def _run_with(args: argparse.Namespace, scn: scenario.Scenario, out: Path, bar) 
     sim_s = scn.n_ticks * scn.tick_s
     summary = {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": sim_s,
-        "firmware": scn["wheel"]["firmware"], "open_loop": open_loop, "closed_loop": closed_loop,
+        "firmware": scn["wheel"]["firmware"], "engine": scn["engine"]["kind"],
+        "open_loop": open_loop, "closed_loop": closed_loop,
         "bus_load_pct": round(data.bus_load_pct, 3), "frames": data.frames,
         "frames_rejected": total_rejects(data.rejects), "real_time_factor": round(sim_s / data.wall_s, 1),
     }

@@ -20,6 +20,7 @@ from plant.devices.wheel import WheelNode
 from plant.spacecraft import SpacecraftNode
 from plant.truth import Truth
 from plant.world.environment import World
+from tools.composition.engine import engine_kind
 from tools.composition.system import Composition
 from tools.analysis.frame_log import FrameLog
 from tools.scenario import Scenario
@@ -71,7 +72,8 @@ class PlantSystem(Composition):
         self.wheels = {a: WheelNode(cat, a, scn.params("wheel"), tick_s) for a in AXES}
         self.torquer = TorquerNode(cat, scn.params("torquer"), tick_s)
         self.spacecraft = SpacecraftNode(scn.params("spacecraft"), self.world, self.wheels, self.torquer,
-                                         self.truth, tick_s, scn.params("wheel_disturbances"))
+                                         self.truth, tick_s, scn.params("wheel_disturbances"),
+                                         compiled=None if engine_kind(scn) == "c" else False)
         step_ticks = self.spacecraft.step_ticks
         self.sensors: dict[str, Node] = {}
         for section, module, cls, node_id, frames in SENSORS:

@@ -17,6 +17,7 @@ from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel.c import wheel_controller
 from flightsw.wheel_test import WheelCommand, WheelTestSequence
 from plant.devices.wheel import WheelStandNode, WheelNode
+from tools.composition.engine import engine_kind
 from tools.composition.system import Composition
 from tools.scenario import Scenario
 
@@ -45,6 +46,7 @@ class WheelSystem(Composition):
                  log_path: Path | None = None, catalogue: Catalogue | None = None,
                  record_truth: bool = True) -> None:
         self.scn = scn
+        self.engine = engine_kind(scn)
         cat = catalogue or default_catalogue()
         interface = interface or scn["bus"]["interface"]
         channel = channel or scn["bus"]["channel"]
