@@ -15,6 +15,9 @@ nobody listening, one ``adcs tlm record`` client in another process at the defau
 every stream at 50 Hz; messages sent, received and lost. ``--what two-process``: ``adcs fsw`` and
 ``adcs plant`` as separate processes in lockstep over the socketcand hub on 127.0.0.1.
 
+``--what engine``: the 5 ms path's cost per tick on the pure-Python path and the C engine, wall time
+and (valgrind installed) instructions per tick (tools/commands/bench_engine.py, docs/tick-engine.md).
+
 ``--what realtime`` (not part of ``all``: it runs on the wall clock, ten minutes by default): the
 default mission in one process with SYNC paced by the wall clock (busy waiting), at speed 1 for
 ``--realtime-seconds`` (and one probe sleeping between ticks, for comparison), then a search for the highest speed factor without an overrun: doubling
@@ -35,6 +38,7 @@ from pathlib import Path
 import can
 
 from tools import scenario
+from tools.commands.bench_engine import engine_bench, print_engine
 from tools.composition.wheel_system import WheelSystem
 
 
@@ -54,7 +58,7 @@ def register(sub) -> None:
     p.add_argument("--two-process-seconds", type=float, default=60.0,
                    help="simulated seconds of the two-process run (--what two-process)")
     p.add_argument("--what", choices=("all", "wheel", "plant", "mission", "realtime", "link", "two-process",
-                                       "firmware"),
+                                       "firmware", "engine"),
                    default="all",
                    help="which benchmarks to run")
     p.add_argument("--json", action="store_true")
@@ -335,6 +339,8 @@ def run(args: argparse.Namespace) -> int:
         result["realtime"] = realtime_bench(args.realtime_seconds, args.probe_seconds)
     if args.what == "firmware":
         result["firmware"] = firmware_bench()
+    if args.what == "engine":
+        result["engine"] = engine_bench(min(args.seconds, 20.0), min(args.mission_seconds, 60.0))
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
@@ -368,6 +374,8 @@ def _print(result: dict) -> None:
         f = result["firmware"][name]
         print(f"wheel firmware {name:>6}: {f['node_us_per_tick']} us per tick (node alone), "
               f"wheel loop {f['wheel_loop_real_time_factor']}x real time")
+    if "engine" in result:
+        print_engine(result["engine"])
     if "realtime" in result:
         r = result["realtime"]
         for p in [r["speed_1"], *r["probes"]]:
