@@ -19,7 +19,7 @@ from typing import Callable
 
 from bus.cbuild import CBuildError, shared_library
 
-SOURCE = Path(__file__).with_name("measured_region.c")
+SOURCE = Path(__file__).with_name("c") / "measured_region.c"
 
 
 def measured(work: Callable[[], None]) -> None:

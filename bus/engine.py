@@ -1,0 +1,122 @@
+"""The tick engine (bus/c/engine.c) through ctypes: frame rows, routing, the schedule, time frames.
+
+:class:`TickEngine` wraps one engine in a library that a composition built with its C nodes linked
+in (tools/composition/engine_build.py; the engine alone: :func:`engine_library`). C nodes are added
+by the addresses of their receive and step functions and their state; Python nodes by slot, period
+and phase. :meth:`TickEngine.run` runs until a tick limit or until a Python node is due or has
+frames (``PYTHON``: then :meth:`rows` gives what was sent, :meth:`push` takes what the Python nodes
+send, and ``run`` goes on). The delivery model and the row order are engine.h's.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+from pathlib import Path
+
+from bus.cbuild import CBuildError, shared_library
+
+C_DIR = Path(__file__).with_name("c")
+SOURCES = (C_DIR / "engine.c",)
+HEADERS = (C_DIR / "engine.h",)
+DONE, PYTHON, RING_FULL = 0, 1, 2
+ROWS_PER_READ = 4096
+
+_u8, _u16, _u32, _vp = ctypes.c_uint8, ctypes.c_uint16, ctypes.c_uint32, ctypes.c_void_p
+
+
+class Row(ctypes.Structure):
+    """eng_row_t."""
+    _fields_ = [("tick", _u32), ("slot", _u16), ("seq", _u16), ("id", _u16), ("len", _u8), ("data", _u8 * 8)]
+
+
+class FrameC(ctypes.Structure):
+    """eng_frame_t."""
+    _fields_ = [("id", _u16), ("len", _u8), ("data", _u8 * 8)]
+
+
+def engine_library() -> Path:
+    """The engine alone (no C node linked in), built if needed."""
+    return shared_library("tickengine", SOURCES, HEADERS)
+
+
+@functools.cache
+def load(path: str) -> ctypes.CDLL:
+    """A library holding the engine, argument types declared and layout checked."""
+    lib = ctypes.CDLL(path)
+    lib.eng_new.argtypes, lib.eng_new.restype = [_u16], _vp
+    lib.eng_free.argtypes, lib.eng_free.restype = [_vp], None
+    lib.eng_add_node.argtypes = [_vp, _u16, _u32, _u32, _vp, _vp, _vp]
+    lib.eng_add_python.argtypes = [_vp, _u16, _u32, _u32]
+    lib.eng_add_tick_frame.argtypes = [_vp, _u16, _u16]
+    lib.eng_subscribe.argtypes = [_vp, ctypes.c_int, _u16]
+    lib.eng_run.argtypes = [_vp, _u32]
+    lib.eng_tick.argtypes, lib.eng_tick.restype = [_vp], _u32
+    lib.eng_due.argtypes = [_vp, ctypes.c_int]
+    lib.eng_push.argtypes = [_vp, _u16, _u16, ctypes.c_char_p, _u8]
+    lib.eng_rows.argtypes, lib.eng_rows.restype = [_vp, _vp, _u32], _u32
+    n = _u16.in_dll(lib, "eng_layout_len").value
+    layout = list((_u16 * n).in_dll(lib, "eng_layout"))
+    if layout != [ctypes.sizeof(FrameC), ctypes.sizeof(Row)]:
+        raise CBuildError(f"bus/c/engine.h layout {layout} differs from the wrapper's "
+                          f"{[ctypes.sizeof(FrameC), ctypes.sizeof(Row)]}")
+    return lib
+
+
+class TickEngine:
+    """One engine; every method is one call into C."""
+
+    def __init__(self, library: Path, sync_id: int) -> None:
+        self.lib = load(str(library))
+        self._e = self.lib.eng_new(sync_id)
+        if not self._e:
+            raise MemoryError("the tick engine could not be allocated")
+        self._rows = (Row * ROWS_PER_READ)()
+
+    def _checked(self, result: int, what: str) -> int:
+        if result < 0:
+            raise ValueError(f"tick engine: {what} refused ({'full' if result == -1 else 'bad argument'})")
+        return result
+
+    def add_c_node(self, slot: int, period: int, phase: int, receive: int | None, step: int | None,
+                   ctx: int) -> int:
+        """A C node by the addresses of its receive and step functions and of its state."""
+        return self._checked(self.lib.eng_add_node(self._e, slot, period, phase, receive, step, ctx), "add_c_node")
+
+    def add_python(self, slot: int, period: int = 1, phase: int = 0) -> int:
+        return self._checked(self.lib.eng_add_python(self._e, slot, period, phase), "add_python")
+
+    def add_tick_frame(self, slot: int, frame_id: int) -> int:
+        return self._checked(self.lib.eng_add_tick_frame(self._e, slot, frame_id), "add_tick_frame")
+
+    def subscribe(self, node: int, frame_id: int) -> None:
+        self._checked(self.lib.eng_subscribe(self._e, node, frame_id), "subscribe")
+
+    def run(self, until: int) -> int:
+        """DONE (tick ``until`` reached), PYTHON (Python has work in :attr:`tick`) or RING_FULL."""
+        return self._checked(self.lib.eng_run(self._e, until), "run (a tick carried too many frames)")
+
+    @property
+    def tick(self) -> int:
+        return self.lib.eng_tick(self._e)
+
+    def due(self, node: int) -> bool:
+        return bool(self.lib.eng_due(self._e, node))
+
+    def push(self, slot: int, frame_id: int, data: bytes) -> None:
+        """A frame a Python node sent in the open tick."""
+        self._checked(self.lib.eng_push(self._e, slot, frame_id, bytes(data), len(data)), "push")
+
+    def rows(self) -> list[tuple[int, int, int, int, bytes]]:
+        """Rows not read yet, oldest first: (tick, slot, seq, id, data)."""
+        out, buf = [], self._rows
+        while n := self.lib.eng_rows(self._e, buf, ROWS_PER_READ):
+            out += [(r.tick, r.slot, r.seq, r.id, bytes(r.data[:r.len])) for r in buf[:n]]
+        return out
+
+    def close(self) -> None:
+        if self._e:
+            self.lib.eng_free(self._e)
+            self._e = None
+
+    def __del__(self) -> None:
+        self.close()
