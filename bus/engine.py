@@ -16,8 +16,8 @@ from pathlib import Path
 from bus.cbuild import CBuildError, shared_library
 
 C_DIR = Path(__file__).with_name("c")
-SOURCES = (C_DIR / "engine.c",)
-HEADERS = (C_DIR / "engine.h",)
+SOURCES = (C_DIR / "engine.c", C_DIR / "checks.c")
+HEADERS = (C_DIR / "engine.h", C_DIR / "checks.h")
 DONE, PYTHON, RING_FULL = 0, 1, 2
 ROWS_PER_READ = 4096
 
@@ -49,6 +49,7 @@ def load(path: str) -> ctypes.CDLL:
     lib.eng_add_python.argtypes = [_vp, _u16, _u32, _u32]
     lib.eng_add_tick_frame.argtypes = [_vp, _u16, _u16]
     lib.eng_subscribe.argtypes = [_vp, ctypes.c_int, _u16]
+    lib.eng_set_checks.argtypes = [_vp, ctypes.c_int, _vp]
     lib.eng_run.argtypes = [_vp, _u32]
     lib.eng_tick.argtypes, lib.eng_tick.restype = [_vp], _u32
     lib.eng_due.argtypes = [_vp, ctypes.c_int]
@@ -88,6 +89,10 @@ class TickEngine:
     def add_tick_frame(self, slot: int, frame_id: int) -> int:
         return self._checked(self.lib.eng_add_tick_frame(self._e, slot, frame_id), "add_tick_frame")
 
+    def set_checks(self, node: int, checks_address: int) -> None:
+        """C node ``node`` receives what its host's checks (bus/engine_checks.py RxChecks) accept."""
+        self._checked(self.lib.eng_set_checks(self._e, node, checks_address), "set_checks")
+
     def subscribe(self, node: int, frame_id: int) -> None:
         self._checked(self.lib.eng_subscribe(self._e, node, frame_id), "subscribe")
 
@@ -120,3 +125,23 @@ class TickEngine:
 
     def __del__(self) -> None:
         self.close()
+
+
+MAX_SIGNALS = 16
+
+
+class Codec(ctypes.Structure):
+    """eng_codec_t: a frame layout from the DBC."""
+    _fields_ = [("id", _u16), ("length", _u8), ("has_crc", _u8), ("n_signals", _u8), ("counter_index", _u8),
+                ("start", _u8 * MAX_SIGNALS), ("bits", _u8 * MAX_SIGNALS)]
+
+
+def codec_of(spec) -> Codec:
+    """The C layout of a catalogue frame (bus/catalogue.py FrameSpec) that is not authenticated."""
+    if spec.has_mac or len(spec.signals) > MAX_SIGNALS:
+        raise ValueError(f"{spec.name}: the C codec takes frames without a MAC of at most {MAX_SIGNALS} signals")
+    c = Codec(id=spec.frame_id, length=spec.length, has_crc=int(spec.has_crc), n_signals=len(spec.signals),
+              counter_index=spec.counter_index)
+    for i, s in enumerate(spec.signals):
+        c.start[i], c.bits[i] = s.start, s.length
+    return c

@@ -1,5 +1,6 @@
 /* The tick engine (engine.h). One allocation, at eng_new; nothing per tick. */
 #include "engine.h"
+#include "checks.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -11,6 +12,7 @@ typedef struct {
     eng_receive_fn receive;          /* NULL for a Python node */
     eng_step_fn step;                /* NULL for a Python node and a tick frame */
     void *ctx;
+    chk_rx_t *rx;                    /* the host's checks, or NULL */
     uint32_t period, phase;
     uint16_t slot;
     uint16_t tick_id;                /* a tick frame's id */
@@ -54,6 +56,35 @@ uint8_t eng_crc8(uint16_t id, const uint8_t *data, uint8_t n)
         }
     }
     return (uint8_t)(crc ^ 0xFFu);
+}
+
+void eng_pack(const eng_codec_t *c, const int64_t *fields, eng_frame_t *out)
+{
+    uint64_t v = 0;
+    uint8_t i, n = c->has_crc ? (uint8_t)(c->length - 1u) : c->length;
+    for (i = 0; i < c->n_signals && i < ENG_MAX_SIGNALS; i++) {
+        uint64_t mask = (c->bits[i] >= 64u) ? ~(uint64_t)0 : (((uint64_t)1 << c->bits[i]) - 1u);
+        v |= ((uint64_t)fields[i] & mask) << c->start[i];
+    }
+    memset(out, 0, sizeof *out);
+    out->id = c->id;
+    out->len = c->length;
+    for (i = 0; i < n && i < 8u; i++) {
+        out->data[i] = (uint8_t)((v >> (8u * i)) & 0xFFu);
+    }
+    if (c->has_crc && n < 8u) {
+        out->data[n] = eng_crc8(c->id, out->data, n);
+    }
+}
+
+uint64_t eng_field(const eng_codec_t *c, const uint8_t *data, uint8_t i)
+{
+    uint64_t v = 0;
+    uint8_t k;
+    for (k = 0; k < c->length && k < 8u; k++) {
+        v |= (uint64_t)data[k] << (8u * k);
+    }
+    return (v >> c->start[i]) & (((uint64_t)1 << c->bits[i]) - 1u);
 }
 
 eng_t *eng_new(uint16_t sync_id)
@@ -138,6 +169,15 @@ int eng_add_tick_frame(eng_t *e, uint16_t slot, uint16_t id)
     return add(e, n);
 }
 
+int eng_set_checks(eng_t *e, int node, void *rx)
+{
+    if (node < 0 || node >= (int)e->n_nodes || e->nodes[node].kind != NODE_C) {
+        return ENG_E_ARG;
+    }
+    e->nodes[node].rx = (chk_rx_t *)rx;
+    return 0;
+}
+
 int eng_subscribe(eng_t *e, int node, uint16_t id)
 {
     if (node < 0 || node >= (int)e->n_nodes || id >= ENG_N_IDS || e->nodes[node].kind == NODE_TICK_FRAME) {
@@ -212,10 +252,26 @@ static void deliver(eng_t *e, const eng_row_t *r, int *python)
     if (e->python_subs[r->id] != 0u) {
         *python = 1;
     }
+    chk_rx_t *seen[ENG_MAX_NODES];           /* hosts that checked this frame, and their verdicts */
+    int verdict[ENG_MAX_NODES];
+    unsigned n_seen = 0, h;
     while (m != 0u) {
         unsigned i = (unsigned)__builtin_ctzll(m);
+        node_t *n = &e->nodes[i];
+        int ok = 1;
         m &= m - 1u;
-        e->nodes[i].receive(e->nodes[i].ctx, r->id, r->data, r->len);
+        if (n->rx != NULL) {
+            for (h = 0; h < n_seen && seen[h] != n->rx; h++) {
+            }
+            if (h == n_seen) {
+                seen[n_seen] = n->rx;
+                verdict[n_seen++] = chk_check(n->rx, r->id, r->data, r->len);
+            }
+            ok = verdict[h] == CHK_OK;
+        }
+        if (ok) {
+            n->receive(n->ctx, r->id, r->data, r->len);
+        }
     }
 }
 

@@ -62,6 +62,9 @@ int eng_add_node(eng_t *e, uint16_t slot, uint32_t period, uint32_t phase, eng_r
 int eng_add_python(eng_t *e, uint16_t slot, uint32_t period, uint32_t phase);
 /* A time frame sent every tick in slot (a host's TICK_DONE): tick (32 bits, little endian) + CRC-8. */
 int eng_add_tick_frame(eng_t *e, uint16_t slot, uint16_t id);
+/* The receive checks of C node `node`'s host (bus/c/checks.h; shared by the host's nodes, each
+ * frame checked once per host): what fails them is counted there and not delivered. */
+int eng_set_checks(eng_t *e, int node, void *rx);
 /* Node `node` receives frames of `id` (a Python node: eng_run stops when one is delivered). */
 int eng_subscribe(eng_t *e, int node, uint16_t id);
 /* Run until tick `until` (exclusive) is reached or Python has work; see ENG_*. */
@@ -78,6 +81,20 @@ uint32_t eng_rows(eng_t *e, eng_row_t *out, uint32_t max);
 /* CRC-8 SAE J1850 (AUTOSAR E2E profile 1 style, bus/integrity.py) over the CAN id (2 bytes, little
  * endian) and data. */
 uint8_t eng_crc8(uint16_t id, const uint8_t *data, uint8_t n);
+
+/* A frame layout from the DBC (bus/catalogue.py FrameSpec, filled by bus/engine.py codec_of): the
+ * signals' bit positions, the alive counter's index, a CRC-8 in the last byte or not. */
+#define ENG_MAX_SIGNALS 16u
+typedef struct {
+    uint16_t id;
+    uint8_t length, has_crc, n_signals, counter_index;
+    uint8_t start[ENG_MAX_SIGNALS], bits[ENG_MAX_SIGNALS];
+} eng_codec_t;
+
+/* Pack fields (the counter at counter_index) little endian, CRC appended: bus/catalogue.py pack. */
+void eng_pack(const eng_codec_t *c, const int64_t *fields, eng_frame_t *out);
+/* Signal i's raw value (unsigned) of a frame of this layout: bus/catalogue.py unpack. */
+uint64_t eng_field(const eng_codec_t *c, const uint8_t *data, uint8_t i);
 
 extern const uint16_t eng_layout[];  /* sizeof(eng_frame_t), sizeof(eng_row_t): the wrapper checks */
 extern const uint16_t eng_layout_len;

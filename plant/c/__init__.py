@@ -60,24 +60,36 @@ def _flat(m: Sequence[Sequence[float]]) -> list[float]:
     return [float(x) for r in m for x in r]
 
 
+def gyro_params(jeff, kinv, axes, iw, basis, pos, cfg, body_held: bool) -> Params:
+    """gyro_params_t of a gyrostat: ``Gyrostat``'s derived matrices and its forcing configuration."""
+    p = Params()
+    p.jeff[:], p.kinv[:], p.axes[:] = _flat(jeff), _flat(kinv), _flat(axes)
+    p.iw[:] = [float(x) for x in iw]
+    p.u[:] = _flat([b[0] for b in basis])
+    p.v[:] = _flat([b[1] for b in basis])
+    p.pos[:] = _flat(pos)
+    p.us, p.ud = cfg.static_imbalance_kgm, cfg.dynamic_imbalance_kgm2
+    p.ripple_fraction, p.max_torque_nm, p.poles = cfg.ripple_fraction, cfg.max_torque_nm, cfg.motor_poles
+    p.dynamic_phase[:] = [float(x) for x in cfg.dynamic_phase_rad]
+    p.ripple_phase[:] = [float(x) for x in cfg.ripple_phase_rad]
+    p.flags = (STATIC * cfg.static_imbalance_enabled | DYNAMIC * cfg.dynamic_imbalance_enabled
+               | RIPPLE * cfg.torque_ripple_enabled | RIPPLE_SCALES * cfg.ripple_scales_with_torque
+               | BODY_HELD * body_held)
+    return p
+
+
+def gyro_state(g) -> list[float]:
+    """gyro_state_t of a ``Gyrostat``: its state and its last step's segment, in the C order."""
+    return [*g.q_bi, *g.w_bi_sbc, *g.wheel_speed_rad_s, *g.wheel_angle_rad, g.t_s, g._seg_t0, g._seg_h,
+            *g._seg_th0, *g._seg_om0, *g._seg_dth, *g._seg_om1]
+
+
 class GyrostatC:
     """The C step of one gyrostat: its parameters once, its state copied per call."""
 
     def __init__(self, jeff, kinv, axes, iw, basis, pos, cfg, body_held: bool) -> None:
         self.lib = load()
-        p = self.params = Params()
-        p.jeff[:], p.kinv[:], p.axes[:] = _flat(jeff), _flat(kinv), _flat(axes)
-        p.iw[:] = [float(x) for x in iw]
-        p.u[:] = _flat([b[0] for b in basis])
-        p.v[:] = _flat([b[1] for b in basis])
-        p.pos[:] = _flat(pos)
-        p.us, p.ud = cfg.static_imbalance_kgm, cfg.dynamic_imbalance_kgm2
-        p.ripple_fraction, p.max_torque_nm, p.poles = cfg.ripple_fraction, cfg.max_torque_nm, cfg.motor_poles
-        p.dynamic_phase[:] = [float(x) for x in cfg.dynamic_phase_rad]
-        p.ripple_phase[:] = [float(x) for x in cfg.ripple_phase_rad]
-        p.flags = (STATIC * cfg.static_imbalance_enabled | DYNAMIC * cfg.dynamic_imbalance_enabled
-                   | RIPPLE * cfg.torque_ripple_enabled | RIPPLE_SCALES * cfg.ripple_scales_with_torque
-                   | BODY_HELD * body_held)
+        p = self.params = gyro_params(jeff, kinv, axes, iw, basis, pos, cfg, body_held)
         self.io = (_d * (STATE_LEN + 7))()            # state, then tau_m, tau_e, h (gyro_step_io)
         self._p_addr, self._io_addr = ctypes.addressof(p), ctypes.addressof(self.io)
 

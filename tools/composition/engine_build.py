@@ -2,7 +2,7 @@
 
 ``wheel_slice_library()``: bus/c/engine.c, the wheel firmware flightsw/wheel/c/rwc.c unchanged with
 its engine node (rwc_node.c) and the codec and contract headers its build generated from bus/adcs.dbc
-(flightsw/wheel/c/build.py), and the plant's C twins (plant/c/gyrostat.c), compiled with bus/cbuild.py's
+(flightsw/wheel/c/build.py), and the plant's C twins (plant/c/gyrostat.c, wheel_stand.c), compiled with bus/cbuild.py's
 strict flags. Raises bus.cbuild.CBuildError (FirmwareBuildError for the codec) when it cannot build.
 """
 from __future__ import annotations
@@ -28,5 +28,7 @@ def wheel_slice_library() -> Path:
         raise CBuildError(str(exc)) from None
     return shared_library(
         "wheelslice",
-        [*ENGINE_SOURCES, FIRMWARE / "rwc.c", FIRMWARE / "rwc_node.c", generated / "adcs.c", TWINS / "gyrostat.c"],
-        [*ENGINE_HEADERS, FIRMWARE / "rwc.h", generated / "adcs.h", generated / "contract.h", TWINS / "gyrostat.h"])
+        [*ENGINE_SOURCES, FIRMWARE / "rwc.c", FIRMWARE / "rwc_node.c", generated / "adcs.c", TWINS / "gyrostat.c",
+         TWINS / "wheel_stand.c"],
+        [*ENGINE_HEADERS, FIRMWARE / "rwc.h", generated / "adcs.h", generated / "contract.h", TWINS / "gyrostat.h",
+         TWINS / "wheel_stand.h"])
