@@ -140,6 +140,13 @@ class BusRecorder:
             self._process()
         return n
 
+    def add(self, frames: list) -> None:
+        """Frames the recorder did not receive on its bus (the tick engine's rows), in bus order."""
+        self._pending += frames
+        self.frames += len(frames)
+        if len(self._pending) >= self.batch_frames:
+            self._process()
+
     def _process(self) -> None:
         batch, self._pending = self._pending, []
         n = len(batch)

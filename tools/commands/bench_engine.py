@@ -18,9 +18,9 @@ ENGINES = ("python", "c")
 
 def wheel_system(kind: str, seconds: float):
     """The wheel-step slice on ``kind``, built and not yet run."""
-    from tools.composition.wheel_system import WheelSystem
+    from tools.composition.wheel_engine import wheel_system
     scn = scenario.load("wheel-step", {"scenario": {"duration_s": seconds}, "engine": {"kind": kind}})
-    return WheelSystem(scn, record_truth=False)
+    return wheel_system(scn, record_truth=False)
 
 
 def mission_system(kind: str, seconds: float):

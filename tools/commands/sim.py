@@ -20,7 +20,7 @@ from tools import scenario
 from tools.analysis import outdir, plots, progress
 from tools.commands.cli import finite_positive
 from tools.analysis.wheel_analysis import analyse
-from tools.composition.wheel_system import WheelSystem
+from tools.composition.wheel_engine import wheel_system
 
 DEFAULT_SCENARIO = "mission"
 
@@ -104,7 +104,8 @@ def _run_with(args: argparse.Namespace, scn: scenario.Scenario, out: Path, bar) 
         summary = runner.run(scn, out, args.interface, args.channel, bar, **options)
         wall = summary.pop("wall_s")
         return _finish(out, summary, wall, bar)
-    system = WheelSystem(scn, args.interface, args.channel, log_path=buslog.log_path(out, args.bus_log))
+    system = wheel_system(scn, args.interface, args.channel, log_path=buslog.log_path(out, args.bus_log),
+                          realtime=args.realtime)
     data = system.run(realtime=args.realtime, speed=args.speed, progress=bar, busy_wait=args.busy_wait)
     a = scn["analysis"]
     open_loop, closed_loop = analyse(scn.timeline, data.speed_rad_s, scn.tick_s,
@@ -112,7 +113,7 @@ def _run_with(args: argparse.Namespace, scn: scenario.Scenario, out: Path, bar) 
     sim_s = scn.n_ticks * scn.tick_s
     summary = {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": sim_s,
-        "firmware": scn["wheel"]["firmware"], "engine": scn["engine"]["kind"],
+        "firmware": scn["wheel"]["firmware"], "engine": system.engine_name,
         "open_loop": open_loop, "closed_loop": closed_loop,
         "bus_load_pct": round(data.bus_load_pct, 3), "frames": data.frames,
         "frames_rejected": total_rejects(data.rejects), "real_time_factor": round(sim_s / data.wall_s, 1),

@@ -42,6 +42,8 @@ class WheelSystem(Composition):
     """The wheel slice on named buses (tools/composition/system.py): the plant host (wheels on a stand)
     and the flight host (test sequence, OBC wheel driver, wheel controllers)."""
 
+    engine_name = "python"          # what carries the 5 ms path (tools/composition/wheel_engine.py: "c")
+
     def __init__(self, scn: Scenario, interface: str | None = None, channel: str | None = None,
                  log_path: Path | None = None, catalogue: Catalogue | None = None,
                  record_truth: bool = True) -> None:
