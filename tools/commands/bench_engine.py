@@ -1,7 +1,8 @@
 """``adcs bench --what engine``: the 5 ms path's cost per tick on each engine, measured in one run.
 
 For ``[engine] kind`` python (the reference) and c (docs/tick-engine.md), one after the other in
-this process: the wheel-step scenario (the wheel slice on its test stand) and the default mission
+this process: the wheel-step scenario (the wheel slice on its test stand; the Python firmware on
+the python engine, the C firmware on the c engine: the whole path each way) and the default mission
 (flight software and plant, no bus log), each as wall microseconds per 5 ms tick and real-time
 factor, and the ratio python / c of each (the machine-independent figure: both ran under the
 same load). Then, where valgrind is installed, the instructions per tick of the same runs
@@ -17,9 +18,11 @@ ENGINES = ("python", "c")
 
 
 def wheel_system(kind: str, seconds: float):
-    """The wheel-step slice on ``kind``, built and not yet run."""
+    """The wheel-step slice on ``kind``, built and not yet run: the pure-Python path (Python
+    firmware) or the C path (the C firmware, on the tick engine)."""
     from tools.composition.wheel_engine import wheel_system
-    scn = scenario.load("wheel-step", {"scenario": {"duration_s": seconds}, "engine": {"kind": kind}})
+    scn = scenario.load("wheel-step", {"scenario": {"duration_s": seconds}, "engine": {"kind": kind},
+                                       "wheel": {"firmware": kind}})
     return wheel_system(scn, record_truth=False)
 
 
