@@ -37,15 +37,16 @@ def compiler() -> str:
     raise CBuildError("no C compiler found (looked for $CC, cc, gcc): install gcc")
 
 
-def _build_root(first_source: Path) -> Path:
-    root = first_source.parent / "build"
+def build_root(folder: Path, cache_name: str = "c") -> Path:
+    """``folder/build`` when it is writable, else the user cache's ``adcs-emulator/<cache_name>``."""
+    root = Path(folder) / "build"
     try:
         root.mkdir(exist_ok=True)
         if os.access(root, os.W_OK):
             return root
     except OSError:
         pass
-    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "adcs-emulator" / "c"
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "adcs-emulator" / cache_name
     cache.mkdir(parents=True, exist_ok=True)
     return cache
 
@@ -61,7 +62,7 @@ def shared_library(name: str, sources: Sequence[Path], headers: Sequence[Path] =
     for path in (*sources, *headers):
         h.update(path.name.encode())
         h.update(path.read_bytes())
-    root = _build_root(sources[0])
+    root = build_root(sources[0].parent)
     target = root / h.hexdigest()[:16] / f"lib{name}.so"
     if target.is_file():
         return target

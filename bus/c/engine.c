@@ -118,8 +118,8 @@ static int add(eng_t *e, node_t n)
     return (int)i;
 }
 
-int eng_add_node(eng_t *e, uint16_t slot, uint32_t period, uint32_t phase, eng_receive_fn receive,
-                 eng_step_fn step, void *ctx)
+static int add_scheduled(eng_t *e, uint16_t slot, uint32_t period, uint32_t phase, uint8_t kind,
+                         eng_receive_fn receive, eng_step_fn step, void *ctx)
 {
     node_t n;
     if (period == 0u || phase >= period || slot == 0u) {
@@ -132,23 +132,19 @@ int eng_add_node(eng_t *e, uint16_t slot, uint32_t period, uint32_t phase, eng_r
     n.period = period;
     n.phase = phase;
     n.slot = slot;
-    n.kind = NODE_C;
+    n.kind = kind;
     return add(e, n);
+}
+
+int eng_add_node(eng_t *e, uint16_t slot, uint32_t period, uint32_t phase, eng_receive_fn receive,
+                 eng_step_fn step, void *ctx)
+{
+    return add_scheduled(e, slot, period, phase, NODE_C, receive, step, ctx);
 }
 
 int eng_add_python(eng_t *e, uint16_t slot, uint32_t period, uint32_t phase)
 {
-    node_t n;
-    int i;
-    if (period == 0u || phase >= period || slot == 0u) {
-        return ENG_E_ARG;
-    }
-    memset(&n, 0, sizeof n);
-    n.period = period;
-    n.phase = phase;
-    n.slot = slot;
-    n.kind = NODE_PYTHON;
-    i = add(e, n);
+    int i = add_scheduled(e, slot, period, phase, NODE_PYTHON, NULL, NULL, NULL);
     if (i >= 0) {
         e->python_mask |= (uint64_t)1u << (unsigned)i;
     }

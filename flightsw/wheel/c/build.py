@@ -32,6 +32,7 @@ from pathlib import Path
 import cantools
 
 from bus import contract
+from bus.cbuild import build_root
 from flightsw.wheel import controller
 
 HERE = Path(__file__).resolve().parent
@@ -120,16 +121,7 @@ def _key(cc: str, flags: tuple[str, ...]) -> str:
 
 
 def _build_root() -> Path:
-    root = HERE / "build"
-    try:
-        root.mkdir(exist_ok=True)
-        if os.access(root, os.W_OK):
-            return root
-    except OSError:
-        pass
-    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "adcs-emulator" / "wheelfw"
-    cache.mkdir(parents=True, exist_ok=True)
-    return cache
+    return build_root(HERE, "wheelfw")
 
 
 def _run(cmd: list[str]) -> None:
