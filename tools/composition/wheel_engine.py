@@ -17,21 +17,14 @@ and fault injection run tools/composition/wheel_system.py (:func:`wheel_system` 
 from __future__ import annotations
 
 import ctypes
-import time
 from pathlib import Path
 
 import numpy as np
 
-from bus.arbitration import Arbiter, tick_done_ids
-from bus.buslog import BusRecorder
 from bus.catalogue import Catalogue, default_catalogue
 from bus.contract import TICKS_PER_S
-from bus.engine import DONE, RING_FULL, TickEngine
 from bus.engine_checks import RxChecks
-from bus.frame import Frame
-from bus.host import NodeHost
-from bus.nodes import AXES, SYNC_ID
-from bus.receiver import total_rejects
+from bus.nodes import AXES
 from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel.c import AXIS_INDEX, State, load as load_firmware, wheel_controller
 from flightsw.wheel.controller import ROTOR_INERTIA_NKGM2
@@ -40,7 +33,7 @@ from plant.c.wheel_stand import WheelStandC
 from plant.devices.wheel import WheelNode, WheelStandNode
 from tools.composition.engine import engine_kind
 from tools.composition.engine_build import wheel_slice_library
-from tools.composition.system import PROGRESS_TICKS
+from tools.composition.engine_run import EngineRun
 from tools.composition.wheel_system import WheelRun, WheelSystem
 from tools.scenario import Scenario
 
@@ -64,119 +57,79 @@ def wheel_system(scn: Scenario, interface: str | None = None, channel: str | Non
 class WheelEngineSystem:
     """The wheel slice on the tick engine; ``run`` returns the WheelSystem's WheelRun."""
 
+    engine_name = "c"
+
     def __init__(self, scn: Scenario, log_path: Path | None = None, catalogue: Catalogue | None = None,
                  record_truth: bool = True) -> None:
         self.scn = scn
-        self.engine_name = "c"
-        cat = self.catalogue = catalogue or default_catalogue()
-        tick_s = self.tick_s = scn.tick_s
+        cat = catalogue or default_catalogue()
+        tick_s = scn.tick_s
         library = wheel_slice_library()
+        self.run_ = EngineRun(library, cat, tick_s, scn["bus"], log_path)
+        e = self.run_.engine
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
-        stand = WheelStandNode(self.wheels, tick_s)
-        self.stand = WheelStandC(library, cat, stand, self.wheels, scn.n_ticks)
-        self.driver = WheelDriver(cat)
-        timeline = [WheelCommand(round(e["t_s"] * TICKS_PER_S), e["axis"], e["mode"], e["value"])
-                    for e in scn.timeline]
-        python_nodes = [(SEQUENCE, WheelTestSequence(self.driver, timeline)), (DRIVER, self.driver)]
-        e = self.engine = TickEngine(library, cat["SYNC"].frame_id)
-        self.plant_checks, self.fsw_checks = RxChecks(cat, library), RxChecks(cat, library)
+        self.stand = WheelStandC(library, cat, WheelStandNode(self.wheels, tick_s), self.wheels, scn.n_ticks)
+        plant_checks = self.run_.c_checks["plant"] = RxChecks(cat, library)
         node = e.add_c_node(PLANT, 1, 0, self.stand.receive, self.stand.step, self.stand.address)
-        e.set_checks(node, self.plant_checks.address)
+        e.set_checks(node, plant_checks.address)
         for fid in self.stand.pwm_ids:
             e.subscribe(node, fid)
         e.add_tick_frame(TICK_DONE_PLANT, cat["TICK_DONE_PLANT"].frame_id)
-        self.controllers = {}
+        self.driver = WheelDriver(cat)
+        timeline = [WheelCommand(round(e_["t_s"] * TICKS_PER_S), e_["axis"], e_["mode"], e_["value"])
+                    for e_ in scn.timeline]
+        python_nodes = [(SEQUENCE, WheelTestSequence(self.driver, timeline)), (DRIVER, self.driver)]
         if scn["wheel"]["firmware"] == "c":
-            firmware = load_firmware()
-            lib = ctypes.CDLL(str(library))
-            receive, step = (ctypes.cast(getattr(lib, f), ctypes.c_void_p).value
-                             for f in ("rwc_node_receive", "rwc_node_step"))
-            for k, a in enumerate(AXES):
-                st = self.controllers[a] = State()
-                firmware.rwc_init(ctypes.pointer(st), AXIS_INDEX[a], ROTOR_INERTIA_NKGM2, 0)
-                n = e.add_c_node(CONTROLLERS + k, 1, 0, receive, step, ctypes.addressof(st))
-                e.set_checks(n, self.fsw_checks.address)
-                for name in ("SYNC", f"RW_ENC_{a}", f"RW_CMD_{a}"):
-                    e.subscribe(n, cat[name].frame_id)
+            self.controllers = add_c_controllers(self.run_, library, cat, CONTROLLERS)
         else:
             python_nodes += [(CONTROLLERS + k, wheel_controller(cat, a)) for k, a in enumerate(AXES)]
         e.add_tick_frame(TICK_DONE_OBC, cat["TICK_DONE_OBC"].frame_id)
-        self.python_nodes = python_nodes
-        self.fsw = NodeHost(None, cat, [n for _, n in python_nodes], None, "flightsw")
-        for slot, n in python_nodes:
-            index = e.add_python(slot)
-            for frame_name in n.subscriptions():
-                e.subscribe(index, cat[frame_name].frame_id)
-        self._routes = frozenset(i for i in self.fsw._routes if i != SYNC_ID)
-        bus = scn["bus"]
-        self.arbiter = Arbiter(bus["bitrate"], tick_s, tick_done_ids(cat), bus["tx_backlog_frames"])
-        self.recorder = BusRecorder(None, tick_s, log_path, bitrate=bus["bitrate"])
+        self.fsw = self.run_.add_python_host("flightsw", python_nodes)
+        self.recorder = self.run_.recorder
         self.record_truth = record_truth
         n = scn.n_ticks
         self.run_data = WheelRun(tick_s, {a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
                                  {a: np.zeros(n) for a in AXES})
-        self.wall_s = 0.0
 
-    def _take_rows(self) -> list[Frame]:
-        """The engine's new rows: to the recorder and the arbitration model; the frames for the
-        Python nodes (SYNC excluded: the engine steps them) are returned."""
-        arbiter, routes, mine = self.arbiter, self._routes, []
-        frames = []
-        for _tick, _slot, _seq, fid, data in self.engine.rows():
-            frame = Frame(fid, data)
-            frames.append(frame)
-            if fid == SYNC_ID:
-                arbiter.end_tick()
-                arbiter.open_tick(fid, data)
-            else:
-                arbiter.queue(fid, data, None)
-                if fid in routes:
-                    mine.append(frame)
-        self.recorder.add(frames)
-        return mine
+    @property
+    def wall_s(self) -> float:
+        return self.run_.wall_s
+
+    def _sample(self, tick: int) -> None:
+        for a in AXES:
+            self.run_data.tlm_rpm[a][tick] = self.driver.telemetry[a].speed_rpm
 
     def run(self, n_ticks: int | None = None, realtime: bool = False, speed: float = 1.0,
             progress=None, busy_wait: bool = False) -> WheelRun:
         if realtime:
             raise ValueError("the tick engine runs lockstep only: real time runs on python-can (--engine python)")
         n = self.scn.n_ticks if n_ticks is None else n_ticks
-        e, fsw, d = self.engine, self.fsw, self.run_data
-        sends = [(node, slot, lambda f, slot=slot: e.push(slot, f.arbitration_id, f.data))
-                 for slot, node in self.python_nodes]
-        start = time.perf_counter()
-        try:
-            while (status := e.run(n)) != DONE:
-                if status == RING_FULL:                # rows not read yet: read them, go on
-                    fsw.handle_all(self._take_rows())
-                    continue
-                tick = e.tick
-                fsw.handle_all(self._take_rows())
-                for node, _slot, send in sends:
-                    node.on_sync(tick, send)
-                if self.record_truth:
-                    for a in AXES:
-                        d.tlm_rpm[a][tick] = self.driver.telemetry[a].speed_rpm
-                if progress is not None and tick % PROGRESS_TICKS == 0:
-                    progress(tick, n)
-            fsw.handle_all(self._take_rows())          # the last tick's frames, as the last pump
-            self.arbiter.end_tick()
-        finally:
-            self.wall_s = time.perf_counter() - start
-            self.recorder.close()
-            e.close()
-        if self.arbiter.overflow_ticks:
-            raise RuntimeError(f"{self.arbiter.overflow_ticks} tick(s) overflowed the bus: the tick engine "
-                               "delivers every tick's frames in it; run this scenario with --engine python")
+        d = self.run_data
+        self.run_.run(n, self._sample if self.record_truth else None, progress)
         if self.record_truth:
             for i, a in enumerate(AXES):
                 d.speed_rad_s[a][:n] = self.stand.speed_rad_s[:n, i]
                 d.duty[a][:n] = self.stand.duty[:n, i]
         d.wall_s, d.realtime, d.frames = self.wall_s, None, self.recorder.frames
-        d.bus_load_pct = self.arbiter.summary()["bus_load_pct"]
-        d.rejects = self.rejects()
+        d.bus_load_pct = self.run_.bus_model()["bus_load_pct"]
+        d.rejects = self.run_.rejects()
         return d
 
-    def rejects(self) -> dict[str, dict[str, int]]:
-        fsw = total_rejects({"python": dict(self.fsw.rejects), "c": self.fsw_checks.rejects})
-        return {"plant": self.plant_checks.rejects, "flightsw": fsw, "time_master": {}}
+
+def add_c_controllers(run: EngineRun, library: Path, cat: Catalogue, first_slot: int) -> dict[str, State]:
+    """The three wheel controllers in C (rwc.c through rwc_node.c) in slots ``first_slot`` .. + 2,
+    under the flight host's C checks; their states by axis."""
+    firmware = load_firmware()
+    lib = ctypes.CDLL(str(library))
+    receive, step = (ctypes.cast(getattr(lib, f), ctypes.c_void_p).value for f in ("rwc_node_receive", "rwc_node_step"))
+    checks = run.c_checks["flightsw"] = RxChecks(cat, library)
+    states = {}
+    for k, a in enumerate(AXES):
+        st = states[a] = State()
+        firmware.rwc_init(ctypes.pointer(st), AXIS_INDEX[a], ROTOR_INERTIA_NKGM2, 0)
+        n = run.engine.add_c_node(first_slot + k, 1, 0, receive, step, ctypes.addressof(st))
+        run.engine.set_checks(n, checks.address)
+        for name in ("SYNC", f"RW_ENC_{a}", f"RW_CMD_{a}"):
+            run.engine.subscribe(n, cat[name].frame_id)
+    return states
