@@ -64,12 +64,12 @@ uint8_t wheel_stand_step(void *ctx, uint32_t tick, eng_frame_t *out)
     wheel_stand_t *s = (wheel_stand_t *)ctx;
     uint8_t n = 0;
     int i;
-    if (tick > 0u) {                                    /* WheelStandNode.on_sync */
+    if (s->owns_rotor && tick > 0u) {                   /* WheelStandNode.on_sync */
         double tau[3], none[3] = {0.0, 0.0, 0.0};
         for (i = 0; i < 3; i++) {
-            tau[i] = ws_motor_torque(&s->motor[i], s->gs.om[i], s->tick_s);
+            tau[i] = ws_motor_torque(&s->motor[i], s->rotor->om[i], s->tick_s);
         }
-        gyro_step(&s->gp, &s->gs, tau, none, s->tick_s);
+        gyro_step(&s->gp, s->rotor, tau, none, s->tick_s);
     }
     for (i = 0; i < 3; i++) {                           /* WheelNode.on_sync */
         double angle;
@@ -78,7 +78,7 @@ uint8_t wheel_stand_step(void *ctx, uint32_t tick, eng_frame_t *out)
         if (s->ticks_since_pwm[i] > s->pwm_timeout_ticks[i]) {
             s->motor[i].duty = 0.0;
         }
-        angle = gyro_wheel_angle_at(&s->gs, i, (double)tick * s->tick_s);
+        angle = gyro_wheel_angle_at(s->rotor, i, (double)tick * s->tick_s);
         s->enc_counter[i] = (s->enc_counter[i] + 1) & (((int64_t)1 << s->enc[i].bits[s->enc[i].counter_index]) - 1);
         f[0] = (int64_t)(angle * s->counts_per_rad) % (int64_t)s->encoder_counts;   /* ANGLE, VALID, COUNTER */
         f[1] = 1;
@@ -92,7 +92,7 @@ uint8_t wheel_stand_step(void *ctx, uint32_t tick, eng_frame_t *out)
             eng_pack(&s->hb[i], h, &out[n++]);
         }
         if (s->speed_log != NULL && tick < s->n_log) {
-            s->speed_log[3u * tick + (unsigned)i] = s->gs.om[i];
+            s->speed_log[3u * tick + (unsigned)i] = s->rotor->om[i];
             s->duty_log[3u * tick + (unsigned)i] = s->motor[i].duty;
         }
     }

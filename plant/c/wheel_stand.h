@@ -1,7 +1,8 @@
-/* The wheels on their test stand as one node of the tick engine (bus/c/engine.h): a C twin of
+/* The wheels, on their test stand or in the spacecraft, as one node of the tick engine (bus/c/engine.h): a C twin of
  * plant/devices/wheel.py's WheelStandNode (the rotors' owner, a body-held gyrostat: gyrostat.c)
  * and its three WheelNodes (WheelMotor.torque_nm, the encoder, the PWM driver's timeout, the
- * heartbeat), transcribed expression by expression; frame layouts come from the DBC through
+ * heartbeat), transcribed expression by expression. In the spacecraft (owns_rotor 0) the rotor state
+ * is the spacecraft gyrostat's (its C twin's state, stepped by plant/spacecraft.py); frame layouts come from the DBC through
  * bus/engine.py codec_of. The node's frames, in the order the Python host sends them: RW_ENC_X,
  * HB_RW_X (each heartbeat period), then Y, then Z. */
 #ifndef PLANT_WHEEL_STAND_H
@@ -31,6 +32,8 @@ typedef struct {
     uint8_t pwm_duty, pwm_dir;          /* RW_PWM signal indices of DUTY and DIR */
     double *speed_log, *duty_log;       /* per tick and wheel, n_log ticks (tick * 3 + axis); may be NULL */
     uint32_t n_log;
+    gyro_state_t *rotor;                /* the rotors' owner: &gs on the stand, else the spacecraft's */
+    uint8_t owns_rotor;                 /* 1: the stand (body held) steps gs every tick */
 } wheel_stand_t;
 
 extern const uint16_t ws_layout[];      /* sizeof, offsets of motor, enc, tick_s, speed_log */

@@ -1,4 +1,4 @@
-"""The wheels on their test stand as a C node of the tick engine (plant/c/wheel_stand.c).
+"""The wheels as a C node of the tick engine (plant/c/wheel_stand.c): on their stand or in the spacecraft.
 
 :class:`WheelStandC` mirrors ``wheel_stand_t`` and fills it from the Python nodes it stands for
 (plant/devices/wheel.py: a :class:`WheelStandNode` and its three :class:`WheelNode`), so both start
@@ -39,24 +39,53 @@ class Stand(ctypes.Structure):
                 ("ticks_since_pwm", _u32 * 3), ("pwm_timeout_ticks", _u32 * 3), ("pwm_frames", _u32 * 3),
                 ("tick_s", _d), ("counts_per_rad", _d), ("heartbeat_ticks", _u32), ("pwm_full_scale", _u32),
                 ("encoder_counts", _u32), ("hb_state", _u8), ("pwm_duty", _u8), ("pwm_dir", _u8),
-                ("speed_log", ctypes.POINTER(_d)), ("duty_log", ctypes.POINTER(_d)), ("n_log", _u32)]
+                ("speed_log", ctypes.POINTER(_d)), ("duty_log", ctypes.POINTER(_d)), ("n_log", _u32),
+                ("rotor", ctypes.c_void_p), ("owns_rotor", _u8)]
+
+
+class MotorC:
+    """A wheel's motor in C as the Python motor's callers see it (``torque_nm``, ``duty``, ``seized``,
+    ``p``): the spacecraft computes its torques with the motor whose duty the C wheel node sets."""
+
+    def __init__(self, lib: ctypes.CDLL, motor: Motor, python_motor) -> None:
+        self._m, self._torque = motor, lib.ws_motor_torque
+        self._address = ctypes.addressof(motor)
+        self.p, self.seized = python_motor.p, python_motor.seized
+
+    @property
+    def duty(self) -> float:
+        return self._m.duty
+
+    def torque_nm(self, speed_rad_s: float, dt_s: float) -> float:
+        """``WheelMotor.torque_nm`` (ws_motor_torque: the same bits)."""
+        return self._torque(self._address, speed_rad_s, dt_s)
 
 
 class WheelStandC:
-    """The stand and its wheels in C, started from the Python nodes' state; logs ``n_log`` ticks."""
+    """The wheels in C, started from the Python nodes' state: on their stand (``stand``, which then
+    owns the rotors; logs ``n_log`` ticks), or in the spacecraft (``rotor``: the address of the
+    spacecraft gyrostat's C state, plant/c ``GyrostatC.io``), whose Python motors are then replaced
+    by :class:`MotorC` (:meth:`attach_motors`)."""
 
-    def __init__(self, library: Path, catalogue, stand, wheels: dict, n_log: int) -> None:
-        lib = ctypes.CDLL(str(library))
+    def __init__(self, library: Path, catalogue, stand, wheels: dict, n_log: int, tick_s: float | None = None,
+                 rotor: int | None = None) -> None:
+        lib = self.lib = ctypes.CDLL(str(library))
+        lib.ws_motor_torque.argtypes = [ctypes.c_void_p, _d, _d]
+        lib.ws_motor_torque.restype = _d
         n = ctypes.c_uint16.in_dll(lib, "ws_layout_len").value
         layout = list((ctypes.c_uint16 * n).in_dll(lib, "ws_layout"))
         mine = [ctypes.sizeof(Stand), Stand.motor.offset, Stand.enc.offset, Stand.tick_s.offset,
                 Stand.speed_log.offset]
         if layout != mine:
             raise CBuildError(f"plant/c/wheel_stand.h layout {layout} differs from the wrapper's {mine}")
-        g = stand.gyro
         s = self.state = Stand()
-        s.gp = gyro_params(g._jeff, g._kinv, g._axes, g._iw, g._basis, g._pos, g.params.wheel_disturbances, True)
-        s.gs[:] = gyro_state(g)
+        if stand is not None:
+            g = stand.gyro
+            s.gp = gyro_params(g._jeff, g._kinv, g._axes, g._iw, g._basis, g._pos, g.params.wheel_disturbances, True)
+            s.gs[:] = gyro_state(g)
+            tick_s = stand.tick_s
+        if (stand is None) == (rotor is None):
+            raise ValueError("the C wheels need either their stand or the spacecraft's rotor state")
         for i, a in enumerate(AXES):
             w = wheels[a]
             m, p = w.motor, w.motor.p
@@ -67,11 +96,11 @@ class WheelStandC:
             s.pwm[i] = codec_of(catalogue[f"RW_PWM_{a}"])
             s.enc_counter[i], s.hb_counter[i] = w._enc.counter, w._hb.counter
             s.ticks_since_pwm[i], s.pwm_timeout_ticks[i] = w._ticks_since_pwm, w._pwm_timeout_ticks
-            if w._hb_ticks != HEARTBEAT_TICKS or w.tick_s != stand.tick_s:
+            if w._hb_ticks != HEARTBEAT_TICKS or w.tick_s != tick_s:
                 raise ValueError(f"{w.name}: the C stand runs the contract's heartbeat and the stand's tick")
         names = [sig.name for sig in catalogue["RW_PWM_X"].signals]
         s.pwm_duty, s.pwm_dir = names.index("DUTY"), names.index("DIR")
-        s.tick_s, s.counts_per_rad = stand.tick_s, COUNTS_PER_RAD
+        s.tick_s, s.counts_per_rad = tick_s, COUNTS_PER_RAD
         s.heartbeat_ticks, s.pwm_full_scale, s.encoder_counts = HEARTBEAT_TICKS, PWM_FULL_SCALE, ENCODER_COUNTS
         s.hb_state = HB_OPERATIONAL
         self.speed_rad_s = np.zeros((n_log, 3))
@@ -80,6 +109,14 @@ class WheelStandC:
         s.duty_log = self.duty.ctypes.data_as(ctypes.POINTER(_d))
         s.n_log = n_log
         self.address = ctypes.addressof(s)
+        s.owns_rotor = int(stand is not None)
+        s.rotor = self.address + Stand.gs.offset if stand is not None else rotor
+        self.python_motors = [wheels[a].motor for a in AXES]
         self.receive = ctypes.cast(lib.wheel_stand_receive, ctypes.c_void_p).value
         self.step = ctypes.cast(lib.wheel_stand_step, ctypes.c_void_p).value
         self.pwm_ids = [s.pwm[i].id for i in range(3)]
+
+    def attach_motors(self, wheels: dict) -> None:
+        """The wheels' Python motors replaced by the C ones (the spacecraft's torques come from them)."""
+        for i, a in enumerate(AXES):
+            wheels[a].motor = MotorC(self.lib, self.state.motor[i], self.python_motors[i])

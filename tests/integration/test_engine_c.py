@@ -1,9 +1,9 @@
 """The C engine carries the 5 ms path bit-exactly: the same bus log, byte for byte, and the same
 truth as the pure-Python path, same scenario and seed: on the wheel-step scenario (the whole slice
 on the tick engine, tools/composition/wheel_engine.py, with either firmware; the truth: the rotor
-speeds' analysis), the first 120 s of the default mission and the quiet start
-(tests/integration/quiet_start.toml, in process; the truth: the telemetry's true rates and
-errors, every digit, with the plant's C twins)."""
+speeds' analysis), the first 120 s of the default mission (tools/composition/mission_engine.py, with
+either firmware) and the quiet start (tests/integration/quiet_start.toml, in process); the
+mission's truth: the telemetry's true rates and errors, every digit."""
 from __future__ import annotations
 
 import json
@@ -25,9 +25,10 @@ def _sim(tmp_path: Path, engine: str, *args: str) -> tuple[Path, dict]:
 
 
 @pytest.mark.parametrize("args", [("--scenario", "wheel-step"), ("--scenario", "wheel-step", "--firmware", "c"),
-                                  ("--duration", "120"),
+                                  ("--duration", "120"), ("--duration", "120", "--firmware", "c"),
                                   ("--scenario", QUIET_START, "--interface", "lockstep", "--channel", "adcs")],
-                         ids=["wheel-step", "wheel-step-c-firmware", "mission-120s", "quiet-start"])
+                         ids=["wheel-step", "wheel-step-c-firmware", "mission-120s", "mission-120s-c-firmware",
+                              "quiet-start"])
 def test_bus_log_and_truth_are_identical_on_either_engine(tmp_path, args):
     out_py, summary_py = _sim(tmp_path, "python", *args)
     out_c, summary_c = _sim(tmp_path, "c", *args)

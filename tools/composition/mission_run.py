@@ -65,6 +65,7 @@ from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from flightsw.adcs.modes import MODES, NOMINAL
 from tools.analysis import plots
 from tools.composition.flight_system import build_flight
+from tools.composition.mission_engine import mission_system
 from tools.composition.plant_system import PlantSystem
 from tools.scenario import Scenario
 
@@ -302,7 +303,8 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         from flightsw.tmtc.link import MavlinkLink
         link = MavlinkLink(app, mavlink[0], mavlink[1])
         nodes.append(link)
-    system = PlantSystem(scn, interface, channel, log_path=buslog.log_path(out, bus_log), flight_nodes=nodes)
+    system = mission_system(scn, interface, channel, buslog.log_path(out, bus_log), nodes, realtime,
+                            python_can_only=link is not None or setup is not None)
     rec = MissionRecorder(system, app, scn.tick_s, telemetry=out / "telemetry.csv", windows=scn.windows,
                           truth=out / "truth.csv")
     if link is not None:

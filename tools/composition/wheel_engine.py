@@ -81,7 +81,7 @@ class WheelEngineSystem:
                     for e_ in scn.timeline]
         python_nodes = [(SEQUENCE, WheelTestSequence(self.driver, timeline)), (DRIVER, self.driver)]
         if scn["wheel"]["firmware"] == "c":
-            self.controllers = add_c_controllers(self.run_, library, cat, CONTROLLERS)
+            self.controllers = add_c_controllers(self.run_, library, cat, CONTROLLERS)   # kept: the engine points at them
         else:
             python_nodes += [(CONTROLLERS + k, wheel_controller(cat, a)) for k, a in enumerate(AXES)]
         e.add_tick_frame(TICK_DONE_OBC, cat["TICK_DONE_OBC"].frame_id)
@@ -119,7 +119,7 @@ class WheelEngineSystem:
 
 def add_c_controllers(run: EngineRun, library: Path, cat: Catalogue, first_slot: int) -> dict[str, State]:
     """The three wheel controllers in C (rwc.c through rwc_node.c) in slots ``first_slot`` .. + 2,
-    under the flight host's C checks; their states by axis."""
+    under the flight host's C checks; their states by axis, which the caller keeps for the run."""
     firmware = load_firmware()
     lib = ctypes.CDLL(str(library))
     receive, step = (ctypes.cast(getattr(lib, f), ctypes.c_void_p).value for f in ("rwc_node_receive", "rwc_node_step"))
