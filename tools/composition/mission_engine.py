@@ -46,7 +46,7 @@ class MissionEngineSystem:
     engine_name = "c"
 
     def __init__(self, scn: Scenario, log_path: Path | None, flight_nodes: list) -> None:
-        built = PlantSystem(scn, flight_nodes=flight_nodes)      # the nodes, as python-can would run them
+        built = PlantSystem(scn, "lockstep", flight_nodes=flight_nodes)   # the nodes, as python-can would run them
         for bus in built.buses.values():
             bus.shutdown()
         self.scn = scn
