@@ -337,7 +337,8 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
     plots.mission(out, rec, _mode_timeline(app, end_s), windows)
     return {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": end_s,
-        "firmware": scn["wheel"]["firmware"], "engine": scn["engine"]["kind"], "mode_timeline": _mode_timeline(app, end_s),
+        "firmware": scn["wheel"]["firmware"], "engine": system.engine_name,
+        "mode_timeline": _mode_timeline(app, end_s),
         "detumble_time_s": detumble,
         "windows": windows,
         "sun_tracking_error_deg_p95": round(float(np.percentile(nominal_fine, 95)), 3) if nominal_fine else None,

@@ -47,6 +47,8 @@ class PlantSystem(Composition):
     """The plant host (and, if given, the flight nodes on a host of their own) on named buses, run by
     a lockstep time master (tools/composition/system.py)."""
 
+    engine_name = "python"          # python-can carries the 5 ms path (mission_engine.py: "c")
+
     def __init__(self, scn: Scenario, interface: str | None = None, channel: str | None = None,
                  log_path: Path | None = None, flight_nodes: Iterable[Node] | None = None,
                  catalogue: Catalogue | None = None, frame_log: list[str] | None = None,
