@@ -1,8 +1,8 @@
 """Which engine carries a run's 5 ms path: ``[engine] kind`` resolved against what builds here.
 
-``"python"`` is the reference path. ``"c"`` runs the compiled twins of the hot nodes: today the
-plant's gyrostat integrator (plant/c/gyrostat.c: the same bits, docs/tick-engine.md). The default
-``""`` is ``"c"`` where the C twins build and ``"python"`` otherwise, with a one-line note on
+``"python"`` is the reference path. ``"c"`` runs the 5 ms path on the tick engine with the C nodes
+of both sides (docs/tick-engine.md: the same bits) and the plant's gyrostat twin. The default
+``""`` is ``"c"`` where the C engine builds and ``"python"`` otherwise, with a one-line note on
 stderr; an explicit ``"c"`` that cannot build is bad input (ValueError naming why).
 :func:`engine_kind` writes the resolved kind back into the scenario, so summary.json names the
 engine that ran.
@@ -14,15 +14,28 @@ import sys
 from tools.scenario import Scenario
 
 
+def _unavailable() -> str | None:
+    """None when the plant's twins and the engine's library build here, else the one-line reason."""
+    from bus.cbuild import CBuildError
+    from plant import c as twins
+    from tools.composition.engine_build import wheel_slice_library
+    reason = twins.available()
+    if reason is None:
+        try:
+            wheel_slice_library()
+        except CBuildError as exc:
+            reason = str(exc).splitlines()[0]
+    return reason
+
+
 def engine_kind(scn: Scenario) -> str:
     """``scn["engine"]["kind"]`` resolved to "python" or "c" (and stored there)."""
     engine = scn["engine"]
     kind = engine["kind"]
     if kind in ("", "c"):
-        from plant import c as twins
-        reason = twins.available()
+        reason = _unavailable()
         if reason and kind == "c":
-            raise ValueError(f'{scn.path.name} [engine] kind = "c": the C twins do not build here ({reason}); '
+            raise ValueError(f'{scn.path.name} [engine] kind = "c": the C engine does not build here ({reason}); '
                              'use kind = "python"')
         if reason:
             print(f"note: the C engine does not build here ({reason}): the pure-Python path runs", file=sys.stderr)
