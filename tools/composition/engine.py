@@ -4,8 +4,9 @@
 of both sides (docs/tick-engine.md: the same bits) and the plant's gyrostat twin. The default
 ``""`` is ``"c"`` where the C engine builds and ``"python"`` otherwise, with a one-line note on
 stderr; an explicit ``"c"`` that cannot build is bad input (ValueError naming why).
-:func:`engine_kind` writes the resolved kind back into the scenario, so summary.json names the
-engine that ran.
+:func:`engine_kind` writes the resolved kind back into the scenario. A run whose boundaries need
+python-can (real time, another interface, SecOC, faults) takes python-can whatever the kind
+(wheel_engine.py, mission_engine.py ``on_engine``).
 """
 from __future__ import annotations
 
