@@ -1,11 +1,11 @@
 """``adcs bench --what engine``: the 5 ms path's cost per tick on each engine, measured in one run.
 
 For ``[engine] kind`` python (the reference) and c (docs/tick-engine.md), one after the other in
-this process: the wheel-step scenario (the wheel slice on its test stand; the Python firmware on
-the python engine, the C firmware on the c engine: the whole path each way) and the default mission
-(flight software and plant, no bus log), each as wall microseconds per 5 ms tick and real-time
-factor, and the ratio python / c of each (the machine-independent figure: both ran under the
-same load). Then, where valgrind is installed, the instructions per tick of the same runs
+this process: the wheel-step scenario (the wheel slice on its test stand) and the default mission
+(flight software and plant, no bus log), the Python firmware on the python engine and the C
+firmware on the c engine (the whole path each way), each as wall microseconds per 5 ms tick and
+real-time factor, and the ratio python / c of each (the machine-independent figure: both ran under
+the same load). Then, where valgrind is installed, the instructions per tick of the same runs
 counted by callgrind (bus/instructions.py: only the run loop, not imports or set-up), which do
 not swing with the machine's load.
 """
@@ -27,13 +27,15 @@ def wheel_system(kind: str, seconds: float):
 
 
 def mission_system(kind: str, seconds: float):
-    """The default mission (no bus log) on ``kind``, built and not yet run."""
+    """The default mission (no bus log) on ``kind``, built and not yet run, with the firmware of
+    the same kind (as the wheel-step)."""
     from bus.catalogue import default_catalogue
     from tools.composition.flight_system import build_flight
-    from tools.composition.plant_system import PlantSystem
-    scn = scenario.load("mission", {"scenario": {"duration_s": seconds}, "engine": {"kind": kind}})
+    from tools.composition.mission_engine import mission_system as build
+    scn = scenario.load("mission", {"scenario": {"duration_s": seconds}, "engine": {"kind": kind},
+                                    "wheel": {"firmware": kind}})
     nodes, _app = build_flight(default_catalogue(), scn)
-    return PlantSystem(scn, flight_nodes=nodes)
+    return build(scn, None, None, None, nodes)
 
 
 BUILDERS = {"wheel_step": wheel_system, "mission": mission_system}
