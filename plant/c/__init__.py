@@ -1,4 +1,5 @@
-"""The plant's C twins, run through ctypes: the gyrostat's step-mean integrator (gyrostat.c).
+"""The plant's C twins, run through ctypes: the gyrostat's step-mean integrator (gyrostat.c, here)
+and the wheels as a tick-engine node (wheel_stand.c, plant/c/wheel_stand.py).
 
 :class:`GyrostatC` binds the C integrator to one :class:`plant.dynamics.Gyrostat`'s parameters:
 ``step`` copies the state in, calls ``gyro_step`` (``Gyrostat.step`` without sub-steps: body held,
