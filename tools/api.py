@@ -74,7 +74,7 @@ def scenario_overrides(overrides: Mapping[str, Any] | None) -> dict[str, dict[st
 
 def load(scenario: str | Path = "mission", *, duration: float | None = None, seed: int | None = None,
          overrides: Mapping[str, Any] | None = None,
-         firmware: str | None = None) -> scenario_mod.Scenario:
+         firmware: str | None = None, engine: str | None = None) -> scenario_mod.Scenario:
     """The checked scenario with the run's changes applied (ValueError naming a bad one)."""
     changes = scenario_overrides(overrides)
     if seed is not None:
@@ -83,6 +83,8 @@ def load(scenario: str | Path = "mission", *, duration: float | None = None, see
         changes.setdefault("scenario", {})["duration_s"] = duration
     if firmware is not None:
         changes.setdefault("wheel", {})["firmware"] = firmware
+    if engine is not None:
+        changes.setdefault("engine", {})["kind"] = engine
     return scenario_mod.load(str(scenario), changes)
 
 
@@ -109,8 +111,8 @@ def _duration_text(seconds: float) -> str:
 
 def simulate(scenario: str | Path | scenario_mod.Scenario = "mission", *, out: str | Path | None = None,
              duration: float | None = None, seed: int | None = None, overrides: Mapping[str, Any] | None = None,
-             firmware: str | None = None, bus_log: str = "gz", interface: str | None = None,
-             channel: str | None = None, realtime: bool = False, speed: float = 1.0, busy_wait: bool = False,
+             firmware: str | None = None, engine: str | None = None, bus_log: str = "gz",
+             interface: str | None = None, channel: str | None = None, realtime: bool = False, speed: float = 1.0, busy_wait: bool = False,
              mavlink: LinkSpec | Callable[[Path], LinkSpec] | None = None, progress: bool | Any = False,
              announce: IO[str] | None = None) -> dict[str, Any]:
     """Run a scenario into ``out`` (default out/<scenario>-<time>) and return its summary, with
@@ -123,7 +125,7 @@ def simulate(scenario: str | Path | scenario_mod.Scenario = "mission", *, out: s
     gets the announcement line before anything heavy is built."""
     t0 = time.perf_counter()
     scn = scenario if isinstance(scenario, scenario_mod.Scenario) else load(
-        scenario, duration=duration, seed=seed, overrides=overrides, firmware=firmware)
+        scenario, duration=duration, seed=seed, overrides=overrides, firmware=firmware, engine=engine)
     kind = scn["scenario"]["kind"]
     if mavlink is not None and kind != "mission":
         raise ValueError(f"--mavlink: scenario {scn.name} is of kind {kind}, which has no flight software "
@@ -180,9 +182,9 @@ def _wheel_step(scn, out: Path, interface, channel, bar, realtime, speed, busy_w
     from bus.receiver import total_rejects
     from tools.analysis import plots
     from tools.analysis.wheel_analysis import RAD_S_TO_RPM, analyse
+    from tools.composition.wheel_engine import wheel_system
     from tools.composition.wheel_firmware import board_report
-    from tools.composition.wheel_system import WheelSystem
-    system = WheelSystem(scn, interface, channel, log_path=buslog.log_path(out, bus_log))
+    system = wheel_system(scn, interface, channel, log_path=buslog.log_path(out, bus_log), realtime=realtime)
     data = system.run(realtime=realtime, speed=speed, progress=bar, busy_wait=busy_wait)
     a = scn["analysis"]
     open_loop, closed_loop = analyse(scn.timeline, data.speed_rad_s, scn.tick_s,
@@ -195,7 +197,8 @@ def _wheel_step(scn, out: Path, interface, channel, bar, realtime, speed, busy_w
                header=",".join(["t_s"] + [f"speed_rpm_{k.lower()}" for k in axes]))
     summary = {
         "scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": sim_s,
-        "firmware": scn["wheel"]["firmware"], "open_loop": open_loop, "closed_loop": closed_loop,
+        "firmware": scn["wheel"]["firmware"], "engine": system.engine_name,
+        "open_loop": open_loop, "closed_loop": closed_loop,
         "bus_load_pct": round(data.bus_load_pct, 3), "frames": data.frames,
         "frames_rejected": total_rejects(data.rejects), "real_time_factor": round(sim_s / data.wall_s, 1),
         "wall_s": data.wall_s, **board_report(system.controllers.values()),
@@ -234,7 +237,8 @@ def run(scenario: str | Path = "mission", *, duration: float | None = None, seed
     ``bus_log`` is gz or text); None: a temporary folder, removed once the tables are read.
     ``options``: the rest of :func:`simulate`'s keywords (firmware, interface, channel, realtime,
     speed, busy_wait, mavlink)."""
-    scn = load(scenario, duration=duration, seed=seed, overrides=overrides, firmware=options.pop("firmware", None))
+    scn = load(scenario, duration=duration, seed=seed, overrides=overrides, firmware=options.pop("firmware", None),
+               engine=options.pop("engine", None))
     kind = scn["scenario"]["kind"]
     if out is not None:
         summary = simulate(scn, out=out, bus_log=bus_log, progress=progress, **options)

@@ -45,6 +45,9 @@ def register(sub) -> None:
                    help="wheel controller firmware: the Python reference, the C build, or the C board build on "
                         "an emulated Cortex-M per wheel (qemu) or real boards on [wheel] board_channels (slcan), "
                         "docs/processor-in-the-loop.md; overrides [wheel] firmware")
+    p.add_argument("--engine", choices=scenario.ENGINES, default=None,
+                   help="what carries the 5 ms path: the pure-Python reference or the C engine (overrides "
+                        "[engine] kind; default: c where it builds, docs/tick-engine.md)")
     p.add_argument("--interface", default=None, help="python-can interface (default: scenario, then python-can config)")
     p.add_argument("--channel", default=None, help="python-can channel")
     p.add_argument("--mavlink", default=None, metavar="ENDPOINT",
@@ -66,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     realtime_priority.apply_from_args(args, "adcs sim")
     mavlink = (lambda out: _link(args, out)) if getattr(args, "mavlink", None) else None
     summary = api.simulate(args.scenario, out=args.out, duration=args.duration, seed=args.seed,
-                           firmware=args.firmware, bus_log=args.bus_log, interface=args.interface,
+                           firmware=args.firmware, engine=args.engine, bus_log=args.bus_log, interface=args.interface,
                            channel=args.channel, realtime=args.realtime, speed=args.speed,
                            busy_wait=args.busy_wait, mavlink=mavlink, progress=True, announce=sys.stderr)
     if getattr(args, "json", False):

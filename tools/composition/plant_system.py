@@ -20,6 +20,7 @@ from plant.devices.wheel import WheelNode
 from plant.spacecraft import SpacecraftNode
 from plant.truth import Truth
 from plant.world.environment import World
+from tools.composition.engine import engine_kind
 from tools.composition.system import Composition
 from tools.analysis.frame_log import FrameLog
 from tools.scenario import Scenario
@@ -46,6 +47,8 @@ class PlantSystem(Composition):
     """The plant host (and, if given, the flight nodes on a host of their own) on named buses, run by
     a lockstep time master (tools/composition/system.py)."""
 
+    engine_name = "python"          # python-can carries the 5 ms path (mission_engine.py: "c")
+
     def __init__(self, scn: Scenario, interface: str | None = None, channel: str | None = None,
                  log_path: Path | None = None, flight_nodes: Iterable[Node] | None = None,
                  catalogue: Catalogue | None = None, frame_log: list[str] | None = None,
@@ -71,7 +74,8 @@ class PlantSystem(Composition):
         self.wheels = {a: WheelNode(cat, a, scn.params("wheel"), tick_s) for a in AXES}
         self.torquer = TorquerNode(cat, scn.params("torquer"), tick_s)
         self.spacecraft = SpacecraftNode(scn.params("spacecraft"), self.world, self.wheels, self.torquer,
-                                         self.truth, tick_s, scn.params("wheel_disturbances"))
+                                         self.truth, tick_s, scn.params("wheel_disturbances"),
+                                         compiled=None if engine_kind(scn) == "c" else False)
         step_ticks = self.spacecraft.step_ticks
         self.sensors: dict[str, Node] = {}
         for section, module, cls, node_id, frames in SENSORS:

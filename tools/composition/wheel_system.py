@@ -16,6 +16,7 @@ from bus.transport import model_options
 from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel_command_timeline import WheelCommand, WheelCommandTimeline
 from plant.devices.wheel import WheelStandNode, WheelNode
+from tools.composition.engine import engine_kind
 from tools.composition.system import Composition
 from tools.composition.wheel_firmware import wheel_controllers
 from tools.scenario import Scenario
@@ -41,10 +42,13 @@ class WheelSystem(Composition):
     """The wheel slice on named buses (tools/composition/system.py): the plant host (wheels on a stand)
     and the flight host (test sequence, OBC wheel driver, wheel controllers)."""
 
+    engine_name = "python"          # what carries the 5 ms path (tools/composition/wheel_engine.py: "c")
+
     def __init__(self, scn: Scenario, interface: str | None = None, channel: str | None = None,
                  log_path: Path | None = None, catalogue: Catalogue | None = None,
                  record_truth: bool = True) -> None:
         self.scn = scn
+        self.engine = engine_kind(scn)
         cat = catalogue or default_catalogue()
         interface = interface or scn["bus"]["interface"]
         channel = log_channel = channel or scn["bus"]["channel"]
