@@ -13,6 +13,7 @@ from pathlib import Path
 
 from bus.catalogue import Catalogue, FrameSpec
 from bus.cbuild import CBuildError, shared_library
+from bus.integrity import RESYNC_FRAMES
 
 C_DIR = Path(__file__).with_name("c")
 SOURCES = (C_DIR / "checks.c",)
@@ -44,7 +45,7 @@ def checks_library() -> Path:
 def load(path: str) -> ctypes.CDLL:
     lib = ctypes.CDLL(path)
     lib.chk_size.restype = lib.chk_spec_size.restype = _u32
-    lib.chk_init.argtypes = [ctypes.c_void_p]
+    lib.chk_init.argtypes = [ctypes.c_void_p, _u32]
     lib.chk_set_spec.argtypes = [ctypes.c_void_p, ctypes.c_uint16, ctypes.POINTER(Spec)]
     lib.chk_check.argtypes = [ctypes.c_void_p, ctypes.c_uint16, ctypes.c_char_p, _u8]
     lib.chk_counts.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
@@ -77,7 +78,7 @@ class RxChecks:
         self.lib = load(str(library or checks_library()))
         self._rx = ctypes.create_string_buffer(self.lib.chk_size())
         self.address = ctypes.addressof(self._rx)
-        self.lib.chk_init(self._rx)
+        self.lib.chk_init(self._rx, RESYNC_FRAMES)
         for frame in catalogue.by_id.values():
             if not frame.has_mac:
                 if self.lib.chk_set_spec(self._rx, frame.frame_id, ctypes.byref(spec_of(frame))) != 0:

@@ -201,7 +201,7 @@ def _wheel_step(scn, out: Path, interface, channel, bar, realtime, speed, busy_w
         "open_loop": open_loop, "closed_loop": closed_loop,
         "bus_load_pct": round(data.bus_load_pct, 3), "frames": data.frames,
         "frames_rejected": total_rejects(data.rejects), "real_time_factor": round(sim_s / data.wall_s, 1),
-        "wall_s": data.wall_s, **board_report(system.controllers.values()),
+        "wall_s": data.wall_s, **board_report(getattr(system, "controllers", {}).values()),
     }
     if data.realtime is not None:
         summary["realtime"] = data.realtime

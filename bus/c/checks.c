@@ -29,7 +29,7 @@ uint32_t chk_spec_size(void)
     return (uint32_t)sizeof(chk_spec_t);
 }
 
-void chk_init(chk_rx_t *rx)
+void chk_init(chk_rx_t *rx, uint32_t resync_frames)
 {
     unsigned i;
     if (!crc8_ready) {
@@ -40,6 +40,7 @@ void chk_init(chk_rx_t *rx)
         rx->last_counter[i] = -1;
         rx->pending[i] = -1;
     }
+    rx->resync_frames = resync_frames;
 }
 
 int chk_set_spec(chk_rx_t *rx, uint16_t id, const chk_spec_t *spec)
@@ -116,18 +117,31 @@ int chk_check(chk_rx_t *rx, uint16_t id, const uint8_t *data, uint8_t len)
         if (c == last) {
             return reject(rx, CHK_COUNTER_REPEATED);
         }
-        {
+        if (s->is_tick) {                     /* bus/integrity.py follows_candidate: RESYNC_FRAMES in a row */
+            uint32_t run = (rx->pending[id] >= 0 && (((uint64_t)(c - rx->pending[id])) & mask) == 1u)
+                               ? rx->pending_run[id] + 1u : 1u;
+            if (run < rx->resync_frames) {
+                if (rx->pending[id] < 0) {
+                    rx->n_pending++;
+                }
+                rx->pending[id] = c;
+                rx->pending_run[id] = run;
+                return reject(rx, CHK_TICK_OUT_OF_WINDOW);
+            }
+        } else {
             int64_t held = rx->pending[id] >= 0 ? rx->pending[id] : c;
             if ((((uint64_t)(c - held)) & mask) != 1u) {
                 if (rx->pending[id] < 0) {
                     rx->n_pending++;
                 }
                 rx->pending[id] = c;
-                return reject(rx, s->is_tick ? CHK_TICK_OUT_OF_WINDOW : CHK_COUNTER_SKIPPED);
+                return reject(rx, CHK_COUNTER_SKIPPED);
             }
         }
-        rx->pending[id] = -1;                  /* two in a row: re-synchronised */
-        rx->n_pending--;
+        if (rx->pending[id] >= 0) {              /* re-synchronised: the candidate is used up */
+            rx->pending[id] = -1;
+            rx->n_pending--;
+        }
     } else if (rx->n_pending && rx->pending[id] >= 0) {
         rx->pending[id] = -1;                  /* in sequence again */
         rx->n_pending--;

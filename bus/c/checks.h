@@ -40,6 +40,8 @@ typedef struct {
     chk_spec_t spec[CHK_N_IDS];
     int64_t last_counter[CHK_N_IDS];            /* -1: none yet */
     int64_t pending[CHK_N_IDS];                 /* the counter held after a jump, -1: none */
+    uint32_t pending_run[CHK_N_IDS];            /* a time frame's: ticks in a row ending at pending */
+    uint32_t resync_frames;                     /* time frames in a row that re-synchronise (bus/integrity.py) */
     uint32_t n_pending;                         /* ids with a held candidate (receiver.py: "if pending_tick") */
     uint32_t rejects[CHK_N_REASONS];
     uint32_t accepted;
@@ -47,7 +49,7 @@ typedef struct {
 
 uint32_t chk_size(void);                    /* sizeof(chk_rx_t), for a caller that allocates it */
 uint32_t chk_spec_size(void);               /* sizeof(chk_spec_t): the wrapper checks its mirror */
-void chk_init(chk_rx_t *rx);
+void chk_init(chk_rx_t *rx, uint32_t resync_frames);   /* resync_frames: bus/integrity.py RESYNC_FRAMES */
 /* Set the specification of `id`; returns 0, or -1 for a bad argument. */
 int chk_set_spec(chk_rx_t *rx, uint16_t id, const chk_spec_t *spec);
 /* out[0] = frames accepted, out[r] = frames rejected for reason r (1 .. CHK_N_REASONS - 1). */

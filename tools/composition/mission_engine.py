@@ -36,7 +36,7 @@ def mission_system(scn: Scenario, interface: str | None, channel: str | None, lo
                    flight_nodes: list, realtime: bool = False, python_can_only: bool = False):
     """The mission's composition on the engine the scenario chose and the run allows."""
     if on_engine(scn, interface, realtime, python_can_only):
-        return MissionEngineSystem(scn, log_path, flight_nodes)
+        return MissionEngineSystem(scn, log_path, flight_nodes, channel)
     return PlantSystem(scn, interface, channel, log_path=log_path, flight_nodes=flight_nodes)
 
 
@@ -45,7 +45,7 @@ class MissionEngineSystem:
 
     engine_name = "c"
 
-    def __init__(self, scn: Scenario, log_path: Path | None, flight_nodes: list) -> None:
+    def __init__(self, scn: Scenario, log_path: Path | None, flight_nodes: list, channel: str | None = None) -> None:
         built = PlantSystem(scn, "lockstep", flight_nodes=flight_nodes)   # the nodes, as python-can would run them
         for bus in built.buses.values():
             bus.shutdown()
@@ -57,7 +57,7 @@ class MissionEngineSystem:
         if gyro._c is None:
             raise ValueError("the tick engine needs the spacecraft gyrostat's C twin (step-mean wheel forcing)")
         library = wheel_slice_library()
-        run = self.run_ = EngineRun(library, cat, tick_s, scn["bus"], log_path)
+        run = self.run_ = EngineRun(library, cat, tick_s, scn["bus"], log_path, channel)
         e = run.engine
         gyro._c.io[0:STATE_LEN] = gyro_state(gyro)          # the wheels read it before the first step
         self.wheels_c = WheelStandC(library, cat, None, self.wheels, 0, tick_s, gyro._c._io_addr)

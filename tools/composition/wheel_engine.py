@@ -50,7 +50,7 @@ def wheel_system(scn: Scenario, interface: str | None = None, channel: str | Non
                  log_path: Path | None = None, record_truth: bool = True, realtime: bool = False):
     """The wheel slice on the engine the scenario chose and the run allows."""
     if on_engine(scn, interface, realtime):
-        return WheelEngineSystem(scn, log_path, record_truth=record_truth)
+        return WheelEngineSystem(scn, log_path, record_truth=record_truth, channel=channel)
     return WheelSystem(scn, interface, channel, log_path=log_path, record_truth=record_truth)
 
 
@@ -60,12 +60,12 @@ class WheelEngineSystem:
     engine_name = "c"
 
     def __init__(self, scn: Scenario, log_path: Path | None = None, catalogue: Catalogue | None = None,
-                 record_truth: bool = True) -> None:
+                 record_truth: bool = True, channel: str | None = None) -> None:
         self.scn = scn
         cat = catalogue or default_catalogue()
         tick_s = scn.tick_s
         library = wheel_slice_library()
-        self.run_ = EngineRun(library, cat, tick_s, scn["bus"], log_path)
+        self.run_ = EngineRun(library, cat, tick_s, scn["bus"], log_path, channel)
         e = self.run_.engine
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
