@@ -3,7 +3,7 @@
 Wall time on a shared machine swings; an instruction count does not. :func:`count` runs
 ``python -c CODE`` under ``valgrind --tool=callgrind --collect-atstart=no``: the child builds what
 it needs, then calls :func:`measured` with the work to count, which runs it inside a C function
-that switches collection on and off around it (bus/measured_region.c: callgrind's client requests,
+that switches collection on and off around it (bus/c/measured_region.c: callgrind's client requests,
 valgrind's <valgrind/callgrind.h>). Imports, set-up and exit are not counted.
 """
 from __future__ import annotations

@@ -18,9 +18,7 @@ README = ROOT / "README.md"
 DOCS = sorted((ROOT / "docs").glob("*.md"))
 SOURCE_DIRS = ("bus", "flightsw", "plant", "tools")
 README_MAX_LINES = 400
-#: Pages that other branches add (the tick engine, the campaign engine, ...): linked from the README
-#: before they land; once a page exists it is checked like any other. Empty this set after the merge.
-PENDING_PAGES = {"docs/performance-flight-app.md", "docs/tick-engine.md"}
+PENDING_PAGES: set[str] = set()      # pages linked before they exist (none now)
 #: Paths a run or a build creates (git-ignored), cited as where to look, not as sources.
 GENERATED = ("flightsw/wheel/c/build", "out/")
 # a repository path: a top folder of the tree, then path characters (globs allowed)
