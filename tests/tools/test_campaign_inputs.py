@@ -129,5 +129,7 @@ def test_a_start_the_world_cannot_hold_is_one_world_line_and_leaves_no_bus_open(
                           "--bus-log", "none", "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=300,
                          cwd=Path(__file__).resolve().parents[2])
     assert run.returncode == 2
-    assert run.stderr.strip().splitlines() == [f"adcs sim: error: late.toml [world]: {run.stderr.split('[world]: ')[1].strip()}"]
+    lines = run.stderr.strip().splitlines()         # the run's announcement (what it runs), then one error line
+    assert lines[0].startswith("adcs sim: mission, seed 1, 2 s simulated") and len(lines) == 2
+    assert lines[1] == f"adcs sim: error: late.toml [world]: {run.stderr.split('[world]: ')[1].strip()}"
     assert needle in run.stderr and "LockstepBus" not in run.stderr

@@ -13,6 +13,7 @@ Exit status: 0 done, 2 bad input (or no browser for --screenshot), 3 nothing rec
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -39,7 +40,7 @@ def register_serve(ts) -> None:
                    help="open the page in headless Chromium, save a screenshot, exit")
     a.add_argument("--after", type=float, default=10.0, help="live --screenshot: wall seconds to wait first")
     a.add_argument("--at", type=float, default=None, help="replay --screenshot: the slider's simulation time")
-    add_link_args(a, json_flag=False)
+    add_link_args(a)
     a.set_defaults(func=run_serve)
 
 
@@ -82,7 +83,10 @@ def run_serve(args: argparse.Namespace) -> int:
         what = store.source
     server = PageServer(store, replay=args.replay is not None, port=args.port)
     url = server.start()
-    print(f"adcs tlm serve: {url} ({what}); Ctrl-C stops", flush=True)
+    if args.json:
+        print(json.dumps({"url": url, "source": what}), flush=True)
+    else:
+        print(f"adcs tlm serve: {url} ({what}); Ctrl-C stops", flush=True)
     if feed is not None:
         feed.start()
     try:
