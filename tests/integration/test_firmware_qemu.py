@@ -19,6 +19,7 @@ import can
 import pytest
 
 from bus import slcan_board
+from bus.integrity import RESYNC_FRAMES
 from bus.catalogue import default_catalogue
 from flightsw.wheel.c import build
 from tools import scenario
@@ -113,10 +114,11 @@ def test_faults_on_the_serial_line_are_counted_by_the_firmwares_own_checks():
 
     board.line_fault = line
     system.run()
-    # lost 100: 101 skipped; bad CRC at 150: 151 skipped; garbled at 200: 201 skipped; 102, 152, 202 resume
-    assert board.rx_rejects == {"bad_crc": 1, "counter_skipped": 3, "tick_out_of_window": 1}
+    # lost 100: 101 skipped; bad CRC at 150: 151 skipped; garbled at 200: 201 skipped; 102, 152, 202 resume;
+    # SYNC(250) lost: 251.. are a jump, followed after RESYNC_FRAMES in a row (bus/integrity.py)
+    assert board.rx_rejects == {"bad_crc": 1, "counter_skipped": 3, "tick_out_of_window": RESYNC_FRAMES - 1}
     assert board.line_errors == 1 and board.done_timeouts == 0
-    assert len(board.step_counts) == scn.n_ticks - 2     # SYNC 250 lost, 251 refused (out of window)
+    assert len(board.step_counts) == scn.n_ticks - RESYNC_FRAMES   # SYNC 250 lost, 251.. refused (out of window)
     assert board.board.proc.poll() is not None           # QEMU gone with the run
 
 
