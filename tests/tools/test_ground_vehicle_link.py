@@ -107,3 +107,18 @@ def test_a_command_by_number_shows_the_refusal_reason_its_name_does(capsys, serv
         by_number = run_cli(capsys, ["cmd", "35000", "3", *common])
     assert by_name[0] == by_number[0] == 1
     assert "out of range" in by_name[1] and by_number[1] == by_name[1], (by_name, by_number)
+
+
+def test_the_last_sims_key_is_used_only_on_the_last_sims_link(tmp_path, monkeypatch, key_file):
+    """The pointer file pairs a link with its key: a tool told another --link does not take that
+    key (it would ignore every packet of a vehicle signing with its own)."""
+    import json as _json
+    from tools.ground import station
+    key_path, key = key_file
+    pointer = tmp_path / "mavlink-link.json"
+    pointer.write_text(_json.dumps({"endpoint": "udpin:127.0.0.1:14571", "key": str(key_path)}))
+    monkeypatch.setattr(station, "POINTER_FILE", pointer)
+    monkeypatch.delenv(station.KEY_ENV, raising=False)
+    assert station.find_key(None) == key
+    assert station.find_key(None, link=station.default_link()) == key
+    assert station.find_key(None, link="udpout:127.0.0.1:50677") is None

@@ -87,15 +87,18 @@ def command_id(name: str, args: tuple[float, ...] = ()) -> int:
     return cmd_id
 
 
-def find_key(path: str | None, passphrase: str | None = None, passphrase_file: str | None = None) -> bytes | None:
+def find_key(path: str | None, passphrase: str | None = None, passphrase_file: str | None = None,
+             link: str | None = None) -> bytes | None:
     """The signing key for a tool: --key / --passphrase / --passphrase-file, else $ADCS_MAVLINK_KEY,
-    else the last sim's."""
+    else the last sim's, when the tool talks to the last sim's link (no ``link`` given, or that one):
+    another link's vehicle signs with another key, and a ground with a key ignores what is not
+    signed with it."""
     key = resolve_key(path, passphrase, passphrase_file)
     if key is not None:
         return key
     if os.environ.get(KEY_ENV):
         return load_key(os.environ[KEY_ENV])
-    if POINTER_FILE.exists():
+    if POINTER_FILE.exists() and (link is None or link == default_link()):
         try:
             key = json.loads(POINTER_FILE.read_text()).get("key")
         except (ValueError, OSError):
@@ -466,7 +469,7 @@ def add_link_args(p, json_flag: bool = True) -> None:
 
 def args_key(args) -> bytes | None:
     return find_key(getattr(args, "key", None), getattr(args, "passphrase", None),
-                    getattr(args, "passphrase_file", None))
+                    getattr(args, "passphrase_file", None), getattr(args, "link", None))
 
 
 def open_link(args, need_key: bool = False) -> GroundLink:
