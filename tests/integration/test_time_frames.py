@@ -20,11 +20,12 @@ SCENARIO = Path(__file__).with_name("quiet_start.toml")
 CAT = default_catalogue()
 
 
-def run(inject: dict[int, list[can.Message]]) -> tuple[PlantSystem, object]:
+def run(inject: dict[int, list[can.Message]], duration_s: float = 20.0, bus: dict | None = None,
+        channel: str = "time-frames") -> tuple[PlantSystem, object]:
     """The quiet start with ``inject[k]`` sent by a rogue node after tick k (before SYNC k+1)."""
-    scn = scenario.load(str(SCENARIO), {"scenario": {"duration_s": 20.0}})
+    scn = scenario.load(str(SCENARIO), {"scenario": {"duration_s": duration_s}, **({"bus": bus} if bus else {})})
     nodes, app = build_flight(CAT, scn)
-    system = PlantSystem(scn, "lockstep", "time-frames", flight_nodes=nodes)
+    system = PlantSystem(scn, "lockstep", channel, flight_nodes=nodes)
     rogue = LockstepBus(channel=system.buses["master"].channel_id)
     try:
         system.run(on_tick=lambda tick: [rogue.send(m) for m in inject.get(tick, ())])
@@ -99,16 +100,7 @@ KEY_HEX = "71e5" * 16
 
 
 def run_secoc(inject: dict[int, list[can.Message]]):
-    scn = scenario.load(str(SCENARIO), {"scenario": {"duration_s": 8.0},
-                                        "bus": {"secoc": True, "secoc_key": KEY_HEX}})
-    nodes, app = build_flight(CAT, scn)
-    system = PlantSystem(scn, "lockstep", "time-frames-secoc", flight_nodes=nodes)
-    rogue = LockstepBus(channel=system.buses["master"].channel_id)
-    try:
-        system.run(on_tick=lambda tick: [rogue.send(m) for m in inject.get(tick, ())])
-    finally:
-        rogue.shutdown()
-    return system, app
+    return run(inject, 8.0, {"secoc": True, "secoc_key": KEY_HEX}, "time-frames-secoc")
 
 
 def sync_mac(tick: int, mac: bytes = b"\x00\x00\x00") -> can.Message:
