@@ -18,7 +18,8 @@
 
 3. The board (``board/``, docs/processor-in-the-loop.md): start-up, CMSDK UART driver, SLCAN lines
    and the main loop around the same rwc.c, linked by arm-none-eabi-gcc for the Cortex-M0's
-   instruction set with no C library (``-nostdlib``, libgcc for the 64-bit divisions) into one
+   instruction set with no start files (``-nostdlib``; newlib's ``memset``, the one C library function
+   rwc.c calls, and libgcc for the 64-bit divisions) into one
    ``rwc_board_<axis>.elf`` per axis and its ``.map`` (:func:`board_image`, :func:`map_sizes`).
 
 No compiler: :class:`FirmwareBuildError` naming what is missing; ``make setup`` only prints it (the
@@ -222,7 +223,7 @@ def board_image(axis: str, cc: str = ARM_CC) -> Path:
             _run([cc, *WARNINGS, *flags, "-I", str(tmp), "-c", str(tmp / name), "-o", objects[-1]])
         elf = tmp / target.name
         _run([cc, *flags, *BOARD_LINK, str(tmp / "mps2_an385.ld"), f"-Wl,-Map={elf.with_suffix('.map')}",
-              *objects, "-lgcc", "-o", str(elf)])
+              *objects, "-lc", "-lgcc", "-o", str(elf)])
         target.parent.mkdir(exist_ok=True)
         os.replace(elf.with_suffix(".map"), target.with_suffix(".map"))
         os.replace(elf, target)

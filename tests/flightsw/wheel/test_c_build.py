@@ -210,12 +210,12 @@ def test_the_firmware_follows_a_changed_contract(cc, tmp_path, monkeypatch, cata
 
 
 @pytest.mark.skipif(shutil.which(build.ARM_CC) is None, reason="arm-none-eabi-gcc not installed")
-def test_board_images_carry_the_same_rwc_c_with_no_c_library_and_the_map_accounts_for_them():
+def test_board_images_carry_the_same_rwc_c_with_only_memset_of_the_c_library_and_the_map_accounts_for_them():
     elf = build.board_image("Y")
     assert build.board_image("Y") == elf                 # built once per source state
     sizes = build.map_sizes(elf.with_suffix(".map"))
     assert {"rwc", "adcs", "startup", "uart_cmsdk", "slcan", "main"} <= set(sizes)
-    assert not [name for name in sizes if "libc" in name]          # no C library, so no malloc either
+    assert [name for name in sizes if "libc" in name] == ["libc.a(lib_a-memset)"]   # newlib's memset, nothing else
     assert sizes["rwc"]["data"] == sizes["rwc"]["bss"] == 0       # rwc.c keeps its state in the caller's struct
     out = subprocess.run([build.ARM_CC.replace("gcc", "size"), "-A", str(elf)], capture_output=True, text=True,
                          check=True).stdout

@@ -4,7 +4,6 @@
  * (symbols of mps2_an385.ld), and the fault handlers. No heap: nothing here or in the firmware
  * allocates.
  */
-#include <stddef.h>
 #include <stdint.h>
 
 #include "board.h"
@@ -13,16 +12,6 @@ extern uint32_t _data_start, _data_end, _data_load, _bss_start, _bss_end, _stack
 
 void reset_handler(void);
 static void fault_handler(void);
-
-/* memset for rwc.c (the board links no C library) */
-void *memset(void *dst, int c, size_t n)
-{
-    unsigned char *p = dst;
-    while (n--) {
-        *p++ = (unsigned char)c;
-    }
-    return dst;
-}
 
 void reset_handler(void)
 {
