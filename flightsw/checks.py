@@ -61,30 +61,27 @@ def check_matrix3(name: str, value: Sequence[Sequence[float]]) -> np.ndarray:
     return _finite_array(name, value, (3, 3), "a finite 3x3 matrix")
 
 
-def check_vector3_f(name: str, value: Sequence[float]) -> tuple[float, float, float]:
-    """:func:`check_vector3` without numpy: a finite 3-vector as a tuple of floats."""
+def _finite_floats(name: str, value: Sequence[float], n: int, what: str) -> tuple[float, ...]:
+    """``value`` as a tuple of ``n`` finite floats, without numpy; ValueError "expected ``what``"."""
     try:
         if isinstance(value, (str, bytes)):
             raise TypeError
         v = tuple(map(float, value.tolist() if isinstance(value, np.ndarray) else value))
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected three finite numbers, got {value!r}") from None
-    if len(v) != 3 or not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
-        raise ValueError(f"{name}: expected three finite numbers, got {value!r}")
+        v = ()
+    if len(v) != n or not all(map(math.isfinite, v)):
+        raise ValueError(f"{name}: expected {what}, got {value!r}")
     return v
+
+
+def check_vector3_f(name: str, value: Sequence[float]) -> tuple[float, float, float]:
+    """:func:`check_vector3` without numpy: a finite 3-vector as a tuple of floats."""
+    return _finite_floats(name, value, 3, "three finite numbers")      # type: ignore[return-value]
 
 
 def check_quaternion_f(name: str, value: Sequence[float]) -> tuple[float, float, float, float]:
     """:func:`check_quaternion` without numpy: the normalised quaternion as a tuple of floats."""
-    try:
-        if isinstance(value, (str, bytes)):
-            raise TypeError
-        q = tuple(map(float, value.tolist() if isinstance(value, np.ndarray) else value))
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a quaternion [x, y, z, w], got {value!r}") from None
-    if len(q) != 4 or not all(map(math.isfinite, q)):
-        raise ValueError(f"{name}: expected a finite quaternion [x, y, z, w], got {value!r}")
-    x, y, z, w = q
+    x, y, z, w = _finite_floats(name, value, 4, "a finite quaternion [x, y, z, w]")
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if n < 1e-9:
         raise ValueError(f"{name}: quaternion has zero norm")

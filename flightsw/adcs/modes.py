@@ -33,16 +33,18 @@ COARSE, FINE = "COARSE", "FINE"
 @dataclass(frozen=True)
 class Window:
     """A scheduled pointing window from the scenario timeline: the mode holds from ``start_s`` to
-    ``end_s``; the first ``approach_s`` are the slew onto the target, the rest is the pass."""
+    ``end_s``; the first ``approach_s`` are the slew onto the target, the rest is the pass. Every field
+    comes from the scenario's ``[[window]]`` table, whose schema owns the ranges and the defaults
+    (tools/scenario.py, ``WINDOW_SCHEMA``)."""
     mode: str                    # IMAGING or TARGET
     start_s: float
     end_s: float
-    approach_s: float = 0.0
-    fmc_factor: float = 4.0
-    roll_deg: float = 0.0
-    lat_deg: float = 0.0
-    lon_deg: float = 0.0
-    alt_m: float = 0.0
+    approach_s: float            # s of the window spent slewing onto the target
+    fmc_factor: float            # IMAGING: forward-motion compensation, ground speed / scan speed
+    roll_deg: float              # IMAGING: roll offset of the strip
+    lat_deg: float               # TARGET: the site, WGS-84 geodetic
+    lon_deg: float
+    alt_m: float
 
 
 @dataclass

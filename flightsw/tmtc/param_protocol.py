@@ -58,21 +58,24 @@ class ParamProtocol:
         pid = (raw.decode("ascii", "replace") if isinstance(raw, (bytes, bytearray)) else str(raw)).rstrip("\x00")
         return self.index.get(pid)
 
-    def request_read(self, m) -> None:
+    def _addressed(self, m, what: str) -> int | None:
+        """The index of the parameter ``m`` (a ``what`` message) names, if it is for us; a refusal
+        text when the parameter is unknown."""
         if not self.for_us(m):
-            return
+            return None
         i = self.lookup(m)
         if i is None:
-            self.statustext(4, f"PARAM_REQUEST_READ refused: unknown parameter {text_field(m.param_id)}")
-            return
-        self.send_value(i)
+            self.statustext(4, f"{what} refused: unknown parameter {text_field(m.param_id)}")
+        return i
+
+    def request_read(self, m) -> None:
+        i = self._addressed(m, "PARAM_REQUEST_READ")
+        if i is not None:
+            self.send_value(i)
 
     def set(self, m) -> None:
-        if not self.for_us(m):
-            return
-        i = self.lookup(m)
+        i = self._addressed(m, "PARAM_SET")
         if i is None:
-            self.statustext(4, f"PARAM_SET refused: unknown parameter {text_field(m.param_id)}")
             return
         pid, name, comp = self.table[i]
         try:

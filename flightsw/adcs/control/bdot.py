@@ -239,6 +239,16 @@ class _MagneticLaw:
             return b, None
         return b, self.filter.update(b)
 
+    def update(self, b_sbc_t: Optional[Sequence[float]]) -> MagneticOutput:
+        """The law's command from one field sample, T (body): zero and invalid without a rate."""
+        b, rate = self._rate(b_sbc_t)
+        if rate is None:
+            return MagneticOutput(np.zeros(3), False)
+        return self._command(b, rate)
+
+    def _command(self, b: np.ndarray, rate: np.ndarray) -> MagneticOutput:
+        raise NotImplementedError
+
 
 class BdotController(_MagneticLaw):
     """B-dot detumbling, one :meth:`update` per magnetic control period with a clean field sample.
@@ -252,10 +262,7 @@ class BdotController(_MagneticLaw):
     def __init__(self, params: BdotParams = BdotParams()) -> None:
         super().__init__(params)
 
-    def update(self, b_sbc_t: Optional[Sequence[float]]) -> MagneticOutput:
-        b, rate = self._rate(b_sbc_t)
-        if rate is None:
-            return MagneticOutput(np.zeros(3), False)
+    def _command(self, b: np.ndarray, rate: np.ndarray) -> MagneticOutput:
         return MagneticOutput(bdot_dipole(b, rate, self.params.gain_nms), True, rate)
 
 
@@ -267,9 +274,6 @@ class YThomsonController(_MagneticLaw):
     def __init__(self, params: YThomsonParams = YThomsonParams()) -> None:
         super().__init__(params)
 
-    def update(self, b_sbc_t: Optional[Sequence[float]]) -> MagneticOutput:
-        b, rate = self._rate(b_sbc_t)
-        if rate is None:
-            return MagneticOutput(np.zeros(3), False)
+    def _command(self, b: np.ndarray, rate: np.ndarray) -> MagneticOutput:
         m, w_y = y_thomson_dipole(b, rate, self.params)
         return MagneticOutput(m, True, rate, w_y)

@@ -71,6 +71,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from flightsw.adcs import quaternion as quat
+from flightsw.adcs.onboard.orbit import rot1, rot2
 from flightsw.checks import check_finite, check_positive, check_vector3_f
 
 EcefToEci = Callable[[float], np.ndarray]
@@ -339,18 +340,6 @@ def fmc_pitch(t_s: float, t_centre_s: float, ground_speed_m_s: float, height_m: 
     return theta, rate, inside
 
 
-def _rot_x(a: float) -> np.ndarray:
-    """Frame rotated by a about X: rows are its axes in the old frame."""
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])
-
-
-def _rot_y(a: float) -> np.ndarray:
-    """Frame rotated by a about Y (+a turns Z towards +X)."""
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
-
-
 def fmc_imaging(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float], t_s: float, t_centre_s: float,
                 roll_offset_rad: float = 0.0, params: ReferenceParams = ReferenceParams()) -> Reference:
     """(c) FMC imaging: ORC, then the roll offset about X, then the FMC pitch about the rolled Y."""
@@ -359,8 +348,8 @@ def fmc_imaging(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float], t_s: float
     w_o = _orbit_rate(r, v)
     vg, h = _fmc_geometry(r, v, params.earth)
     theta, theta_dot, inside = fmc_pitch(t_s, t_centre_s, vg, h, roll_offset_rad, params)
-    a_ro = _rot_x(float(roll_offset_rad))
-    a_tr = _rot_y(theta)
+    a_ro = rot1(float(roll_offset_rad))       # the frame rolled about X: its axes in ORC, as rows
+    a_tr = rot2(theta)                        # then pitched about the rolled Y (+theta turns Z to +X)
     # the two rotations stay numpy products: OpenBLAS rounds them with fused multiply-adds, which
     # plain floats (no math.fma before Python 3.13) cannot reproduce bit for bit
     a_tro = a_tr @ a_ro

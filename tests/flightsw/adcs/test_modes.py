@@ -3,6 +3,7 @@ import math
 import pytest
 
 from flightsw.adcs.modes import COARSE, FINE, IMAGING, NOMINAL, SAFE, TARGET, ModeInputs, ModeManager, Window
+from tools.scenario import WINDOW_SCHEMA
 
 DEG = math.pi / 180
 
@@ -46,8 +47,14 @@ def test_coarse_then_fine_sun_tracking_with_hysteresis():
     assert m.submode == COARSE                             # eclipse
 
 
+def window(mode: str, start_s: float, end_s: float) -> Window:
+    """A window with the scenario's defaults for everything but its mode and times."""
+    defaults = {key: spec[3] for key, spec in WINDOW_SCHEMA.items() if key not in ("mode", "start_s", "end_s")}
+    return Window(mode, start_s, end_s, **defaults)
+
+
 def test_scheduled_windows_and_return_to_nominal():
-    m = manager(mode=NOMINAL, windows=[Window(IMAGING, 100, 200), Window(TARGET, 300, 400)])
+    m = manager(mode=NOMINAL, windows=[window(IMAGING, 100, 200), window(TARGET, 300, 400)])
     assert m.update(inputs(99)) == NOMINAL
     assert m.update(inputs(100)) == IMAGING
     assert m.update(inputs(200)) == NOMINAL
@@ -56,7 +63,7 @@ def test_scheduled_windows_and_return_to_nominal():
 
 
 def test_fault_forces_safe_from_any_mode_and_windows_do_not_leave_safe():
-    m = manager(mode=NOMINAL, windows=[Window(IMAGING, 0, 1000)])
+    m = manager(mode=NOMINAL, windows=[window(IMAGING, 0, 1000)])
     assert m.update(inputs(1)) == IMAGING
     assert m.update(inputs(2, safe="node RWC_X silent")) == SAFE
     assert m.history[-1][2] == "node RWC_X silent"
