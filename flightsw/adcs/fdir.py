@@ -83,15 +83,22 @@ class FaultState:
     first_detect_s: dict[str, float] = field(default_factory=dict)   # fault -> first detection time
 
 
+@dataclass(frozen=True)
+class FdirLimits:
+    """The detectors' thresholds: wheel speeds in rpm, friction estimates in N m, the window in s
+    within which a second estimator divergence means SAFE. The ADCS takes them from its parameters
+    (flightsw/adcs/stages/mode.py), so a ground PARAM_SET moves them at the next cycle."""
+    wheel_saturation_rpm: float
+    wheel_limit_rpm: float
+    friction_limit_nm: float
+    seized_nm: float
+    diverge_window_s: float
+
+
 class Fdir:
-    def __init__(self, emit, wheel_saturation_rpm: float, wheel_limit_rpm: float,
-                 diverge_window_s: float, friction_limit_nm: float = 1e-3, seized_nm: float = 3e-3) -> None:
+    def __init__(self, emit, limits: FdirLimits) -> None:
         self.emit = emit
-        self.wheel_saturation_rpm = wheel_saturation_rpm
-        self.wheel_limit_rpm = wheel_limit_rpm
-        self.friction_limit_nm = friction_limit_nm
-        self.seized_nm = seized_nm
-        self.diverge_window_s = diverge_window_s
+        self.limits = limits
         self.state = FaultState()
         self._last_divergence: float | None = None
         self._estimator_safe = False
@@ -132,37 +139,37 @@ class Fdir:
         if lost:
             safe = f"node {lost[0]} silent"
         worst = max((abs(v), a) for a, v in wheel_rpm.items())
-        if worst[0] > self.wheel_limit_rpm:
+        if worst[0] > self.limits.wheel_limit_rpm:
             if "wheel_limit" not in s.first_detect_s or s.safe_reason is None:
                 self.emit(t_s, "WHEEL_OVER_LIMIT", axis=worst[1], rpm=round(worst[0]))
             self._detect(t_s, "wheel_limit")
             safe = f"wheel {worst[1]} over limit"
         for axis, tf in sorted((wheel_friction_nm or {}).items()):
-            if abs(tf) > self.friction_limit_nm and axis not in s.high_friction:
+            if abs(tf) > self.limits.friction_limit_nm and axis not in s.high_friction:
                 s.high_friction.add(axis)
                 self._detect(t_s, f"friction_{axis}")
                 self.emit(t_s, "WHEEL_FRICTION_HIGH", axis=axis, mnm=round(tf * 1e3, 2))
-            if abs(tf) > self.seized_nm and axis not in s.seized:
+            if abs(tf) > self.limits.seized_nm and axis not in s.seized:
                 s.seized.add(axis)
                 self._detect(t_s, f"seized_{axis}")
                 self.emit(t_s, "WHEEL_SEIZED", axis=axis, mnm=round(tf * 1e3, 2))
         if s.seized:
             safe = safe or f"wheel {sorted(s.seized)[0]} seized"
-        if worst[0] > self.wheel_saturation_rpm and not s.dump_requested:
+        if worst[0] > self.limits.wheel_saturation_rpm and not s.dump_requested:
             self._detect(t_s, "wheel_saturated")
             s.dump_requested = True
             self.emit(t_s, "WHEEL_SATURATED", axis=worst[1], rpm=round(worst[0]))
-        elif s.dump_requested and worst[0] < 0.5 * self.wheel_saturation_rpm:
+        elif s.dump_requested and worst[0] < 0.5 * self.limits.wheel_saturation_rpm:
             s.dump_requested = False
             self.emit(t_s, "DUMP_DONE", rpm=round(worst[0]))
         if not estimator_healthy:
             self._detect(t_s, "estimator")
-            repeat = self._last_divergence is not None and t_s - self._last_divergence < self.diverge_window_s
+            repeat = self._last_divergence is not None and t_s - self._last_divergence < self.limits.diverge_window_s
             self._last_divergence = t_s
             self.emit(t_s, "ESTIMATOR_DIVERGED", action="safe mode" if repeat else "re-initialise")
             s.reinitialise = True
             self._estimator_safe = self._estimator_safe or repeat
-        elif self._estimator_safe and t_s - (self._last_divergence or 0.0) > self.diverge_window_s:
+        elif self._estimator_safe and t_s - (self._last_divergence or 0.0) > self.limits.diverge_window_s:
             self._estimator_safe = False
         if self._estimator_safe:
             safe = safe or "estimator diverged twice"

@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from flightsw.adcs import quaternion as quat
-from flightsw.adcs.fdir import Fdir
+from flightsw.adcs.fdir import Fdir, FdirLimits
 from flightsw.adcs.modes import MODES, SAFE, ModeInputs, ModeManager, Window
 from flightsw.adcs.stages.estimation import EstimationStage
 from flightsw.adcs.stages.records import CycleInputs, ModeDecision
@@ -30,13 +30,19 @@ def rate_bo_rad_s(q_bi: np.ndarray, w_bi: np.ndarray, orbit) -> float:
     return float(np.linalg.norm(w_bi - a_bo @ np.array([0.0, -orbit.orbit_rate_rad_s, 0.0])))
 
 
+def fdir_limits(p: dict[str, float]) -> FdirLimits:
+    """The FDIR thresholds from the ADCS parameters (mN m to N m)."""
+    return FdirLimits(p["WHEEL_SAT_RPM"], p["WHEEL_LIMIT_RPM"], p["WHEEL_FRIC_MNM"] * 1e-3,
+                      p["WHEEL_SEIZE_MNM"] * 1e-3, DIVERGE_WINDOW_S)
+
+
 class ModeStage:
     def __init__(self, params: dict[str, float], windows: tuple[Window, ...], sun, emit: Callable) -> None:
         p = params
         self._params, self.sun, self.emit = params, sun, emit
         self.modes = ModeManager(p["DETUMBLE_RATE_DEG_S"] * DEG, p["DETUMBLE_HOLD_S"], p["FINE_ENTRY_DEG"],
                                  p["FINE_EXIT_DEG"], windows=list(windows))
-        self.fdir = Fdir(emit, p["WHEEL_SAT_RPM"], p["WHEEL_LIMIT_RPM"], diverge_window_s=DIVERGE_WINDOW_S)
+        self.fdir = Fdir(emit, fdir_limits(p))
         self._last_mode = self.modes.mode
         self.last: ModeDecision | None = None     # the latest cycle's decision
 
@@ -44,8 +50,7 @@ class ModeStage:
         p, m, f = self._params, self.modes, self.fdir
         m.detumble_rate_rad_s, m.detumble_hold_s = p["DETUMBLE_RATE_DEG_S"] * DEG, p["DETUMBLE_HOLD_S"]
         m.fine_entry_deg, m.fine_exit_deg = p["FINE_ENTRY_DEG"], p["FINE_EXIT_DEG"]
-        f.wheel_saturation_rpm, f.wheel_limit_rpm = p["WHEEL_SAT_RPM"], p["WHEEL_LIMIT_RPM"]
-        f.friction_limit_nm, f.seized_nm = p["WHEEL_FRIC_MNM"] * 1e-3, p["WHEEL_SEIZE_MNM"] * 1e-3
+        f.limits = fdir_limits(p)
 
     def request(self, t_s: float, mode_id: int) -> str:
         """A ground SET_MODE: the mode it leaves the ADCS in, or ValueError with the reason it is refused."""

@@ -1,10 +1,12 @@
-from flightsw.adcs.fdir import Fdir
+from flightsw.adcs.fdir import Fdir, FdirLimits
+
+LIMITS = FdirLimits(wheel_saturation_rpm=5000.0, wheel_limit_rpm=5800.0, friction_limit_nm=1e-3, seized_nm=3e-3,
+                    diverge_window_s=300.0)
 
 
 def make():
     events = []
-    f = Fdir(lambda t, name, **kw: events.append((t, name, kw)), wheel_saturation_rpm=5000.0,
-             wheel_limit_rpm=5800.0, diverge_window_s=300.0)
+    f = Fdir(lambda t, name, **kw: events.append((t, name, kw)), LIMITS)
     return f, events
 
 

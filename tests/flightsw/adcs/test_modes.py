@@ -94,4 +94,4 @@ def test_parameters_set_in_flight_reach_the_mode_logic():
     app.set_param("DETUMBLE_HOLD_S", 7.0)
     app.set_param("WHEEL_SAT_RPM", 2000.0)
     app._apply_params()
-    assert app.modes.detumble_hold_s == 7.0 and app.fdir.wheel_saturation_rpm == 2000.0
+    assert app.modes.detumble_hold_s == 7.0 and app.fdir.limits.wheel_saturation_rpm == 2000.0

@@ -9,7 +9,7 @@ from bus import secoc
 from bus.catalogue import default_catalogue
 from bus.frame import Frame
 from bus.receiver import Receiver
-from flightsw.adcs.fdir import Fdir, LINK_EVENTS
+from flightsw.adcs.fdir import LINK_EVENTS, Fdir, FdirLimits
 from flightsw.drivers.link_monitor import CHECK_TICKS, STREAM_LOST_TICKS, LinkMonitor
 from flightsw.drivers.wheel import WheelDriver
 from flightsw.wheel.controller import STATUS_CMD_TIMEOUT
@@ -20,7 +20,7 @@ CONFIG = secoc.SecOcConfig(bytes(range(16)))
 
 def _setup(secoc_config=CONFIG):
     events = []
-    fdir = Fdir(lambda t, name, **kw: events.append((t, name, kw)), 3800.0, 4250.0, 60.0)
+    fdir = Fdir(lambda t, name, **kw: events.append((t, name, kw)), FdirLimits(3800.0, 4250.0, 1e-3, 3e-3, 60.0))
     wheel = WheelDriver(CAT, secoc_config=secoc_config)
     monitor = LinkMonitor(CAT, wheel, 0.005, fdir)
     rx = Receiver(CAT, Counter(), secoc_config)
