@@ -24,8 +24,8 @@ from bus.transmitter import Transmitter
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
 from tools import scenario
 from tools.composition.flight_system import build_flight
-from tools.commands.fuzz_cmd import NullBus
 from tools.composition.plant_system import PlantSystem
+from tools.fuzz.frames import NullBus
 
 CAT = default_catalogue()
 IDS = sorted(CAT.by_id)

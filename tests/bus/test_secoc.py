@@ -204,7 +204,7 @@ def test_key_files(tmp_path):
 
 def test_a_node_cannot_subscribe_to_an_authenticated_frame_directly():
     from bus.host import NodeHost
-    from tools.commands.fuzz_cmd import NullBus
+    from tools.fuzz.frames import NullBus
 
     class Node:
         name = "sneaky"
