@@ -41,6 +41,7 @@ from flightsw.tmtc import dialect, endpoint as ep
 from flightsw.tmtc.commands import COMMAND_IDS, COMMAND_NAMES, PARAM_ID_MAX, SEVERITY_NAMES
 from flightsw.tmtc.keys import add_key_args, load_key, resolve_key
 from flightsw.tmtc.signing import make_parser, reset_parser, wall_timestamp
+from tools.ground.vehicle_socket import VehicleSocket
 
 GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = 190            # MAV_COMP_ID_MISSIONPLANNER
@@ -125,44 +126,18 @@ class Reply:
     data: dict = field(default_factory=dict)
 
 
-class _Writer:
-    """Sends to the flight side: the connected socket (udpout), or the last address heard (udpin)."""
-
-    def __init__(self, sock: socket.socket, connected: bool) -> None:
-        self.sock, self.connected = sock, connected
-        self.peer: tuple | None = None
-
-    def write(self, buf: bytes) -> None:
-        try:
-            if self.connected:
-                self.sock.send(buf)
-            elif self.peer is not None:
-                self.sock.sendto(buf, self.peer)
-        except OSError:
-            pass
-
-
 class GroundLink:
+    """One ground system on the flight link (module docstring); its socket is a VehicleSocket
+    (tools/ground/vehicle_socket.py)."""
+
     def __init__(self, link: str, key: bytes | None = None) -> None:
         end = ep.parse(link, "udpout")
         if end.kind == "udpin" and end.port == 0:
             raise ValueError(f"--link {link!r}: udpin needs the port the flight side sends to, e.g. udpin:127.0.0.1:14550")
         self.endpoint = end
         self.mod = dialect.load()
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
-        try:
-            if end.kind == "udpin":
-                self.sock.bind(end.address)
-            else:
-                self.sock.bind((ep.LOOPBACK, 0))
-                self.sock.connect(end.address)
-        except OSError as exc:
-            self.sock.close()
-            raise ValueError(f"--link {end}: cannot {'listen' if end.kind == 'udpin' else 'connect'} "
-                             f"({exc.strerror}); expected a free loopback port") from None
-        self._writer = _Writer(self.sock, connected=end.kind == "udpout")
-        self.mav = make_parser(self.mod, self._writer, GCS_SYSTEM_ID, GCS_COMPONENT_ID, key,
+        self._udp = VehicleSocket(end)
+        self.mav = make_parser(self.mod, self._udp, GCS_SYSTEM_ID, GCS_COMPONENT_ID, key,
                                sign_outgoing=key is not None)
         self.keyed = key is not None
         self.ignored: Counter = Counter()      # packets not trusted as the vehicle's, by reason
@@ -174,7 +149,7 @@ class GroundLink:
         self.bad = 0
 
     def close(self) -> None:
-        self.sock.close()
+        self._udp.close()
 
     def send(self, msg) -> None:
         s = self.mav.signing
@@ -199,18 +174,14 @@ class GroundLink:
             left = deadline - now
             if left <= 0:
                 return
-            self.sock.settimeout(min(left, HEARTBEAT_PERIOD_S))
             try:
-                data = self._recv()
+                data = self._udp.recv(min(left, HEARTBEAT_PERIOD_S))
             except socket.timeout:
                 continue
             except ConnectionRefusedError:          # nobody listening yet: ICMP port unreachable
                 time.sleep(min(left, 0.05))
                 continue
             yield from self._parse(*data)
-
-    def _recv(self) -> tuple[bytes, tuple]:
-        return self.sock.recvfrom(65536)
 
     def _parse(self, data: bytes, addr: tuple) -> list:
         """The messages of one datagram; bad or unknown ones are counted and left out. Each message
@@ -225,7 +196,8 @@ class GroundLink:
                 self.received += 1
                 m.trusted = m.get_srcSystem() == FLIGHT_SYSTEM_ID and (not self.keyed or self.mav.auth == "ok")
                 if m.trusted:
-                    self._vehicle(addr)
+                    if self._udp.learn(addr):          # udpin: the vehicle's address, first heard
+                        self.heartbeat()
                     self._note(m, wall)
                 elif self.keyed:
                     self.ignored[self.mav.auth if m.get_srcSystem() == FLIGHT_SYSTEM_ID else "not_the_vehicle"] += 1
@@ -236,17 +208,9 @@ class GroundLink:
         reset_parser(self.mav)
         return out
 
-    def _vehicle(self, addr: tuple) -> None:
-        """udpin: answer where the vehicle's trusted packets come from."""
-        if not self._writer.connected and self._writer.peer != addr:
-            first = self._writer.peer is None
-            self._writer.peer = addr
-            if first:
-                self.heartbeat()
-
     @property
     def vehicle_known(self) -> bool:
-        return self._writer.connected or self._writer.peer is not None
+        return self._udp.known
 
     def answers(self, timeout: float) -> Iterator:
         """The trusted messages received within ``timeout`` s (udpin: the clock runs while the
@@ -265,18 +229,7 @@ class GroundLink:
 
     def drain(self) -> list:
         """Every message already waiting, without blocking (for callers that drive time themselves)."""
-        out = []
-        self.sock.setblocking(False)
-        try:
-            while True:
-                try:
-                    data = self._recv()
-                except (BlockingIOError, InterruptedError, ConnectionRefusedError):
-                    break
-                out.extend(self._parse(*data))
-        finally:
-            self.sock.setblocking(True)
-        return out
+        return [m for data in self._udp.waiting() for m in self._parse(*data)]
 
     def _note(self, m, wall: float) -> None:
         if m.get_type() != "STATUSTEXT":
