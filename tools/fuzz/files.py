@@ -1,16 +1,8 @@
-"""Fuzz targets on files and lines a user hands to the tools: each a parsed value or ValueError.
-
-    bus_log         candump lines (mutated) through `adcs bus decode|stats`' reader
-                    (tools/commands/bus_cmd.py): python-can frames or ValueError
-    scenario        mutated scenario files through tools/scenario.py: a Scenario or ValueError
-    fault_campaign  mutated fault campaign files through tools/commands/faults_cmd.py: faults of
-                    known kinds or ValueError
-    mc_campaign     mutated Monte Carlo campaign files through tools/campaigns/campaign.py: a
-                    Campaign whose runs stay within its limits (its last run can be drawn), or ValueError
-    runs_csv        mutated runs.csv journals resumed by tools/campaigns/store.py: sound rows only (one
-                    per run, every field, run k's seed) that survive a second resume unchanged, or ValueError
-    key_files       random and mutated key files (SecOC bus/secoc.py, MAVLink signing and passphrase
-                    files flightsw/tmtc/keys.py): a key of the right length or ValueError
+"""Fuzz targets on the files and lines users hand to the tools, each to load or be refused with
+ValueError: ``bus_log`` (candump lines), ``scenario``, ``fault_campaign``, ``mc_campaign`` (Monte
+Carlo campaign files), ``runs_csv`` (resumed journals) and ``key_files`` (SecOC, MAVLink key and
+passphrase files). What each feeds and checks: the target list of tools/commands/fuzz_cmd.py
+(`adcs fuzz --help`).
 """
 from __future__ import annotations
 

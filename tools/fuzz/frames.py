@@ -1,11 +1,6 @@
-"""Fuzz targets on CAN frames: the DBC codecs, the receiver and the two node hosts.
-
-    codecs    the compiled pack/unpack/decode (bus/catalogue.py): random fields round-trip, random
-              bytes decode to fields that agree with unpack, or to BAD_CRC / WRONG_LENGTH
-    receiver  bus/receiver.py on arbitrary and mutated frames: accepted in range, or counted under
-              exactly one reject reason
-    hosts     the flight host (drivers, ADCS, wheel firmware) and the plant host (devices, dynamics),
-              SecOC on or off, on CRC-valid frames with nonsense fields, garbage frames and SYNCs
+"""Fuzz targets on CAN frames: ``codecs`` (the DBC's compiled pack/unpack/decode), ``receiver``
+(bus/receiver.py) and ``hosts`` (the flight and plant node hosts, SecOC on or off). What each feeds
+and the property it checks: the target list of tools/commands/fuzz_cmd.py (`adcs fuzz --help`).
 """
 from __future__ import annotations
 

@@ -1,10 +1,7 @@
-"""Fuzz targets on the socketcand hub (bus/socketcand_hub.py): its ``send`` parser and a live hub.
-
-    hub_parser  the hub's ``send`` parser against an independent reference (regular expressions):
-                they agree on what is valid, and the data bytes come through unchanged
-    hub_stream  a live hub on 127.0.0.1 fed random byte streams: it keeps serving (a marker frame
-                sent after the garbage arrives within 30 s) and never forwards a frame with an
-                invalid id
+"""Fuzz targets on the socketcand hub (bus/socketcand_hub.py): ``hub_parser`` (its ``send`` parser
+against an independent reference made of regular expressions) and ``hub_stream`` (a live hub on
+127.0.0.1 fed random byte streams, then a marker frame that must still come through within 30 s).
+What each feeds and checks: the target list of tools/commands/fuzz_cmd.py (`adcs fuzz --help`).
 """
 from __future__ import annotations
 

@@ -1,9 +1,6 @@
-"""Fuzz target on the flight's MAVLink link (flightsw/tmtc/link.py), keyed as in flight.
-
-    mavlink  datagrams at the link: random bytes, an unknown message id, or valid packets (unsigned,
-             or signed with another key) cut, flipped or glued together; the link never raises,
-             never fails inside its parser (its parser_error count stays 0), and obeys none of them
-             (mode and parameters unchanged)
+"""Fuzz target ``mavlink``: datagrams at the flight's signed MAVLink link (flightsw/tmtc/link.py),
+random or made of valid packets (unsigned, or signed with another key) cut, flipped or glued; the
+link must neither raise nor obey them (tools/commands/fuzz_cmd.py, `adcs fuzz --help`).
 """
 from __future__ import annotations
 
