@@ -74,3 +74,24 @@ def test_a_resume_that_lets_csv_s_error_out_is_a_crash(monkeypatch):
     monkeypatch.setattr("tools.campaigns.store.Journal._recover", fragile)
     report = fuzz_cmd.fuzz(20, only=["runs_csv"])
     assert report["crashes"] == 20 and report["crash_inputs"][0]["error"].startswith("Error: field larger")
+
+
+def test_the_same_seed_gives_the_same_mavlink_datagrams(monkeypatch):
+    """Signed packets carry a fixed signing timestamp, not the wall clock: a seed replays exactly."""
+    import hashlib
+    import time
+
+    from tools.fuzz.harness import Harness
+    seen = []
+    run = Harness.guarded
+
+    def record(self, target, data, action, allowed=(), inputs=1):
+        seen[-1].update(repr(data).encode())
+        return run(self, target, data, action, allowed, inputs)
+
+    monkeypatch.setattr(Harness, "guarded", record)
+    for shift_s in (0.0, 7.0):                     # the second run's wall clock moves on
+        monkeypatch.setattr(time, "time", lambda shift_s=shift_s, now=time.time: now() + shift_s)
+        seen.append(hashlib.sha256())
+        assert fuzz_cmd.fuzz(200, seed=5, only=["mavlink"])["crashes"] == 0
+    assert seen[0].digest() == seen[1].digest()

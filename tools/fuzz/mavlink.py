@@ -9,6 +9,11 @@ import random
 from tools.fuzz.harness import Crash, Harness
 
 
+# signing timestamp of the fuzzer's own signed packets (10 us units since 2015: 2026-01-01 00:00 UTC):
+# a fixed one, not the wall clock, so a budget and seed give the same datagrams in every run
+FIXED_SIGNING_TIMESTAMP = 34_715_520_000_000
+
+
 def mavlink(h: Harness, rng: random.Random, n: int) -> None:
     from flightsw.tmtc.commands import COMMAND_IDS
     from flightsw.tmtc.link import MavlinkLink
@@ -24,6 +29,7 @@ def mavlink(h: Harness, rng: random.Random, n: int) -> None:
         for sender_key in (None, bytes(range(1, 33))):          # unsigned, and signed with another key
             out = _Packets()
             mav = make_parser(mod, out, 255, 190, sender_key, sign_outgoing=sender_key is not None)
+            mav.signing.timestamp = FIXED_SIGNING_TIMESTAMP      # the same inputs for the same seed
             for msg in (mod.MAVLink_command_long_message(1, 1, COMMAND_IDS["SET_MODE"], 0, 1, 0, 0, 0, 0, 0, 0),
                         mod.MAVLink_param_set_message(1, 1, b"CTRL_WN", 0.9, mod.MAV_PARAM_TYPE_REAL32),
                         mod.MAVLink_param_request_list_message(1, 1),
