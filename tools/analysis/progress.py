@@ -31,7 +31,6 @@ def clock_text(seconds: float) -> str:
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
 
 
-_clock_text = clock_text     # the name tools/campaigns/progress.py imports until it takes clock_text
 
 
 class Progress:

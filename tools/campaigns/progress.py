@@ -9,7 +9,7 @@ import sys
 import time
 from typing import Callable, TextIO
 
-from tools.analysis.progress import PLAIN_PERIOD_S, _clock_text
+from tools.analysis.progress import PLAIN_PERIOD_S, clock_text
 
 
 class CampaignProgress:
@@ -38,8 +38,8 @@ class CampaignProgress:
     def text(self) -> str:
         rate, eta = self.rate_per_h(), self.eta_s()
         return (f"{self.label}: {self.already + self.done}/{self.total} runs, {self.failed} failed, "
-                f"{'-' if rate is None else f'{rate:.3g}'} runs/h, elapsed {_clock_text(self.clock() - self.start)}, "
-                f"ETA {'-' if eta is None else _clock_text(eta)}")
+                f"{'-' if rate is None else f'{rate:.3g}'} runs/h, elapsed {clock_text(self.clock() - self.start)}, "
+                f"ETA {'-' if eta is None else clock_text(eta)}")
 
     def update(self, ok: bool) -> None:
         self.done += 1
@@ -55,7 +55,7 @@ class CampaignProgress:
             self._bar.n = self.already + self.done
             rate, eta = self.rate_per_h(), self.eta_s()
             self._bar.set_postfix_str(f"{self.failed} failed, {'-' if rate is None else f'{rate:.3g}'} runs/h, "
-                                      f"ETA {'-' if eta is None else _clock_text(eta)}", refresh=True)
+                                      f"ETA {'-' if eta is None else clock_text(eta)}", refresh=True)
         elif self.clock() - self._last >= self.period_s:
             self._last = self.clock()
             self.stream.write(self.text() + "\n")
