@@ -18,10 +18,10 @@ import numpy as np
 from bus.cbuild import CBuildError
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE
 from bus.engine import Codec, codec_of
+from bus.nodes import AXES
 from plant.c import STATE_LEN, Params, gyro_params, gyro_state
 from plant.devices.wheel import COUNTS_PER_RAD, ENCODER_COUNTS
 
-AXES = ("X", "Y", "Z")
 _d, _u8, _u32, _i64 = ctypes.c_double, ctypes.c_uint8, ctypes.c_uint32, ctypes.c_int64
 
 
