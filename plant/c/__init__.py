@@ -61,14 +61,14 @@ def _flat(m: Sequence[Sequence[float]]) -> list[float]:
     return [float(x) for r in m for x in r]
 
 
-def gyro_params(jeff, kinv, axes, iw, basis, pos, cfg, body_held: bool) -> Params:
-    """gyro_params_t of a gyrostat: ``Gyrostat``'s derived matrices and its forcing configuration."""
+def gyro_params(k, cfg, body_held: bool) -> Params:
+    """gyro_params_t of a gyrostat: its coefficients (plant/gyrostat_coefficients.py) and its forcing."""
     p = Params()
-    p.jeff[:], p.kinv[:], p.axes[:] = _flat(jeff), _flat(kinv), _flat(axes)
-    p.iw[:] = [float(x) for x in iw]
-    p.u[:] = _flat([b[0] for b in basis])
-    p.v[:] = _flat([b[1] for b in basis])
-    p.pos[:] = _flat(pos)
+    p.jeff[:], p.kinv[:], p.axes[:] = k.jeff_flat, k.kinv_flat, k.axes_flat
+    p.iw[:] = k.iw
+    p.u[:] = _flat([b[0] for b in k.basis])
+    p.v[:] = _flat([b[1] for b in k.basis])
+    p.pos[:] = _flat(k.pos)
     p.us, p.ud = cfg.static_imbalance_kgm, cfg.dynamic_imbalance_kgm2
     p.ripple_fraction, p.max_torque_nm, p.poles = cfg.ripple_fraction, cfg.max_torque_nm, cfg.motor_poles
     p.dynamic_phase[:] = [float(x) for x in cfg.dynamic_phase_rad]
@@ -81,16 +81,17 @@ def gyro_params(jeff, kinv, axes, iw, basis, pos, cfg, body_held: bool) -> Param
 
 def gyro_state(g) -> list[float]:
     """gyro_state_t of a ``Gyrostat``: its state and its last step's segment, in the C order."""
-    return [*g.q_bi, *g.w_bi_sbc, *g.wheel_speed_rad_s, *g.wheel_angle_rad, g.t_s, g._seg_t0, g._seg_h,
-            *g._seg_th0, *g._seg_om0, *g._seg_dth, *g._seg_om1]
+    seg = g.segment
+    return [*g.q_bi, *g.w_bi_sbc, *g.wheel_speed_rad_s, *g.wheel_angle_rad, g.t_s, seg.t0, seg.h,
+            *seg.th0, *seg.om0, *seg.dth, *seg.om1]
 
 
 class GyrostatC:
     """The C step of one gyrostat: its parameters once, its state copied per call."""
 
-    def __init__(self, jeff, kinv, axes, iw, basis, pos, cfg, body_held: bool) -> None:
+    def __init__(self, k, cfg, body_held: bool) -> None:
         self.lib = load()
-        p = self.params = gyro_params(jeff, kinv, axes, iw, basis, pos, cfg, body_held)
+        p = self.params = gyro_params(k, cfg, body_held)
         self.io = (_d * (STATE_LEN + 7))()            # state, then tau_m, tau_e, h (gyro_step_io)
         self._p_addr, self._io_addr = ctypes.addressof(p), ctypes.addressof(self.io)
 
@@ -102,8 +103,9 @@ class GyrostatC:
         self.lib.gyro_step_io(self._p_addr, self._io_addr)
         s = io[0:28]
         g.q_bi, g.w_bi_sbc, g.wheel_speed_rad_s, g.wheel_angle_rad = s[0:4], s[4:7], s[7:10], s[10:13]
-        g.t_s, g._seg_t0, g._seg_h = s[13], s[14], s[15]
-        g._seg_th0, g._seg_om0, g._seg_dth, g._seg_om1 = s[16:19], s[19:22], s[22:25], s[25:28]
+        seg = g.segment
+        g.t_s, seg.t0, seg.h = s[13], s[14], s[15]
+        seg.th0, seg.om0, seg.dth, seg.om1 = s[16:19], s[19:22], s[22:25], s[25:28]
 
     def wheel_angle_at(self, i: int, t_s: float) -> float:
         """``Gyrostat.wheel_angle_at`` in C, on the state of the last :meth:`step`."""

@@ -35,7 +35,7 @@ static double rotating_mean_factor(double adv)
     return sin(x) / x;
 }
 
-/* Gyrostat.step_mean_forcing: tau_m and tau_e with the wheel forcing at its step mean. */
+/* plant/wheel_forcing.py step_mean_forcing: tau_m and tau_e with the wheel forcing at its step mean. */
 static void step_mean_forcing(const gyro_params_t *p, const gyro_state_t *s, const double motor[3],
                               const double ext[3], double h, double tau_m[3], double tau_e[3])
 {
@@ -80,7 +80,7 @@ static void step_mean_forcing(const gyro_params_t *p, const gyro_state_t *s, con
     tau_e[2] = ez;
 }
 
-/* Gyrostat._step_rotors_body_held */
+/* plant/gyrostat_rk4.py step_body_held */
 static void step_body_held(const gyro_params_t *p, gyro_state_t *s, const double tau_m[3], double h)
 {
     int i;
@@ -95,7 +95,7 @@ static void step_body_held(const gyro_params_t *p, gyro_state_t *s, const double
 
 typedef struct { double dw[3], dq[4]; } deriv_t;
 
-/* the f of Gyrostat._step_rk4 (no torque callback) */
+/* the f of plant/gyrostat_rk4.py step_free (no torque callback) */
 static void rates(const gyro_params_t *p, const double c[3], double wx, double wy, double wz,
                   double qx, double qy, double qz, double qw, double hx, double hy, double hz, deriv_t *d)
 {
@@ -115,7 +115,7 @@ static void rates(const gyro_params_t *p, const double c[3], double wx, double w
     d->dq[3] = -0.5 * (wx * qx + wy * qy + wz * qz);
 }
 
-/* Gyrostat._step_rk4 */
+/* plant/gyrostat_rk4.py step_free */
 static void step_rk4(const gyro_params_t *p, gyro_state_t *s, const double tau_m[3], const double tau_e[3],
                      double h)
 {

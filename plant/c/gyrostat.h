@@ -1,5 +1,6 @@
 /* The gyrostat's fixed-step integrator in C: a twin of plant/dynamics.py (Gyrostat.step without
- * sub-steps, step_mean_forcing, _step_rk4, _step_rotors_body_held, wheel_angle_at), transcribed
+ * sub-steps; plant/wheel_forcing.py step_mean_forcing, plant/gyrostat_rk4.py step_free and step_body_held,
+ * plant/rotor_segment.py RotorSegment.angle_at), transcribed
  * expression by expression so that, compiled with -ffp-contract=off, it gives the same doubles. */
 #ifndef PLANT_GYROSTAT_H
 #define PLANT_GYROSTAT_H

@@ -81,7 +81,7 @@ class WheelStandC:
         s = self.state = Stand()
         if stand is not None:
             g = stand.gyro
-            s.gp = gyro_params(g._jeff, g._kinv, g._axes, g._iw, g._basis, g._pos, g.params.wheel_disturbances, True)
+            s.gp = gyro_params(g.coefficients, g.params.wheel_disturbances, True)
             s.gs[:] = gyro_state(g)
             tick_s = stand.tick_s
         if (stand is None) == (rotor is None):

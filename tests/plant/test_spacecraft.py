@@ -115,7 +115,7 @@ def test_encoder_reads_the_rotor_angle_from_the_dynamics(world):
         sc.on_sync(tick, lambda m: None)
         t = tick * TICK
         if tick % sc.step_ticks == 0:               # a step boundary: the step just taken starts here
-            assert wheels["Y"].angle_rad(t) == pytest.approx(g._seg_th0[1], abs=1e-12)
+            assert wheels["Y"].angle_rad(t) == pytest.approx(g.segment.th0[1], abs=1e-12)
         assert wheels["Z"].angle_rad(t) == g.wheel_angle_at(2, t)
         assert wheels["Y"].speed_rad_s is not None and wheels["Y"].speed_rad_s == g.wheel_speed_rad_s[1]
     # from 1000 rpm at duty 0 the back-EMF slows it with tau = 8 s: theta = Omega0 tau (1 - e^(-t/tau)),
