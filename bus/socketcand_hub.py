@@ -60,6 +60,11 @@ burst, and asyncio reads one connection's buffered commands before the time mast
 (measured: 127 frames in one tick of a 2 s real-time pair), so the hub carries up to
 ``HUB_BACKLOG_FRAMES`` per id (one second of the 5 ms encoder frames) before it drops, instead of
 a controller's 3: such a burst is delayed, in order, never lost.
+
+The parts: bus/hub_session.py (a connection's record and its conversation), bus/hub_admission.py
+(the connection limits), bus/hub_channels.py (who is on a channel, delivery within the flood limits),
+bus/hub_ticks.py (the ticks on the arbitration model); this module checks each ``send``, wires the
+parts and runs them (in a thread or the caller's).
 """
 from __future__ import annotations
 
@@ -69,35 +74,25 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from bus.arbitration import Arbiter, tick_done_ids
-from bus.catalogue import default_catalogue
+from bus.arbitration import Arbiter
 from bus.contract import TICK_S
-from bus.frame import Frame
+from bus.hub_admission import MAX_PENDING_PER_ADDRESS, HubAdmission  # noqa: F401 (a bound named above)
+from bus.hub_channels import HubChannels
+from bus.hub_session import MAX_COMMAND_BYTES, HubClient, HubSession
+from bus.hub_ticks import HubTicks
 from bus.load import NOMINAL_BITRATE
-from bus.nodes import SYNC_ID
-from bus.receiver import Receiver
 
 LOOPBACK = "127.0.0.1"
 DEFAULT_PORT = 29536
-HANDSHAKE_PAUSE_S = 0.02        # after the last < ok >, before the first frame (separate TCP segments)
-JOIN_HOLD_FRAMES = 4096         # frames held for a client in that pause (a full bus sends ~400 in it)
 MAX_BACKLOG_BYTES = 1 << 20     # per client: beyond this, frames to it are dropped and counted
 DEFAULT_MAX_CLIENTS = 32        # connections at a time; worst-case memory: 32 MiB of backlog
-FULL_GRACE_S, FULL_GRACE_STEPS = 0.5, 10   # at the limit: wait this long for a leaving client first
 LOG_FIRST_BAD = 5               # invalid frames logged one by one per client, the rest counted
-MAX_COMMAND_BYTES = 256         # a longer command is counted as garbage and skipped
 SHUTDOWN_WAIT_S = 1.0           # stop(): how long client handlers get to finish
 HUB_BACKLOG_FRAMES = 200       # frames per id carried into the next tick before the hub drops (see below)
-IDLE_END_S = 0.05               # a tick holding frames that sees nothing new this long is ended (a run's end)
 STREAM_LIMIT_BYTES = 4 * MAX_COMMAND_BYTES   # no ">" within this many bytes: the client is disconnected
 HANDSHAKE_TIMEOUT_S = 3.0       # from connecting to raw mode (python-can's client takes milliseconds)
-MAX_PENDING_PER_ADDRESS = 4     # connections of one address in their handshake at once
 DEFAULT_MAX_PER_ADDRESS = 16    # connections of one address (half the default slots)
 MAX_HELD_FRAMES = 8192          # per channel in the arbitration model (about 1.1 s of a full 1 Mbit/s bus)
-# A tick's frames go out grouped by sender, the groups in the order of the TICK_DONE each sender ends its
-# tick with: the order in which one process runs its hosts in a tick (tools/composition/plant_system.py:
-# plant, then flight software), so a lockstep pair logs the bus byte for byte as one process does.
-HOST_ORDER = ("TICK_DONE_PLANT", "TICK_DONE_OBC")
 
 
 @dataclass
@@ -115,24 +110,6 @@ class HubStats:
     evicted: int = 0            # connections closed: the oldest in handshake of an address with too many
     held_dropped: int = 0       # frames dropped: the channel's model already held max_held_frames
     per_channel: dict[str, int] = field(default_factory=dict)
-
-
-class _Client:
-    __slots__ = ("writer", "channel", "name", "address", "bad_frames", "dropped", "backlogged", "task", "rank",
-                 "done_id", "joining")
-
-    def __init__(self, writer: asyncio.StreamWriter, name: str, address: str) -> None:
-        self.writer = writer
-        self.channel: str | None = None
-        self.name = name
-        self.address = address
-        self.task: asyncio.Task | None = None
-        self.bad_frames = 0             # invalid sends from this client
-        self.dropped = 0                # frames to this client dropped (its backlog full)
-        self.backlogged = False         # dropping now
-        self.rank = len(HOST_ORDER)     # its frames' place in a tick: its TICK_DONE's in HOST_ORDER (else last)
-        self.done_id: int | None = None  # the TICK_DONE it sends (a host), if any
-        self.joining: list[bytes] | None = None   # frames held for it during the handshake pause
 
 
 HEX = frozenset("0123456789abcdefABCDEF")
@@ -174,40 +151,27 @@ class SocketcandHub:
             raise ValueError(f"max_clients {max_clients}, max_backlog_bytes {max_backlog_bytes}, max_per_address "
                              f"{max_per_address}, max_held_frames {max_held_frames}: expected >= 1; "
                              f"handshake_timeout_s {handshake_timeout_s}: expected > 0")
-        self.max_per_address = max_per_address
-        self.handshake_timeout_s = handshake_timeout_s
-        self.max_held_frames = max_held_frames
-        self._by_address: dict[str, list[_Client]] = {}     # address -> its connections, oldest first
-        self._pending: dict[str, list[_Client]] = {}        # address -> its connections in handshake
         self.host = LOOPBACK
         self.port = port
         self.verbose = verbose
-        self.max_clients = max_clients
+        self.max_clients, self.max_per_address = max_clients, max_per_address
         self.max_backlog_bytes = max_backlog_bytes
+        self.handshake_timeout_s = handshake_timeout_s
+        self.max_held_frames = max_held_frames
         self.stats = HubStats()
         self.arbitration = arbitration
         Arbiter(bitrate, tick_s, frozenset(), tx_backlog_frames)          # checks the arguments
         self._model_args = (bitrate, tick_s, tx_backlog_frames)
-        cat = default_catalogue()
-        self._handshake = tick_done_ids(cat)
-        self._rank = {cat[name].frame_id: i for i, name in enumerate(HOST_ORDER)}
-        self._sync_spec = cat.by_id[SYNC_ID]
-        self.arbiters: dict[str, Arbiter] = {}              # channel -> its model, once it had SYNCs
-        self.retired: dict[str, dict] = {}                  # channel -> its model's summary, once it emptied
-        self._sync_checks: dict[str, object] = {}
-        self._sync_sender: dict[str, _Client] = {}
-        self._last_queued: dict[str, float] = {}           # channel -> when it last held a new frame
-        self._hosts: dict[str, set[int]] = {}              # channel -> the TICK_DONE ids seen on it
-        self._tick_done: dict[str, set[int]] = {}          # channel -> those in the open tick
-        self._idle_timers: dict[str, asyncio.TimerHandle] = {}
-        self._channels: dict[str, list[_Client]] = {}
+        self.admission = HubAdmission(max_clients, max_per_address, self.stats, self._log)
+        self.channels = HubChannels(max_backlog_bytes, self.stats, self._log)
+        self.ticks = HubTicks(self._model_args, max_held_frames, self.channels.deliver, self.stats, self._log)
+        self.arbiters, self.retired = self.ticks.arbiters, self.ticks.retired   # channel -> model, summary
         self._loop: asyncio.AbstractEventLoop | None = None
         self._server: asyncio.base_events.Server | None = None
         self._thread: threading.Thread | None = None
         self._ready = threading.Event()
         self._stopped: asyncio.Event | None = None
         self._error: BaseException | None = None
-        self._writers: set[asyncio.StreamWriter] = set()
         self._tasks: set[asyncio.Task] = set()
 
     # -- lifecycle ---------------------------------------------------------------------------
@@ -278,7 +242,7 @@ class SocketcandHub:
             await self._stopped.wait()
         finally:
             self._server.close()
-            for writer in list(self._writers):
+            for writer in list(self.admission.writers):
                 writer.close()                      # their handlers see end of stream and return
             if self._tasks:
                 await asyncio.wait(list(self._tasks), timeout=SHUTDOWN_WAIT_S)
@@ -294,13 +258,8 @@ class SocketcandHub:
         if sock is not None:
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         peer = writer.get_extra_info("peername")
-        client = _Client(writer, f"{peer[0]}:{peer[1]}" if peer else "?", peer[0] if peer else "?")
-        self._evict_oldest_pending(client.address)
-        for _ in range(FULL_GRACE_STEPS):     # a client that just hung up (a connection probe) may not be
-            if not self._full(client.address):             # processed yet: give it a moment to leave
-                break
-            await asyncio.sleep(FULL_GRACE_S / FULL_GRACE_STEPS)
-        full = self._full(client.address)
+        client = HubClient(writer, f"{peer[0]}:{peer[1]}" if peer else "?", peer[0] if peer else "?")
+        full = await self.admission.refusal(client.address)
         if full:
             self.stats.refused += 1
             self._log(f"{client.name} refused: {full[0]}")
@@ -313,117 +272,34 @@ class SocketcandHub:
             return
         task = client.task = asyncio.current_task()
         self._tasks.add(task)
-        self._writers.add(writer)
-        self._by_address.setdefault(client.address, []).append(client)
-        self._pending.setdefault(client.address, []).append(client)
+        self.admission.admit(client)
         self.stats.connections += 1
         self._log(f"{client.name} connected")
-        raw = False
-        deadline = time.monotonic() + self.handshake_timeout_s
+        session = HubSession(client, reader, self.handshake_timeout_s, self.stats, self._log, self._forward,
+                             self._join)
         try:
-            writer.write(b"< hi >")
-            await writer.drain()
-            while True:
-                try:
-                    if raw:
-                        chunk = await reader.readuntil(b">")
-                    else:
-                        chunk = await asyncio.wait_for(reader.readuntil(b">"), max(0.0, deadline - time.monotonic()))
-                except asyncio.TimeoutError:
-                    self.stats.handshake_timeouts += 1
-                    self._log(f"{client.name} dropped: no handshake within {self.handshake_timeout_s} s")
-                    if not writer.transport.is_closing():
-                        writer.write(b"< error handshake timeout >")
-                    break
-                except asyncio.IncompleteReadError:
-                    break                                   # the client closed
-                except asyncio.LimitOverrunError:
-                    self.stats.bad_commands += 1
-                    break
-                start = chunk.find(b"<")
-                if start < 0 or len(chunk) - start > MAX_COMMAND_BYTES:
-                    self.stats.bad_commands += 1
-                    continue
-                words = chunk[start + 1:-1].decode("ascii", "replace").split()
-                if not words:
-                    self.stats.bad_commands += 1
-                    continue
-                verb = words[0]
-                if raw and verb == "send":
-                    self._forward(client, words)
-                elif verb == "open" and len(words) == 2 and client.channel is None:
-                    client.channel = words[1]
-                    writer.write(b"< ok >")
-                    await writer.drain()
-                elif verb == "rawmode" and client.channel is not None and not raw:
-                    writer.write(b"< ok >")
-                    await writer.drain()
-                    client.joining = []                 # on the bus from its < ok >: what it misses in
-                    self._channels.setdefault(client.channel, []).append(client)   # the pause is held
-                    raw = True
-                    self._pending[client.address].remove(client)
-                    self.stats.clients += 1
-                    await asyncio.sleep(HANDSHAKE_PAUSE_S)
-                    held, client.joining = client.joining, None
-                    if held and not writer.transport.is_closing():
-                        writer.write(b"".join(held))
-                    self._log(f"{client.name} on channel {client.channel} ({self.stats.clients} clients)")
-                else:
-                    self.stats.bad_commands += 1
-                    if not writer.transport.is_closing():     # a client gone: no reply (asyncio would warn)
-                        writer.write(b"< error unknown command >")
+            await session.run()
         except (ConnectionError, OSError, asyncio.CancelledError):
             pass                                    # a client that vanished, or the hub stopping
         finally:
             self._tasks.discard(task)
-            self._writers.discard(writer)
-            for table in (self._by_address, self._pending):
-                others = table.get(client.address, [])
-                if client in others:
-                    others.remove(client)
-                if not others:
-                    table.pop(client.address, None)
-            if raw:
-                if self._sync_sender.get(client.channel) is client:     # the time master left
-                    self._end_tick(client.channel)
-                    del self._sync_sender[client.channel]          # unmodelled until a SYNC again
-                    self._sync_checks.pop(client.channel, None)
-                self._channels[client.channel].remove(client)
-                self._hosts.get(client.channel, set()).discard(client.done_id)   # a host gone: not waited for
+            self.admission.release(client)
+            if session.raw:
+                self.ticks.master_left(client)
+                self.ticks.host_left(client, self.channels.leave(client))
                 self.stats.clients -= 1
-                if not self._channels[client.channel] and client.channel in self.arbiters:
-                    arbiter = self.arbiters.pop(client.channel)     # nobody left to deliver to: let go of
-                    self.retired[client.channel] = arbiter.summary()  # what it held, keep its figures
-                    self._sync_checks.pop(client.channel, None)
             counts = [f"{n} {what}" for n, what in ((client.bad_frames, "invalid frames not forwarded"),
                                                      (client.dropped, "frames to it dropped (not reading)")) if n]
             self._log(f"{client.name} left" + (f" ({', '.join(counts)})" if counts else ""))
             writer.close()
 
-    def _full(self, address: str) -> tuple[str, bytes] | None:
-        """Why a new connection from ``address`` is refused and what it is told (None: it is not)."""
-        if len(self._writers) >= self.max_clients:
-            return f"{self.max_clients} clients already connected (--max-clients)", b"< error too many clients >"
-        if len(self._by_address.get(address, ())) >= self.max_per_address:
-            return (f"{self.max_per_address} clients from {address} already connected",
-                    f"< error too many clients from {address} >".encode("ascii", "replace"))
-        return None
+    def _join(self, client: HubClient) -> None:
+        """``client`` is in raw mode: on its channel, out of its handshake."""
+        self.channels.join(client)
+        self.admission.handshake_done(client)
+        self.stats.clients += 1
 
-    def _evict_oldest_pending(self, address: str) -> None:
-        """A new connection from ``address``: if that address has MAX_PENDING_PER_ADDRESS in their
-        handshake already, the oldest of them is closed (a flood of silent ones never holds more)."""
-        pending = self._pending.get(address, [])
-        if len(pending) >= MAX_PENDING_PER_ADDRESS:
-            oldest = pending.pop(0)
-            self._by_address[address].remove(oldest)          # its slot is free now, not when it is gone
-            self._writers.discard(oldest.writer)
-            self.stats.evicted += 1
-            self._log(f"{oldest.name} dropped: {MAX_PENDING_PER_ADDRESS} connections from {address} in their "
-                      "handshake, a new one came")
-            if oldest.task is not None:
-                oldest.task.cancel()
-
-    def _forward(self, sender: _Client, words: list[str]) -> None:
+    def _forward(self, sender: HubClient, words: list[str]) -> None:
         parsed = _parse_send(words)
         if parsed is None:
             self.stats.bad_frames += 1
@@ -439,97 +315,9 @@ class SocketcandHub:
         stats.frames_in += 1
         channel = sender.channel
         stats.per_channel[channel] = stats.per_channel.get(channel, 0) + 1
-        if self.arbitration:
-            frame_id, payload = int(can_id, 16), bytes.fromhex(data.decode("ascii"))
-            if frame_id == SYNC_ID and len(can_id) == 4 and self._is_next_sync(channel, payload):
-                self._end_tick(channel)
-                self._tick_done[channel] = set()
-                self._sync_sender[channel] = sender
-                self.arbiters[channel].open_tick(frame_id, payload)
-            elif channel in self._sync_sender:
-                exempt = frame_id in self._handshake and len(can_id) == 4
-                if self.arbiters[channel].held() >= self.max_held_frames:
-                    stats.held_dropped += 1
-                    if stats.held_dropped == 1 or stats.held_dropped % 100_000 == 0:
-                        self._log(f"channel {channel}: {self.max_held_frames} frames held in its tick, frames "
-                                  f"dropped ({stats.held_dropped} so far)")
-                    return
-                self.arbiters[channel].queue(frame_id & 0x7FF, payload, (sender, line, exempt), exempt)
-                self._last_queued[channel] = time.monotonic()
-                if channel not in self._idle_timers:
-                    self._idle_timers[channel] = self._loop.call_later(IDLE_END_S, self._idle_check, channel)
-                if not exempt:
-                    return
-                sender.rank, sender.done_id = self._rank.get(frame_id, sender.rank), frame_id
-                self._hosts.setdefault(channel, set()).add(frame_id)
-                self._tick_done.setdefault(channel, set()).add(frame_id)
-                self._deliver(sender, line, only=self._sync_sender[channel])   # a TICK_DONE: to the time
-                return                                   # master at once, to the others in its place in the tick
-        self._deliver(sender, line)
-
-    def _is_next_sync(self, channel: str, payload: bytes) -> bool:
-        """A SYNC that passes the receivers' checks on this channel (it then ends the tick)."""
-        check = self._sync_checks.get(channel)
-        if check is None:
-            check = self._sync_checks[channel] = Receiver(default_catalogue()).checker(self._sync_spec)
-        if check(Frame(SYNC_ID, payload)) is None:
-            return False
-        if channel not in self.arbiters:
-            self.arbiters[channel] = Arbiter(*self._model_args[:2], self._handshake, self._model_args[2])
-        return True
-
-    def _idle_check(self, channel: str) -> None:
-        left = self._last_queued.get(channel, 0.0) + IDLE_END_S - time.monotonic()
-        if left > 0 and channel in self._sync_sender:
-            self._idle_timers[channel] = self._loop.call_later(left, self._idle_check, channel)
+        if self.arbitration and self.ticks.offer(sender, can_id, data, line):
             return
-        self._idle_timers.pop(channel, None)
-        if channel in self._sync_sender and not self._hosts_done(channel):
-            return            # a host still works on the tick (a slow process, not a run's end): wait for it
-        self._end_tick(channel)
-
-    def _hosts_done(self, channel: str) -> bool:
-        """Every host that ever ended a tick on the channel ended the open one (its TICK_DONE is in)."""
-        return self._tick_done.get(channel, set()) >= self._hosts.get(channel, set())
-
-    def _end_tick(self, channel: str) -> None:
-        arbiter = self.arbiters.get(channel)
-        if arbiter is None:
-            return
-        items = [item for item in arbiter.end_tick() if item is not None]
-        items.sort(key=lambda item: item[0].rank)            # stable: queue order within a sender
-        master = self._sync_sender.get(channel)
-        for sender, line, exempt in items:
-            self._deliver(sender, line, master if exempt else None)
-
-    def _deliver(self, sender: _Client, line: bytes, already: _Client | None = None,
-                 only: _Client | None = None) -> None:
-        """To every client on the sender's channel (or ``only``) but the sender and ``already``."""
-        stats = self.stats
-        for client in self._channels[sender.channel] if only is None else (only,):
-            if client is sender or client is already:
-                continue
-            if client.joining is not None and len(client.joining) < JOIN_HOLD_FRAMES:
-                client.joining.append(line)
-                stats.frames_out += 1
-                continue
-            transport = client.writer.transport
-            if transport.is_closing():
-                stats.to_leaving += 1
-                continue
-            if transport.get_write_buffer_size() > self.max_backlog_bytes:
-                stats.dropped += 1
-                client.dropped += 1
-                if not client.backlogged:
-                    client.backlogged = True
-                    self._log(f"{client.name} is not reading: over {self.max_backlog_bytes} bytes waiting, "
-                              "frames to it are dropped")
-                continue
-            if client.backlogged:
-                client.backlogged = False
-                self._log(f"{client.name} reads again ({client.dropped} frames to it dropped so far)")
-            stats.frames_out += 1
-            transport.write(line)
+        self.channels.deliver(sender, line)
 
 
 def serve(port: int = DEFAULT_PORT, verbose: bool = True, max_clients: int = DEFAULT_MAX_CLIENTS,

@@ -36,7 +36,7 @@ def test_32_silent_connections_no_longer_lock_the_real_clients_out():
         try:
             assert until(lambda: hub.stats.evicted + hub.stats.handshake_timeouts >= 32 - MAX_PENDING_PER_ADDRESS,
                          30.0), hub.stats
-            assert len(hub._writers) <= MAX_PENDING_PER_ADDRESS                  # the oldest evicted
+            assert len(hub.admission.writers) <= MAX_PENDING_PER_ADDRESS                  # the oldest evicted
             a, b = client(hub), client(hub)
             try:
                 assert hub.wait_clients(2, 5.0)

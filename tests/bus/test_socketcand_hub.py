@@ -208,6 +208,6 @@ def test_a_client_that_does_not_read_costs_a_bounded_backlog(capsys):
             assert until(lambda: hub.stats.frames_in == n, 60.0)
             stats = hub.stats
             assert stats.dropped > 0 and stats.dropped + stats.frames_out == n
-            waiting = hub._channels["can0"][0].writer.transport.get_write_buffer_size()
+            waiting = hub.channels.clients["can0"][0].writer.transport.get_write_buffer_size()
             assert waiting <= (16 << 10) + 64                   # the bound, plus at most one frame line
     assert "is not reading: over 16384 bytes waiting" in capsys.readouterr().out
