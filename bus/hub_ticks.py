@@ -15,12 +15,12 @@ import time
 from typing import TYPE_CHECKING, Callable
 
 from bus.arbitration import Arbiter, tick_done_ids
-from bus.catalogue import default_catalogue
 from bus.frame import Frame
 from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
 
 if TYPE_CHECKING:
+    from bus.catalogue import Catalogue
     from bus.hub_session import HubClient
     from bus.socketcand_hub import HubStats
 
@@ -37,13 +37,14 @@ Deliver = Callable[..., None]
 class HubTicks:
     """The tick state of every channel of one hub, and the frames it holds."""
 
-    def __init__(self, model_args: tuple, max_held_frames: int, deliver: Deliver, stats: HubStats,
+    def __init__(self, model_args: tuple, cat: Catalogue, max_held_frames: int, deliver: Deliver, stats: HubStats,
                  log: Callable[[str], None]) -> None:
-        """``model_args``: the :class:`Arbiter` arguments ``(bitrate, tick_s, backlog_frames)``."""
+        """``model_args``: the :class:`Arbiter` arguments ``(bitrate, tick_s, backlog_frames)``; ``cat``
+        names the time frames and checks the SYNCs."""
         self._model_args = model_args
         self.max_held_frames = max_held_frames
         self._deliver, self._stats, self._log = deliver, stats, log
-        cat = default_catalogue()
+        self._cat = cat
         self._handshake = tick_done_ids(cat)
         self._rank = {cat[name].frame_id: i for i, name in enumerate(HOST_ORDER)}
         self._sync_spec = cat.by_id[SYNC_ID]
@@ -111,7 +112,7 @@ class HubTicks:
         """A SYNC that passes the receivers' checks on this channel (it then ends the tick)."""
         check = self._sync_checks.get(channel)
         if check is None:
-            check = self._sync_checks[channel] = Receiver(default_catalogue()).checker(self._sync_spec)
+            check = self._sync_checks[channel] = Receiver(self._cat).checker(self._sync_spec)
         if check(Frame(SYNC_ID, payload)) is None:
             return False
         if channel not in self.arbiters:

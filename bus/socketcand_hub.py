@@ -75,6 +75,7 @@ import time
 from dataclasses import dataclass, field
 
 from bus.arbitration import Arbiter
+from bus.catalogue import default_catalogue
 from bus.contract import TICK_S
 from bus.hub_admission import MAX_PENDING_PER_ADDRESS, HubAdmission  # noqa: F401 (a bound named above)
 from bus.hub_channels import HubChannels
@@ -162,9 +163,10 @@ class SocketcandHub:
         self.arbitration = arbitration
         Arbiter(bitrate, tick_s, frozenset(), tx_backlog_frames)          # checks the arguments
         self._model_args = (bitrate, tick_s, tx_backlog_frames)
+        cat = default_catalogue()
         self.admission = HubAdmission(max_clients, max_per_address, self.stats, self._log)
         self.channels = HubChannels(max_backlog_bytes, self.stats, self._log)
-        self.ticks = HubTicks(self._model_args, max_held_frames, self.channels.deliver, self.stats, self._log)
+        self.ticks = HubTicks(self._model_args, cat, max_held_frames, self.channels.deliver, self.stats, self._log)
         self.arbiters, self.retired = self.ticks.arbiters, self.ticks.retired   # channel -> model, summary
         self._loop: asyncio.AbstractEventLoop | None = None
         self._server: asyncio.base_events.Server | None = None
