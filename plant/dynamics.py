@@ -74,7 +74,7 @@ from typing import Callable, Sequence
 from bus.checks import is_finite_real
 from plant.gyrostat_coefficients import GyrostatCoefficients
 from plant.gyrostat_rk4 import step_body_held, step_forced, step_free
-from plant.quaternion import (
+from plant.quaternion import (  # the algebra, also offered from here (__all__)
     Mat3,
     Quat,
     Vec3,
@@ -342,6 +342,7 @@ class Gyrostat:
 __all__ = [
     "INERTIA_SBC_KGM2", "WHEEL_INERTIA_KGM2", "WHEEL_AXES_SBC", "WHEEL_POSITIONS_SBC_M",
     "DEFAULT_STEP_S", "MAX_WHEEL_ANGLE_PER_SUBSTEP_RAD", "wheel_positions_sbc_m",
-    "quat_multiply", "quat_conjugate", "quat_normalise", "quat_from_axis_angle", "quat_to_dcm",
-    "dcm_to_quat", "mat_vec", "mat_t_vec", "GyrostatParameters", "Gyrostat",  # the algebra: plant/quaternion.py
+    "quat_multiply", "quat_conjugate", "quat_normalise", "quat_from_axis_angle", "quat_to_dcm",  # from
+    "dcm_to_quat", "mat_vec", "mat_t_vec",                                                       # plant/quaternion.py
+    "GyrostatParameters", "Gyrostat",
 ]
