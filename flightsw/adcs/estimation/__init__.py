@@ -1,17 +1,15 @@
 """Onboard attitude determination: static solutions (TRIAD, Davenport q-method) and the gyro-less
 multiplicative EKF.  Pure algorithms on numpy arrays; no bus, no plant."""
-from flightsw.adcs.estimation.ekf import (
-    CHI2_2DOF_999,
-    Ekf,
-    EkfParams,
+from flightsw.adcs.estimation.covariance import transition_matrix
+from flightsw.adcs.estimation.ekf import CHI2_2DOF_999, Ekf, EkfParams
+from flightsw.adcs.estimation.error_dynamics import error_dynamics_matrix
+from flightsw.adcs.estimation.measurement_model import (
     MeasurementResult,
     VectorMeasurement,
     apply_error,
     attitude_error_rad,
     attitude_jacobians,
-    error_dynamics_matrix,
     tangent_innovation,
-    transition_matrix,
     vector_measurement_jacobian,
 )
 from flightsw.adcs.estimation.static_attitude import (

@@ -145,17 +145,36 @@ Health (for FDIR)
     trace of the attitude block) or ``sigma_rate_rad_s`` exceed their bounds, or when the mean NIS
     per vector over the last ``nis_window`` vectors (each clipped at the gate, gated ones included)
     exceeds ``nis_mean_max`` (expected 2).  It is not latched: FDIR debounces it and re-initialises.
+
+Where the parts are (this module: the parameters and the filter's state and bookkeeping)
+    ``measurement_model.py`` the vectors, innovations and ``H``; ``measurement_update.py`` the gate
+    and the iterated update; ``prediction.py`` the sub-steps, with ``error_dynamics.py`` (``F``),
+    ``covariance.py`` (``Phi``, the eigenvalue floor), ``process_noise.py`` (``Q``) and
+    ``rigid_body_model.py`` (the RK4 step); ``state_layout.py`` the optional blocks (and
+    ``MAX_INERTIA_ERROR``); ``nis_monitor.py`` the NIS health; all in flightsw/adcs/estimation/.
 """
 from __future__ import annotations
 
 import math
-from collections import deque
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Sequence
 
 import numpy as np
 
 from flightsw.adcs import quaternion as quat
+from flightsw.adcs.estimation.covariance import condition
+from flightsw.adcs.estimation.measurement_model import (
+    MeasurementResult,
+    VectorMeasurement,
+    apply_error,
+    stack_measurements,
+)
+from flightsw.adcs.estimation.measurement_update import iterated_update, prior_nis
+from flightsw.adcs.estimation.nis_monitor import NisMonitor
+from flightsw.adcs.estimation.prediction import predict
+from flightsw.adcs.estimation.process_noise import ProcessNoise
+from flightsw.adcs.estimation.rigid_body_model import InertiaForms, inertia_forms
+from flightsw.adcs.estimation.state_layout import StateLayout
 
 # ------------------------------------------------------------------------------------ constants
 
@@ -168,8 +187,6 @@ CHI2_2DOF_999: float = -2.0 * math.log(1.0 - 0.999)
 
 #: Random walk densities whose zero leaves their states out of the filter.
 OPTIONAL_STATES = ("torque_random_walk_nm_sqrt_s", "dipole_random_walk_am2_sqrt_s", "inertia_random_walk_sqrt_s")
-#: Largest relative error of a principal moment the inertia states may reach.
-MAX_INERTIA_ERROR = 0.5
 
 @dataclass(frozen=True)
 class EkfParams:
@@ -262,247 +279,6 @@ class EkfParams:
                              f"nis_window ({self.nis_window})")
 
 
-# ------------------------------------------------------------------------------------ measurements
-
-@dataclass(frozen=True)
-class VectorMeasurement:
-    """One unit-vector observation: ``b_sbc`` measured in body axes, ``r_ref`` the same direction
-    in the inertial frame (from the onboard models: IGRF, sun almanac, star catalogue), ``sigma_rad``
-    its tangential 1-sigma per axis (e.g. magnetometer ``0.5 uT / |B|``).  Vectors are normalised on
-    construction; ValueError for non-finite, zero or wrongly shaped vectors and non-positive sigma."""
-
-    b_sbc: np.ndarray
-    r_ref: np.ndarray
-    sigma_rad: float
-    name: str = ""
-
-    def __post_init__(self) -> None:
-        for nm in ("b_sbc", "r_ref"):
-            a = np.array(getattr(self, nm), dtype=float).reshape(-1)
-            if a.shape != (3,) or not np.all(np.isfinite(a)):
-                raise ValueError(f"VectorMeasurement.{nm} must be a finite 3-vector, got {a!r}")
-            n = math.sqrt(float(a @ a))
-            if not n > 1e-300:
-                raise ValueError(f"VectorMeasurement.{nm} must be non-zero")
-            object.__setattr__(self, nm, a / n)
-        s = self.sigma_rad
-        if isinstance(s, bool) or not isinstance(s, (int, float, np.floating)) or \
-                not (math.isfinite(s) and s > 0.0):
-            raise ValueError(f"VectorMeasurement.sigma_rad must be a positive finite number, got {s!r}")
-        object.__setattr__(self, "sigma_rad", float(s))
-
-
-@dataclass(frozen=True)
-class MeasurementResult:
-    """Outcome for one vector of an update: ``accepted`` (passed the gate and was used), ``nis``
-    (2-dof normalised innovation squared against the prior), ``innovation_sbc`` (tangent-plane
-    innovation at the prior, body axes, rad: from ``A r`` towards ``b_meas``, length the angle
-    between them), ``name`` copied from the measurement."""
-
-    accepted: bool
-    nis: float
-    innovation_sbc: np.ndarray
-    name: str = ""
-
-
-# ------------------------------------------------------------------------------------ helpers
-
-def skew_stack(v: np.ndarray) -> np.ndarray:
-    """``[v_k x]`` for each row of an (m, 3) array: shape (m, 3, 3)."""
-    m = v.shape[0]
-    s = np.zeros((m, 3, 3))
-    s[:, 0, 1] = -v[:, 2]
-    s[:, 0, 2] = v[:, 1]
-    s[:, 1, 0] = v[:, 2]
-    s[:, 1, 2] = -v[:, 0]
-    s[:, 2, 0] = -v[:, 1]
-    s[:, 2, 1] = v[:, 0]
-    return s
-
-
-def apply_error(q_bi: np.ndarray, dtheta_rad: np.ndarray) -> np.ndarray:
-    """``dq(dtheta) (x) q``: the attitude a body-frame rotation error ``dtheta`` (rad) away."""
-    dtheta = np.asarray(dtheta_rad, dtype=float)
-    ang = float(np.linalg.norm(dtheta))
-    if ang < 1e-300:
-        return quat.normalise(q_bi)
-    return quat.normalise(quat.multiply(quat.from_axis_angle(dtheta, ang), q_bi))
-
-
-def attitude_error_rad(q_true: np.ndarray, q_est: np.ndarray) -> np.ndarray:
-    """Rotation vector ``dtheta`` (rad, body axes) with ``q_true = dq(dtheta) (x) q_est``."""
-    dq = quat.normalise(quat.multiply(q_true, quat.conjugate(q_est)))
-    s = float(np.linalg.norm(dq[:3]))
-    if s < 1e-300:
-        return np.zeros(3)
-    return dq[:3] * (2.0 * math.atan2(s, dq[3]) / s)
-
-
-def tangent_innovation(b_meas: np.ndarray, b_pred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Tangent-plane innovations (rows, rad) of unit vectors ``b_meas`` at ``b_pred`` (both (m, 3)),
-    and a mask of the antipodal rows, where the direction is undefined (returned as zero)."""
-    c = np.einsum("ij,ij->i", b_meas, b_pred)
-    yt = b_meas - c[:, None] * b_pred
-    s = np.sqrt(np.einsum("ij,ij->i", yt, yt))
-    ang = np.arctan2(s, c)
-    ok = s > 1e-15
-    scale = np.where(ok, ang / np.where(ok, s, 1.0), 0.0)
-    return yt * scale[:, None], (~ok) & (c < 0.0)
-
-
-def attitude_jacobians(b_pred_sbc: np.ndarray) -> np.ndarray:
-    """Attitude columns of ``H`` for each predicted vector ``b = A r`` (rows of an (m, 3) array):
-    ``d(A r)/d(dtheta) = [b x]``, shape (m, 3, 3).  The filter's update uses exactly this."""
-    return skew_stack(b_pred_sbc)
-
-
-def vector_measurement_jacobian(q_bi: np.ndarray, r_ref: np.ndarray) -> np.ndarray:
-    """``H = [[A(q) r x], 0]`` (3x6): sensitivity of ``A(q) r`` to the error state ``(dtheta, dw)``."""
-    h = np.zeros((3, 6))
-    b = quat.to_dcm(q_bi) @ np.asarray(r_ref, dtype=float)
-    h[:, :3] = attitude_jacobians(b[None, :])[0]
-    return h
-
-
-def error_dynamics_matrix(w_bi: np.ndarray, inertia: np.ndarray, h_wheels_sbc: np.ndarray,
-                          inertia_inv: np.ndarray | None = None, torque_states: bool = False,
-                          field_sbc_t: np.ndarray | None = None, moments_kg_m2: np.ndarray | None = None,
-                          torque_sbc: np.ndarray | None = None) -> np.ndarray:
-    """Continuous error-dynamics matrix ``F`` at rate ``w_bi`` (see the module docstring): 6x6,
-    plus 3 torque-state columns with ``torque_states``, plus 3 dipole-state columns when the field
-    ``field_sbc_t`` (T, body axes) is given, plus 3 inertia-state columns when the model's principal
-    moments ``moments_kg_m2`` (``diag J``, kg m^2) and the total torque ``torque_sbc`` (N m) are.
-    ``inertia`` is then the estimated ``J_e``."""
-    w = np.asarray(w_bi, dtype=float)
-    j = np.asarray(inertia, dtype=float)
-    jinv = np.linalg.inv(j) if inertia_inv is None else inertia_inv
-    wx = quat.skew(w)
-    ld = j @ w + np.asarray(h_wheels_sbc, dtype=float)
-    n = 6 + 3 * bool(torque_states) + 3 * (field_sbc_t is not None) + 3 * (moments_kg_m2 is not None)
-    f = np.zeros((n, n))
-    f[:3, :3] = -wx
-    f[0, 3] = f[1, 4] = f[2, 5] = 1.0
-    f[3:6, 3:6] = jinv @ (quat.skew(ld) - wx @ j)
-    k = 6
-    if torque_states:
-        f[3:6, 6:9] = jinv
-        k = 9
-    if field_sbc_t is not None:
-        f[3:6, k:k + 3] = -jinv @ quat.skew(np.asarray(field_sbc_t, dtype=float))
-        k += 3
-    if moments_kg_m2 is not None:
-        if torque_sbc is None:
-            raise ValueError("torque_sbc: the inertia-state columns need the total torque (N m, body axes)")
-        d = np.asarray(moments_kg_m2, dtype=float)
-        accel = jinv @ (np.asarray(torque_sbc, dtype=float) - quat.cross3(w, ld))
-        f[3:6, k:k + 3] = -jinv @ (np.diag(d * accel) + wx * (d * w))
-    return f
-
-
-def _error_dynamics_diagonal(w: Sequence[float], j: Sequence[float], jinv: Sequence[float],
-                             hw: Sequence[float], n: int, torque_states: bool,
-                             field: Sequence[float] | None, moments: Sequence[float] | None,
-                             torque: Sequence[float]) -> np.ndarray:
-    """:func:`error_dynamics_matrix` for a diagonal inertia (``j``, ``jinv``: the diagonals), written
-    out on floats and made in one array.  With a diagonal J every entry of the numpy products is a
-    single product (the others are exact zeros), so the entries are the same bits whichever way the
-    products are summed (tests/flightsw/adcs/test_ekf_batched.py)."""
-    w0, w1, w2 = w
-    j0, j1, j2 = j
-    k0, k1, k2 = jinv
-    h0, h1, h2 = hw
-    l0, l1, l2 = j0 * w0 + h0, j1 * w1 + h1, j2 * w2 + h2          # L = J w + h_w
-    f = [0.0] * (n * n)
-    f[0:6] = [-0.0, w2, -w1, 1.0, 0.0, 0.0]                        # -[w x], I
-    f[n:n + 6] = [-w2, -0.0, w0, 0.0, 1.0, 0.0]
-    f[2 * n:2 * n + 6] = [w1, -w0, -0.0, 0.0, 0.0, 1.0]
-    # J^-1 ([L x] - [w x] J): [w x] J has entries wx_ik j_k
-    r3, r4, r5 = 3 * n + 3, 4 * n + 3, 5 * n + 3
-    f[r3:r3 + 3] = [k0 * (0.0 - 0.0 * j0), k0 * (-l2 - -w2 * j1), k0 * (l1 - w1 * j2)]
-    f[r4:r4 + 3] = [k1 * (l2 - w2 * j0), k1 * (0.0 - 0.0 * j1), k1 * (-l0 - -w0 * j2)]
-    f[r5:r5 + 3] = [k2 * (-l1 - -w1 * j0), k2 * (l0 - w0 * j1), k2 * (0.0 - 0.0 * j2)]
-    c = 6                                                          # the next block's first column
-    if torque_states:
-        f[r3 + 3], f[r4 + 4], f[r5 + 5] = k0, k1, k2
-        c = 9
-    if field is not None:                                          # -J^-1 [B x]
-        b0, b1, b2 = field
-        m0, m1, m2 = -k0, -k1, -k2
-        f[r3 + c - 3:r3 + c] = [m0 * 0.0, m0 * -b2, m0 * b1]
-        f[r4 + c - 3:r4 + c] = [m1 * b2, m1 * 0.0, m1 * -b0]
-        f[r5 + c - 3:r5 + c] = [m2 * -b1, m2 * b0, m2 * 0.0]
-        c += 3
-    if moments is not None:                                        # -J^-1 (D diag(a) + [w x] D diag(w))
-        d0, d1, d2 = moments
-        t0, t1, t2 = torque
-        x0, x1, x2 = quat.cross_f((w0, w1, w2), (l0, l1, l2))
-        a0, a1, a2 = k0 * (t0 - x0), k1 * (t1 - x1), k2 * (t2 - x2)
-        u0, u1, u2 = d0 * w0, d1 * w1, d2 * w2
-        m0, m1, m2 = -k0, -k1, -k2
-        f[r3 + c - 3:r3 + c] = [m0 * (d0 * a0 + 0.0 * u0), m0 * (0.0 + -w2 * u1), m0 * (0.0 + w1 * u2)]
-        f[r4 + c - 3:r4 + c] = [m1 * (0.0 + w2 * u0), m1 * (d1 * a1 + 0.0 * u1), m1 * (0.0 + -w0 * u2)]
-        f[r5 + c - 3:r5 + c] = [m2 * (0.0 + -w1 * u0), m2 * (0.0 + w0 * u1), m2 * (d2 * a2 + 0.0 * u2)]
-    return np.array(f).reshape(n, n)
-
-
-_EYE: dict[int, np.ndarray] = {}
-_EPS = float(np.finfo(float).eps)
-
-
-def _eye(n: int) -> np.ndarray:
-    """The n x n identity, made once (read only)."""
-    if n not in _EYE:
-        e = np.eye(n)
-        e.flags.writeable = False
-        _EYE[n] = e
-    return _EYE[n]
-
-
-def transition_matrix(f: np.ndarray, dt: float) -> np.ndarray:
-    """``Phi = I + F dt + (F dt)^2/2 + (F dt)^3/6`` (the size of F)."""
-    a = f * dt
-    a2 = a @ a
-    return _eye(len(f)) + a + 0.5 * a2 + (a2 @ a) / 6.0
-
-
-def _rk4_step(q: Sequence[float], w: Sequence[float], h: float, jf: Sequence[float],
-              kf: Sequence[float], hw: Sequence[float], n: Sequence[float]):
-    """One RK4 step of (q, w) with held ``h_w`` and torque; unrolled floats (numpy's per-call cost
-    dominates at this size, see plant/dynamics.py).  ``jf``, ``kf``: J and J^-1 row-major.
-    The flight software's own rigid-body model, kept apart from the truth's (plant/dynamics.py) on
-    purpose: the estimator must not share the plant's code or its errors."""
-    j00, j01, j02, j10, j11, j12, j20, j21, j22 = jf
-    k00, k01, k02, k10, k11, k12, k20, k21, k22 = kf
-    hx, hy, hz = hw
-    nx, ny, nz = n
-
-    def f(wx, wy, wz, qx, qy, qz, qw):
-        lx = j00 * wx + j01 * wy + j02 * wz + hx
-        ly = j10 * wx + j11 * wy + j12 * wz + hy
-        lz = j20 * wx + j21 * wy + j22 * wz + hz
-        rx = nx - (wy * lz - wz * ly)
-        ry = ny - (wz * lx - wx * lz)
-        rz = nz - (wx * ly - wy * lx)
-        return (k00 * rx + k01 * ry + k02 * rz,
-                k10 * rx + k11 * ry + k12 * rz,
-                k20 * rx + k21 * ry + k22 * rz,
-                0.5 * (wz * qy - wy * qz + qw * wx),
-                0.5 * (wx * qz - wz * qx + qw * wy),
-                0.5 * (wy * qx - wx * qy + qw * wz),
-                -0.5 * (wx * qx + wy * qy + wz * qz))
-
-    y0 = (w[0], w[1], w[2], q[0], q[1], q[2], q[3])
-    k1 = f(*y0)
-    hh = 0.5 * h
-    k2 = f(*[a + hh * b for a, b in zip(y0, k1)])
-    k3 = f(*[a + hh * b for a, b in zip(y0, k2)])
-    k4 = f(*[a + h * b for a, b in zip(y0, k3)])
-    h6 = h / 6.0
-    y = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(y0, k1, k2, k3, k4)]
-    qn = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
-    return (y[3] / qn, y[4] / qn, y[5] / qn, y[6] / qn), (y[0], y[1], y[2])
-
-
 def _finite_array(name: str, v, shape: tuple[int, ...]) -> np.ndarray:
     try:
         a = np.asarray(v, dtype=float)
@@ -519,38 +295,6 @@ def _finite_array(name: str, v, shape: tuple[int, ...]) -> np.ndarray:
 
 # ------------------------------------------------------------------------------------ the filter
 
-@dataclass
-class _Inertia:
-    j: np.ndarray = field(default_factory=lambda: np.full((3, 3), np.nan))
-    jinv: np.ndarray = field(default_factory=lambda: np.eye(3))
-    jf: tuple = ()
-    kf: tuple = ()
-    jmin: float = 1.0
-    diag: tuple | None = None       # (diag J, diag J^-1) when J is diagonal
-
-
-def _inertia_of(j: np.ndarray, name: str) -> _Inertia:
-    """The cached forms of a symmetric positive definite inertia ``j`` (ValueError naming ``name``).
-    A diagonal ``j`` (the flight's) skips LAPACK: its eigenvalues are the diagonal and its inverse
-    is ``1 / J_ii``, the very numbers LAPACK returns for it."""
-    jl = j.tolist()
-    (a, b, c), (d, e, f), (g, h, i) = jl
-    if b == c == d == f == g == h == 0.0:
-        if not min(a, e, i) > 0.0:
-            raise ValueError(f"{name} must be positive definite")
-        inv = (1.0 / a, 1.0 / e, 1.0 / i)
-        jinv = np.diag(inv)
-        return _Inertia(j.copy(), jinv, tuple(j.ravel().tolist()), tuple(jinv.ravel().tolist()), min(a, e, i),
-                        ((a, e, i), inv))
-    if np.max(np.abs(j - j.T)) > 1e-9 * float(np.max(np.abs(j))):
-        raise ValueError(f"{name} must be symmetric")
-    jmin = float(np.linalg.eigvalsh(j)[0])
-    if jmin <= 0.0:
-        raise ValueError(f"{name} must be positive definite")
-    jinv = np.linalg.inv(j)
-    return _Inertia(j.copy(), jinv, tuple(j.ravel().tolist()), tuple(jinv.ravel().tolist()), jmin)
-
-
 class Ekf:
     """Gyro-less multiplicative EKF on ``(q_bi, w_bi)`` with vector measurements.
 
@@ -566,31 +310,25 @@ class Ekf:
     def __init__(self, params: EkfParams | None = None) -> None:
         self.params = params if params is not None else EkfParams()
         p = self.params
-        self._q = np.array([0.0, 0.0, 0.0, 1.0])
-        self._w = np.zeros(3)
-        self._b = np.zeros(3)
-        self._m = np.zeros(3)
-        self._e = np.zeros(3)
-        self._torque_states = p.torque_random_walk_nm_sqrt_s > 0.0
-        self._dipole_states = p.dipole_random_walk_am2_sqrt_s > 0.0
-        self._inertia_states = p.inertia_random_walk_sqrt_s > 0.0
-        self._im = 6 + 3 * self._torque_states      # first dipole state (when there are any)
-        self._ie = self._im + 3 * self._dipole_states   # first inertia state (when there are any)
-        self._n = self._ie + 3 * self._inertia_states
-        self._p = np.zeros((self._n, self._n))
+        self._layout = StateLayout.of(p)
+        self._set_state(np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3), np.zeros((self._layout.size,) * 2))
         self._initialised = False
-        self._inertia = _Inertia()
-        self._nis = deque(maxlen=p.nis_window)
-        self._nis_clip = p.gate_chi2 if math.isfinite(p.gate_chi2) else math.inf
-        sw2, sa2 = p.rate_random_walk_rad_s_sqrt_s ** 2, p.attitude_noise_rad_sqrt_s ** 2
-        self._q_coeffs = (sa2, sw2)
-        self._qd_cache: dict[tuple, np.ndarray] = {}
+        self._inertia = InertiaForms()
+        self._nis = NisMonitor(p.nis_window, p.nis_min_samples, p.nis_mean_max, p.gate_chi2)
+        self._noise = ProcessNoise(p, self._layout)
         self.rejected_by_gate = 0
         self.accepted_count = 0
         self.update_count = 0
         self.propagate_count = 0
         self.covariance_repairs = 0
         self.iterations_last = 0
+
+    def _set_state(self, q: np.ndarray, w: np.ndarray, pm: np.ndarray) -> None:
+        """Attitude, rate and covariance; the torque, dipole and inertia estimates at zero."""
+        self._q, self._w, self._p = q, w, pm
+        self._b = np.zeros(3)
+        self._m = np.zeros(3)
+        self._e = np.zeros(3)
 
     # ------------------------------------------------------------------ state access
     @property
@@ -630,7 +368,7 @@ class Ekf:
     @property
     def has_dipole_states(self) -> bool:
         """Built with residual-dipole states: :meth:`propagate` then needs the field."""
-        return self._dipole_states
+        return self._layout.dipole
 
     @property
     def residual_dipole_am2(self) -> np.ndarray:
@@ -644,7 +382,7 @@ class Ekf:
 
     @property
     def has_inertia_states(self) -> bool:
-        return self._inertia_states
+        return self._layout.inertia
 
     @property
     def inertia_error(self) -> np.ndarray:
@@ -665,7 +403,7 @@ class Ekf:
     @property
     def nis_mean(self) -> float:
         """Mean per-vector NIS over the window (clipped at the gate); NaN while empty."""
-        return sum(self._nis) / len(self._nis) if self._nis else math.nan
+        return self._nis.mean
 
     @property
     def health_reason(self) -> str:
@@ -681,7 +419,7 @@ class Ekf:
             return "attitude_covariance"
         if self.sigma_rate_rad_s > p.max_sigma_rate_rad_s:
             return "rate_covariance"
-        if len(self._nis) >= p.nis_min_samples and self.nis_mean > p.nis_mean_max:
+        if self._nis.diverged:
             return "nis"
         return "ok"
 
@@ -689,14 +427,12 @@ class Ekf:
     def healthy(self) -> bool:
         return self.health_reason == "ok"
 
+
     # ------------------------------------------------------------------ initialise
     def set_rate_noise(self, rate_random_walk_rad_s_sqrt_s: float) -> None:
         """Change the rate random walk density from the next propagation on (a scheduled process
         noise: larger while slewing and dumping, smaller while pointing quietly)."""
-        sw = float(rate_random_walk_rad_s_sqrt_s)
-        if not (math.isfinite(sw) and sw > 0):
-            raise ValueError(f"rate_random_walk_rad_s_sqrt_s: expected a positive finite number, got {sw!r}")
-        self._q_coeffs = (self._q_coeffs[0], sw * sw)
+        self._noise.set_rate_noise(rate_random_walk_rad_s_sqrt_s)
 
     def initialise(self, q_bi: Sequence[float], w_bi: Sequence[float],
                    P0: np.ndarray | None = None) -> None:  # noqa: N803
@@ -708,36 +444,23 @@ class Ekf:
         if float(np.linalg.norm(q)) < 1e-12:
             raise ValueError("q_bi must be non-zero")
         w = _finite_array("w_bi", w_bi, (3,))
-        p = self.params
-        if P0 is None:
-            P0 = np.diag([p.initial_sigma_attitude_rad ** 2] * 3 + [p.initial_sigma_rate_rad_s ** 2] * 3)
-        if self._n > 6 and np.shape(P0) == (6, 6):
-            extra = [p.initial_sigma_torque_nm ** 2] * 3 * self._torque_states \
-                + [p.initial_sigma_dipole_am2 ** 2] * 3 * self._dipole_states \
-                + [p.initial_sigma_inertia ** 2] * 3 * self._inertia_states
-            P0 = np.block([[np.asarray(P0, dtype=float), np.zeros((6, len(extra)))],
-                           [np.zeros((len(extra), 6)), np.diag(extra)]])
-        P0 = _finite_array("P0", P0, (self._n, self._n))
+        p, n = self.params, self._layout.size
+        P0 = _finite_array("P0", self._layout.full_covariance(P0, p), (n, n))
         if np.max(np.abs(P0 - P0.T)) > 1e-9 * max(float(np.max(np.abs(P0))), 1e-300):
             raise ValueError("P0 must be symmetric")
         if float(np.linalg.eigvalsh(P0)[0]) <= 0.0:
             raise ValueError("P0 must be positive definite")
-        self._q = quat.normalise(q)
-        self._w = w.copy()
-        self._b = np.zeros(3)
-        self._m = np.zeros(3)
-        self._e = np.zeros(3)
-        self._p = P0.copy()
+        self._set_state(quat.normalise(q), w.copy(), P0.copy())
         self._nis.clear()
         self._initialised = True
 
     # ------------------------------------------------------------------ propagation
-    def _set_inertia(self, inertia) -> _Inertia:
+    def _set_inertia(self, inertia) -> InertiaForms:
         c = self._inertia
         j = np.asarray(inertia, dtype=float)
         if j.shape == (3, 3) and np.array_equal(j, c.j):
             return c
-        self._inertia = _inertia_of(_finite_array("inertia", inertia, (3, 3)), "inertia")
+        self._inertia = inertia_forms(_finite_array("inertia", inertia, (3, 3)), "inertia")
         return self._inertia
 
     def propagate(self, dt: float, inertia: np.ndarray, h_wheels_sbc: Sequence[float],
@@ -757,72 +480,26 @@ class Ekf:
         c = self._set_inertia(inertia)
         hw = _finite_array("h_wheels_sbc", h_wheels_sbc, (3,))
         tq = _finite_array("torque_sbc", torque_sbc, (3,))
+        layout = self._layout
         field_b = None
-        if self._dipole_states:
+        if layout.dipole:
             if field_sbc_t is None:
                 raise ValueError("field_sbc_t: the filter has dipole states and needs the field (T, body axes)")
             field_b = _finite_array("field_sbc_t", field_sbc_t, (3,))
             tq = tq + quat.cross3(self._m, field_b)
-        p = self.params
         moments = None
-        if self._inertia_states:                    # fly the estimated J_e = J + diag(J_ii e_i)
+        if layout.inertia:                          # fly the estimated J_e = J + diag(J_ii e_i)
             moments = np.diag(c.j).copy()
-            c = _inertia_of(c.j + np.diag(moments * self._e), "inertia with the learnt moment errors")
-        wn = float(np.linalg.norm(self._w)) + float(np.linalg.norm(hw)) / c.jmin
-        n = max(1, math.ceil(dt / p.max_substep_s - 1e-9),
-                math.ceil(wn * dt / p.max_substep_rotation_rad - 1e-9))
-        n = min(n, p.max_substeps)
-        h = dt / n
-        qd = self._process_noise(h)
-        tq = tq + self._b
-        hw_t, tq_t = tuple(hw.tolist()), tuple(tq.tolist())
-        q, w = tuple(self._q.tolist()), tuple(self._w.tolist())
-        pm = self._p
-        fb = None if field_b is None else tuple(field_b.tolist())
-        mo = None if moments is None else tuple(moments.tolist())
-        for _ in range(n):
-            if c.diag is not None:
-                f = _error_dynamics_diagonal(w, c.diag[0], c.diag[1], hw_t, self._n, self._torque_states,
-                                             fb, mo, tq_t)
-            else:
-                f = error_dynamics_matrix(np.array(w), c.j, hw, c.jinv, self._torque_states, field_b, moments, tq)
-            phi = transition_matrix(f, h)
-            pm = phi @ pm @ phi.T + qd
-            q, w = _rk4_step(q, w, h, c.jf, c.kf, hw_t, tq_t)
-        self._q = quat.normalise(np.array(q))
-        self._w = np.array(w)
+            c = inertia_forms(c.j + np.diag(moments * self._e), "inertia with the learnt moment errors")
+        self._q, self._w, pm = predict(self._q, self._w, self._p, dt, c, hw, tq + self._b, layout.torque,
+                                       field_b, moments, self._noise, self.params)
         self._p = self._condition(pm)
         self.propagate_count += 1
 
-    def _process_noise(self, h: float) -> np.ndarray:
-        """Q over a sub-step ``h`` (module docstring), kept per (h, rate noise): the read-only array."""
-        sa2, sw2 = self._q_coeffs
-        key = (h, sa2, sw2)
-        qd = self._qd_cache.get(key)
-        if qd is not None:
-            return qd
-        p = self.params
-        qd = np.zeros((self._n, self._n))
-        qaa, qaw, qww = sa2 * h + sw2 * h ** 3 / 3.0, 0.5 * sw2 * h * h, sw2 * h
-        for i in range(3):
-            qd[i, i] = qaa
-            qd[i, i + 3] = qd[i + 3, i] = qaw
-            qd[i + 3, i + 3] = qww
-            if self._torque_states:
-                qd[i + 6, i + 6] = p.torque_random_walk_nm_sqrt_s ** 2 * h
-            if self._dipole_states:
-                qd[self._im + i, self._im + i] = p.dipole_random_walk_am2_sqrt_s ** 2 * h
-            if self._inertia_states:
-                qd[self._ie + i, self._ie + i] = p.inertia_random_walk_sqrt_s ** 2 * h
-        qd.flags.writeable = False
-        if len(self._qd_cache) >= 16:                # bounded: a few step lengths recur
-            self._qd_cache.clear()
-        self._qd_cache[key] = qd
-        return qd
-
     # ------------------------------------------------------------------ update
     def update(self, measurements: Sequence[VectorMeasurement]) -> list[MeasurementResult]:
-        """Gate and fuse any number of vector measurements taken at the current time.
+        """Gate and fuse any number of vector measurements taken at the current time
+        (flightsw/adcs/estimation/measurement_update.py).
 
         Returns one :class:`MeasurementResult` per measurement, in order.
         """
@@ -833,33 +510,14 @@ class Ekf:
             return []
         p = self.params
         self.update_count += 1
-        refs = np.empty((m, 3))
-        meas = np.empty((m, 3))
-        r_var = np.empty(m)
-        for k, z in enumerate(measurements):
-            if not isinstance(z, VectorMeasurement):
-                raise TypeError(f"measurements[{k}] must be a VectorMeasurement, got {type(z).__name__}")
-            refs[k] = z.r_ref
-            meas[k] = z.b_sbc
-            s = max(z.sigma_rad, p.measurement_sigma_floor_rad)
-            r_var[k] = s * s
-        q0, w0, p0 = self._q, self._w, self._p
-        paa = p0[:3, :3]
-
-        # prior linearisation of every vector; its diagonal blocks give the per-vector gate
-        bp = refs @ quat.to_dcm(q0).T
-        y, degenerate = tangent_innovation(meas, bp)
-        hs = attitude_jacobians(bp)                               # (m, 3, 3)
-        s_blocks = hs @ paa @ hs.transpose(0, 2, 1)
-        s_blocks[:, [0, 1, 2], [0, 1, 2]] += r_var[:, None]
-        nis = np.einsum("ij,ij->i", y, np.linalg.solve(s_blocks, y[:, :, None])[:, :, 0])
-        if degenerate.any():
-            nis[degenerate] = math.pi ** 2 / np.trace(s_blocks[degenerate], axis1=1, axis2=2)
+        refs, meas, r_var = stack_measurements(measurements, p.measurement_sigma_floor_rad)
+        q0, p0 = self._q, self._p
+        nis, y, hs = prior_nis(q0, p0[:3, :3], refs, meas, r_var)
         accepted = nis <= p.gate_chi2
         results = []
         for k in range(m):
             v = float(nis[k])
-            self._nis.append(min(v, self._nis_clip) if math.isfinite(v) else self._nis_clip)
+            self._nis.record(v)
             results.append(MeasurementResult(bool(accepted[k]), v, y[k].copy(), measurements[k].name))
         n_acc = int(np.count_nonzero(accepted))
         self.rejected_by_gate += m - n_acc
@@ -867,70 +525,17 @@ class Ekf:
         if n_acc == 0:
             self.iterations_last = 0
             return results
-
         idx = np.flatnonzero(accepted)
-        refs_a, meas_a = refs[idx], meas[idx]
-        rdiag = np.repeat(r_var[idx], 3)
-        ha = hs[idx].reshape(3 * n_acc, 3)                         # attitude columns of H
-        ya = y[idx].reshape(-1)
-        dx = np.zeros(self._n)
-        it = 0
-        while True:
-            it += 1
-            pht = p0[:, :3] @ ha.T                                 # P H^T, (6, 3n)
-            s = ha @ pht[:3] + np.diag(rdiag)
-            k_gain = np.linalg.solve(s, pht.T).T                   # P H^T S^-1 (S symmetric)
-            dx_new = k_gain @ (ya + ha @ dx[:3])
-            moved = float(np.linalg.norm(dx_new[:3] - dx[:3]))
-            dx = dx_new
-            if moved <= p.iteration_threshold_rad or it >= p.max_iterations:
-                break
-            qi = apply_error(q0, dx[:3])
-            bpi = refs_a @ quat.to_dcm(qi).T
-            ya = tangent_innovation(meas_a, bpi)[0].reshape(-1)
-            ha = attitude_jacobians(bpi).reshape(3 * n_acc, 3)
-        self.iterations_last = it
-        ikh = np.eye(self._n)
-        ikh[:, :3] -= k_gain @ ha
-        pn = ikh @ p0 @ ikh.T + (k_gain * rdiag) @ k_gain.T
+        dx, pn, self.iterations_last = iterated_update(q0, p0, refs[idx], meas[idx], r_var[idx], hs[idx], y[idx],
+                                                       p.iteration_threshold_rad, p.max_iterations)
         self._q = apply_error(q0, dx[:3])
-        self._w = w0 + dx[3:6]
-        if self._torque_states:
-            self._b = self._b + dx[6:9]
-        if self._dipole_states:
-            self._m = self._m + dx[self._im:self._im + 3]
-        if self._inertia_states:
-            self._e = np.clip(self._e + dx[self._ie:], -MAX_INERTIA_ERROR, MAX_INERTIA_ERROR)
+        self._w = self._w + dx[3:6]
+        self._b, self._m, self._e = self._layout.corrected(self._b, self._m, self._e, dx)
         self._p = self._condition(pn)
         return results
 
-    # ------------------------------------------------------------------ internals
     def _condition(self, pm: np.ndarray) -> np.ndarray:
-        """Symmetrise and floor the eigenvalues (positive definite)."""
-        pm = 0.5 * (pm + pm.T)
-        floor = self.params.covariance_eigen_floor
-        if not np.all(np.isfinite(pm)):
-            return pm                        # reported by health_reason; never hidden
-        if self._clearly_above_floor(pm, floor):
-            return pm
-        evals, evecs = np.linalg.eigh(pm)
-        if evals[0] < floor:
-            self.covariance_repairs += 1
-            pm = (evecs * np.maximum(evals, floor)) @ evecs.T
-            pm = 0.5 * (pm + pm.T)
+        """Symmetrised, eigenvalues floored (flightsw/adcs/estimation/covariance.py); counts the repairs."""
+        pm, repaired = condition(pm, self.params.covariance_eigen_floor)
+        self.covariance_repairs += repaired
         return pm
-
-    @staticmethod
-    def _clearly_above_floor(pm: np.ndarray, floor: float) -> bool:
-        """True when the smallest eigenvalue of ``pm`` is surely above ``floor``: the Cholesky factor
-        of ``pm - c I`` exists with ``c = floor + 2 n (n + 1) eps trace(pm)``, which exceeds the
-        backward errors of the factorisation and of ``eigh`` (both ``O(n eps |P|)``, Golub & Van
-        Loan 2013, Secs. 4.2.6 and 8.4), so ``eigh`` would find nothing to repair either.  About
-        10x cheaper than ``eigh``; when False, ``eigh`` decides."""
-        n = len(pm)
-        c = floor + 2.0 * n * (n + 1) * _EPS * float(np.trace(pm))
-        try:
-            np.linalg.cholesky(pm - c * _eye(n))
-        except np.linalg.LinAlgError:
-            return False
-        return True

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from flightsw.adcs.estimation.ekf import VectorMeasurement
+from flightsw.adcs.estimation.measurement_model import VectorMeasurement
 from flightsw.adcs.estimation.wheel_momentum import WheelMomentumHistory
 from flightsw.adcs.stages.records import CycleInputs
 from flightsw.adcs.wheel_health import ROTOR_INERTIA_KG_M2 as WHEEL_IW, WheelFrictionEstimator

@@ -14,7 +14,7 @@ import numpy as np
 
 from flightsw.adcs.control.attitude_control import AttitudeCommand
 from flightsw.adcs.control.reference import Reference
-from flightsw.adcs.estimation.ekf import VectorMeasurement
+from flightsw.adcs.estimation.measurement_model import VectorMeasurement
 
 
 @dataclass(frozen=True, slots=True)

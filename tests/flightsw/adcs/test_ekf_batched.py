@@ -4,9 +4,10 @@ repair the eigen-decomposition would make."""
 import numpy as np
 from hypothesis import given, strategies as st
 
-from flightsw.adcs.estimation.ekf import (
-    Ekf, EkfParams, _error_dynamics_diagonal, _inertia_of, error_dynamics_matrix, transition_matrix,
-)
+from flightsw.adcs.estimation.covariance import clearly_above_floor, transition_matrix
+from flightsw.adcs.estimation.ekf import Ekf, EkfParams
+from flightsw.adcs.estimation.error_dynamics import error_dynamics_diagonal, error_dynamics_matrix
+from flightsw.adcs.estimation.rigid_body_model import inertia_forms
 
 comp = st.floats(-1.0, 1.0, allow_nan=False)
 vec = st.tuples(comp, comp, comp)
@@ -17,7 +18,7 @@ moments = st.tuples(moment, moment, moment)
 @given(moments)
 def test_diagonal_inertia_forms_are_lapacks(d):
     j = np.diag(d)
-    c = _inertia_of(j, "inertia")
+    c = inertia_forms(j, "inertia")
     assert c.jmin == float(np.linalg.eigvalsh(j)[0])
     assert np.array_equal(c.jinv, np.linalg.inv(j))
     assert c.kf == tuple(np.linalg.inv(j).ravel().tolist())
@@ -31,14 +32,14 @@ def test_diagonal_error_dynamics_is_the_general_matrix_bit_for_bit(d, w, hw, fie
     field, torque = np.array(field) * 5e-5, np.array(torque) * 1e-5
     model = np.array(d)
     j = np.diag(model * (1.0 + 0.3 * np.array(err)))           # J_e, the flown inertia
-    c = _inertia_of(j, "inertia")
+    c = inertia_forms(j, "inertia")
     f_field = field if dipole else None
     f_moments = model if inertia else None
     n = 6 + 3 * (torque_states + dipole + inertia)
     want = error_dynamics_matrix(w, c.j, hw, c.jinv, torque_states, f_field, f_moments, torque)
-    got = _error_dynamics_diagonal(tuple(w.tolist()), c.diag[0], c.diag[1], tuple(hw.tolist()), n, torque_states,
-                                   None if f_field is None else tuple(field.tolist()),
-                                   None if f_moments is None else tuple(model.tolist()), tuple(torque.tolist()))
+    got = error_dynamics_diagonal(tuple(w.tolist()), c.diag[0], c.diag[1], tuple(hw.tolist()), n, torque_states,
+                                  None if f_field is None else tuple(field.tolist()),
+                                  None if f_moments is None else tuple(model.tolist()), tuple(torque.tolist()))
     assert got.shape == want.shape
     assert np.array_equal(got, want)
     assert np.array_equal(transition_matrix(got, 0.1), transition_matrix(want, 0.1))
@@ -57,13 +58,13 @@ def random_covariance(rng, n, smallest):
 def test_the_cholesky_test_never_skips_a_repair(seed, n, smallest):
     p = random_covariance(np.random.default_rng(seed), n, smallest)
     floor = EkfParams().covariance_eigen_floor
-    if Ekf._clearly_above_floor(p, floor):
+    if clearly_above_floor(p, floor):
         assert float(np.linalg.eigh(p)[0][0]) >= floor
 
 
 def test_the_cholesky_test_passes_a_well_conditioned_covariance():
     p = random_covariance(np.random.default_rng(7), 15, 1e-14)
-    assert Ekf._clearly_above_floor(p, EkfParams().covariance_eigen_floor)
+    assert clearly_above_floor(p, EkfParams().covariance_eigen_floor)
 
 
 def test_a_covariance_below_the_floor_is_still_repaired():

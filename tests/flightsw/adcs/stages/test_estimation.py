@@ -8,7 +8,7 @@ import pytest
 
 from flightsw.adcs import quaternion as quat
 from flightsw.adcs.app import AdcsApp
-from flightsw.adcs.estimation.ekf import VectorMeasurement, attitude_error_rad
+from flightsw.adcs.estimation.measurement_model import VectorMeasurement, attitude_error_rad
 from flightsw.adcs.estimation.wheel_momentum import WheelMomentumHistory
 from flightsw.adcs.stages.estimation import EstimationStage
 
