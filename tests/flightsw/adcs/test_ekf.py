@@ -526,15 +526,6 @@ def _constant_torque_run(torque_noise, seconds=900, seed=5):
     return ekf, tau, _torqued_run(ekf, lambda t: tau, seconds, seed)
 
 
-def test_torque_states_learn_an_unmodelled_torque_and_remove_its_attitude_bias():
-    with_states, tau, err_with = _constant_torque_run(2e-9)
-    without, _, err_without = _constant_torque_run(0.0)
-    assert without.P.shape == (6, 6) and with_states.P.shape == (9, 9)
-    assert np.allclose(with_states.torque_bias_nm, tau, atol=0.2 * np.abs(tau).max())
-    assert not without.torque_bias_nm.any()
-    assert err_with < 0.7 * err_without
-
-
 # ----------------------------------------------------------------------------- residual dipole states
 
 def _dipole_run(dipole_noise, seconds=1200, seed=6):
@@ -550,12 +541,18 @@ def _dipole_run(dipole_noise, seconds=1200, seed=6):
     return ekf, m, _torqued_run(ekf, lambda t: np.cross(m, field(t)), seconds, seed, field)
 
 
-def test_dipole_states_learn_a_residual_dipole_and_beat_free_torque_states():
-    with_dipole, m, err_with = _dipole_run(1e-6)
-    torque_only, _, err_without = _dipole_run(0.0)
-    assert with_dipole.P.shape == (12, 12) and torque_only.P.shape == (9, 9)
-    assert np.allclose(with_dipole.residual_dipole_am2, m, atol=0.2 * np.abs(m).max())
-    assert not torque_only.residual_dipole_am2.any()
+@pytest.mark.parametrize("run, noise, sizes, estimate", [
+    (_constant_torque_run, 2e-9, (6, 9), "torque_bias_nm"),
+    (_dipole_run, 1e-6, (9, 12), "residual_dipole_am2"),
+], ids=["torque_states_remove_a_constant_torques_attitude_bias", "dipole_states_beat_free_torque_states"])
+def test_disturbance_states_learn_their_cause(run, noise, sizes, estimate):
+    """The states (random walk ``noise``) learn the run's torque or dipole to 20 % and cut the
+    attitude error by 30 % against the same run without them (error states ``sizes`` without, with)."""
+    learnt, truth, err_with = run(noise)
+    without, _, err_without = run(0.0)
+    assert without.P.shape == (sizes[0],) * 2 and learnt.P.shape == (sizes[1],) * 2
+    assert np.allclose(getattr(learnt, estimate), truth, atol=0.2 * np.abs(truth).max())
+    assert not getattr(without, estimate).any()
     assert err_with < 0.7 * err_without
 
 
