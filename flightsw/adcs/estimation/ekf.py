@@ -427,7 +427,6 @@ class Ekf:
     def healthy(self) -> bool:
         return self.health_reason == "ok"
 
-
     # ------------------------------------------------------------------ initialise
     def set_rate_noise(self, rate_random_walk_rad_s_sqrt_s: float) -> None:
         """Change the rate random walk density from the next propagation on (a scheduled process
