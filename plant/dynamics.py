@@ -74,19 +74,7 @@ from typing import Callable, Sequence
 from bus.checks import is_finite_real
 from plant.gyrostat_coefficients import GyrostatCoefficients
 from plant.gyrostat_rk4 import step_body_held, step_forced, step_free
-from plant.quaternion import (  # the algebra, also offered from here (__all__)
-    Mat3,
-    Quat,
-    Vec3,
-    dcm_to_quat,
-    mat_t_vec,
-    mat_vec,
-    quat_conjugate,
-    quat_from_axis_angle,
-    quat_multiply,
-    quat_normalise,
-    quat_to_dcm,
-)
+from plant.quaternion import Mat3, Quat, Vec3, mat_t_vec, mat_vec, quat_normalise, quat_to_dcm
 from plant.rotor_segment import RotorSegment
 from plant.wheel_disturbances import ROTOR_INERTIA_KG_M2, WHEEL_LEVER_ARM_M, WheelDisturbanceConfig
 from plant.wheel_forcing import resolved_substeps, step_mean_forcing
@@ -342,7 +330,5 @@ class Gyrostat:
 __all__ = [
     "INERTIA_SBC_KGM2", "WHEEL_INERTIA_KGM2", "WHEEL_AXES_SBC", "WHEEL_POSITIONS_SBC_M",
     "DEFAULT_STEP_S", "MAX_WHEEL_ANGLE_PER_SUBSTEP_RAD", "wheel_positions_sbc_m",
-    "quat_multiply", "quat_conjugate", "quat_normalise", "quat_from_axis_angle", "quat_to_dcm",  # from
-    "dcm_to_quat", "mat_vec", "mat_t_vec",                                                       # plant/quaternion.py
     "GyrostatParameters", "Gyrostat",
 ]

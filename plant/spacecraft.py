@@ -44,8 +44,8 @@ from bus.contract import TICK_S
 from plant import disturbances as dist
 from plant.devices.torquer import TorquerNode
 from plant.devices.wheel import COUNTS_PER_RAD, ENCODER_COUNTS, PWM_FULL_SCALE, WheelNode
-from plant.dynamics import (Gyrostat, GyrostatParameters, dcm_to_quat, mat_vec, quat_multiply, quat_to_dcm,
-                            wheel_positions_sbc_m)
+from plant.dynamics import Gyrostat, GyrostatParameters, wheel_positions_sbc_m
+from plant.quaternion import dcm_to_quat, mat_vec, quat_multiply, quat_to_dcm
 from plant.wheel_disturbances import WheelDisturbanceConfig
 from plant.truth import Truth
 from plant.world.environment import World

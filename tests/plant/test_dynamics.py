@@ -7,10 +7,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from plant.dynamics import (
-    DEFAULT_STEP_S,
-    Gyrostat,
-    GyrostatParameters,
+from plant.dynamics import DEFAULT_STEP_S, Gyrostat, GyrostatParameters
+from plant.quaternion import (
     dcm_to_quat,
     mat_t_vec,
     mat_vec,

@@ -6,7 +6,7 @@ import pytest
 
 from bus.catalogue import default_catalogue
 from plant import disturbances as dist
-from plant.dynamics import quat_to_dcm
+from plant.quaternion import quat_to_dcm
 from plant.wheel_disturbances import WheelDisturbanceConfig
 from plant.devices.torquer import TorquerNode, TorquerParams
 from plant.devices.wheel import WheelNode, WheelParams
@@ -143,7 +143,7 @@ def test_residual_dipole_torque_is_m_cross_b(world):
 def test_gravity_gradient_torque_is_3_mu_over_r3(world):
     sc, _, _, _ = build(world, gravity_gradient=True, aerodynamic=False, solar_pressure=False)
     # tilt the body 45 deg about X from ORC: nadir half-way between body Y and Z
-    from plant.dynamics import quat_from_axis_angle, quat_multiply
+    from plant.quaternion import quat_from_axis_angle, quat_multiply
     q = quat_multiply(quat_from_axis_angle((1.0, 0.0, 0.0), math.radians(45.0)), sc.gyro.q_bi)
     sc.gyro.q_bi = list(q)
     tau, ws = _torque_now(sc)

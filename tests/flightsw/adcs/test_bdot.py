@@ -11,7 +11,8 @@ from flightsw.adcs.control.bdot import (
     avanzini_gain, bdot_dipole, field_spin_rate_y, y_thomson_dipole,
 )
 from flightsw.mtq.on_time import OnTimeParams, dipole_to_on_times
-from plant.dynamics import Gyrostat, quat_to_dcm
+from plant.dynamics import Gyrostat
+from plant.quaternion import quat_to_dcm
 
 vec = st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=3, max_size=3).map(np.array)
 

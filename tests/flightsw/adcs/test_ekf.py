@@ -52,14 +52,8 @@ from flightsw.adcs.estimation import (
     vector_measurement_jacobian,
 )
 from flightsw.adcs.estimation.ekf import OPTIONAL_STATES
-from plant.dynamics import (
-    INERTIA_SBC_KGM2,
-    Gyrostat,
-    quat_conjugate,
-    quat_from_axis_angle,
-    quat_multiply,
-    quat_to_dcm,
-)
+from plant.dynamics import INERTIA_SBC_KGM2, Gyrostat
+from plant.quaternion import quat_conjugate, quat_from_axis_angle, quat_multiply, quat_to_dcm
 
 DEG = math.pi / 180.0
 J = np.array(INERTIA_SBC_KGM2)

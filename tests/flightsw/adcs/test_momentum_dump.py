@@ -11,7 +11,8 @@ from flightsw.adcs import quaternion as quat
 from flightsw.adcs.control.attitude_control import QuaternionFeedback
 from flightsw.adcs.control.momentum_dump import MomentumDumpParams, dump_allowed, dump_dipole, dump_torque
 from flightsw.mtq.on_time import OnTimeParams, dipole_to_on_times
-from plant.dynamics import WHEEL_INERTIA_KGM2, Gyrostat, quat_to_dcm
+from plant.dynamics import WHEEL_INERTIA_KGM2, Gyrostat
+from plant.quaternion import quat_to_dcm
 
 vec = st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=3, max_size=3).map(np.array)
 

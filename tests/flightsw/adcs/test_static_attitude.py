@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from flightsw.adcs.estimation import AttitudeSolution, q_method, triad, triad_covariance
-from plant.dynamics import quat_conjugate, quat_from_axis_angle, quat_multiply, quat_to_dcm
+from plant.quaternion import quat_conjugate, quat_from_axis_angle, quat_multiply, quat_to_dcm
 
 DEG = math.pi / 180.0
 
