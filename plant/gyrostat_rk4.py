@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 def step_free(g: Gyrostat, coef: GyrostatCoefficients, tau_m: Sequence[float], tau_e: Sequence[float],
               h: float, fn: TorqueFn | None) -> None:
     """One RK4 step in (w, q) with exact rotor momenta; no imbalance forcing. The truth's
-    equations: the OBC's estimator has its own model (flightsw/adcs/estimation/ekf.py) on purpose."""
+    equations: the OBC's estimator has its own model (flightsw/adcs/estimation/rigid_body_model.py) on purpose."""
     j00, j01, j02, j10, j11, j12, j20, j21, j22 = coef.jeff_flat
     k00, k01, k02, k10, k11, k12, k20, k21, k22 = coef.kinv_flat
     a00, a01, a02, a10, a11, a12, a20, a21, a22 = coef.axes_flat
