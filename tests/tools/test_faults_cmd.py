@@ -5,7 +5,7 @@ import pytest
 
 from tools.commands.cli import main
 from tools.commands import faults_cmd
-from tools.commands.faults_cmd import DEFAULT_CAMPAIGN, load_campaign
+from tools.campaigns.fault_campaign import DEFAULT_CAMPAIGN, load_campaign
 
 def test_a_campaign_runs_and_finds_its_faults(tmp_path, capsys, fault_campaign):
     path = tmp_path / "campaign.toml"

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tools import scenario
-from tools.commands.faults_cmd import load_campaign
+from tools.campaigns.fault_campaign import load_campaign
 
 BUDGET = 300
 VALUES = ['""', '"x"', '"Y"', '"stuck"', '"nan"', "0", "-1", "1", "2", "1e300", "-1e-300", "nan", "inf", "-inf",

@@ -15,8 +15,6 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-import can
-
 from bus.arbitration import Arbiter, tick_done_ids
 from bus.catalogue import default_catalogue
 from bus.contract import TICK_S
@@ -25,11 +23,9 @@ from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
 from bus.socketcand_hub import DEFAULT_MAX_CLIENTS, DEFAULT_PORT
 from tools import realtime_priority
+from tools.analysis.bus_log_reader import read_bus_log
 from tools.commands.cli import port_number, positive_int
 from tools.commands.parsers import actions, command_parser
-
-CANDUMP_SUFFIXES = (".log", ".candump")
-
 
 def register(sub) -> None:
     bsub = actions(command_parser(sub, "bus", "decode a bus log or count what is in it", __doc__), "bus_command")
@@ -57,50 +53,10 @@ def register(sub) -> None:
     h.set_defaults(func=hub)
 
 
-def _reader(path: Path):
-    """The frames of a bus log; a file python-can cannot read is a ValueError naming it (and, for
-    candump text, the line and what a line looks like), never a traceback from the reader."""
-    if not path.is_file():
-        raise FileNotFoundError(f"bus log not found: {path}")
-    try:
-        reader = can.LogReader(str(path))
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except Exception as exc:          # an unknown suffix, a header python-can cannot parse
-        raise ValueError(_unreadable(path, 0, exc)) from None
-    n = 0
-    try:
-        for msg in reader:
-            yield msg
-            n += 1
-    except Exception as exc:          # the reader of an outside file: whatever it raises is bad input
-        raise ValueError(_unreadable(path, n, exc)) from None
-    finally:
-        reader.stop()
-
-
-def _unreadable(path: Path, frames_read: int, exc: Exception) -> str:
-    reason = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-    if path.suffix.lower() in CANDUMP_SUFFIXES:
-        try:
-            with open(path, encoding="utf-8", errors="replace") as f:
-                seen = 0
-                for lineno, line in enumerate(f, 1):
-                    if line.strip():
-                        if seen == frames_read:
-                            return (f"{path}:{lineno}: malformed candump line {line.strip()[:60]!r} ({reason}); "
-                                    "expected '(SECONDS) CHANNEL ID#HEXDATA', e.g. '(0.005000) can0 080#0100000027'")
-                        seen += 1
-        except OSError:
-            pass
-    return (f"{path}: not a readable {path.suffix or 'bus'} log after {frames_read} frames ({reason}); "
-            "expected a bus log python-can reads (.log candump, .asc, .blf, ...)")
-
-
 def decode(args: argparse.Namespace) -> int:
     cat = default_catalogue()
     out = sys.stdout
-    for i, msg in enumerate(_reader(args.file)):
+    for i, msg in enumerate(read_bus_log(args.file)):
         if args.limit is not None and i >= args.limit:
             break
         spec = cat.by_id.get(msg.arbitration_id)
@@ -126,7 +82,7 @@ def stats(args: argparse.Namespace) -> int:
     sync_check = Receiver(cat).checker(cat.by_id[SYNC_ID])
     names: Counter = Counter()
     first = last = None
-    for msg in _reader(args.file):
+    for msg in read_bus_log(args.file):
         first = msg.timestamp if first is None else first
         last = msg.timestamp
         load.add(msg.arbitration_id, min(msg.dlc, 8))

@@ -12,7 +12,7 @@ one chunk of hub stream, one bus log line or one whole file):
                 forwards a frame with an invalid id
     bus_log     candump lines (mutated) through `adcs bus decode|stats`' reader: frames or ValueError
     scenario    mutated scenario files through tools/scenario.py: a Scenario or ValueError
-    fault_campaign  mutated fault campaign files through tools/commands/faults_cmd.py: faults or ValueError
+    fault_campaign  mutated fault campaign files through tools/campaigns/fault_campaign.py: faults or ValueError
     mc_campaign mutated Monte Carlo campaign files through tools/campaigns/campaign.py: a Campaign whose
                 runs stay within its limits, or ValueError
     runs_csv    mutated runs.csv journals resumed by tools/campaigns/store.py: sound rows only (one

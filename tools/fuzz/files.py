@@ -39,7 +39,7 @@ RUNS_CSV_VALUES = ["", "0", "1", "1000", "1001", "-1", "999999999999", "nan", '"
 
 
 def bus_log(h: Harness, rng: random.Random, n: int) -> None:
-    from tools.commands.bus_cmd import _reader
+    from tools.analysis.bus_log_reader import read_bus_log
     base = ["(0.000000) can0 080#0000000027", "(0.005000) can0 121#01F40A00D7", "(0.010000) can0 7A0#0200000000",
             "(1.000000) can0 335#R", "(2.000000) can0 12345678#00", "(3.0) can0 123##1001", "(4.0) 1 123#00 R"]
     done = 0
@@ -52,7 +52,7 @@ def bus_log(h: Harness, rng: random.Random, n: int) -> None:
         path.write_text(text, encoding="utf-8", errors="replace")
 
         def read(path=path):
-            for msg in _reader(path):
+            for msg in read_bus_log(path):
                 if not isinstance(msg, can.Message):
                     raise Crash("the reader yielded something else than a can.Message")
         h.guarded("bus_log", text, read, (ValueError,), inputs=len(lines))
@@ -77,7 +77,7 @@ def scenario(h: Harness, rng: random.Random, n: int) -> None:
 
 
 def fault_campaign(h: Harness, rng: random.Random, n: int) -> None:
-    from tools.commands.faults_cmd import DEFAULT_CAMPAIGN, FAULT_KEYS, load_campaign
+    from tools.campaigns.fault_campaign import DEFAULT_CAMPAIGN, FAULT_KEYS, load_campaign
     base = "\n".join(_toml_fault(f) for f in DEFAULT_CAMPAIGN)
     path = h.tmp / "campaign.toml"
     for _ in range(n):
