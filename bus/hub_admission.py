@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:
     from bus.hub_session import HubClient
-    from bus.socketcand_hub import HubStats
+    from bus.hub_stats import HubStats
 
 FULL_GRACE_S, FULL_GRACE_STEPS = 0.5, 10   # at the limit: wait this long for a leaving client first
 MAX_PENDING_PER_ADDRESS = 4     # connections of one address in their handshake at once

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:
     from bus.hub_session import HubClient
-    from bus.socketcand_hub import HubStats
+    from bus.hub_stats import HubStats
 
 JOIN_HOLD_FRAMES = 4096         # frames held for a client in its handshake pause (a full bus sends ~400 in it)
 

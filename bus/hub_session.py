@@ -15,13 +15,16 @@ import asyncio
 import time
 from typing import TYPE_CHECKING, Callable
 
-from bus.hub_ticks import HOST_ORDER
-
 if TYPE_CHECKING:
-    from bus.socketcand_hub import HubStats
+    from bus.hub_stats import HubStats
 
 HANDSHAKE_PAUSE_S = 0.02        # after the last < ok >, before the first frame (separate TCP segments)
 MAX_COMMAND_BYTES = 256         # a longer command is counted as garbage and skipped
+# A tick's frames go out grouped by sender, the groups in the order of the TICK_DONE each sender ends its
+# tick with: the order in which one process runs its hosts in a tick (tools/composition/plant_system.py:
+# plant, then flight software), so a lockstep pair logs the bus byte for byte as one process does.
+# A client's ``rank`` is its place in that order (bus/hub_ticks.py sets it from its TICK_DONE).
+HOST_ORDER = ("TICK_DONE_PLANT", "TICK_DONE_OBC")
 
 
 class HubClient:

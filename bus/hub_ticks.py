@@ -19,16 +19,14 @@ from bus.frame import Frame
 from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
 
+from bus.hub_session import HOST_ORDER
+
 if TYPE_CHECKING:
     from bus.catalogue import Catalogue
     from bus.hub_session import HubClient
-    from bus.socketcand_hub import HubStats
+    from bus.hub_stats import HubStats
 
 IDLE_END_S = 0.05               # a tick holding frames that sees nothing new this long is ended (a run's end)
-# A tick's frames go out grouped by sender, the groups in the order of the TICK_DONE each sender ends its
-# tick with: the order in which one process runs its hosts in a tick (tools/composition/plant_system.py:
-# plant, then flight software), so a lockstep pair logs the bus byte for byte as one process does.
-HOST_ORDER = ("TICK_DONE_PLANT", "TICK_DONE_OBC")
 
 #: ``deliver(sender, line, already=None, only=None)``: bus/hub_channels.py ``HubChannels.deliver``.
 Deliver = Callable[..., None]
@@ -144,4 +142,4 @@ class HubTicks:
             self._deliver(sender, line, master if exempt else None)
 
 
-__all__ = ["HOST_ORDER", "IDLE_END_S", "HubTicks"]
+__all__ = ["IDLE_END_S", "HubTicks"]

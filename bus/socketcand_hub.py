@@ -72,7 +72,6 @@ import asyncio
 import socket
 import threading
 import time
-from dataclasses import dataclass, field
 
 from bus.arbitration import Arbiter
 from bus.catalogue import default_catalogue
@@ -80,6 +79,7 @@ from bus.contract import TICK_S
 from bus.hub_admission import MAX_PENDING_PER_ADDRESS, HubAdmission  # noqa: F401 (a bound named above)
 from bus.hub_channels import HubChannels
 from bus.hub_session import MAX_COMMAND_BYTES, HubClient, HubSession
+from bus.hub_stats import HubStats
 from bus.hub_ticks import HubTicks
 from bus.load import NOMINAL_BITRATE
 
@@ -94,23 +94,6 @@ STREAM_LIMIT_BYTES = 4 * MAX_COMMAND_BYTES   # no ">" within this many bytes: th
 HANDSHAKE_TIMEOUT_S = 3.0       # from connecting to raw mode (python-can's client takes milliseconds)
 DEFAULT_MAX_PER_ADDRESS = 16    # connections of one address (half the default slots)
 MAX_HELD_FRAMES = 8192          # per channel in the arbitration model (about 1.1 s of a full 1 Mbit/s bus)
-
-
-@dataclass
-class HubStats:
-    clients: int = 0            # clients in raw mode now
-    connections: int = 0        # connections accepted in all
-    frames_in: int = 0          # frames received from clients
-    frames_out: int = 0         # frames written to clients
-    dropped: int = 0            # frames not written: a client's backlog was full
-    to_leaving: int = 0         # frames not written: the client was disconnecting
-    bad_commands: int = 0       # unparsable or unknown commands
-    bad_frames: int = 0         # sends with an invalid id, DLC or data: not forwarded
-    refused: int = 0            # connections refused: max_clients (or max_per_address) already connected
-    handshake_timeouts: int = 0  # connections closed: no handshake within handshake_timeout_s
-    evicted: int = 0            # connections closed: the oldest in handshake of an address with too many
-    held_dropped: int = 0       # frames dropped: the channel's model already held max_held_frames
-    per_channel: dict[str, int] = field(default_factory=dict)
 
 
 HEX = frozenset("0123456789abcdefABCDEF")

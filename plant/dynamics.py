@@ -69,18 +69,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Sequence
 
 from bus.checks import is_finite_real
 from plant.gyrostat_coefficients import GyrostatCoefficients
-from plant.gyrostat_rk4 import step_body_held, step_forced, step_free
-from plant.quaternion import Mat3, Quat, Vec3, mat_t_vec, mat_vec, quat_normalise, quat_to_dcm
+from plant.gyrostat_rk4 import TorqueFn, step_body_held, step_forced, step_free
+from plant.quaternion import Mat3, Vec3, mat_t_vec, mat_vec, quat_normalise, quat_to_dcm
 from plant.rotor_segment import RotorSegment
 from plant.wheel_disturbances import ROTOR_INERTIA_KG_M2, WHEEL_LEVER_ARM_M, WheelDisturbanceConfig
 from plant.wheel_forcing import resolved_substeps, step_mean_forcing
 
-#: ``fn(t_s, q_bi, w_bi_sbc) -> torque_ext_sbc_nm``, evaluated at each RK4 stage.
-TorqueFn = Callable[[float, Quat, Vec3], Sequence[float]]
 
 # Body inertia, docs/reference.md: diag(0.40, 0.45, 0.30) kg m^2 (Izz from the thesis' jitter numbers,
 # Ixx and Iyy assumed), whole spacecraft including rotors.
@@ -206,7 +204,9 @@ class Gyrostat:
             v = getattr(self, name)
             if len(v) != 3 or not all(math.isfinite(x) for x in v):
                 raise ValueError(f"{name} must be three finite numbers, got {v!r}")
-        self.coefficients = GyrostatCoefficients.of(self.params)
+        p = self.params
+        self.coefficients = GyrostatCoefficients.of(p.effective_inertia_sbc_kgm2(), p.wheel_axes_sbc,
+                                                    p.wheel_inertia_kgm2, p.wheel_positions_sbc_m)
         self.substeps_last = 1
         self._c = self._compiled_step(compiled)
         self.segment = RotorSegment(self.t_s, self.wheel_angle_rad, self.wheel_speed_rad_s)

@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING, Sequence
 from plant.wheel_disturbances import transverse_basis
 
 if TYPE_CHECKING:
-    from plant.dynamics import GyrostatParameters
     from plant.quaternion import Mat3, Vec3
 
 
@@ -33,15 +32,16 @@ class GyrostatCoefficients:
     axes_flat: tuple[float, ...]
 
     @classmethod
-    def of(cls, params: GyrostatParameters) -> GyrostatCoefficients:
-        """The coefficients of ``params`` (already checked by :class:`GyrostatParameters`)."""
-        jeff = params.effective_inertia_sbc_kgm2()
+    def of(cls, jeff: Mat3, wheel_axes: Sequence[Sequence[float]], wheel_inertia: Sequence[float],
+           wheel_positions: Sequence[Sequence[float]]) -> GyrostatCoefficients:
+        """The coefficients from ``J_eff``, the wheel axes (rows), the rotor inertias and the wheel
+        positions of checked parameters (plant/dynamics.py ``GyrostatParameters``)."""
         kinv = _inv3(jeff)
-        axes: Mat3 = tuple(tuple(float(x) for x in r) for r in params.wheel_axes_sbc)  # type: ignore[assignment]
+        axes: Mat3 = tuple(tuple(float(x) for x in r) for r in wheel_axes)  # type: ignore[assignment]
         return cls(jeff, kinv, axes,
-                   tuple(float(x) for x in params.wheel_inertia_kgm2),  # type: ignore[arg-type]
+                   tuple(float(x) for x in wheel_inertia),  # type: ignore[arg-type]
                    tuple(transverse_basis(a) for a in axes),
-                   tuple(tuple(float(x) for x in r) for r in params.wheel_positions_sbc_m),  # type: ignore[arg-type]
+                   tuple(tuple(float(x) for x in r) for r in wheel_positions),  # type: ignore[arg-type]
                    _flat(jeff), _flat(kinv), _flat(axes))
 
 

@@ -13,17 +13,33 @@ torque ``tau_e`` (N m, body frame, held) plus ``fn(t, q, w)`` at each stage when
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Callable, Protocol, Sequence
 
-from plant.quaternion import mat_vec, quat_normalise
+from plant.quaternion import Quat, Vec3, mat_vec, quat_normalise
 from plant.wheel_disturbances import WheelDisturbanceConfig, dynamic_imbalance_torque_sbc, static_imbalance_torque_sbc
 
 if TYPE_CHECKING:
-    from plant.dynamics import Gyrostat, TorqueFn
     from plant.gyrostat_coefficients import GyrostatCoefficients
 
+#: ``fn(t_s, q_bi, w_bi_sbc) -> torque_ext_sbc_nm``, evaluated at each RK4 stage.
+TorqueFn = Callable[[float, Quat, Vec3], Sequence[float]]
 
-def step_free(g: Gyrostat, coef: GyrostatCoefficients, tau_m: Sequence[float], tau_e: Sequence[float],
+
+class GyrostatState(Protocol):
+    """What a step reads and advances of a gyrostat (plant/dynamics.py ``Gyrostat``): time (s),
+    attitude ``q_bi``, body rate (rad/s, body frame), rotor speeds relative to the body (rad/s) and
+    rotor angles (rad)."""
+
+    t_s: float
+    q_bi: list[float]
+    w_bi_sbc: list[float]
+    wheel_speed_rad_s: list[float]
+    wheel_angle_rad: list[float]
+
+    def wheel_axial_momentum_nms(self) -> Vec3: ...
+
+
+def step_free(g: GyrostatState, coef: GyrostatCoefficients, tau_m: Sequence[float], tau_e: Sequence[float],
               h: float, fn: TorqueFn | None) -> None:
     """One RK4 step in (w, q) with exact rotor momenta; no imbalance forcing. The truth's
     equations: the OBC's estimator has its own model (flightsw/adcs/estimation/rigid_body_model.py) on purpose."""
@@ -114,7 +130,7 @@ def step_free(g: Gyrostat, coef: GyrostatCoefficients, tau_m: Sequence[float], t
     g.t_s = t + h
 
 
-def step_forced(g: Gyrostat, coef: GyrostatCoefficients, cfg: WheelDisturbanceConfig, tau_m: Sequence[float],
+def step_forced(g: GyrostatState, coef: GyrostatCoefficients, cfg: WheelDisturbanceConfig, tau_m: Sequence[float],
                 tau_e: Sequence[float], h: float, fn: TorqueFn | None) -> None:
     """One RK4 sub-step in (w, q, h, theta) with imbalance and ripple forcing per stage."""
     jeff, kinv, axes, iw = coef.jeff, coef.kinv, coef.axes, coef.iw
@@ -187,7 +203,7 @@ def step_forced(g: Gyrostat, coef: GyrostatCoefficients, cfg: WheelDisturbanceCo
     g.t_s = t0 + h
 
 
-def step_body_held(g: Gyrostat, coef: GyrostatCoefficients, tau_m: Sequence[float], h: float) -> None:
+def step_body_held(g: GyrostatState, coef: GyrostatCoefficients, tau_m: Sequence[float], h: float) -> None:
     """Test stand: the body held (``w = 0``), ``Iw dOmega/dt = tau`` with ``tau`` held over ``h``."""
     for i in range(3):
         om0 = g.wheel_speed_rad_s[i]

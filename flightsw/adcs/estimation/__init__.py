@@ -1,7 +1,8 @@
 """Onboard attitude determination: static solutions (TRIAD, Davenport q-method) and the gyro-less
 multiplicative EKF.  Pure algorithms on numpy arrays; no bus, no plant."""
 from flightsw.adcs.estimation.covariance import transition_matrix
-from flightsw.adcs.estimation.ekf import CHI2_2DOF_999, Ekf, EkfParams
+from flightsw.adcs.estimation.ekf import Ekf
+from flightsw.adcs.estimation.ekf_params import CHI2_2DOF_999, EkfParams
 from flightsw.adcs.estimation.error_dynamics import error_dynamics_matrix
 from flightsw.adcs.estimation.measurement_model import (
     MeasurementResult,

@@ -16,7 +16,7 @@ from flightsw.adcs.estimation.process_noise import ProcessNoise
 from flightsw.adcs.estimation.rigid_body_model import InertiaForms, rk4_step
 
 if TYPE_CHECKING:
-    from flightsw.adcs.estimation.ekf import EkfParams
+    from flightsw.adcs.estimation.ekf_params import EkfParams
 
 
 def substeps(dt: float, rotation_rate: float, p: EkfParams) -> tuple[int, float]:

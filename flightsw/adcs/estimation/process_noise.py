@@ -17,7 +17,7 @@ import numpy as np
 from flightsw.adcs.estimation.state_layout import StateLayout
 
 if TYPE_CHECKING:
-    from flightsw.adcs.estimation.ekf import EkfParams
+    from flightsw.adcs.estimation.ekf_params import EkfParams
 
 #: Distinct sub-step lengths kept (a few recur: the cycle's and the sample groups' steps).
 CACHE_SIZE = 16

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from flightsw.adcs.estimation.ekf import EkfParams
+    from flightsw.adcs.estimation.ekf_params import EkfParams
 
 #: Largest relative error of a principal moment the inertia states may reach: for a diagonal ``J``
 #: the flown ``J + diag(J_ii e_i)`` stays positive definite.

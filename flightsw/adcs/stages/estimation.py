@@ -18,7 +18,8 @@ import numpy as np
 
 from flightsw.adcs import quaternion as quat
 from flightsw.adcs.estimation.static_attitude import q_method
-from flightsw.adcs.estimation.ekf import Ekf, EkfParams
+from flightsw.adcs.estimation.ekf import Ekf
+from flightsw.adcs.estimation.ekf_params import EkfParams
 from flightsw.adcs.estimation.momentum_propagator import MomentumPropagator
 from flightsw.adcs.estimation.wheel_momentum import WheelMomentumHistory
 from flightsw.adcs.modes import IMAGING, TARGET

@@ -51,7 +51,7 @@ from flightsw.adcs.estimation import (
     transition_matrix,
     vector_measurement_jacobian,
 )
-from flightsw.adcs.estimation.ekf import OPTIONAL_STATES
+from flightsw.adcs.estimation.ekf_params import OPTIONAL_STATES
 from plant.dynamics import INERTIA_SBC_KGM2, Gyrostat
 from plant.quaternion import quat_conjugate, quat_from_axis_angle, quat_multiply, quat_to_dcm
 

@@ -5,7 +5,8 @@ import numpy as np
 from hypothesis import given, strategies as st
 
 from flightsw.adcs.estimation.covariance import clearly_above_floor, transition_matrix
-from flightsw.adcs.estimation.ekf import Ekf, EkfParams
+from flightsw.adcs.estimation.ekf import Ekf
+from flightsw.adcs.estimation.ekf_params import EkfParams
 from flightsw.adcs.estimation.error_dynamics import error_dynamics_diagonal, error_dynamics_matrix
 from flightsw.adcs.estimation.rigid_body_model import inertia_forms
 

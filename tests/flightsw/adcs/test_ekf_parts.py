@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from flightsw.adcs import quaternion as quat
-from flightsw.adcs.estimation.ekf import EkfParams
+from flightsw.adcs.estimation.ekf_params import EkfParams
 from flightsw.adcs.estimation.measurement_update import iterated_update, prior_nis
 from flightsw.adcs.estimation.nis_monitor import NisMonitor
 from flightsw.adcs.estimation.process_noise import CACHE_SIZE, ProcessNoise
