@@ -6,7 +6,7 @@ bus/socketcand_hub.py; ``adcs bus stats`` replays a log through it):
 - Every node runs its tick's work in zero time on SYNC, so every frame sent in tick k is queued at
   the instant SYNC(k) went out. The bus then carries them back to back, each taking its *actual*
   length (bus/frame_bits.py: its bits, CRC-15 and stuff bits counted) at ``bitrate``; the tick has
-  ``budget = bitrate * tick_s`` bits (5000 at 1 Mbit/s and 5 ms).
+  ``budget = bitrate * TICK_S`` bits (bus/contract.py's tick: 5000 at 1 Mbit/s and 5 ms).
 - Whenever the bus goes idle the pending frame with the lowest identifier wins arbitration (ISO
   11898-1 section 10.8; ties, which a real bus does not allow, by queue order), as if every node
   had a priority-ordered transmit queue. A frame that ends within the tick is delivered in it;
@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bus.contract import TICK_S
 from bus.frame_bits import WORST_BITS, frame_bits, frame_bits_packed
 
 TX_BACKLOG_FRAMES = 3          # frames per identifier that may wait into the next tick (see above)
@@ -60,20 +61,17 @@ def tick_done_ids(catalogue) -> frozenset[int]:
 class Arbiter:
     """Per tick: ``queue`` every frame sent, then ``end_tick`` returns what was delivered."""
 
-    def __init__(self, bitrate: int, tick_s: float, exempt_ids: frozenset[int] = frozenset(),
+    def __init__(self, bitrate: int, exempt_ids: frozenset[int] = frozenset(),
                  backlog_frames: int = TX_BACKLOG_FRAMES) -> None:
         """``exempt_ids``: frames charged first in their tick and never delayed (the TICK_DONE
         frames); the SYNC that opens a tick is given to ``open_tick``, not queued."""
         if not isinstance(bitrate, int) or bitrate <= 0:
             raise ValueError(f"bitrate {bitrate!r}: expected a positive integer bit/s")
-        if not tick_s > 0:
-            raise ValueError(f"tick_s {tick_s!r}: expected a positive tick length in s")
         if not isinstance(backlog_frames, int) or backlog_frames < 0:
             raise ValueError(f"backlog_frames {backlog_frames!r}: expected an integer >= 0")
         self.bitrate = bitrate
-        self.tick_s = tick_s
         self.bulk_ticks = BULK_TICKS       # REALTIME_BULK_TICKS for a paced run: the same figures, smaller flushes
-        self.budget = int(round(bitrate * tick_s))
+        self.budget = int(round(bitrate * TICK_S))
         self.exempt = frozenset(exempt_ids)
         self.backlog_frames = backlog_frames
         self.tick = 0                       # ticks ended so far (the open tick's index)
@@ -301,7 +299,7 @@ class Arbiter:
     def summary(self) -> dict:
         """Load and per-identifier figures of the ended ticks (JSON-ready)."""
         self._flush_bulk()
-        duration = self.tick * self.tick_s
+        duration = self.tick * TICK_S
         us = 1e6 / self.bitrate
         per_id = {}
         for fid in np.flatnonzero(self.frames | self.dropped).tolist():
@@ -310,7 +308,7 @@ class Arbiter:
                 "dropped": int(self.dropped[fid]),
                 "latency_us_max": round(float(self.latency_max_bits[fid]) * us, 1),
                 "delay_ticks_max": int(self.delay_max_ticks[fid])}
-        return {"bitrate": self.bitrate, "tick_s": self.tick_s, "ticks": self.tick,
+        return {"bitrate": self.bitrate, "tick_s": TICK_S, "ticks": self.tick,
                 "bits_per_tick": self.budget, "bits": self.bits,
                 "bus_load_pct": round(100.0 * self.bits / (self.bitrate * duration), 3) if duration else 0.0,
                 "overflow_ticks": self.overflow_ticks,

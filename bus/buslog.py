@@ -29,6 +29,7 @@ import numpy as np
 
 from bus import candump
 from bus.catalogue import default_catalogue
+from bus.contract import TICK_S
 from bus.load import FRAME_BITS, NOMINAL_BITRATE, BusLoad
 from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
@@ -102,12 +103,11 @@ class _Sink:
 class BusRecorder:
     """Listens on its own bus connection; logs and accounts every frame it sees."""
 
-    def __init__(self, bus: can.BusABC, tick_s: float, path: Path | str | None = None,
+    def __init__(self, bus: can.BusABC, path: Path | str | None = None,
                  channel: str = "can0", bitrate: int = NOMINAL_BITRATE,
                  batch_frames: int = BATCH_FRAMES) -> None:
         """``path``: candump text, gzip-compressed if it ends in ``.gz``; None: account only."""
         self.bus = bus
-        self.tick_s = tick_s
         self.channel = channel
         self.load = BusLoad(bitrate)
         self.frames = 0
@@ -180,7 +180,7 @@ class BusRecorder:
         seg = last >= 0
         ls = np.where(seg, last, 0)
         bits_in_tick = np.where(seg, cum - cum[ls] + bits[ls], self._bits_in_tick + cum)
-        tick_time = np.where(seg, sync_tick[ls] * self.tick_s, self._tick_time)
+        tick_time = np.where(seg, sync_tick[ls] * TICK_S, self._tick_time)
         t_us = np.rint((tick_time + bits_in_tick * self._bit_s) * 1e6).astype(np.int64)
         self._tick_time = float(tick_time[-1])
         self._bits_in_tick = int(bits_in_tick[-1])

@@ -4,9 +4,9 @@ Lockstep (software in the loop, PX4 SITL style): SYNC(k+1) goes out only when ev
 has sent TICK_DONE(k); a run is as fast as the code allows and repeatable bit for bit. A
 participant that stays silent raises LockstepTimeout naming it.
 
-Real time (hardware in the loop): SYNC(k) goes out at t0 + k * tick_s / speed; nobody is waited
-for. The lateness of every SYNC is recorded; an overrun is a SYNC later than one whole tick, or a
-participant whose TICK_DONE(k-1) had not arrived when SYNC(k) went out (a rate-group slip).
+Real time (hardware in the loop): SYNC(k) goes out at t0 + k * TICK_S / speed (TICK_S: bus/contract.py);
+nobody is waited for. The lateness of every SYNC is recorded; an overrun is a SYNC later than one whole
+tick, or a participant whose TICK_DONE(k-1) had not arrived when SYNC(k) went out (a rate-group slip).
 Each overrun is an event (``RealtimeReport.events``: tick, lateness, cause; the first
 ``MAX_OVERRUN_EVENTS`` are kept, all are counted) and a warning on the ``bus.clock`` logger.
 
@@ -31,6 +31,7 @@ import can
 
 from bus import secoc
 from bus.catalogue import Catalogue
+from bus.contract import TICK_S
 from bus.integrity import RESYNC_FRAMES
 from bus.lockstep_bus import LockstepBus
 from bus.nodes import SYNC_ID
@@ -83,9 +84,8 @@ class TimeMaster:
     """Sends SYNC and listens for the participants' TICK_DONE frames."""
 
     def __init__(self, bus: can.BusABC, catalogue: Catalogue, participants: list[str],
-                 tick_s: float, timeout_s: float = 2.0, secoc_config: secoc.SecOcConfig | None = None) -> None:
+                 timeout_s: float = 2.0, secoc_config: secoc.SecOcConfig | None = None) -> None:
         self.bus = bus
-        self.tick_s = tick_s
         self.timeout_s = timeout_s
         self.rejects: Counter = Counter()
         self.secoc = secoc_config
@@ -238,7 +238,7 @@ class TimeMaster:
         stalled the process for tens of ms."""
         if not speed > 0:
             raise ValueError(f"speed factor must be > 0, got {speed}")
-        period = self.tick_s / speed
+        period = TICK_S / speed
         report = RealtimeReport()
         gc.collect()
         gc.freeze()              # what exists now (the whole set-up) is left out of later collections

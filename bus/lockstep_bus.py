@@ -10,15 +10,15 @@ as the python-can interface ``lockstep`` (pyproject entry point), so
 Filters that are all exact 11-bit ids (mask 0x7FF) are applied at delivery, like a CAN
 controller's acceptance filter, so a listener that wants two frames never sees the rest.
 
-Arbitration (bus/arbitration.py): opened with ``bitrate`` (python-can's own argument) and
-``tick_s``, every bus of the channel shares one Arbiter. Frames sent in a tick are then held and
-delivered when the time master ends the tick (``send_sync``: the next SYNC), the ones that won
+Arbitration (bus/arbitration.py): opened with ``arbitration=True`` and ``bitrate`` (python-can's own
+argument), every bus of the channel shares one Arbiter, in bus/contract.py's ticks. Frames sent in
+a tick are then held and delivered when the time master ends the tick (``send_sync``: the next SYNC), the ones that won
 arbitration within the tick's bits, in the order they were sent (so a run whose ticks never
 overflow gives every listener the frames in the same order as without the model, and the same bus
 log); the rest wait. A TICK_DONE reaches the time master's bus (``time_master``) at once, which
 lockstep needs to end the tick, and every other listener in its place. What a bus sends to its own
 host's nodes goes through the model too: ``set_echo`` hands each of its frames back as it is
-delivered (bus/host.py). Without ``bitrate`` and ``tick_s`` the bus delivers at once, as before.
+delivered (bus/host.py). Without ``arbitration`` the bus delivers at once, as before.
 On the hot path a classic frame is held by three appends to the Arbiter's open-tick lists (its
 ``queue`` contract) with the tuple of its deliveries (the peers' queues, then the echo) cached per
 id, and delivered by running that tuple.
@@ -49,8 +49,8 @@ class LockstepBus(can.BusABC):
     """In-process bus; frames are delivered by reference into each peer's deque."""
 
     def __init__(self, channel: Any = "adcs", receive_own_messages: bool = False, bitrate: int | None = None,
-                 tick_s: float | None = None, tx_backlog_frames: int = TX_BACKLOG_FRAMES, **kwargs: Any) -> None:
-        """``bitrate`` (bit/s) and ``tick_s`` (s): the channel's arbitration model (module docstring);
+                 arbitration: bool = False, tx_backlog_frames: int = TX_BACKLOG_FRAMES, **kwargs: Any) -> None:
+        """``arbitration`` at ``bitrate`` (bit/s): the channel's arbitration model (module docstring);
         ``tx_backlog_frames``: frames per id that may wait into the next tick."""
         self._accept: frozenset[int] | None = None
         self._targets: dict[int, tuple] = {}     # frame id -> the peers' queue appends (a cache)
@@ -61,13 +61,14 @@ class LockstepBus(can.BusABC):
         self._echo_ids: frozenset[int] = frozenset()
         super().__init__(channel=channel, **kwargs)
         self.arbiter: Arbiter | None = _arbiters.get(channel)
-        if bitrate is not None and tick_s is not None:
+        if arbitration:
+            if bitrate is None:
+                raise ValueError(f"lockstep channel {channel!r}: arbitration needs a bitrate (bit/s)")
             if self.arbiter is None:
-                self.arbiter = _arbiters[channel] = Arbiter(int(bitrate), float(tick_s), _handshake_ids(),
-                                                            tx_backlog_frames)
-            elif (self.arbiter.bitrate, self.arbiter.tick_s) != (int(bitrate), float(tick_s)):
-                raise ValueError(f"lockstep channel {channel!r} is modelled at {self.arbiter.bitrate} bit/s and "
-                                 f"{self.arbiter.tick_s} s ticks; a bus at {bitrate} bit/s, {tick_s} s joined it")
+                self.arbiter = _arbiters[channel] = Arbiter(int(bitrate), _handshake_ids(), tx_backlog_frames)
+            elif self.arbiter.bitrate != int(bitrate):
+                raise ValueError(f"lockstep channel {channel!r} is modelled at {self.arbiter.bitrate} bit/s; "
+                                 f"a bus at {bitrate} bit/s joined it")
         if self.arbiter is not None:             # Arbiter.queue of a classic frame, as three appends
             self._queue_id = self.arbiter.pending_ids.append
             self._queue_data = self.arbiter.pending_datas.append

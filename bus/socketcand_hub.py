@@ -45,7 +45,7 @@ Bound to loopback only.
 
 Arbitration (bus/arbitration.py, on unless ``arbitration=False`` / ``adcs bus hub --no-arbitration``):
 once a channel carries a valid SYNC (length, CRC, the next tick: the receivers' check), it is
-modelled at ``bitrate`` with ``tick_s`` ticks. Each valid SYNC ends the tick: the frames of the
+modelled at ``bitrate`` in bus/contract.py's ticks. Each valid SYNC ends the tick: the frames of the
 tick that won arbitration go out, grouped by sender (``HOST_ORDER``) and in the order they came
 within a sender, then the SYNC itself. TICK_DONE frames go to the time master at once (the lockstep
 master needs them before it can end the tick), to the others in their place, and are charged in
@@ -71,7 +71,6 @@ from dataclasses import dataclass, field
 
 from bus.arbitration import Arbiter, tick_done_ids
 from bus.catalogue import default_catalogue
-from bus.contract import TICK_S
 from bus.frame import Frame
 from bus.load import NOMINAL_BITRATE
 from bus.nodes import SYNC_ID
@@ -165,7 +164,7 @@ class SocketcandHub:
 
     def __init__(self, host: str = LOOPBACK, port: int = 0, verbose: bool = False,
                  max_clients: int = DEFAULT_MAX_CLIENTS, max_backlog_bytes: int = MAX_BACKLOG_BYTES,
-                 arbitration: bool = True, bitrate: int = NOMINAL_BITRATE, tick_s: float = TICK_S,
+                 arbitration: bool = True, bitrate: int = NOMINAL_BITRATE,
                  tx_backlog_frames: int = HUB_BACKLOG_FRAMES, max_per_address: int = DEFAULT_MAX_PER_ADDRESS,
                  handshake_timeout_s: float = HANDSHAKE_TIMEOUT_S, max_held_frames: int = MAX_HELD_FRAMES) -> None:
         if host not in (LOOPBACK, "localhost"):
@@ -186,8 +185,8 @@ class SocketcandHub:
         self.max_backlog_bytes = max_backlog_bytes
         self.stats = HubStats()
         self.arbitration = arbitration
-        Arbiter(bitrate, tick_s, frozenset(), tx_backlog_frames)          # checks the arguments
-        self._model_args = (bitrate, tick_s, tx_backlog_frames)
+        Arbiter(bitrate, frozenset(), tx_backlog_frames)          # checks the arguments
+        self._model_args = (bitrate, tx_backlog_frames)
         cat = default_catalogue()
         self._handshake = tick_done_ids(cat)
         self._rank = {cat[name].frame_id: i for i, name in enumerate(HOST_ORDER)}
@@ -475,7 +474,7 @@ class SocketcandHub:
         if check(Frame(SYNC_ID, payload)) is None:
             return False
         if channel not in self.arbiters:
-            self.arbiters[channel] = Arbiter(*self._model_args[:2], self._handshake, self._model_args[2])
+            self.arbiters[channel] = Arbiter(self._model_args[0], self._handshake, self._model_args[1])
         return True
 
     def _idle_check(self, channel: str) -> None:

@@ -56,13 +56,13 @@ def bus_config(interface: str | None = None, channel: Any = None, context: str |
     return config
 
 
-def model_options(interface: str, bus: dict, tick_s: float) -> dict[str, Any]:
+def model_options(interface: str, bus: dict) -> dict[str, Any]:
     """The arbitration model's arguments for ``interface`` from a scenario's [bus] section
-    (bitrate, arbitration, tx_backlog_frames) and tick: only the in-process ``lockstep`` bus models
+    (bitrate, arbitration, tx_backlog_frames): only the in-process ``lockstep`` bus models
     it (bus/arbitration.py); the hub has its own options; other interfaces get nothing."""
     if interface != "lockstep" or not bus.get("arbitration", True):
         return {}
-    return {"bitrate": bus["bitrate"], "tick_s": tick_s, "tx_backlog_frames": bus["tx_backlog_frames"]}
+    return {"bitrate": bus["bitrate"], "arbitration": True, "tx_backlog_frames": bus["tx_backlog_frames"]}
 
 
 def _probe_server(host: str, port: int, timeout: float) -> None:

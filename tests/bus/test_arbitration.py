@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from bus.arbitration import Arbiter
+from bus.contract import TICKS_PER_S
 from bus.frame_bits import WORST_BITS, crc15, frame_bits, frame_bits_many
 
 
@@ -62,7 +63,8 @@ def test_actual_length_never_exceeds_the_worst_case_and_bulk_agrees():
 def test_lowest_id_wins_and_ties_keep_queue_order():
     z8 = b"\x00" * 8
     room = frame_bits(0x050, z8) + 2 * frame_bits(0x100, z8)
-    arb = Arbiter(1_000_000, room / 1e6)                    # room for exactly the three lowest ids
+    arb = Arbiter(room * TICKS_PER_S)                      # room for exactly the three lowest ids a tick
+    us = 1e6 / arb.bitrate                                  # one bit's time
     for fid, tag in ((0x300, "c"), (0x100, "a1"), (0x200, "b"), (0x100, "a2"), (0x050, "z")):
         arb.queue(fid, b"\x00" * 8, tag)
     got = arb.end_tick()
@@ -72,14 +74,14 @@ def test_lowest_id_wins_and_ties_keep_queue_order():
     assert s["per_id"]["0x200"]["delayed"] == 1 and s["per_id"]["0x300"]["delayed"] == 1
     assert s["per_id"]["0x100"]["delayed"] == 0
     # 0x050 wins first (lowest id): its latency is its own length; 0x100's second frame ends last
-    assert s["per_id"]["0x100"]["latency_us_max"] == pytest.approx(room, abs=0.1)
-    assert s["per_id"]["0x050"]["latency_us_max"] == pytest.approx(frame_bits(0x050, b"\x00" * 8), abs=0.1)
+    assert s["per_id"]["0x100"]["latency_us_max"] == pytest.approx(room * us, abs=0.1)
+    assert s["per_id"]["0x050"]["latency_us_max"] == pytest.approx(frame_bits(0x050, b"\x00" * 8) * us, abs=0.1)
 
 
 def test_frames_that_do_not_fit_wait_are_counted_and_bounded():
     data = b"\x55" * 8
     bits = frame_bits(0x400, data)
-    arb = Arbiter(1_000_000, 0.005, backlog_frames=2)      # 5000 bits a tick
+    arb = Arbiter(1_000_000, backlog_frames=2)      # 5000 bits a tick
     per_tick = 5000 // bits                                 # whole frames in a tick
     for k in range(per_tick + 4):
         arb.queue(0x400, data, k)
@@ -95,7 +97,7 @@ def test_frames_that_do_not_fit_wait_are_counted_and_bounded():
 
 def test_a_delayed_frame_loses_again_to_a_newer_higher_priority_one():
     bits = frame_bits(0x100, b"\x00" * 8)
-    arb = Arbiter(1_000_000, 2 * bits / 1e6)
+    arb = Arbiter(2 * bits * TICKS_PER_S)                  # two such frames a tick
     for tag in ("a", "b", "c"):
         arb.queue(0x100, b"\x00" * 8, tag)
     assert arb.end_tick() == ["a", "b"]
@@ -110,7 +112,7 @@ def test_a_delayed_frame_loses_again_to_a_newer_higher_priority_one():
 def test_exempt_frames_are_never_delayed_and_charged_first():
     data = b"\x00" * 8
     bits = frame_bits(0x000, data)
-    arb = Arbiter(1_000_000, 0.005, exempt_ids=frozenset({0x781}))
+    arb = Arbiter(1_000_000, exempt_ids=frozenset({0x781}))
     arb.open_tick(0x080, b"\x00" * 5)
     for k in range(60):
         arb.queue(0x000, data, k)
@@ -123,8 +125,8 @@ def test_exempt_frames_are_never_delayed_and_charged_first():
 
 def test_fast_ticks_give_the_same_figures_as_arbitrated_ones():
     frames = [(0x300, b"\x12\x34"), (0x121, b"\x01\x02\x03\x04"), (0x7A0, b"\x00" * 5), (0x200, b"\xff" * 8)]
-    fast = Arbiter(1_000_000, 0.005, exempt_ids=frozenset({0x7A0}))
-    slow = Arbiter(1_000_000, 0.005, exempt_ids=frozenset({0x7A0}))
+    fast = Arbiter(1_000_000, exempt_ids=frozenset({0x7A0}))
+    slow = Arbiter(1_000_000, exempt_ids=frozenset({0x7A0}))
     for arb in (fast, slow):
         for tick in range(3):
             arb.open_tick(0x080, bytes([tick, 0, 0, 0, 0]))

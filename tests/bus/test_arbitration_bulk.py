@@ -34,7 +34,7 @@ def reference(ticks: list) -> tuple[int, dict]:
 def test_bulk_figures_equal_a_per_tick_reckoning(monkeypatch, seed):
     monkeypatch.setattr(arbitration, "BULK_TICKS", [1, 3, 7, 4096][seed % 4])   # several flushes
     rng = random.Random(seed)
-    arb = Arbiter(1_000_000, 0.005, EXEMPT)
+    arb = Arbiter(1_000_000, EXEMPT)
     ticks, delivered = [], []
     for t in range(200):
         sync = None
@@ -61,7 +61,7 @@ def test_bulk_figures_equal_a_per_tick_reckoning(monkeypatch, seed):
 
 
 def test_a_second_sync_in_a_tick_stands_for_the_first():
-    arb = Arbiter(1_000_000, 0.005, EXEMPT)
+    arb = Arbiter(1_000_000, EXEMPT)
     arb.open_tick(0x080, b"\x00" * 5)
     arb.open_tick(0x080, b"\xff" * 8)
     arb.queue(0x121, b"\x01", "a")
@@ -74,7 +74,7 @@ def test_a_second_sync_in_a_tick_stands_for_the_first():
 def test_a_kept_tick_holds_no_item():
     class Item:
         pass
-    arb = Arbiter(1_000_000, 0.005, EXEMPT)
+    arb = Arbiter(1_000_000, EXEMPT)
     item = Item()
     ref = weakref.ref(item)
     arb.open_tick(0x080, b"\x00" * 5)

@@ -11,13 +11,11 @@ from hypothesis import given, settings, strategies as st
 
 from bus.buslog import BusRecorder
 from bus.catalogue import default_catalogue
+from bus.contract import TICK_S
 from bus.integrity import RESYNC_FRAMES
 from bus.load import FRAME_BITS
 from bus.lockstep_bus import LockstepBus
 from bus.nodes import SYNC_ID
-
-TICK_S = 0.005
-
 
 SYNC = default_catalogue()["SYNC"]
 
@@ -42,14 +40,14 @@ def moves_clock(msg: can.Message, state: dict) -> bool:
     return True
 
 
-def reference_log(frames: list[can.Message], tick_s: float = TICK_S, bitrate: int = 1_000_000) -> str:
+def reference_log(frames: list[can.Message], bitrate: int = 1_000_000) -> str:
     """The recorder's definition, one frame at a time, through python-can's own writer."""
     out = io.StringIO()
     writer = can.CanutilsLogWriter(out, channel="can0")
     tick_time, bits, state = 0.0, 0, {}
     for msg in frames:
         if moves_clock(msg, state):
-            tick_time, bits = int.from_bytes(msg.data[:4], "little") * tick_s, 0
+            tick_time, bits = int.from_bytes(msg.data[:4], "little") * TICK_S, 0
         bits += FRAME_BITS[min(msg.dlc, 8)]
         writer.on_message_received(can.Message(
             timestamp=round(tick_time + bits / bitrate, 6), arbitration_id=msg.arbitration_id,
@@ -61,7 +59,7 @@ def reference_log(frames: list[can.Message], tick_s: float = TICK_S, bitrate: in
 def record(frames: list[can.Message], path, batch_frames: int) -> BusRecorder:
     tx = LockstepBus(channel="test-buslog")
     rx = LockstepBus(channel="test-buslog")
-    rec = BusRecorder(rx, TICK_S, path, batch_frames=batch_frames)
+    rec = BusRecorder(rx, path, batch_frames=batch_frames)
     try:
         for i, msg in enumerate(frames):
             tx.send(msg)

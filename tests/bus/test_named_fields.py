@@ -83,7 +83,7 @@ def test_sync_and_tick_done_are_read_by_name(tmp_path):
     host = NodeHost(bus, cat, [])
     host.handle(cat["SYNC"].message(9, 41))
     assert host.tick == 41
-    master = TimeMaster(bus, cat, ["TICK_DONE_OBC"], tick_s=0.005)
+    master = TimeMaster(bus, cat, ["TICK_DONE_OBC"])
     master.tick = 41
     bus.queue = [cat["TICK_DONE_OBC"].message(200, 41)]
     master.collect()

@@ -4,6 +4,7 @@ from __future__ import annotations
 import bus.clock as clock
 from bus.catalogue import default_catalogue
 from bus.clock import SPIN_FRACTION, SPIN_S, TimeMaster
+from bus.contract import TICK_S
 
 
 class _SilentBus:
@@ -19,8 +20,8 @@ class _SilentBus:
 
 def _sleeps_before_each_sync(monkeypatch, speed: float) -> tuple[list[float], float]:
     """Each sleep's end, as time left before the SYNC it waited for (s), and the run's period."""
-    master = TimeMaster(_SilentBus(), default_catalogue(), [], tick_s=0.005)
-    period = master.tick_s / speed
+    master = TimeMaster(_SilentBus(), default_catalogue(), [])
+    period = TICK_S / speed
     ends: list[float] = []
     real_sleep, perf = clock.time.sleep, clock.time.perf_counter
     calls: list[float] = []

@@ -41,7 +41,7 @@ def _setup(secoc_config):
 
 
 def _master(channel: str, secoc_config) -> TimeMaster:
-    return TimeMaster(LockstepBus(channel=channel), CAT, ["TICK_DONE_OBC"], 0.005, timeout_s=0.5,
+    return TimeMaster(LockstepBus(channel=channel), CAT, ["TICK_DONE_OBC"], timeout_s=0.5,
                       secoc_config=secoc_config)
 
 

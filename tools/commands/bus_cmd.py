@@ -122,7 +122,7 @@ def stats(args: argparse.Namespace) -> int:
     cat = default_catalogue()
     receiver = Receiver(cat)
     load = BusLoad(args.bitrate)
-    model = Arbiter(args.bitrate, TICK_S, tick_done_ids(cat))
+    model = Arbiter(args.bitrate, tick_done_ids(cat))
     sync_check = Receiver(cat).checker(cat.by_id[SYNC_ID])
     names: Counter = Counter()
     first = last = None

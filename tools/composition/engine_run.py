@@ -32,14 +32,14 @@ OVERFLOW = ("{n} tick(s) overflowed the bus: the tick engine delivers every tick
 class EngineRun:
     """The engine, its Python hosts, the recorder and the bus model of one run."""
 
-    def __init__(self, library: Path, catalogue: Catalogue, tick_s: float, bus: dict,
+    def __init__(self, library: Path, catalogue: Catalogue, bus: dict,
                  log_path: Path | None = None, channel: str | None = None) -> None:
         """``bus``: the scenario's [bus] section (bit rate, transmit backlog, channel); ``channel``: the
         run's, which the bus log shows as the python-can path's does (default the scenario's)."""
-        self.catalogue, self.tick_s = catalogue, tick_s
+        self.catalogue = catalogue
         self.engine = TickEngine(library, catalogue["SYNC"].frame_id)
-        self.arbiter = Arbiter(bus["bitrate"], tick_s, tick_done_ids(catalogue), bus["tx_backlog_frames"])
-        self.recorder = BusRecorder(None, tick_s, log_path, channel=channel or bus["channel"], bitrate=bus["bitrate"])
+        self.arbiter = Arbiter(bus["bitrate"], tick_done_ids(catalogue), bus["tx_backlog_frames"])
+        self.recorder = BusRecorder(None, log_path, channel=channel or bus["channel"], bitrate=bus["bitrate"])
         self.hosts: dict[str, NodeHost] = {}
         self.c_checks: dict[str, object] = {}        # host name -> its C nodes' RxChecks
         self._python: list[tuple[int, int, object]] = []    # (slot, engine index, node)

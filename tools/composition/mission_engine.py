@@ -57,7 +57,7 @@ class MissionEngineSystem:
         if gyro._c is None:
             raise ValueError("the tick engine needs the spacecraft gyrostat's C twin (step-mean wheel forcing)")
         library = wheel_slice_library()
-        run = self.run_ = EngineRun(library, cat, tick_s, scn["bus"], log_path, channel)
+        run = self.run_ = EngineRun(library, cat, scn["bus"], log_path, channel)
         e = run.engine
         gyro._c.io[0:STATE_LEN] = gyro_state(gyro)          # the wheels read it before the first step
         self.wheels_c = WheelStandC(library, cat, None, self.wheels, 0, tick_s, gyro._c._io_addr)

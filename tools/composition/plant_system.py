@@ -65,10 +65,10 @@ class PlantSystem(Composition):
         tick_s = scn.tick_s
         order = ["master", "plant", "recorder"] + (["flightsw"] if flight_nodes else []) + \
             (["frame_log"] if frame_log else [])
-        bus_options = {**(bus_options or {}), **model_options(interface, scn["bus"], tick_s)}
+        bus_options = {**(bus_options or {}), **model_options(interface, scn["bus"])}
         self.world = make_world(scn)            # before the buses: a [world] error leaves none open
         self.world.precompute(scn.n_ticks * tick_s)
-        super().__init__(cat, tick_s, interface, channel, order, bus_options, log_channel)
+        super().__init__(cat, interface, channel, order, bus_options, log_channel)
         seed = scn["scenario"]["seed"]
         self.truth = Truth()
         self.wheels = {a: WheelNode(cat, a, scn.params("wheel"), tick_s) for a in AXES}

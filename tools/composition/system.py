@@ -35,13 +35,12 @@ PROGRESS_TICKS = 2000       # progress(tick, n) every this many ticks
 class Composition:
     """Hosts of nodes (``hosts``: name -> (nodes, tick-done frame)) on named buses, run by a time master."""
 
-    def __init__(self, catalogue: Catalogue, tick_s: float, interface: str, channel: str,
+    def __init__(self, catalogue: Catalogue, interface: str, channel: str,
                  bus_order: Iterable[str], bus_options: dict | None = None, log_channel: str | None = None) -> None:
         """``log_channel``: the channel name the bus log shows (the run's, without the private suffix an
         in-process run adds to ``channel``); default ``channel``."""
         self.catalogue = catalogue
         self.log_channel = str(log_channel or channel)
-        self.tick_s = tick_s
         self.buses = {name: open_bus(interface, channel, **dict(bus_options or {})) for name in bus_order}
         self.hosts: dict[str, NodeHost] = {}
 
@@ -52,13 +51,13 @@ class Composition:
         expected = {"master", "recorder", *hosts}
         if not expected <= set(self.buses):
             raise ValueError(f"buses {list(self.buses)}: must include {', '.join(sorted(expected))}")
-        catalogue, tick_s = self.catalogue, self.tick_s
+        catalogue = self.catalogue
         self.hosts = {name: NodeHost(self.buses[name], catalogue, list(nodes), done, name, secoc_config)
                       for name, (nodes, done) in hosts.items()}
         self.remote_participants = list(remote_participants)
         participants = [done for _, done in hosts.values()] + self.remote_participants
-        self.master = TimeMaster(self.buses["master"], catalogue, participants, tick_s, secoc_config=secoc_config)
-        self.recorder = BusRecorder(self.buses["recorder"], tick_s, log_path, channel=self.log_channel, bitrate=bitrate)
+        self.master = TimeMaster(self.buses["master"], catalogue, participants, secoc_config=secoc_config)
+        self.recorder = BusRecorder(self.buses["recorder"], log_path, channel=self.log_channel, bitrate=bitrate)
         self.frame_log = None               # a FrameLog on buses["frame_log"], set by the composition
         self.wall_s = 0.0
         self.realtime: dict | None = None      # RealtimeReport.summary() of a real-time run

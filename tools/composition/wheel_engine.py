@@ -65,7 +65,7 @@ class WheelEngineSystem:
         cat = catalogue or default_catalogue()
         tick_s = scn.tick_s
         library = wheel_slice_library()
-        self.run_ = EngineRun(library, cat, tick_s, scn["bus"], log_path, channel)
+        self.run_ = EngineRun(library, cat, scn["bus"], log_path, channel)
         e = self.run_.engine
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}

@@ -55,8 +55,8 @@ class WheelSystem(Composition):
         if interface in ("lockstep", "virtual"):      # in-process: a private channel per run
             channel = f"{channel}-{next(_run_ids)}"
         tick_s = scn.tick_s
-        super().__init__(cat, tick_s, interface, channel, ["master", "plant", "flightsw", "recorder"],
-                         model_options(interface, scn["bus"], tick_s), log_channel)
+        super().__init__(cat, interface, channel, ["master", "plant", "flightsw", "recorder"],
+                         model_options(interface, scn["bus"]), log_channel)
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
         self.stand = WheelStandNode(self.wheels, tick_s)     # the rotors' owner (body held)
