@@ -14,7 +14,8 @@ bus/socketcand_hub.py; ``adcs bus stats`` replays a log through it):
   and is delivered in the next tick, whose first bits it takes; the rest wait for the next tick
   and contend again with what is queued there (a newer high-priority frame overtakes them).
   Frames of one identifier keep their order. Each delayed frame is counted per identifier, and
-  its latency (from the SYNC it was queued after to the end of its last bit) recorded.
+  its latency (from the SYNC it was queued after to the end of its last bit) recorded
+  (bus/arbitration_stats.py: ``Arbiter.stats``, ``Arbiter.summary``).
 - At most ``backlog_frames`` frames per identifier wait into the next tick (a controller's
   transmit buffers: 3 on bxCAN and MCP2515); newer ones are lost at the sender and counted
   (``dropped``), as a full transmit buffer refuses them.
@@ -40,6 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bus.arbitration_stats import ArbitrationStats
 from bus.contract import TICK_S
 from bus.frame_bits import WORST_BITS, frame_bits, frame_bits_packed
 
@@ -47,7 +49,6 @@ TX_BACKLOG_FRAMES = 3          # frames per identifier that may wait into the ne
 BULK_TICKS = 4096              # fast ticks kept before their statistics are computed at once
 REALTIME_BULK_TICKS = 32       # in real time: a flush of this many ticks fits in one tick's slack (4096: 10 ms)
 BITS_CACHE = 4096              # frames whose actual length is remembered (a babbler repeats one frame)
-_N_IDS = 0x800
 _SYNC, _EXEMPT, _ARBITRATED = 0, 1, 2     # order of a tick's frames on the wire (bulk statistics)
 
 
@@ -93,13 +94,7 @@ class Arbiter:
         self._on_wire: tuple | None = None  # (entry, bits left) crossing into the open tick
         self._bits_of: dict[tuple, int] = {}   # (id, data) -> actual bits, for overflowing ticks
         self._exempt_np = np.array(sorted(self.exempt), np.int64)
-        self.bits = 0                       # actual bits carried by ended ticks
-        self.overflow_ticks = 0             # ticks that delayed a frame
-        self.frames = np.zeros(_N_IDS, np.int64)
-        self.delayed = np.zeros(_N_IDS, np.int64)
-        self.dropped = np.zeros(_N_IDS, np.int64)
-        self.latency_max_bits = np.zeros(_N_IDS, np.int64)
-        self.delay_max_ticks = np.zeros(_N_IDS, np.int64)
+        self.stats = ArbitrationStats(bitrate, self.budget)
 
     # -- per frame ------------------------------------------------------------------------------
     def queue(self, frame_id: int, data: bytes, item, exempt: bool = False) -> None:
@@ -169,18 +164,6 @@ class Arbiter:
         self.pending_items.clear()
         return entries
 
-    def _record(self, entry: tuple, end_bits: int) -> None:
-        fid = entry[0] & 0x7FF
-        self.frames[fid] += 1
-        waited = self.tick - entry[4]
-        latency = waited * self.budget + end_bits
-        if latency > self.latency_max_bits[fid]:
-            self.latency_max_bits[fid] = latency
-        if waited:
-            self.delayed[fid] += 1
-            if waited > self.delay_max_ticks[fid]:
-                self.delay_max_ticks[fid] = waited
-
     def _bits(self, frame_id: int, data) -> int:
         key = (frame_id, bytes(data))
         bits = self._bits_of.get(key)
@@ -191,22 +174,21 @@ class Arbiter:
         return bits
 
     def _arbitrate(self, pending: list[tuple]) -> list:
-        budget = self.budget
+        budget, stats, tick = self.budget, self.stats, self.tick
         cursor = 0
         done: list[tuple] = []
         if self._on_wire is not None:                 # the frame left on the wire ends first
             entry, left = self._on_wire
             self._on_wire = None
             cursor = left
-            self.bits += left
-            self._record(entry, cursor)
+            stats.bits += left
+            stats.record(entry[0], tick - entry[4], cursor)
             done.append(entry)
         if self._sync is not None:
             b = self._bits(*self._sync)
             cursor += b
-            self.bits += b
-            self.frames[self._sync[0] & 0x7FF] += 1
-            self.latency_max_bits[self._sync[0] & 0x7FF] = max(self.latency_max_bits[self._sync[0] & 0x7FF], cursor)
+            stats.bits += b
+            stats.record(self._sync[0], 0, cursor)
         contenders = list(self._carry)
         exempt = []
         for e in pending:
@@ -214,8 +196,8 @@ class Arbiter:
         for e in exempt:                              # charged first, never delayed
             b = self._bits(e[0], e[1])
             cursor += b
-            self.bits += b
-            self._record(e, cursor)
+            stats.bits += b
+            stats.record(e[0], tick - e[4], cursor)
             done.append(e)
         waiting = []
         contenders.sort(key=lambda e: (e[0], e[3]))
@@ -223,12 +205,12 @@ class Arbiter:
             b = self._bits(e[0], e[1])
             if cursor + b <= budget:
                 cursor += b
-                self.bits += b
-                self._record(e, cursor)
+                stats.bits += b
+                stats.record(e[0], tick - e[4], cursor)
                 done.append(e)
                 continue
             if cursor < budget:                       # starts now, ends in the next tick
-                self.bits += budget - cursor
+                stats.bits += budget - cursor
                 self._on_wire = (e, cursor + b - budget)
                 cursor = budget
                 waiting = contenders[k + 1:]
@@ -236,7 +218,7 @@ class Arbiter:
                 waiting = contenders[k:]
             break
         if waiting:
-            self.overflow_ticks += 1
+            stats.overflow_ticks += 1
             waiting.sort(key=lambda e: e[3])
             kept: list[tuple] = []
             per_id: dict[int, int] = {}
@@ -246,7 +228,7 @@ class Arbiter:
                     per_id[e[0]] = n + 1
                     kept.append(e)
                 else:
-                    self.dropped[e[0] & 0x7FF] += 1
+                    stats.dropped[e[0] & 0x7FF] += 1
             self._carry = kept
         else:
             self._carry = []
@@ -278,7 +260,6 @@ class Arbiter:
             return
         ids = raw_ids & 0x7FF
         bits = frame_bits_packed(ids, dlc, flat)
-        self.bits += int(bits.sum())
         # on the wire in each tick: SYNC, the exempt frames, then by identifier, ties by queue order
         # (two stable radix sorts of 16-bit keys: by kind and identifier, then by tick)
         order = np.argsort((kinds << 11 | np.where(kinds == _ARBITRATED, ids, 0)).astype(np.uint16), kind="stable")
@@ -288,8 +269,7 @@ class Arbiter:
         rows = rows[rows > 0]
         first = np.cumsum(rows) - rows                         # ...its first row, in either order
         end = cum - np.repeat(cum[first] - b[first], rows)     # bits from its start to each frame's end
-        self.frames += np.bincount(i, minlength=_N_IDS)
-        np.maximum.at(self.latency_max_bits, i, end)
+        self.stats.record_bulk(i, b, end)
 
     # -- results --------------------------------------------------------------------------------
     def held(self) -> int:
@@ -297,20 +277,6 @@ class Arbiter:
         return len(self.pending_items) + len(self._carry) + (self._on_wire is not None)
 
     def summary(self) -> dict:
-        """Load and per-identifier figures of the ended ticks (JSON-ready)."""
+        """Load and per-identifier figures of the ended ticks (JSON-ready: bus/arbitration_stats.py)."""
         self._flush_bulk()
-        duration = self.tick * TICK_S
-        us = 1e6 / self.bitrate
-        per_id = {}
-        for fid in np.flatnonzero(self.frames | self.dropped).tolist():
-            per_id[f"0x{fid:03X}"] = {
-                "frames": int(self.frames[fid]), "delayed": int(self.delayed[fid]),
-                "dropped": int(self.dropped[fid]),
-                "latency_us_max": round(float(self.latency_max_bits[fid]) * us, 1),
-                "delay_ticks_max": int(self.delay_max_ticks[fid])}
-        return {"bitrate": self.bitrate, "tick_s": TICK_S, "ticks": self.tick,
-                "bits_per_tick": self.budget, "bits": self.bits,
-                "bus_load_pct": round(100.0 * self.bits / (self.bitrate * duration), 3) if duration else 0.0,
-                "overflow_ticks": self.overflow_ticks,
-                "frames_delayed": int(self.delayed.sum()), "frames_dropped": int(self.dropped.sum()),
-                "waiting": len(self._carry) + (self._on_wire is not None), "per_id": per_id}
+        return self.stats.summary(self.tick, len(self._carry) + (self._on_wire is not None))

@@ -104,8 +104,8 @@ class EngineRun:
             self.wall_s = time.perf_counter() - start
             self.recorder.close()
             e.close()
-        if self.arbiter.overflow_ticks:
-            raise RuntimeError(OVERFLOW.format(n=self.arbiter.overflow_ticks))
+        if self.arbiter.stats.overflow_ticks:
+            raise RuntimeError(OVERFLOW.format(n=self.arbiter.stats.overflow_ticks))
 
     def bus_model(self) -> dict:
         return self.arbiter.summary()
