@@ -23,6 +23,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Iterator
 
+from bus.contract import TICK_S
+
 Task = Callable[[int], "Iterator[None] | None"]
 
 
@@ -43,15 +45,15 @@ class RateGroup:
 
 
 class Scheduler:
-    def __init__(self, tick_s: float, slip_budget_s: float | None = None) -> None:
-        self.tick_s = tick_s
-        self.slip_budget_s = tick_s if slip_budget_s is None else slip_budget_s
+    def __init__(self, slip_budget_s: float | None = None) -> None:
+        """Rate groups on bus/contract.py's tick; ``slip_budget_s``: default one tick."""
+        self.slip_budget_s = TICK_S if slip_budget_s is None else slip_budget_s
         self.groups: list[RateGroup] = []
 
     def add(self, name: str, rate_hz: float, phase: int = 0, deadline_ticks: int = 0) -> RateGroup:
-        divider = round(1.0 / (rate_hz * self.tick_s))
-        if divider < 1 or abs(divider * self.tick_s * rate_hz - 1.0) > 1e-9:
-            raise ValueError(f"rate group {name}: {rate_hz} Hz is not a whole divider of the {self.tick_s} s tick")
+        divider = round(1.0 / (rate_hz * TICK_S))
+        if divider < 1 or abs(divider * TICK_S * rate_hz - 1.0) > 1e-9:
+            raise ValueError(f"rate group {name}: {rate_hz} Hz is not a whole divider of the {TICK_S} s tick")
         if not 0 <= phase < divider:
             raise ValueError(f"rate group {name}: phase {phase} must be in 0 .. {divider - 1}")
         if not 0 <= deadline_ticks < divider:

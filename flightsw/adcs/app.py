@@ -80,30 +80,29 @@ class AdcsApp(AdcsTelemetry, Component):
     two rate groups that run the stages (flightsw/adcs/stages/) in order."""
     PARAMS, CHANNELS, EVENTS, COMMANDS = dictionary.PARAMS, dictionary.CHANNELS, dictionary.EVENTS, dictionary.COMMANDS
 
-    def __init__(self, catalogue, config: AdcsConfig, drivers: dict, tick_s: float = TICK_S,
+    def __init__(self, catalogue, config: AdcsConfig, drivers: dict,
                  params: dict[str, float] | None = None) -> None:
         super().__init__(params)
         p = self.params
         self.name = "OBC ADCS"
-        self.tick_s = tick_s
         self.cfg = config
         self.d = drivers                      # wheel, mag, css, fss, str, mtq, hb
-        self.orbit = OnboardOrbit(config.tle_line1, config.tle_line2, config.epoch_utc, tick_s=tick_s)
+        self.orbit = OnboardOrbit(config.tle_line1, config.tle_line2, config.epoch_utc)
         self.field = OnboardField(self.orbit)
         self.sun = OnboardSun(self.orbit, margin_deg=p["ECLIPSE_MARGIN_DEG"])
         self.inertia = np.diag(config.inertia_kgm2)
         # the pipeline, in the order it runs
-        self.inputs = InputStage(drivers, self.orbit, self.field, self.sun, tick_s, p)
-        self.estimation = EstimationStage(self.inertia, self.field, self.inputs.wheel_h, tick_s, p, self.emit)
+        self.inputs = InputStage(drivers, self.orbit, self.field, self.sun, p)
+        self.estimation = EstimationStage(self.inertia, self.field, self.inputs.wheel_h, p, self.emit)
         self.mode_stage = ModeStage(p, config.windows, self.sun, self.emit)
         self.reference = AttitudeReference(self.orbit, self.sun, self.mode_stage.modes)
         self.control = AttitudeControlStage(p, self.reference)
         self.magnetic = MagneticControl(p, self.sun)
         self.wheels = WheelCommandOwner(drivers["wheel"])
         self.coils = CoilCommandOwner(drivers["mtq"], OnTimeParams(max_dipole_am2=config.max_dipole_am2))
-        self.scheduler = Scheduler(tick_s)
+        self.scheduler = Scheduler()
         self.scheduler.add("adcs_1hz", 1.0, CYCLE_PHASE, CYCLE_DEADLINE - CYCLE_PHASE).tasks.append(self.cycle)
-        self.scheduler.add("adcs_10hz", 1.0 / (CONTROL_TICKS * tick_s), CONTROL_PHASE).tasks.append(self.control_step)
+        self.scheduler.add("adcs_10hz", 1.0 / (CONTROL_TICKS * TICK_S), CONTROL_PHASE).tasks.append(self.control_step)
         self.tick = 0
         self.cycles = 0
         self.last_cycle_tick: int | None = None     # release tick of the last finished cycle
@@ -123,7 +122,7 @@ class AdcsApp(AdcsTelemetry, Component):
 
     @property
     def t_s(self) -> float:
-        return self.tick * self.tick_s
+        return self.tick * TICK_S
 
     @property
     def estimate_time_s(self) -> float | None:
@@ -192,7 +191,7 @@ class AdcsApp(AdcsTelemetry, Component):
     def _fly(self, tick: int, mode: str, q: np.ndarray, w: np.ndarray, w_speed: np.ndarray, period_s: float) -> None:
         """Attitude control on ``q``, ``w`` at ``tick``, flown by the wheels."""
         est = self.estimation
-        out = self.control.step(tick * self.tick_s, mode, q, w, w_speed, period_s, est.mass_model(),
+        out = self.control.step(tick * TICK_S, mode, q, w, w_speed, period_s, est.mass_model(),
                                 est.propagator.torque_i)
         self.wheels.fly(out, bool(self.params["WHEEL_TORQUE_MODE"]))
 
@@ -202,8 +201,8 @@ class AdcsApp(AdcsTelemetry, Component):
         if not self.params["CTRL_FAST"] or self.modes.mode == SAFE or not est.propagator.seeded:
             return
         w_speed, _ = self.inputs.wheel_speeds()
-        q, w = est.propagator.advance(tick * self.tick_s, self.inputs.wheel_h.at)
-        self._fly(tick, self.modes.mode, q, w, w_speed, CONTROL_TICKS * self.tick_s)
+        q, w = est.propagator.advance(tick * TICK_S, self.inputs.wheel_h.at)
+        self._fly(tick, self.modes.mode, q, w, w_speed, CONTROL_TICKS * TICK_S)
 
     def cycle(self, tick: int) -> Iterator[None]:
         """The 1 Hz cycle as steps: the scheduler runs one per tick from tick 190, the rest at tick
@@ -223,7 +222,7 @@ class AdcsApp(AdcsTelemetry, Component):
         yield
         dipole = self.magnetic.dipole(x, d, self.fdir.state.excluded)
         if not self.wheels.cycle(x, d) and not self.params["CTRL_FAST"]:
-            self._fly(tick, d.mode, d.q_est, d.w_est, x.w_speed, PERIOD_TICKS * self.tick_s)
+            self._fly(tick, d.mode, d.q_est, d.w_est, x.w_speed, PERIOD_TICKS * TICK_S)
         yield
         on = self.coils.send(dipole, d.mode)
         publish(self.tlm, x, d, on, self.wheels.flown, est.ekf, self.modes.submode, self.sun.eclipse(x.t),

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+from bus.contract import TICK_S
 from flightsw.adcs.control.attitude_control import WHEEL_INERTIA_KGM2 as ROTOR_INERTIA_KG_M2   # the one owner
 from flightsw.checks import check_positive
 NO_LOAD_SPEED_RAD_S = 451.0         # docs/reference.md Fig. 4.5: full duty, no load
@@ -29,8 +30,7 @@ RPM = 2.0 * math.pi / 60.0
 class WheelFrictionEstimator:
     """One wheel's filtered friction torque estimate (N m) from successive (tick, rpm, duty)."""
 
-    def __init__(self, tick_s: float, filter_s: float = 10.0) -> None:
-        self.tick_s = tick_s
+    def __init__(self, filter_s: float = 10.0) -> None:
         self.filter_s = check_positive("filter_s", filter_s)
         self.friction_nm = 0.0
         self._prev: tuple[int, float, float] | None = None
@@ -43,7 +43,7 @@ class WheelFrictionEstimator:
         self._prev = (tick, speed_rpm, duty)
         if prev is None:
             return self.friction_nm
-        dt = (tick - prev[0]) * self.tick_s
+        dt = (tick - prev[0]) * TICK_S
         w0, w1 = prev[1] * RPM, speed_rpm * RPM
         ts = STALL_TORQUE_NM
         tf = ts * (prev[2] + duty) / 2 - ts / NO_LOAD_SPEED_RAD_S * (w0 + w1) / 2 \

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 from bus import secoc
 from bus.catalogue import Catalogue
-from bus.contract import TICKS_PER_S
+from bus.contract import TICK_S, TICKS_PER_S
 from flightsw.wheel.controller import CMD_TIMEOUT_TICKS, STATUS_CMD_TIMEOUT
 
 CHECK_TICKS = TICKS_PER_S              # checked once a second
@@ -46,11 +46,10 @@ class LinkReport:
 class LinkMonitor:
     """A flight-host node; ``fdir`` (flightsw/adcs/fdir.py) gets each check's report."""
 
-    def __init__(self, catalogue: Catalogue, wheel_driver, tick_s: float, fdir=None,
+    def __init__(self, catalogue: Catalogue, wheel_driver, fdir=None,
                  streams: tuple[str, ...] = WATCHED) -> None:
         self.name = "OBC link monitor"
         self.wheel = wheel_driver
-        self.tick_s = tick_s
         self.fdir = fdir
         self._twins = {catalogue[n + secoc.AUTH_SUFFIX].frame_id: n for n in streams}
         self.receiver = None
@@ -89,4 +88,4 @@ class LinkMonitor:
         if tick % CHECK_TICKS == 0 and tick > 0:
             self.last = self.report()
             if self.fdir is not None:
-                self.fdir.check_links(tick * self.tick_s, self.last)
+                self.fdir.check_links(tick * TICK_S, self.last)

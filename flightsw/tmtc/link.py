@@ -55,7 +55,7 @@ from __future__ import annotations
 from collections import Counter
 
 import flightsw.tmtc  # noqa: F401  (MAVLINK20 before pymavlink)
-from bus.contract import TICK_S, TICKS_PER_S
+from bus.contract import TICKS_PER_S
 from flightsw.tmtc import dialect, endpoint as ep
 from flightsw.tmtc.command_protocol import (MAV_CMD_DO_SET_MODE, MAV_CMD_DO_SET_STANDARD_MODE,  # noqa: F401
                                             MAV_CMD_REQUEST_MESSAGE, UNSIGNED_COMMANDS, CommandProtocol)
@@ -94,9 +94,9 @@ class MavlinkLink:
         self.stats: Counter = Counter()       # rx/tx counts
         self.malformed: Counter = Counter()   # input dropped, by reason
         self.refused: Counter = Counter()     # commands / parameter sets refused for their signature
-        self.streams = Streams(self.mod, TICK_S)
+        self.streams = Streams(self.mod)
         self.link_params = self.streams.params
-        self.telemetry = Telemetry(self.mod, app, TICK_S, self.stats, self.malformed, self.refused)
+        self.telemetry = Telemetry(self.mod, app, self.stats, self.malformed, self.refused)
         self.telemetry.host = host            # the flight NodeHost, for bus statistics (optional)
         self.texts = StatusTexts(self.mod, self._send, self.stats)
         self.params = ParamProtocol(self.mod, (app, self.link_params), self._send, self.statustext, self._for_us)

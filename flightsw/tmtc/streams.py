@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from types import ModuleType
 
+from bus.contract import TICK_S
 from flightsw.component import CommandRefused, Component, Param
 
 MAX_RATE_HZ = 50.0
@@ -35,11 +36,10 @@ class LinkParams(Component):
 
 
 class Streams:
-    """The stream rates and their schedule on ticks of ``tick_s`` seconds."""
+    """The stream rates and their schedule on bus/contract.py's ticks (TICK_S)."""
 
-    def __init__(self, mod: ModuleType, tick_s: float) -> None:
+    def __init__(self, mod: ModuleType) -> None:
         self.params = LinkParams()
-        self.tick_s = tick_s
         self._by_msg = {getattr(mod, attr): (pname, builder) for pname, _, attr, builder in STREAMS}
 
     def due(self, tick: int) -> list[str]:
@@ -49,7 +49,7 @@ class Streams:
             rate = self.params.params[pname]
             if rate <= 0.0:
                 continue
-            period = max(1, round(1.0 / (rate * self.tick_s)))
+            period = max(1, round(1.0 / (rate * TICK_S)))
             if (tick + i) % period == 0:
                 out.append(builder)
         return out

@@ -21,6 +21,8 @@ import math
 from collections import Counter
 from types import ModuleType
 
+from bus.contract import TICK_S
+
 SENSOR_BITS = {"MAG": 1, "CSS": 2, "FSS": 4, "STR": 8}
 NAN = float("nan")
 U32 = 0xFFFFFFFF
@@ -35,9 +37,8 @@ class Telemetry:
     """Builders of the link's telemetry; ``tick`` (SYNC tick, for time_boot_ms) is set by the link,
     ``host`` (the flight NodeHost, for the bus counters of ADCS_BUS) may be None."""
 
-    def __init__(self, mod: ModuleType, app, tick_s: float, stats: Counter, malformed: Counter,
-                 refused: Counter) -> None:
-        self.mod, self.app, self.tick_s = mod, app, tick_s
+    def __init__(self, mod: ModuleType, app, stats: Counter, malformed: Counter, refused: Counter) -> None:
+        self.mod, self.app = mod, app
         self.stats, self.malformed, self.refused = stats, malformed, refused
         self.host = None
         self.tick = 0
@@ -46,7 +47,7 @@ class Telemetry:
 
     @property
     def time_boot_ms(self) -> int:
-        return int(round(self.tick * self.tick_s * 1000.0)) & U32
+        return int(round(self.tick * TICK_S * 1000.0)) & U32
 
     def mode_changed(self) -> bool:
         return self.app.channel("ADCS_MODE") != self.mode_sent

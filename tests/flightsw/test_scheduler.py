@@ -6,7 +6,7 @@ from flightsw.scheduler import Scheduler
 
 
 def test_groups_run_at_their_rate_and_phase():
-    s = Scheduler(0.005)
+    s = Scheduler()
     ran = {"fast": [], "slow": []}
     s.add("fast", 10.0).tasks.append(ran["fast"].append)
     s.add("slow", 1.0, phase=190).tasks.append(ran["slow"].append)
@@ -17,7 +17,7 @@ def test_groups_run_at_their_rate_and_phase():
 
 
 def test_a_slow_task_is_a_wall_clock_slip_reported_only_for_the_wall_clock():
-    s = Scheduler(0.005)
+    s = Scheduler()
     g = s.add("slow", 1.0)
     g.tasks.append(lambda tick: time.sleep(0.006))
     s.run(0)
@@ -34,7 +34,7 @@ def _spread(log: list):
 
 
 def test_in_lockstep_every_release_meets_its_deadline_tick():
-    s = Scheduler(0.005)
+    s = Scheduler()
     s.add("adcs", 1.0, phase=190, deadline_ticks=9).tasks.append(_spread([]))
     s.add("fast", 10.0).tasks.append(lambda tick: None)
     for tick in range(2000):
@@ -43,7 +43,7 @@ def test_in_lockstep_every_release_meets_its_deadline_tick():
 
 
 def test_missed_sync_ticks_are_slips_in_simulated_time():
-    s = Scheduler(0.005)
+    s = Scheduler()
     log: list = []
     s.add("adcs", 1.0, phase=190, deadline_ticks=9).tasks.append(_spread(log))
     s.add("fast", 10.0).tasks.append(lambda tick: None)
@@ -55,7 +55,7 @@ def test_missed_sync_ticks_are_slips_in_simulated_time():
 
 
 def test_bad_rates_are_refused():
-    s = Scheduler(0.005)
+    s = Scheduler()
     with pytest.raises(ValueError, match="whole divider"):
         s.add("odd", 3.0)
     with pytest.raises(ValueError, match="phase"):
@@ -63,7 +63,7 @@ def test_bad_rates_are_refused():
 
 
 def test_a_spread_task_runs_a_step_per_tick_and_the_rest_at_its_deadline():
-    s = Scheduler(0.005)
+    s = Scheduler()
     ran: list[tuple[int, str]] = []
     now = {"tick": 0}
 
@@ -83,7 +83,7 @@ def test_a_spread_task_runs_a_step_per_tick_and_the_rest_at_its_deadline():
 
 
 def test_a_short_spread_task_finishes_early():
-    s = Scheduler(0.005)
+    s = Scheduler()
     done = []
 
     def task(tick):
@@ -98,4 +98,4 @@ def test_a_short_spread_task_finishes_early():
 
 def test_a_deadline_outside_the_period_is_refused():
     with pytest.raises(ValueError, match="deadline"):
-        Scheduler(0.005).add("x", 1.0, phase=0, deadline_ticks=200)
+        Scheduler().add("x", 1.0, phase=0, deadline_ticks=200)

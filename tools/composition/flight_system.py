@@ -45,7 +45,7 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
         start = OnboardOrbit(world["tle_line1"] or REFERENCE_TLE_LINE1,          # the run starts at the truth's
                              world["tle_line2"] or REFERENCE_TLE_LINE2).epoch_utc  # epoch, not the old TLE's
     try:                        # the onboard orbit and time of [world]'s start: named as [world]'s, not [adcs]'s
-        OnboardOrbit(line1, line2, start, tick_s=scn.tick_s)
+        OnboardOrbit(line1, line2, start)
     except ValueError as exc:
         raise ValueError(f"{scn.path.name} [world]: {exc}") from None
     config = AdcsConfig(line1, line2, start, tuple(scn.flight_model.get("inertia_kg_m2", scn.params("spacecraft").inertia_kg_m2)),
@@ -57,10 +57,10 @@ def build_flight(catalogue: Catalogue, scn: Scenario) -> tuple[list, AdcsApp]:
                "mtq": TorquerDriver(catalogue, secoc_config=scn.secoc),
                "hb": HeartbeatMonitor(catalogue, MONITORED)}
     try:
-        app = AdcsApp(catalogue, config, drivers, scn.tick_s, scn["adcs"])
+        app = AdcsApp(catalogue, config, drivers, scn["adcs"])
     except ValueError as exc:
         raise ValueError(f"{scn.path.name} [adcs]: {exc}") from None
-    drivers["link"] = LinkMonitor(catalogue, drivers["wheel"], scn.tick_s, app.fdir)
+    drivers["link"] = LinkMonitor(catalogue, drivers["wheel"], app.fdir)
     nodes = [drivers["hb"], drivers["link"], drivers["mag"], drivers["css"], drivers["fss"], drivers["str"], app,
              drivers["mtq"], drivers["wheel"], *wheel_controllers(catalogue, scn)]
     return nodes, app

@@ -32,7 +32,7 @@ compared as rotation angles): at most 0.13" from the full 106-term series (SOFA 
 0.12" from the plant's 13-term one; on the Vallado et al. (2006) worked example 0.5 m at 10,200 km
 (0.01"; tests/flightsw/adcs/test_onboard.py).  The star tracker's 0.02 deg is 72".
 
-Onboard time: t_s = tick * tick_s since ``epoch_utc`` (the OBC counts SYNC ticks of 5 ms).  TT = UTC +
+Onboard time: t_s = tick * TICK_S since ``epoch_utc`` (the OBC counts SYNC ticks of 5 ms).  TT = UTC +
 (TAI - UTC) + 32.184 s; TAI - UTC is a parameter (default from the short leap-second table below).
 The TEME -> ECI matrix is held for ``frame_hold_s`` (600 s: precession and nutation move it by
 < 5e-6 "/s, i.e. < 0.002" over a window; it is evaluated at the window centre).
@@ -59,7 +59,6 @@ JD_UNIX_EPOCH = 2440587.5                     # 1970-01-01 00:00 UTC
 DAYS_PER_CENTURY = 36525.0
 TT_MINUS_TAI_S = 32.184
 KM = 1000.0
-DEFAULT_TICK_S = TICK_S                       # SYNC base tick (bus/contract.py)
 DEFAULT_FRAME_HOLD_S = 600.0
 DUT1_LIMIT_S = 0.9
 
@@ -265,7 +264,7 @@ class OnboardOrbit:
     """
 
     def __init__(self, tle_line1: str, tle_line2: str, epoch_utc: datetime | None = None,
-                 tick_s: float = DEFAULT_TICK_S, dut1_s: float = 0.0, tai_minus_utc_s: float | None = None,
+                 dut1_s: float = 0.0, tai_minus_utc_s: float | None = None,
                  frame_hold_s: float = DEFAULT_FRAME_HOLD_S) -> None:
         self.sat = parse_tle(tle_line1, tle_line2)
         if epoch_utc is None:
@@ -274,7 +273,6 @@ class OnboardOrbit:
         if not isinstance(epoch_utc, datetime):
             raise ValueError(f"epoch_utc: {epoch_utc!r} must be a datetime (UTC)")
         self.epoch_utc = epoch_utc if epoch_utc.tzinfo else epoch_utc.replace(tzinfo=timezone.utc)
-        self.tick_s = _real("tick_s", tick_s, 0.0, 1.0, lo_open=True)
         self.dut1_s = _real("dut1_s", dut1_s, -DUT1_LIMIT_S, DUT1_LIMIT_S)
         self.tai_minus_utc_s = (leap_seconds(self.epoch_utc) if tai_minus_utc_s is None
                                 else _real("tai_minus_utc_s", tai_minus_utc_s, 0.0, 100.0))
@@ -290,8 +288,8 @@ class OnboardOrbit:
 
     # --- time -----------------------------------------------------------------------------
     def t_s(self, tick: int) -> float:
-        """Onboard seconds since the epoch: tick * tick_s."""
-        return tick * self.tick_s
+        """Onboard seconds since the epoch: tick * TICK_S (bus/contract.py)."""
+        return tick * TICK_S
 
     def tt_centuries(self, t_s: float) -> float:
         return ((self.jd0 - JD_J2000) + self.fr0 + t_s / SECONDS_PER_DAY + self._tt_day) / DAYS_PER_CENTURY

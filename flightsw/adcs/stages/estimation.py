@@ -16,6 +16,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from bus.contract import TICK_S
 from flightsw.adcs import quaternion as quat
 from flightsw.adcs.estimation.static_attitude import q_method
 from flightsw.adcs.estimation.ekf import Ekf, EkfParams
@@ -32,9 +33,9 @@ def field_body_t(mag) -> np.ndarray:
 
 
 class EstimationStage:
-    def __init__(self, inertia: np.ndarray, field, wheel_h: WheelMomentumHistory, tick_s: float,
+    def __init__(self, inertia: np.ndarray, field, wheel_h: WheelMomentumHistory,
                  params: dict[str, float], emit: Callable) -> None:
-        self.inertia, self.field, self.wheel_h, self.tick_s, self.emit = inertia, field, wheel_h, tick_s, emit
+        self.inertia, self.field, self.wheel_h, self.emit = inertia, field, wheel_h, emit
         self._params = params
         self.ekf = self._new_ekf()
         self.propagator = MomentumPropagator(inertia)
@@ -58,7 +59,7 @@ class EstimationStage:
     @property
     def estimate_time_s(self) -> float | None:
         """Onboard time of the estimate (its last fused sample), None before one."""
-        return None if self.ekf_tick is None or not self.ekf.initialised else self.ekf_tick * self.tick_s
+        return None if self.ekf_tick is None or not self.ekf.initialised else self.ekf_tick * TICK_S
 
     def mass_model(self) -> np.ndarray:
         """The inertia the control flies (kg m^2): the configured model with the moment errors the
@@ -76,7 +77,7 @@ class EstimationStage:
             self.ekf.set_rate_noise(p["EKF_RATE_NOISE_POINTING" if quiet else "EKF_RATE_NOISE"])
         gated = yield from self._fuse(x, dipole_eff)
         if self.ekf.initialised:
-            t_est = self.ekf_tick * self.tick_s
+            t_est = self.ekf_tick * TICK_S
             b_field = self._field_sbc_t(t_est)
             j = self.mass_model()
             if not np.array_equal(j, self.propagator.j):
@@ -96,7 +97,7 @@ class EstimationStage:
                     return None
                 ekf.initialise(sol.q_bi, np.zeros(3))
                 self.ekf_tick = x.meas[-1][0]
-                self._h_ekf = self.wheel_h.at(self.ekf_tick * self.tick_s)
+                self._h_ekf = self.wheel_h.at(self.ekf_tick * TICK_S)
                 self.emit(x.t, "EST_INIT", source="+".join(sorted({m.name for m in flat})))
             return None
         self._known_torque = self._known_body_torque(ekf.q_bi, x.orbit.r_eci_m, x.mag, dipole_eff)
@@ -121,12 +122,12 @@ class EstimationStage:
         """The EKF from its time to ``tick``. The wheels' reaction is the change of their measured
         momentum between the two times, so that over any span it sums to the momentum they took
         (the value used at one end is the one the next interval starts from)."""
-        dt = (tick - self.ekf_tick) * self.tick_s
+        dt = (tick - self.ekf_tick) * TICK_S
         if dt <= 0:
             return
-        h1 = self.wheel_h.at(tick * self.tick_s)
+        h1 = self.wheel_h.at(tick * TICK_S)
         self.ekf.propagate(dt, self.inertia, 0.5 * (self._h_ekf + h1), self._known_torque - (h1 - self._h_ekf) / dt,
-                           self._field_sbc_t(0.5 * (self.ekf_tick + tick) * self.tick_s))
+                           self._field_sbc_t(0.5 * (self.ekf_tick + tick) * TICK_S))
         self.ekf_tick, self._h_ekf = tick, h1
 
     def _field_sbc_t(self, t: float) -> np.ndarray | None:

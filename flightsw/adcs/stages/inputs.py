@@ -19,7 +19,7 @@ from flightsw.adcs.estimation.ekf import VectorMeasurement
 from flightsw.adcs.estimation.wheel_momentum import WheelMomentumHistory
 from flightsw.adcs.stages.records import CycleInputs
 from flightsw.adcs.wheel_health import ROTOR_INERTIA_KG_M2 as WHEEL_IW, WheelFrictionEstimator
-from bus.contract import MAGNETIC_PERIOD_TICKS
+from bus.contract import MAGNETIC_PERIOD_TICKS, TICK_S
 from bus.nodes import AXES
 
 RPM = 2.0 * math.pi / 60.0
@@ -30,9 +30,9 @@ SENSOR_DRIVERS = (("mag", "MAG"), ("css", "CSS"), ("fss", "FSS"), ("str", "STR")
 class InputStage:
     """Reads the drivers ``d`` (wheel, mag, css, fss, str, mtq, hb) with the onboard models."""
 
-    def __init__(self, drivers: dict, orbit, field, sun, tick_s: float, params: dict[str, float]) -> None:
-        self.d, self.orbit, self.field, self.sun, self.tick_s = drivers, orbit, field, sun, tick_s
-        self.friction = {a: WheelFrictionEstimator(tick_s, params["WHEEL_FRIC_TAU_S"]) for a in AXES}
+    def __init__(self, drivers: dict, orbit, field, sun, params: dict[str, float]) -> None:
+        self.d, self.orbit, self.field, self.sun = drivers, orbit, field, sun
+        self.friction = {a: WheelFrictionEstimator(params["WHEEL_FRIC_TAU_S"]) for a in AXES}
         self.wheel_h = WheelMomentumHistory(WHEEL_IW, params["WHEEL_TLM_LAG_S"])
 
     def apply_params(self, p: dict[str, float]) -> None:
@@ -47,7 +47,7 @@ class InputStage:
         w = np.array([rpm[a] * RPM for a in AXES])
         for i, a in enumerate(AXES):
             if tlm[a].tick >= 0:
-                self.wheel_h.note(i, tlm[a].tick * self.tick_s, w[i])
+                self.wheel_h.note(i, tlm[a].tick * TICK_S, w[i])
         return w, rpm
 
     def read(self, tick: int, p: dict[str, float], excluded: set[str], since_tick: int | None) -> CycleInputs:
@@ -56,9 +56,9 @@ class InputStage:
         w_speed, rpm = self.wheel_speeds()
         hb, tlm_w = self.d["hb"], self.d["wheel"].telemetry
         return CycleInputs(
-            tick=tick, t=tick * self.tick_s, orbit=self.orbit.state(tick), w_speed=w_speed, rpm=rpm,
+            tick=tick, t=tick * TICK_S, orbit=self.orbit.state(tick), w_speed=w_speed, rpm=rpm,
             h_w=w_speed * WHEEL_IW, meas=self._measurements(tick, p, excluded, since_tick),
-            silent={n for n in hb.nodes if hb.silent(n, round(p["HB_TIMEOUT_S"] / self.tick_s))},
+            silent={n for n in hb.nodes if hb.silent(n, round(p["HB_TIMEOUT_S"] / TICK_S))},
             friction={a: self.friction[a].update(tlm_w[a].tick, tlm_w[a].speed_rpm, tlm_w[a].duty_fraction)
                       for a in AXES if tlm_w[a].tick >= 0},
             frozen={name for key, name in SENSOR_DRIVERS
@@ -77,7 +77,7 @@ class InputStage:
             out.setdefault(k, []).append(m)
         if p["USE_MAG"] and "MAG" not in excluded:
             for s in pick([s for s in self.d["mag"].samples_since(since) if s.clean]):
-                b_ref = self.field.b_eci_nt(s.sample_tick * self.tick_s)
+                b_ref = self.field.b_eci_nt(s.sample_tick * TICK_S)
                 sigma = self.d["mag"].noise_sigma_nt / max(np.linalg.norm(s.b_sbc_nt), 1.0)
                 add(s.sample_tick, VectorMeasurement(s.b_sbc_nt, b_ref, sigma, "MAG"))
         fss = self.d["fss"]
@@ -99,13 +99,13 @@ class InputStage:
 
     def _sun_eci(self, tick: int) -> np.ndarray:
         """The onboard Sun direction (J2000, unit) seen from the onboard orbit position at ``tick``."""
-        t = tick * self.tick_s
+        t = tick * TICK_S
         return self.sun.direction_eci(t, self.orbit.eci(t)[0])
 
     def _sensor_ok(self, tick: int, p: dict[str, float]) -> dict[str, bool]:
         """A sun sensor or the tracker may rightly have no solution (eclipse, exclusion): only a silent
         device (no frame for STALE_S) is a fault for them; the magnetometer must also be valid."""
-        stale = round(p["STALE_S"] / self.tick_s)
+        stale = round(p["STALE_S"] / TICK_S)
         ok = {}
         for key, name in SENSOR_DRIVERS:
             drv = self.d[key]

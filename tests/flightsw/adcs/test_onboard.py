@@ -9,6 +9,7 @@ import pyIGRF
 from sgp4.api import WGS72, Satrec, jday
 from sgp4.propagation import gstime
 
+from bus.contract import TICK_S
 from flightsw.adcs.onboard import orbit as ob
 from flightsw.adcs.onboard.field import OnboardField, igrf_ecef_nt, igrf_eci_nt
 from flightsw.adcs.onboard.orbit import OnboardOrbit
@@ -105,7 +106,7 @@ def test_eci_state_orc_and_rate_agree_with_the_plant(onboard, plant_orbit):
         rp, vp = plant_orbit.eci(float(t))
         assert np.linalg.norm(r - rp) < 5.0                          # 0.15" at 6900 km is 5 m
         assert np.linalg.norm(v - vp) < 5e-3
-        st = onboard.state(round(t / onboard.tick_s))
+        st = onboard.state(round(t / TICK_S))
         assert rotation_angle_arcsec(st.a_oi, dcm_eci_to_orc(rp, vp)) < 1.0
         assert st.a_oi @ st.r_eci_m == pytest.approx([0, 0, -np.linalg.norm(st.r_eci_m)], abs=1e-6)
         assert st.orbit_rate_rad_s == pytest.approx(1.108e-3, rel=0.01)   # docs/reference.md
@@ -139,7 +140,6 @@ def test_ground_target_in_eci(onboard):
 @pytest.mark.parametrize("kwargs, field", [
     ({"tle_line1": L1[:-1] + "0"}, "tle_line1"),
     ({"tle_line2": L2[:30]}, "tle_line2"),
-    ({"tick_s": 0.0}, "tick_s"),
     ({"dut1_s": 1.5}, "dut1_s"),
     ({"frame_hold_s": -1.0}, "frame_hold_s"),
     ({"epoch_utc": "2014-08-01"}, "epoch_utc"),

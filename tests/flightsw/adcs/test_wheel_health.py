@@ -4,10 +4,10 @@ import math
 import pytest
 
 from bus.catalogue import default_catalogue
+from bus.contract import TICK_S
 from flightsw.adcs.wheel_health import STALL_TORQUE_NM, WheelFrictionEstimator
 from plant.devices.wheel import BenchWheel, WheelParams
 
-TICK_S = 0.005
 SPEED_LSB_RPM = default_catalogue()["RW_TLM_X"].signal("SPEED").scale
 
 
@@ -15,7 +15,7 @@ def estimate(params: WheelParams, duties, seized=False, period_ticks=200, filter
     """Run the motor through ``duties`` (one per telemetry period) and feed the estimator 1 Hz samples
     quantised as RW_TLM (its SPEED LSB from the DBC, duty / 1023)."""
     motor = BenchWheel(params, seized=seized)
-    est = WheelFrictionEstimator(TICK_S, filter_s)
+    est = WheelFrictionEstimator(filter_s)
     tick = 0
     for duty in duties:
         motor.duty = round(duty * 1023) / 1023
@@ -45,10 +45,10 @@ def test_a_seized_wheel_reads_the_stall_torque():
 
 
 def test_a_repeated_sample_changes_nothing_and_a_bad_filter_is_refused():
-    est = WheelFrictionEstimator(TICK_S)
+    est = WheelFrictionEstimator()
     est.update(200, 100.0, 0.5)
     est.update(400, 100.0, 0.5)
     before = est.friction_nm
     assert est.update(400, 0.0, -1.0) == before
     with pytest.raises(ValueError, match="filter_s"):
-        WheelFrictionEstimator(TICK_S, 0.0)
+        WheelFrictionEstimator(0.0)

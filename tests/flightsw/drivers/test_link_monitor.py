@@ -22,7 +22,7 @@ def _setup(secoc_config=CONFIG):
     events = []
     fdir = Fdir(lambda t, name, **kw: events.append((t, name, kw)), 3800.0, 4250.0, 60.0)
     wheel = WheelDriver(CAT, secoc_config=secoc_config)
-    monitor = LinkMonitor(CAT, wheel, 0.005, fdir)
+    monitor = LinkMonitor(CAT, wheel, fdir)
     rx = Receiver(CAT, Counter(), secoc_config)
     monitor.attach_receiver(rx)
     return events, wheel, monitor, rx

@@ -12,7 +12,6 @@ from flightsw.adcs.estimation.ekf import VectorMeasurement, attitude_error_rad
 from flightsw.adcs.estimation.wheel_momentum import WheelMomentumHistory
 from flightsw.adcs.stages.estimation import EstimationStage
 
-TICK_S = 0.005
 Q_TRUE = quat.normalise(np.array([0.1, -0.2, 0.3, 0.9]))
 REFS = {"MAG": np.array([0.3, 0.5, -0.8]), "FSS": np.array([1.0, 0.2, 0.1])}
 
@@ -21,7 +20,7 @@ def stage():
     events = []
     field = SimpleNamespace(b_eci_nt=lambda t: np.array([2e4, 1e4, -3e4]))
     p = {q.name: q.default for q in AdcsApp.PARAMS}
-    est = EstimationStage(np.diag([0.4, 0.45, 0.3]), field, WheelMomentumHistory(1e-4, 0.0975), TICK_S, p,
+    est = EstimationStage(np.diag([0.4, 0.45, 0.3]), field, WheelMomentumHistory(1e-4, 0.0975), p,
                           lambda t, name, **kw: events.append((name, kw)))
     return est, events
 

@@ -7,10 +7,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from bus.contract import TICK_S
 from flightsw.adcs.app import AdcsApp
 from flightsw.adcs.stages.inputs import InputStage
 
-TICK_S = 0.005
 PARAMS = {p.name: p.default for p in AdcsApp.PARAMS}
 
 
@@ -47,7 +47,7 @@ def stage(d, **params):
     orbit = SimpleNamespace(state=lambda tick: None, eci=lambda t: (np.array([7e6, 0.0, 0.0]), np.zeros(3)))
     field = SimpleNamespace(b_eci_nt=lambda t: np.array([2e4, 0.0, 0.0]))
     sun = SimpleNamespace(direction_eci=lambda t, r: np.array([1.0, 0.0, 0.0]))
-    return InputStage(d, orbit, field, sun, TICK_S, dict(PARAMS, **params)), dict(PARAMS, **params)
+    return InputStage(d, orbit, field, sun, dict(PARAMS, **params)), dict(PARAMS, **params)
 
 
 def names(x):
