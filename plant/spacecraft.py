@@ -130,7 +130,7 @@ class SpacecraftNode:
     """Dynamics and environment of the plant; a node that sends no frames."""
 
     def __init__(self, params: SpacecraftParams, world: World, wheels: dict[str, WheelNode],
-                 torquer: TorquerNode | None, truth: Truth, tick_s: float,
+                 torquer: TorquerNode | None, truth: Truth,
                  wheel_disturbances: WheelDisturbanceConfig | None = None, compiled: bool | None = None) -> None:
         """``wheel_disturbances``: the [wheel_disturbances] section (None: all off). The rotor
         inertias come from the wheels' parameters ([wheel] rotor_inertia_kg_m2). ``compiled``: the
@@ -141,10 +141,9 @@ class SpacecraftNode:
         self.wheels = [wheels[a] for a in ("X", "Y", "Z")]
         self.torquer = torquer
         self.truth = truth
-        self.tick_s = tick_s
-        self.step_ticks = round(params.step_s / tick_s)
-        if abs(self.step_ticks * tick_s - params.step_s) > 1e-9:
-            raise ValueError(f"spacecraft.step_s {params.step_s} must be a whole number of {tick_s} s ticks")
+        self.step_ticks = round(params.step_s / TICK_S)
+        if abs(self.step_ticks * TICK_S - params.step_s) > 1e-9:
+            raise ValueError(f"spacecraft.step_s {params.step_s} must be a whole number of {TICK_S} s ticks")
         if torquer is not None and torquer.period_ticks % self.step_ticks:
             raise ValueError(f"spacecraft.step_s {params.step_s} must divide the torquer period")
         self.inertia = params.inertia_tensor()      # the plant's truth; the flight keeps its own model
@@ -228,7 +227,7 @@ class SpacecraftNode:
 
     def _publish_and_step(self, tick: int) -> None:
         g, truth = self.gyro, self.truth
-        t = tick * self.tick_s
+        t = tick * TICK_S
         ws = self.world.snapshot(t)
         a_bi = quat_to_dcm(g.q_bi)
         truth.t_s, truth.world = t, ws

@@ -4,8 +4,13 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "contract.h"
+
+/* bus/contract.py TICK_S = TICK_MS / 1000.0: the same division of the same numbers, the same double */
+#define WS_TICK_S ((double)CONTRACT_TICK_MS / 1000.0)
+
 const uint16_t ws_layout[] = {(uint16_t)sizeof(wheel_stand_t), (uint16_t)offsetof(wheel_stand_t, motor),
-                              (uint16_t)offsetof(wheel_stand_t, enc), (uint16_t)offsetof(wheel_stand_t, tick_s),
+                              (uint16_t)offsetof(wheel_stand_t, enc), (uint16_t)offsetof(wheel_stand_t, counts_per_rad),
                               (uint16_t)offsetof(wheel_stand_t, speed_log)};
 const uint16_t ws_layout_len = 5;
 
@@ -67,9 +72,9 @@ uint8_t wheel_stand_step(void *ctx, uint32_t tick, eng_frame_t *out)
     if (s->owns_rotor && tick > 0u) {                   /* WheelStandNode.on_sync */
         double tau[3], none[3] = {0.0, 0.0, 0.0};
         for (i = 0; i < 3; i++) {
-            tau[i] = ws_motor_torque(&s->motor[i], s->rotor->om[i], s->tick_s);
+            tau[i] = ws_motor_torque(&s->motor[i], s->rotor->om[i], WS_TICK_S);
         }
-        gyro_step(&s->gp, s->rotor, tau, none, s->tick_s);
+        gyro_step(&s->gp, s->rotor, tau, none, WS_TICK_S);
     }
     for (i = 0; i < 3; i++) {                           /* WheelNode.on_sync */
         double angle;
@@ -78,7 +83,7 @@ uint8_t wheel_stand_step(void *ctx, uint32_t tick, eng_frame_t *out)
         if (s->ticks_since_pwm[i] > s->pwm_timeout_ticks[i]) {
             s->motor[i].duty = 0.0;
         }
-        angle = gyro_wheel_angle_at(s->rotor, i, (double)tick * s->tick_s);
+        angle = gyro_wheel_angle_at(s->rotor, i, (double)tick * WS_TICK_S);
         s->enc_counter[i] = (s->enc_counter[i] + 1) & (((int64_t)1 << s->enc[i].bits[s->enc[i].counter_index]) - 1);
         f[0] = (int64_t)(angle * s->counts_per_rad) % (int64_t)s->encoder_counts;   /* ANGLE, VALID, COUNTER */
         f[1] = 1;

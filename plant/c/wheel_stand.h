@@ -3,7 +3,8 @@
  * and its three WheelNodes (WheelMotor.torque_nm, the encoder, the PWM driver's timeout, the
  * heartbeat), transcribed expression by expression. In the spacecraft (owns_rotor 0) the rotor state
  * is the spacecraft gyrostat's (its C twin's state, stepped by plant/spacecraft.py); frame layouts come from the DBC through
- * bus/engine.py codec_of. The node's frames, in the order the Python host sends them: RW_ENC_X,
+ * bus/engine.py codec_of, the tick from contract.h (CONTRACT_TICK_MS, which the firmware build generates from
+ * bus/contract.py). The node's frames, in the order the Python host sends them: RW_ENC_X,
  * HB_RW_X (each heartbeat period), then Y, then Z. */
 #ifndef PLANT_WHEEL_STAND_H
 #define PLANT_WHEEL_STAND_H
@@ -26,7 +27,7 @@ typedef struct {
     eng_codec_t enc[3], hb[3], pwm[3];  /* RW_ENC_<axis>, HB_RW_<axis>, RW_PWM_<axis> */
     int64_t enc_counter[3], hb_counter[3];
     uint32_t ticks_since_pwm[3], pwm_timeout_ticks[3], pwm_frames[3];
-    double tick_s, counts_per_rad;
+    double counts_per_rad;
     uint32_t heartbeat_ticks, pwm_full_scale, encoder_counts;
     uint8_t hb_state;                   /* HB_OPERATIONAL */
     uint8_t pwm_duty, pwm_dir;          /* RW_PWM signal indices of DUTY and DIR */
@@ -36,7 +37,7 @@ typedef struct {
     uint8_t owns_rotor;                 /* 1: the stand (body held) steps gs every tick */
 } wheel_stand_t;
 
-extern const uint16_t ws_layout[];      /* sizeof, offsets of motor, enc, tick_s, speed_log */
+extern const uint16_t ws_layout[];      /* sizeof, offsets of motor, enc, counts_per_rad, speed_log */
 extern const uint16_t ws_layout_len;
 
 /* WheelMotor.torque_nm */

@@ -37,7 +37,7 @@ class Stand(ctypes.Structure):
     _fields_ = [("gp", Params), ("gs", _d * STATE_LEN), ("motor", Motor * 3), ("enc", Codec * 3),
                 ("hb", Codec * 3), ("pwm", Codec * 3), ("enc_counter", _i64 * 3), ("hb_counter", _i64 * 3),
                 ("ticks_since_pwm", _u32 * 3), ("pwm_timeout_ticks", _u32 * 3), ("pwm_frames", _u32 * 3),
-                ("tick_s", _d), ("counts_per_rad", _d), ("heartbeat_ticks", _u32), ("pwm_full_scale", _u32),
+                ("counts_per_rad", _d), ("heartbeat_ticks", _u32), ("pwm_full_scale", _u32),
                 ("encoder_counts", _u32), ("hb_state", _u8), ("pwm_duty", _u8), ("pwm_dir", _u8),
                 ("speed_log", ctypes.POINTER(_d)), ("duty_log", ctypes.POINTER(_d)), ("n_log", _u32),
                 ("rotor", ctypes.c_void_p), ("owns_rotor", _u8)]
@@ -67,14 +67,13 @@ class WheelStandC:
     spacecraft gyrostat's C state, plant/c ``GyrostatC.io``), whose Python motors are then replaced
     by :class:`MotorC` (:meth:`attach_motors`)."""
 
-    def __init__(self, library: Path, catalogue, stand, wheels: dict, n_log: int, tick_s: float | None = None,
-                 rotor: int | None = None) -> None:
+    def __init__(self, library: Path, catalogue, stand, wheels: dict, n_log: int, rotor: int | None = None) -> None:
         lib = self.lib = ctypes.CDLL(str(library))
         lib.ws_motor_torque.argtypes = [ctypes.c_void_p, _d, _d]
         lib.ws_motor_torque.restype = _d
         n = ctypes.c_uint16.in_dll(lib, "ws_layout_len").value
         layout = list((ctypes.c_uint16 * n).in_dll(lib, "ws_layout"))
-        mine = [ctypes.sizeof(Stand), Stand.motor.offset, Stand.enc.offset, Stand.tick_s.offset,
+        mine = [ctypes.sizeof(Stand), Stand.motor.offset, Stand.enc.offset, Stand.counts_per_rad.offset,
                 Stand.speed_log.offset]
         if layout != mine:
             raise CBuildError(f"plant/c/wheel_stand.h layout {layout} differs from the wrapper's {mine}")
@@ -83,7 +82,6 @@ class WheelStandC:
             g = stand.gyro
             s.gp = gyro_params(g._jeff, g._kinv, g._axes, g._iw, g._basis, g._pos, g.params.wheel_disturbances, True)
             s.gs[:] = gyro_state(g)
-            tick_s = stand.tick_s
         if (stand is None) == (rotor is None):
             raise ValueError("the C wheels need either their stand or the spacecraft's rotor state")
         for i, a in enumerate(AXES):
@@ -96,11 +94,11 @@ class WheelStandC:
             s.pwm[i] = codec_of(catalogue[f"RW_PWM_{a}"])
             s.enc_counter[i], s.hb_counter[i] = w._enc.counter, w._hb.counter
             s.ticks_since_pwm[i], s.pwm_timeout_ticks[i] = w._ticks_since_pwm, w._pwm_timeout_ticks
-            if w._hb_ticks != HEARTBEAT_TICKS or w.tick_s != tick_s:
-                raise ValueError(f"{w.name}: the C stand runs the contract's heartbeat and the stand's tick")
+            if w._hb_ticks != HEARTBEAT_TICKS:
+                raise ValueError(f"{w.name}: the C stand runs the contract's heartbeat")
         names = [sig.name for sig in catalogue["RW_PWM_X"].signals]
         s.pwm_duty, s.pwm_dir = names.index("DUTY"), names.index("DIR")
-        s.tick_s, s.counts_per_rad = tick_s, COUNTS_PER_RAD
+        s.counts_per_rad = COUNTS_PER_RAD
         s.heartbeat_ticks, s.pwm_full_scale, s.encoder_counts = HEARTBEAT_TICKS, PWM_FULL_SCALE, ENCODER_COUNTS
         s.hb_state = HB_OPERATIONAL
         self.speed_rad_s = np.zeros((n_log, 3))

@@ -20,6 +20,7 @@ import can
 
 from bus.checks import is_finite_real
 from bus.catalogue import Catalogue, FrameSpec, SignalSpec
+from bus.contract import TICK_S
 
 MODES = ("stuck", "nan")
 
@@ -48,13 +49,12 @@ class SensorFaultParams:
 class FaultySensor:
     """A sensor node whose data frames fail as ``params`` says; the wrapped node runs unchanged."""
 
-    def __init__(self, node, catalogue: Catalogue, data_frames: list[str], params: SensorFaultParams,
-                 tick_s: float) -> None:
+    def __init__(self, node, catalogue: Catalogue, data_frames: list[str], params: SensorFaultParams) -> None:
         self.node = node
         self.name = node.name
         self.params = params
         self._specs: dict[int, FrameSpec] = {catalogue[n].frame_id: catalogue[n] for n in data_frames}
-        self._at_tick = round(params.at_s / tick_s)
+        self._at_tick = round(params.at_s / TICK_S)
         self._held: dict[int, tuple] = {}
         self.altered = 0
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from bus.catalogue import Catalogue
 from bus.checks import is_finite_real
-from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_S
+from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, MAGNETIC_PERIOD_S, MAX_ON_COUNTS, ON_TIME_LSB_S, TICK_S
 from bus.transmitter import Transmitter, heartbeat_transmitter
 
 
@@ -42,14 +42,13 @@ class TorquerParams:
 class TorquerNode:
     """CAN node MTQ. ``dipole_sbc_am2(tick)`` is the coil dipole at a tick."""
 
-    def __init__(self, catalogue: Catalogue, params: TorquerParams, tick_s: float) -> None:
+    def __init__(self, catalogue: Catalogue, params: TorquerParams) -> None:
         self.name = "MTQ"
         self.p = params
-        self.tick_s = tick_s
-        self.period_ticks = round(params.period_s / tick_s)
-        self.ticks_per_count = round(ON_TIME_LSB_S / tick_s)
-        if abs(self.ticks_per_count * tick_s - ON_TIME_LSB_S) > 1e-12 or self.ticks_per_count < 1:
-            raise ValueError(f"tick_s {tick_s} must divide the 10 ms on-time resolution")
+        self.period_ticks = round(params.period_s / TICK_S)
+        self.ticks_per_count = round(ON_TIME_LSB_S / TICK_S)
+        if abs(self.ticks_per_count * TICK_S - ON_TIME_LSB_S) > 1e-12 or self.ticks_per_count < 1:
+            raise ValueError(f"bus/adcs.dbc: the {TICK_S} s tick must divide the {ON_TIME_LSB_S} s on-time resolution")
         self._tlm = Transmitter(catalogue["MTQ_TLM"])
         self._hb = heartbeat_transmitter(catalogue["HB_MTQ"])
         self._tlm.spec.expect_payload("ON_X", "ON_Y", "ON_Z", "STATUS")

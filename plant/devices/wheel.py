@@ -39,7 +39,7 @@ from typing import Protocol
 
 from bus.catalogue import Catalogue
 from bus.checks import is_finite_real
-from bus.contract import ENCODER_COUNTS, HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE
+from bus.contract import ENCODER_COUNTS, HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE, TICK_S
 from bus.transmitter import Transmitter, heartbeat_transmitter
 from plant.wheel_disturbances import ROTOR_INERTIA_KG_M2
 
@@ -140,19 +140,18 @@ class WheelMotor:
 class WheelNode:
     """CAN node RW_<axis>: applies RW_PWM frames, sends RW_ENC every tick and HB_RW each second."""
 
-    def __init__(self, catalogue: Catalogue, axis: str, params: WheelParams, tick_s: float,
+    def __init__(self, catalogue: Catalogue, axis: str, params: WheelParams,
                  heartbeat_ticks: int = HEARTBEAT_TICKS) -> None:
         self.axis = axis
         self.name = f"RW_{axis}"
         self.motor = WheelMotor(params, seized=axis in params.seized_axes)
-        self.tick_s = tick_s
         self.rotor: RotorState | None = None     # the owner of the rotor state: attach()
         self.index = "XYZ".index(axis)
         self._enc = Transmitter(catalogue[f"RW_ENC_{axis}"])
         self._hb = heartbeat_transmitter(catalogue[f"HB_RW_{axis}"])
         self._enc.spec.expect_payload("ANGLE", "VALID")
         self._pwm_fields = catalogue[f"RW_PWM_{axis}"].getter("DUTY", "DIR")
-        self._pwm_timeout_ticks = max(1, round(params.pwm_timeout_s / tick_s))
+        self._pwm_timeout_ticks = max(1, round(params.pwm_timeout_s / TICK_S))
         self._hb_ticks = heartbeat_ticks
         self._ticks_since_pwm = 0
         self.pwm_frames = 0
@@ -185,7 +184,7 @@ class WheelNode:
         self._ticks_since_pwm += 1
         if self._ticks_since_pwm > self._pwm_timeout_ticks:
             self.motor.duty = 0.0
-        send(self._enc.frame(encoder_counts(self.angle_rad(tick * self.tick_s)), 1))
+        send(self._enc.frame(encoder_counts(self.angle_rad(tick * TICK_S)), 1))
         if tick % self._hb_ticks == 0:
             send(self._hb.frame(HB_OPERATIONAL))
 
@@ -198,14 +197,13 @@ class WheelStandNode:
     the tick.  Rotor inertias and initial speeds come from the wheel parameters.
     """
 
-    def __init__(self, wheels: dict[str, WheelNode], tick_s: float) -> None:
+    def __init__(self, wheels: dict[str, WheelNode]) -> None:
         from plant.dynamics import Gyrostat, GyrostatParameters
         self.name = "PLANT test stand"
         self.wheels = [wheels[a] for a in ("X", "Y", "Z")]
-        self.tick_s = tick_s
         self.gyro = Gyrostat(
             GyrostatParameters(wheel_inertia_kgm2=tuple(w.motor.p.rotor_inertia_kg_m2 for w in self.wheels),
-                               step_s=tick_s, body_held=True),
+                               step_s=TICK_S, body_held=True),
             wheel_speed_rad_s=[0.0 if w.motor.seized else w.motor.p.initial_speed_rad_s for w in self.wheels])
         for w in self.wheels:
             w.attach(self.gyro)
@@ -216,8 +214,8 @@ class WheelStandNode:
     def on_sync(self, tick: int, send) -> None:
         if tick > 0:
             g = self.gyro
-            g.step([w.motor.torque_nm(g.wheel_speed_rad_s[i], self.tick_s) for i, w in enumerate(self.wheels)],
-                   dt_s=self.tick_s)
+            g.step([w.motor.torque_nm(g.wheel_speed_rad_s[i], TICK_S) for i, w in enumerate(self.wheels)],
+                   dt_s=TICK_S)
 
 
 class BenchWheel:

@@ -114,8 +114,8 @@ def _heartbeat_senders():
     rng = np.random.default_rng(0)
     return {
         "RWC_X": lambda cat: WheelController(cat, "X"),
-        "RW_X": lambda cat: WheelNode(cat, "X", WheelParams(), 0.005),
-        "MTQ": lambda cat: TorquerNode(cat, TorquerParams(), 0.005),
+        "RW_X": lambda cat: WheelNode(cat, "X", WheelParams()),
+        "MTQ": lambda cat: TorquerNode(cat, TorquerParams()),
         "MAG": lambda cat: MagnetometerNode(cat, MagnetometerParams(), None, rng, 20),
         "CSS": lambda cat: CssNode(cat, CssParams(), None, rng, 20),
         "FSS": lambda cat: FssNode(cat, FssParams(), None, rng, 20),

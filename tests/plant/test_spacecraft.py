@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from bus.catalogue import default_catalogue
+from bus.contract import TICK_S
 from plant import disturbances as dist
 from plant.dynamics import quat_to_dcm
 from plant.wheel_disturbances import WheelDisturbanceConfig
@@ -13,8 +14,6 @@ from plant.devices.wheel import WheelNode, WheelParams
 from plant.spacecraft import SpacecraftNode, SpacecraftParams
 from plant.truth import Truth
 from plant.world.environment import World
-
-TICK = 0.005
 
 
 @pytest.fixture(scope="module")
@@ -26,10 +25,10 @@ def world():
 
 def build(world, wheel=WheelParams(), wheel_disturbances=None, **kw):
     cat = default_catalogue()
-    wheels = {a: WheelNode(cat, a, wheel, TICK) for a in "XYZ"}
-    torquer = TorquerNode(cat, TorquerParams(), TICK)
+    wheels = {a: WheelNode(cat, a, wheel) for a in "XYZ"}
+    torquer = TorquerNode(cat, TorquerParams())
     truth = Truth()
-    sc = SpacecraftNode(SpacecraftParams(**kw), world, wheels, torquer, truth, TICK, wheel_disturbances)
+    sc = SpacecraftNode(SpacecraftParams(**kw), world, wheels, torquer, truth, wheel_disturbances)
     return sc, torquer, wheels, truth
 
 
@@ -113,7 +112,7 @@ def test_encoder_reads_the_rotor_angle_from_the_dynamics(world):
     for tick in range(25):
         torquer.on_sync(tick, lambda m: None)
         sc.on_sync(tick, lambda m: None)
-        t = tick * TICK
+        t = tick * TICK_S
         if tick % sc.step_ticks == 0:               # a step boundary: the step just taken starts here
             assert wheels["Y"].angle_rad(t) == pytest.approx(g._seg_th0[1], abs=1e-12)
         assert wheels["Z"].angle_rad(t) == g.wheel_angle_at(2, t)
@@ -127,7 +126,7 @@ def test_encoder_reads_the_rotor_angle_from_the_dynamics(world):
 # ------------------------------------------------------------------ each disturbance, on its own
 
 def _torque_now(sc, tick=0):
-    ws = sc.world.snapshot(tick * TICK)
+    ws = sc.world.snapshot(tick * TICK_S)
     return np.array(sc._external_torque(tick, ws, quat_to_dcm(sc.gyro.q_bi))), ws
 
 
@@ -202,8 +201,8 @@ def test_active_disturbances_match_the_scenario(world):
     from tools import scenario
     scn = scenario.load("mission")
     cat = default_catalogue()
-    wheels = {a: WheelNode(cat, a, scn.params("wheel"), TICK) for a in "XYZ"}
-    sc = SpacecraftNode(scn.params("spacecraft"), world, wheels, None, Truth(), TICK, scn.params("wheel_disturbances"))
+    wheels = {a: WheelNode(cat, a, scn.params("wheel")) for a in "XYZ"}
+    sc = SpacecraftNode(scn.params("spacecraft"), world, wheels, None, Truth(), scn.params("wheel_disturbances"))
     active = sc.active_disturbances()
     assert set(active) == {"gravity_gradient", "aerodynamic_drag", "solar_radiation_pressure", "residual_dipole",
                            "wheel_static_imbalance", "wheel_dynamic_imbalance", "wheel_torque_ripple",
@@ -286,7 +285,7 @@ def _spin(world, products, seconds=300.0):
         wheel.motor.torque_nm = lambda speed, dt: 0.0
     sc.gyro.w_bi_sbc = list(np.radians(SPIN_DEG_S))
     rates = []
-    for tick in range(int(round(seconds / TICK))):
+    for tick in range(int(round(seconds / TICK_S))):
         torquer.on_sync(tick, lambda m: None)
         if tick % sc.step_ticks == 0:
             rates.append(np.degrees(sc.gyro.w_bi_sbc))

@@ -26,7 +26,7 @@ try:
 except CBuildError:
     LIBRARY = None
 pytestmark = pytest.mark.skipif(LIBRARY is None, reason="the wheel slice library does not build here")
-TICK_S, TICKS = 0.005, 3000
+TICKS = 3000
 
 
 def _pwm_inputs(cat, rng):
@@ -51,8 +51,8 @@ def test_the_c_stand_sends_and_logs_what_the_python_stand_does(friction):
     inputs = _pwm_inputs(cat, random.Random(int(friction * 1e6)))
 
     def nodes():
-        wheels = {a: WheelNode(cat, a, params, TICK_S) for a in AXES}
-        return WheelStandNode(wheels, TICK_S), wheels
+        wheels = {a: WheelNode(cat, a, params) for a in AXES}
+        return WheelStandNode(wheels), wheels
 
     stand, py_wheels = nodes()                     # the Python reference, under its host's checks
     wheels = py_wheels

@@ -50,7 +50,7 @@ class MissionEngineSystem:
         for bus in built.buses.values():
             bus.shutdown()
         self.scn = scn
-        cat, tick_s = built.catalogue, scn.tick_s
+        cat = built.catalogue
         self.truth, self.world, self.torquer = built.truth, built.world, built.torquer
         self.spacecraft, self.wheels, self.sensors = built.spacecraft, built.wheels, built.sensors
         gyro = self.spacecraft.gyro
@@ -60,7 +60,7 @@ class MissionEngineSystem:
         run = self.run_ = EngineRun(library, cat, scn["bus"], log_path, channel)
         e = run.engine
         gyro._c.io[0:STATE_LEN] = gyro_state(gyro)          # the wheels read it before the first step
-        self.wheels_c = WheelStandC(library, cat, None, self.wheels, 0, tick_s, gyro._c._io_addr)
+        self.wheels_c = WheelStandC(library, cat, None, self.wheels, 0, gyro._c._io_addr)
         self.wheels_c.attach_motors(self.wheels)
         plant_python, slot = [], 1
         wheel_nodes = set(map(id, self.wheels.values()))

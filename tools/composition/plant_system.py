@@ -71,10 +71,10 @@ class PlantSystem(Composition):
         super().__init__(cat, interface, channel, order, bus_options, log_channel)
         seed = scn["scenario"]["seed"]
         self.truth = Truth()
-        self.wheels = {a: WheelNode(cat, a, scn.params("wheel"), tick_s) for a in AXES}
-        self.torquer = TorquerNode(cat, scn.params("torquer"), tick_s)
+        self.wheels = {a: WheelNode(cat, a, scn.params("wheel")) for a in AXES}
+        self.torquer = TorquerNode(cat, scn.params("torquer"))
         self.spacecraft = SpacecraftNode(scn.params("spacecraft"), self.world, self.wheels, self.torquer,
-                                         self.truth, tick_s, scn.params("wheel_disturbances"),
+                                         self.truth, scn.params("wheel_disturbances"),
                                          compiled=None if engine_kind(scn) == "c" else False)
         step_ticks = self.spacecraft.step_ticks
         self.sensors: dict[str, Node] = {}
@@ -89,7 +89,7 @@ class PlantSystem(Composition):
             node = node_cls(cat, scn.params(section), self.truth, np.random.default_rng([seed, node_id]), period)
             if scn[section]["fault"] != "none":          # the device fails (plant/devices/sensor_fault.py)
                 node = FaultySensor(node, cat, list(frames),
-                                    SensorFaultParams(scn[section]["fault"], scn[section]["fault_at_s"]), tick_s)
+                                    SensorFaultParams(scn[section]["fault"], scn[section]["fault_at_s"]))
             self.sensors[section] = node
         plant_nodes = [self.torquer, self.spacecraft, *self.wheels.values(), *self.sensors.values()]
         hosts = {"plant": (plant_nodes, "TICK_DONE_PLANT")}

@@ -68,8 +68,8 @@ class WheelEngineSystem:
         self.run_ = EngineRun(library, cat, scn["bus"], log_path, channel)
         e = self.run_.engine
         wp = scn.params("wheel")
-        self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
-        self.stand = WheelStandC(library, cat, WheelStandNode(self.wheels, tick_s), self.wheels, scn.n_ticks)
+        self.wheels = {a: WheelNode(cat, a, wp) for a in AXES}
+        self.stand = WheelStandC(library, cat, WheelStandNode(self.wheels), self.wheels, scn.n_ticks)
         plant_checks = self.run_.c_checks["plant"] = RxChecks(cat, library)
         node = e.add_c_node(PLANT, 1, 0, self.stand.receive, self.stand.step, self.stand.address)
         e.set_checks(node, plant_checks.address)

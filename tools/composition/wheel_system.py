@@ -58,8 +58,8 @@ class WheelSystem(Composition):
         super().__init__(cat, interface, channel, ["master", "plant", "flightsw", "recorder"],
                          model_options(interface, scn["bus"]), log_channel)
         wp = scn.params("wheel")
-        self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
-        self.stand = WheelStandNode(self.wheels, tick_s)     # the rotors' owner (body held)
+        self.wheels = {a: WheelNode(cat, a, wp) for a in AXES}
+        self.stand = WheelStandNode(self.wheels)     # the rotors' owner (body held)
         self.driver = WheelDriver(cat, secoc_config=scn.secoc)
         timeline = [WheelCommand(round(e["t_s"] * TICKS_PER_S), e["axis"], e["mode"], e["value"])
                     for e in scn.timeline]

@@ -15,7 +15,6 @@ from plant.devices.magnetometer import MagnetometerNode, MagnetometerParams
 from plant.devices.torquer import TorquerNode, TorquerParams
 from plant.truth import Truth
 
-TICK_S = 0.005
 PERIOD = 200
 _channels = itertools.count()
 
@@ -80,7 +79,7 @@ def run_lockstep(catalogue, plant_nodes, fsw_nodes, n_ticks, before_tick=None):
 
 
 def test_torquer_latches_the_command_and_reports_it(catalogue):
-    mtq = TorquerNode(catalogue, TorquerParams(open_coil=(False, False, True)), TICK_S)
+    mtq = TorquerNode(catalogue, TorquerParams(open_coil=(False, False, True)))
     drv = TorquerDriver(catalogue)
     dipoles = {}
 

@@ -118,7 +118,7 @@ def test_bad_parameters_name_the_field():
 
 def test_effective_dipole_is_what_the_plant_torquer_applies(catalogue):
     from plant.devices.torquer import TorquerNode, TorquerParams
-    node = TorquerNode(catalogue, TorquerParams(max_dipole_am2=P.max_dipole_am2), 0.005)
+    node = TorquerNode(catalogue, TorquerParams(max_dipole_am2=P.max_dipole_am2))
     cmd = dipole_to_on_times((0.37, -1.21, 5.0), P)
     node._on_command((*cmd.counts, 0))
     node.on_sync(0, lambda frame: None)

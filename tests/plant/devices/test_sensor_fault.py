@@ -9,7 +9,6 @@ from bus.transmitter import Transmitter
 from plant.devices.sensor_fault import FaultySensor, SensorFaultParams
 
 CAT = default_catalogue()
-TICK_S = 0.005
 
 
 class Ramp:
@@ -29,7 +28,7 @@ class Ramp:
 
 
 def run(mode, at_s=0.1, ticks=60):
-    node = FaultySensor(Ramp(), CAT, ["MAG_DATA"], SensorFaultParams(mode, at_s), TICK_S)
+    node = FaultySensor(Ramp(), CAT, ["MAG_DATA"], SensorFaultParams(mode, at_s))
     rejects = Counter()
     rx = Receiver(CAT, rejects)
     out = {"MAG_DATA": [], "HB_MAG": []}

@@ -2,13 +2,12 @@
 import numpy as np
 import pytest
 
+from bus.contract import TICK_S
 from plant.devices.torquer import TorquerNode, TorquerParams
-
-TICK = 0.005
 
 
 def node(catalogue, **kw):
-    return TorquerNode(catalogue, TorquerParams(**kw), TICK)
+    return TorquerNode(catalogue, TorquerParams(**kw))
 
 
 def run_period(n, counts, start_tick=0):
@@ -24,7 +23,7 @@ def run_period(n, counts, start_tick=0):
 def test_on_time_counts_of_10_ms(catalogue):
     n = node(catalogue, max_dipole_am2=2.0)
     d, _ = run_period(n, (80, -40, 0))
-    on_s = (d != 0).sum(axis=0) * TICK
+    on_s = (d != 0).sum(axis=0) * TICK_S
     assert on_s == pytest.approx([0.8, 0.4, 0.0])
     assert d[0].tolist() == [2.0, -2.0, 0.0]
     # 2 A m^2 for 800 ms acts as 1.6 A m^2 over the 1 s period (docs/reference.md's scaling rule)

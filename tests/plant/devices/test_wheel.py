@@ -88,8 +88,8 @@ def test_motor_torque_is_the_step_mean_of_the_exact_solution():
 def test_stand_node_owns_the_rotors_and_the_encoder_reads_them():
     cat = default_catalogue()
     p = WheelParams(rotor_inertia_kg_m2=2 * 88.1e-6, pwm_timeout_s=10.0)
-    wheels = {a: WheelNode(cat, a, p, 0.005) for a in "XYZ"}
-    stand = WheelStandNode(wheels, 0.005)
+    wheels = {a: WheelNode(cat, a, p) for a in "XYZ"}
+    stand = WheelStandNode(wheels)
     assert stand.gyro.params.wheel_inertia_kgm2 == (2 * 88.1e-6,) * 3     # the scenario's inertia
     wheels["Z"].motor.duty = 1.0
     sent = []
