@@ -28,10 +28,12 @@ each mode; its numbers are read and checked against the signals):
     the setpoint's 0.5 rpm, i.e. WHEEL_SPEED_LIMIT_RPM = 6000 rpm, checked to be the encoder's aliasing
     limit, half a turn per tick = 60 / (2 TICK_S) rpm; torque: WHEEL_TORQUE_LIMIT_UNM = 5000 uN m.
 
-``check_tick_s(tick_s)``: a run's tick must be this tick. The wheel firmware's units (counts per
-tick), its 100 ms loop, the rate groups and the torquer's 10 ms on-time grid are all counted in
-5 ms ticks; at another tick the OBC would command the torquer off its latch (at 2.5 ms, every
-0.5 s against a 1 s latch).
+Every part of a run reads TICK_S (or TICKS_PER_S) from here; no tick is passed around.
+``check_tick_s(tick_s)``: a tick given from outside (an older scenario's ``[scenario] tick_s``,
+tools/scenario.py) must be this tick. The wheel firmware's units (counts per tick), its 100 ms
+loop, the rate groups and the torquer's 10 ms on-time grid are all counted in 5 ms ticks; at
+another tick the OBC would command the torquer off its latch (at 2.5 ms, every 0.5 s against a
+1 s latch).
 """
 from __future__ import annotations
 

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
+from bus.contract import TICK_S
 from tools import scenario as scenario_mod
 from tools.analysis import outdir, progress as progress_mod
 
@@ -91,7 +92,7 @@ def load(scenario: str | Path = "mission", *, duration: float | None = None, see
 def announcement(scn: scenario_mod.Scenario, out: Path, realtime: bool = False, speed: float = 1.0) -> str:
     """The first line of a run: what runs, for how long, where the results go, how long it should take."""
     kind = scn["scenario"]["kind"]
-    sim_s = scn.n_ticks * scn.tick_s
+    sim_s = scn.n_ticks * TICK_S
     if realtime:
         pace, wall = f"real time x{speed:g}", sim_s / speed
     else:
@@ -138,7 +139,7 @@ def simulate(scenario: str | Path | scenario_mod.Scenario = "mission", *, out: s
         if announce is not None:
             print(announcement(scn, out, realtime, speed), file=announce, flush=True)
         bar = progress if isinstance(progress, progress_mod.Progress) else (
-            progress_mod.bar(f"adcs sim {scn.name}", scn.tick_s) if progress else None)
+            progress_mod.bar(f"adcs sim {scn.name}") if progress else None)
         link = mavlink(out) if callable(mavlink) else mavlink
         try:
             summary = _execute(scn, out, interface, channel, bar, realtime, speed, busy_wait, bus_log, link)
@@ -187,12 +188,12 @@ def _wheel_step(scn, out: Path, interface, channel, bar, realtime, speed, busy_w
     system = wheel_system(scn, interface, channel, log_path=buslog.log_path(out, bus_log), realtime=realtime)
     data = system.run(realtime=realtime, speed=speed, progress=bar, busy_wait=busy_wait)
     a = scn["analysis"]
-    open_loop, closed_loop = analyse(scn.timeline, data.speed_rad_s, scn.tick_s,
+    open_loop, closed_loop = analyse(scn.timeline, data.speed_rad_s,
                                      a["steady_window_s"], a["settle_band_rpm"])
-    sim_s = scn.n_ticks * scn.tick_s
+    sim_s = scn.n_ticks * TICK_S
     axes = sorted(data.speed_rad_s)
     n = min(len(data.speed_rad_s[k]) for k in axes)
-    table = np.column_stack([np.arange(n) * scn.tick_s] + [data.speed_rad_s[k][:n] * RAD_S_TO_RPM for k in axes])
+    table = np.column_stack([np.arange(n) * TICK_S] + [data.speed_rad_s[k][:n] * RAD_S_TO_RPM for k in axes])
     np.savetxt(out / "truth.csv", table, delimiter=",", fmt="%.9g", comments="",
                header=",".join(["t_s"] + [f"speed_rpm_{k.lower()}" for k in axes]))
     summary = {
@@ -205,7 +206,7 @@ def _wheel_step(scn, out: Path, interface, channel, bar, realtime, speed, busy_w
     }
     if data.realtime is not None:
         summary["realtime"] = data.realtime
-    plots.wheel_steps(out / "wheel_steps.png", open_loop, closed_loop, data.speed_rad_s, scn.tick_s)
+    plots.wheel_steps(out / "wheel_steps.png", open_loop, closed_loop, data.speed_rad_s)
     return summary
 
 

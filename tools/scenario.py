@@ -9,6 +9,11 @@ Sections are either described here (``SCHEMA``) or backed by a device's paramete
 checks give the ranges, so a default lives in one place, next to the model it belongs to.
 Sensor sections also take ``rate_hz`` (sampling rate on SYNC), ``enabled``, and ``fault`` with
 ``fault_at_s`` (a failing device from that time: plant/devices/sensor_fault.py).
+
+The tick is not a scenario parameter: every part of a run reads bus/contract.py's ``TICK_S`` (the
+DBC's SYNC cycle). A file that still sets ``[scenario] tick_s`` (older scenarios did) loads when
+that value is the contract's tick and is refused in one line naming it otherwise
+(``check_tick_s``); the value is checked, then dropped, never carried into the run.
 """
 from __future__ import annotations
 
@@ -32,7 +37,7 @@ SCENARIO_DIR = Path(__file__).with_name("scenarios")
 REQUIRED = object()
 SCHEMA: dict[str, dict[str, tuple]] = {
     "scenario": {"name": (str, None, None, REQUIRED), "kind": (str, None, None, "wheel-step"), "seed": (int, 0, 2**63 - 1, 0),
-                 "tick_s": (float, None, None, TICK_S), "duration_s": (float, 0.005, 1e7, REQUIRED),
+                 "duration_s": (float, TICK_S, 1e7, REQUIRED),
                  "description": (str, None, None, "")},
     "bus": {"interface": (str, None, None, "lockstep"), "channel": (str, None, None, "adcs"),
             "bitrate": (int, 10_000, 1_000_000, NOMINAL_BITRATE),
@@ -154,12 +159,9 @@ class Scenario:
         return self.sections["scenario"]["name"]
 
     @property
-    def tick_s(self) -> float:
-        return self.sections["scenario"]["tick_s"]
-
-    @property
     def n_ticks(self) -> int:
-        return int(round(self.sections["scenario"]["duration_s"] / self.tick_s))
+        """Ticks of bus/contract.py's TICK_S in ``duration_s``."""
+        return int(round(self.sections["scenario"]["duration_s"] / TICK_S))
 
 
 def _check(where: str, value: Any, spec: tuple) -> Any:
@@ -253,9 +255,10 @@ def load(name_or_path: str, overrides: dict[str, dict[str, Any]] | None = None) 
     for name, value in raw.items():
         if not isinstance(value, dict):
             raise ValueError(f"{path.name} [{name}]: expected a table, got {type(value).__name__}")
+    if "tick_s" in raw.get("scenario", {}):          # an older file's tick: checked, not carried (docstring)
+        check_tick_s(raw["scenario"].pop("tick_s"), f"{path.name} [scenario].tick_s")
     sections = {name: _section(f"{path.name} [{name}]", raw.get(name, {}), schema)
                 for name, schema in SCHEMA.items()}
-    check_tick_s(sections["scenario"]["tick_s"], f"{path.name} [scenario].tick_s")
     if sections["scenario"]["kind"] not in KINDS:
         raise ValueError(f"{path.name} [scenario].kind: {sections['scenario']['kind']!r}, "
                          f"expected one of {', '.join(KINDS)}")

@@ -6,6 +6,7 @@ import math
 import pytest
 
 from bus.catalogue import default_catalogue
+from bus.contract import TICK_S
 from tools import scenario
 from tools.composition.flight_system import build_flight
 from tools.composition.plant_system import PlantSystem
@@ -33,7 +34,7 @@ def events(app, name):
 def silence_after(ps, host, node, t_s):
     """Drop a node from its host at t_s (it stops sending: a dead device)."""
     def on_tick(tick):
-        if tick == round(t_s / ps.scn.tick_s) and node in host.nodes:
+        if tick == round(t_s / TICK_S) and node in host.nodes:
             host.nodes.remove(node)
     return on_tick
 

@@ -10,6 +10,7 @@ import can
 import pytest
 
 from bus.clock import LockstepTimeout
+from bus.contract import TICK_S
 from bus.frame_bits import frame_bits
 from bus.load import FRAME_BITS, NOMINAL_BITRATE
 from tools import scenario
@@ -28,7 +29,7 @@ def full_run(can_bus_options, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("wheel")
     scn, system, data = run(can_bus_options, tmp)
     a = scn["analysis"]
-    open_loop, closed_loop = analyse(scn.timeline, data.speed_rad_s, scn.tick_s,
+    open_loop, closed_loop = analyse(scn.timeline, data.speed_rad_s,
                                      a["steady_window_s"], a["settle_band_rpm"])
     return scn, data, open_loop, closed_loop, tmp / "bus.log", system.bus_model()
 
@@ -76,7 +77,7 @@ def test_no_frame_rejected_and_load_accounted(full_run):
         bitrate, duration_s = model["bitrate"], model["ticks"] * model["tick_s"]
     else:
         bits = sum(FRAME_BITS[m.dlc] for m in frames)
-        bitrate, duration_s = NOMINAL_BITRATE, scn.n_ticks * scn.tick_s
+        bitrate, duration_s = NOMINAL_BITRATE, scn.n_ticks * TICK_S
     assert data.bus_load_pct == pytest.approx(100.0 * bits / (bitrate * duration_s), abs=5e-4)
     assert bits > 0
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from bus.catalogue import default_catalogue
+from bus.contract import TICK_S
 from plant.world.tle import REFERENCE_TLE_LINE1, REFERENCE_TLE_LINE2
 from tools import scenario
 from tools.composition.flight_system import build_flight, onboard_tle
@@ -19,7 +20,7 @@ def _onboard_position_error_m(overrides):
     world = make_world(scn)
     out = []
     for t in TIMES_S:
-        st = app.orbit.state(int(round(t / scn.tick_s)))
+        st = app.orbit.state(int(round(t / TICK_S)))
         out.append(np.linalg.norm(st.r_eci_m - np.asarray(world.snapshot(t).r_eci_m)))
     return np.array(out), app.orbit.epoch_utc, world.orbit.start_utc
 

@@ -86,7 +86,7 @@ def test_fuzzed_scenario_files_load_or_are_refused_clearly(tmp_path, text):
     except (ValueError, FileNotFoundError) as exc:
         assert str(exc)                                 # says what was wrong
         return
-    assert scn.n_ticks >= 1 and scn.tick_s > 0
+    assert scn.n_ticks >= 1 and "tick_s" not in scn["scenario"]
 
 
 @FUZZ

@@ -74,7 +74,7 @@ def test_window_figures_are_numpy_linear_p95_and_max_leaving_out_samples_without
 
 def test_the_estimate_is_the_latest_q_est_propagated_from_its_epoch_with_w_est():
     app = SimpleNamespace(tlm={"Q_EST": None, "W_EST": None}, estimate_time_s=None)
-    rec = mr.MissionRecorder(SimpleNamespace(spacecraft=SimpleNamespace(step_ticks=10)), app, 0.005)
+    rec = mr.MissionRecorder(SimpleNamespace(spacecraft=SimpleNamespace(step_ticks=10)), app)
     assert rec._estimate_at(1.0) is None                               # before the EKF has an estimate
     app.tlm.update(Q_EST=[0.0, 0.0, 0.0, 1.0], W_EST=[0.0, 0.0, 1e-3])
     app.estimate_time_s = 0.95                                         # the estimate is of t = 0.95 s

@@ -6,6 +6,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from bus.contract import TICK_S  # noqa: E402
 from tools.analysis import plots  # noqa: E402
 from tools.commands import plot_cmd  # noqa: E402
 
@@ -46,11 +47,11 @@ def test_mode_shading_has_a_key_and_the_legend_sits_outside_the_axes():
 
 
 def test_coinciding_closed_loop_steps_stay_distinguishable(tmp_path):
-    t = np.arange(0, 20, 0.005)
+    t = np.arange(0, 20, TICK_S)
     step = 1000.0 + 100.0 * (1 - np.exp(-np.clip(t - 1.0, 0, None)))
     speeds = {a: step * (2 * np.pi / 60) for a in "XYZ"}
     closed = [{"axis": a, "start_s": 1.0, "from_rpm": 1000.0, "to_rpm": 1100.0, "settling_time_s": 4.0} for a in "XZ"]
-    plots.wheel_steps(tmp_path / "w.png", [], closed, speeds, 0.005)
+    plots.wheel_steps(tmp_path / "w.png", [], closed, speeds)
     styles = {a: (s.get("lw"), s.get("ls", "-")) for a, s in plots.AXIS_STYLES.items()}
     assert len(set(styles.values())) == 3                 # X, Y, Z each drawn their own way
     assert (tmp_path / "w.png").read_bytes()[:4] == b"\x89PNG"

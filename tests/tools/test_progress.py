@@ -14,7 +14,7 @@ class Clock:
 
 def test_plain_lines_every_period_with_simulated_time_speed_and_eta():
     out, clock = io.StringIO(), Clock()
-    p = Progress("adcs sim mission", tick_s=0.005, stream=out, tty=False, period_s=10.0, clock=clock)
+    p = Progress("adcs sim mission", stream=out, tty=False, period_s=10.0, clock=clock)
     p(0, 1000)
     clock.t += 5.0
     p(200, 1000)                                   # within the period: nothing yet
@@ -31,17 +31,17 @@ def test_plain_lines_every_period_with_simulated_time_speed_and_eta():
 
 def test_a_run_that_stops_early_says_where_not_100():
     out, clock = io.StringIO(), Clock()
-    p = Progress("run", tick_s=1.0, stream=out, tty=False, clock=clock)
-    p(30, 100)
+    p = Progress("run", stream=out, tty=False, clock=clock)
+    p(6000, 20000)                                 # 5 ms ticks (bus/contract.py)
     p.close(complete=False)
     assert out.getvalue().strip() == "run: stopped at 30.0 %, 30 s simulated"
-    p(50, 100)                                     # closed: no more output
+    p(10000, 20000)                                # closed: no more output
     assert out.getvalue().count("\n") == 1
 
 
 def test_the_terminal_bar_ends_at_100_percent_with_eta_and_speed():
     out, clock = io.StringIO(), Clock()
-    p = Progress("sim", tick_s=0.005, stream=out, tty=True, clock=clock)
+    p = Progress("sim", stream=out, tty=True, clock=clock)
     p(0, 2000)
     clock.t += 1.0
     p(1000, 2000)
@@ -56,7 +56,7 @@ def test_the_clock_starts_with_the_run_loop_and_ends_on_the_runners_wall_time():
     """Set-up before the first call is not the run's time; the last line gives the runner's own
     measure of the loop, the figure `adcs sim`'s final line prints too."""
     out, clock = io.StringIO(), Clock()
-    p = Progress("adcs sim mission", tick_s=0.005, stream=out, tty=False, clock=clock)
+    p = Progress("adcs sim mission", stream=out, tty=False, clock=clock)
     clock.t += 30.0                                # building the plant
     p(0, 2000)
     clock.t += 9.0

@@ -15,9 +15,15 @@ BASE = '[scenario]\nname = "t"\nduration_s = 1.0\n'
 
 def test_the_shipped_scenario_loads():
     scn = scenario.load("wheel-step")
-    assert scn.tick_s == 0.005 and scn.n_ticks == 34000 and len(scn.timeline) == 11
+    assert scn.n_ticks == 34000 and len(scn.timeline) == 11                # 170 s of bus/contract.py's 5 ms ticks
     assert scn.params("wheel").time_constant_s == 8.0
     assert scn["wheel"]["firmware"] == "python"             # the reference, unless a scenario says "c"
+
+
+@pytest.mark.parametrize("tick", ["0.005", "5e-3"])
+def test_an_older_file_that_sets_the_contract_tick_loads_and_the_tick_is_not_carried(tmp_path, tick):
+    scn = scenario.load(write(tmp_path, BASE + f"tick_s = {tick}\n"))
+    assert scn.n_ticks == 200 and "tick_s" not in scn["scenario"]
 
 
 @pytest.mark.parametrize("text,match", [

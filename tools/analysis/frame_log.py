@@ -13,15 +13,15 @@ import can
 import numpy as np
 
 from bus.catalogue import Catalogue
+from bus.contract import TICK_S
 from bus.lockstep_bus import LockstepBus
 from bus.nodes import SYNC_ID
 from bus.receiver import Receiver
 
 
 class FrameLog:
-    def __init__(self, bus: can.BusABC, catalogue: Catalogue, frame_names: list[str], tick_s: float) -> None:
+    def __init__(self, bus: can.BusABC, catalogue: Catalogue, frame_names: list[str]) -> None:
         self.bus = bus
-        self.tick_s = tick_s
         self.specs = {catalogue[n].frame_id: catalogue[n] for n in frame_names}
         self.rows: dict[str, list[tuple]] = {n: [] for n in frame_names}
         self.receiver = Receiver(catalogue)
@@ -35,7 +35,7 @@ class FrameLog:
             n += 1
             frame_id = msg.arbitration_id
             if frame_id == SYNC_ID and len(msg.data) >= 4:
-                self._t = int.from_bytes(msg.data[:4], "little") * self.tick_s
+                self._t = int.from_bytes(msg.data[:4], "little") * TICK_S
             elif frame_id in self.specs:
                 fields = self.receiver.accept(msg, self.specs[frame_id])
                 if fields is not None:

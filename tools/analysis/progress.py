@@ -5,7 +5,7 @@ every ``PLAIN_PERIOD_S`` seconds of wall time, so a log is neither silent nor fl
 carriage returns. ``close(complete=True)`` ends both at 100 %; a run that stopped early says where.
 
 A runner calls the object as ``progress(done_ticks, total_ticks)`` whenever it likes (the
-systems do every 2000 ticks, from tick 0); ``tick_s`` turns ticks into simulated seconds. The clock
+systems do every 2000 ticks, from tick 0); bus/contract.py's ``TICK_S`` turns ticks into simulated seconds. The clock
 starts at the first call, when the run loop starts, so elapsed time, speed and ETA are the loop's,
 not the set-up's; ``close(wall_s=...)`` ends on the runner's own measure of the loop (the ``wall_s``
 `adcs sim` prints), so the last progress line and the command's final line give the same figures.
@@ -16,6 +16,8 @@ from __future__ import annotations
 import sys
 import time
 from typing import Callable, TextIO
+
+from bus.contract import TICK_S
 
 PLAIN_PERIOD_S = 10.0            # wall seconds between two plain lines
 BAR_FORMAT = ("{desc} {percentage:5.1f}%|{bar:16}| {n:.0f}/{total:.0f} s sim "
@@ -37,11 +39,10 @@ _clock_text = clock_text     # the name tools/campaigns/progress.py imports unti
 class Progress:
     """Callable ``(done, total)`` progress display; see the module docstring."""
 
-    def __init__(self, label: str, tick_s: float = 1.0, stream: TextIO | None = None,
+    def __init__(self, label: str, stream: TextIO | None = None,
                  tty: bool | None = None, period_s: float = PLAIN_PERIOD_S,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.label = label
-        self.tick_s = tick_s
         self.stream = stream if stream is not None else sys.stderr
         self.tty = self.stream.isatty() if tty is None else tty
         self.period_s = period_s
@@ -61,7 +62,7 @@ class Progress:
     def speed_factor(self) -> float | None:
         """Simulated seconds per wall second so far (None before any time passed)."""
         wall = self.elapsed_s()
-        return self.done * self.tick_s / wall if wall > 0 and self.done else None
+        return self.done * TICK_S / wall if wall > 0 and self.done else None
 
     def eta_s(self) -> float | None:
         """Wall seconds left at the average speed so far."""
@@ -91,17 +92,17 @@ class Progress:
             import shutil
             from tqdm import tqdm
             columns, rows = shutil.get_terminal_size((MIN_COLUMNS, 24))
-            self._bar = tqdm(total=self.total * self.tick_s, desc=self.label, file=self.stream,
+            self._bar = tqdm(total=self.total * TICK_S, desc=self.label, file=self.stream,
                              bar_format=BAR_FORMAT, leave=True, mininterval=0.2,
                              ncols=columns if columns >= 40 else MIN_COLUMNS, nrows=max(rows, 2))
-        self._bar.n = self.done * self.tick_s
+        self._bar.n = self.done * TICK_S
         self._bar.set_postfix_str(self._factor_text(), refresh=True)
 
     def _line(self) -> None:
         eta = self.eta_s()
         pct = 100.0 * self.done / self.total if self.total else 0.0
-        self.stream.write(f"{self.label}: {pct:5.1f} %, {self.done * self.tick_s:.0f} / "
-                          f"{self.total * self.tick_s:.0f} s simulated, elapsed {clock_text(self.elapsed_s())}, "
+        self.stream.write(f"{self.label}: {pct:5.1f} %, {self.done * TICK_S:.0f} / "
+                          f"{self.total * TICK_S:.0f} s simulated, elapsed {clock_text(self.elapsed_s())}, "
                           f"{self._factor_text()}, ETA {'-' if eta is None else clock_text(eta)}\n")
         self.stream.flush()
 
@@ -123,14 +124,14 @@ class Progress:
         if not self.total:
             return
         if complete:
-            self.stream.write(f"{self.label}: 100.0 %, {self.total * self.tick_s:.0f} s simulated in "
+            self.stream.write(f"{self.label}: 100.0 %, {self.total * TICK_S:.0f} s simulated in "
                               f"{clock_text(self.elapsed_s())}, {self._factor_text()}\n")
         else:
             self.stream.write(f"{self.label}: stopped at {100.0 * self.done / self.total:.1f} %, "
-                              f"{self.done * self.tick_s:.0f} s simulated\n")
+                              f"{self.done * TICK_S:.0f} s simulated\n")
         self.stream.flush()
 
 
-def bar(label: str, tick_s: float = 1.0) -> Progress:
+def bar(label: str) -> Progress:
     """The progress display for a run on stderr (a bar on a terminal, plain lines elsewhere)."""
-    return Progress(label, tick_s)
+    return Progress(label)

@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from bus.contract import TICK_S
+
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 
 
@@ -31,15 +33,15 @@ def _windows(timeline: list[dict], end_s: float):
             yield e, prev, stop
 
 
-def analyse(timeline: list[dict], speed_rad_s: dict[str, np.ndarray], tick_s: float,
+def analyse(timeline: list[dict], speed_rad_s: dict[str, np.ndarray],
             steady_window_s: float, settle_band_rpm: float) -> tuple[list[dict], list[dict]]:
-    end_s = len(next(iter(speed_rad_s.values()))) * tick_s
+    end_s = len(next(iter(speed_rad_s.values()))) * TICK_S
     open_loop, closed_loop = [], []
     for e, prev, stop in _windows(timeline, end_s):
-        i0, i1 = int(round(e["t_s"] / tick_s)), int(round(stop / tick_s))
+        i0, i1 = int(round(e["t_s"] / TICK_S)), int(round(stop / TICK_S))
         rpm = speed_rad_s[e["axis"]][i0:i1] * RAD_S_TO_RPM
-        t = np.arange(len(rpm)) * tick_s
-        n_steady = max(1, int(steady_window_s / tick_s))
+        t = np.arange(len(rpm)) * TICK_S
+        n_steady = max(1, int(steady_window_s / TICK_S))
         steady = float(rpm[-n_steady:].mean())
         if e["mode"] == "duty":
             start = float(rpm[0])

@@ -42,6 +42,7 @@ from pathlib import Path
 
 from bus.babbler import Babbler
 from bus.catalogue import default_catalogue
+from bus.contract import TICK_S
 from bus.fault_injector import KINDS, FaultRule
 from bus.receiver import total_rejects
 from plant.devices.sensor_fault import SensorFaultParams
@@ -239,7 +240,7 @@ def _start_s(fault: dict | None, quick: bool) -> float:
     return min(at, QUICK_AT_S) if quick else at
 
 
-def _setup(fault: dict | None, start: float, tick_s: float, seen: dict):
+def _setup(fault: dict | None, start: float, seen: dict):
     """The run's fault injection and the per-tick watch of the receivers' reject counters."""
     def setup(system, app):
         seen["system"] = system
@@ -254,13 +255,13 @@ def _setup(fault: dict | None, start: float, tick_s: float, seen: dict):
         seen["injected"] = lambda: sum(sum(i.injected.values()) for i in injectors)
         seen["drivers"] = lambda: {"star samples incomplete": app.d["str"].incomplete,
                                    "magnetometer samples absurd": app.d["mag"].absurd}
-        silence_tick = round(start / tick_s) if fault is not None and fault["kind"] == "silence" else -1
+        silence_tick = round(start / TICK_S) if fault is not None and fault["kind"] == "silence" else -1
 
         def hook(tick: int) -> None:
             if tick == silence_tick:
                 system.silence(fault["node"])
             if "rejected_s" not in seen and tick % 20 == 0 and sum(total_rejects(system.rejects()).values()):
-                seen["rejected_s"] = tick * tick_s
+                seen["rejected_s"] = tick * TICK_S
         return hook
     return setup
 
@@ -347,7 +348,7 @@ def run_one(scn_name: str, quick: bool, duration_s: float | None, fault: dict | 
     if duration_s is not None or quick:
         over["scenario"] = {"duration_s": duration_s or QUICK_DURATION_S}
     scn = scenario.load(scn_name, over)
-    end_s = scn.n_ticks * scn.tick_s
+    end_s = scn.n_ticks * TICK_S
     name = fault["name"] if fault else "fault-free"
     if fault is not None and fault["kind"] in ("silence", "sensor") and start >= end_s:
         return {**_error_row(fault, f"not flown: its onset {start:g} s is at or after the run's end"),
@@ -356,7 +357,7 @@ def run_one(scn_name: str, quick: bool, duration_s: float | None, fault: dict | 
         scn.windows.clear()
     out.mkdir(parents=True, exist_ok=True)
     seen: dict = {}
-    summary = mission_run.run(scn, out, None, None, None, setup=_setup(fault, start, scn.tick_s, seen),
+    summary = mission_run.run(scn, out, None, None, None, setup=_setup(fault, start, seen),
                               bus_log="none" if quick else "gz", plots_too=not quick)
     (out / "summary.json").write_text(json.dumps({"fault": fault, **summary}, indent=2, default=str) + "\n")
     fdir = [e for e in summary["events"] if e["name"] in FDIR_EVENTS and e["t_s"] >= start]

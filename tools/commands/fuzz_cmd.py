@@ -420,8 +420,8 @@ class Fuzzer:
 
             def load(path=path):
                 scn = scenario.load(str(path))
-                if not (scn.n_ticks >= 1 and scn.tick_s > 0):
-                    raise Crash(f"loaded a scenario of {scn.n_ticks} ticks of {scn.tick_s} s")
+                if not scn.n_ticks >= 1:
+                    raise Crash(f"loaded a scenario of {scn.n_ticks} ticks")
             self.guarded("scenario", text, load, (ValueError, FileNotFoundError))
 
     def fault_campaign(self, rng: random.Random, n: int) -> None:

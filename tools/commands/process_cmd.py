@@ -28,6 +28,7 @@ from pathlib import Path
 from bus import buslog
 from bus.catalogue import default_catalogue
 from bus.clock import LockstepTimeout
+from bus.contract import TICK_S
 from bus.host import NodeHost
 from bus.socketcand_hub import DEFAULT_PORT, LOOPBACK
 from bus.transport import open_bus
@@ -204,7 +205,7 @@ def _run_plant(args: argparse.Namespace, scn: scenario.Scenario, log_path: Path 
                          bus_options=options, remote_participants=["TICK_DONE_OBC"])
     system.master.timeout_s = args.timeout
     code, error, realtime = 0, None, None
-    bar = progress.bar(f"adcs plant {scn.name}", scn.tick_s)       # on stderr: stdout is the report
+    bar = progress.bar(f"adcs plant {scn.name}")       # on stderr: stdout is the report
     start = time.perf_counter()
     try:
         system.run(realtime=args.realtime, speed=args.speed, busy_wait=args.busy_wait, progress=bar)
@@ -214,7 +215,7 @@ def _run_plant(args: argparse.Namespace, scn: scenario.Scenario, log_path: Path 
     finally:
         bar.close(complete=error is None and sys.exc_info()[0] is None)
         wall = time.perf_counter() - start
-        end_s = scn.n_ticks * scn.tick_s
+        end_s = scn.n_ticks * TICK_S
         result = {"side": "plant", "scenario": scn.name, "ticks": scn.n_ticks, "simulated_s": end_s,
                   "frames": system.recorder.frames, "rejects": system.rejects(), "error": error,
                   "q_bi": [float(x) for x in system.truth.q_bi],

@@ -11,7 +11,7 @@ Definitions (summary.json):
                                against the continuous reference of the window's mode at that step,
                                ``app.reference_at(t, mode)``: q_TI (J2000 -> target) and w_TI (rad/s,
                                target axes) from the onboard orbit and sun models (t is both the
-                               plant's and the onboard time, tick * tick_s):
+                               plant's and the onboard time, tick * TICK_S):
       pointing_error_arcsec_p95 / _max   pointing error = the 3-axis rotation angle of
                                q_BI (x) q_TI^-1, true attitude against the reference attitude
       stability_arcsec_s_p95 / _max      stability = |w_BI - A_BT w_TI|: the true body rate minus
@@ -63,6 +63,7 @@ from pathlib import Path
 import numpy as np
 
 from bus import buslog
+from bus.contract import TICK_S
 from bus.receiver import total_rejects
 from flightsw.adcs import quaternion as quat
 from flightsw.adcs.app import CYCLE_PHASE, PERIOD_TICKS
@@ -132,13 +133,13 @@ TRUTH_COLUMNS = ("t_s", "window", "q_true_1", "q_true_2", "q_true_3", "q_true_4"
 class MissionRecorder:
     """Samples truth and flight telemetry during the run (tools may look at both sides)."""
 
-    def __init__(self, system: PlantSystem, app, tick_s: float, telemetry: Path | None = None,
+    def __init__(self, system: PlantSystem, app, telemetry: Path | None = None,
                  windows: Sequence[dict] = (), truth: Path | None = None) -> None:
         """``telemetry``: CSV file that gets each ADCS-cycle row as it is taken (flushed, so an
         interrupted run leaves every row up to the interruption). ``windows``: the scenario's
         windows, whose passes (after the approach) are measured against ``app.reference_at``;
         ``truth``: the CSV file of those rows (truth.csv, module docstring)."""
-        self.s, self.app, self.tick_s = system, app, tick_s
+        self.s, self.app = system, app
         self.step_ticks = system.spacecraft.step_ticks
         # every dynamics step: t, mode, pointing err, rate err (rad, rad/s; in a window's pass against
         # the continuous reference, elsewhere against the 1 Hz target telemetry, for the plots only),
@@ -315,7 +316,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         nodes.append(link)
     system = mission_system(scn, interface, channel, buslog.log_path(out, bus_log), nodes, realtime,
                             python_can_only=link is not None or setup is not None)
-    rec = MissionRecorder(system, app, scn.tick_s, telemetry=out / "telemetry.csv", windows=scn.windows,
+    rec = MissionRecorder(system, app, telemetry=out / "telemetry.csv", windows=scn.windows,
                           truth=out / "truth.csv")
     if link is not None:
         link.host = system.fsw
@@ -327,7 +328,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         rec.close()
         if link is not None:
             link.close()
-    end_s = scn.n_ticks * scn.tick_s
+    end_s = scn.n_ticks * TICK_S
     safe_end = next((t for t, mode, _ in app.modes.history if mode != "SAFE"), None)
     detumble = None
     if safe_end is not None:

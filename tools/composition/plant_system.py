@@ -11,6 +11,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from bus.catalogue import Catalogue, default_catalogue
+from bus.contract import TICK_S
 from bus.host import Node
 from bus.nodes import AXES, CSS, FSS, MAG, STR
 from bus.transport import model_options
@@ -62,12 +63,11 @@ class PlantSystem(Composition):
         if interface in ("lockstep", "virtual"):
             channel = f"{channel}-plant-{next(_run_ids)}"
         flight_nodes = list(flight_nodes or [])
-        tick_s = scn.tick_s
         order = ["master", "plant", "recorder"] + (["flightsw"] if flight_nodes else []) + \
             (["frame_log"] if frame_log else [])
         bus_options = {**(bus_options or {}), **model_options(interface, scn["bus"])}
         self.world = make_world(scn)            # before the buses: a [world] error leaves none open
-        self.world.precompute(scn.n_ticks * tick_s)
+        self.world.precompute(scn.n_ticks * TICK_S)
         super().__init__(cat, interface, channel, order, bus_options, log_channel)
         seed = scn["scenario"]["seed"]
         self.truth = Truth()
@@ -81,7 +81,7 @@ class PlantSystem(Composition):
         for section, module, cls, node_id, frames in SENSORS:
             if section not in scn.sections or not scn[section]["enabled"]:
                 continue
-            period = round(1.0 / (scn[section]["rate_hz"] * tick_s))
+            period = round(1.0 / (scn[section]["rate_hz"] * TICK_S))
             if period % step_ticks:
                 raise ValueError(f"[{section}].rate_hz {scn[section]['rate_hz']}: the sample period must be a "
                                  f"whole number of dynamics steps ({scn.params('spacecraft').step_s} s)")
@@ -99,7 +99,7 @@ class PlantSystem(Composition):
         self.plant = self.hosts["plant"]
         self.fsw = self.hosts.get("flightsw")
         if frame_log:
-            self.frame_log = FrameLog(self.buses["frame_log"], cat, frame_log, tick_s)
+            self.frame_log = FrameLog(self.buses["frame_log"], cat, frame_log)
 
     def run(self, n_ticks: int | None = None, on_tick: Callable[[int], None] | None = None,
             progress=None, realtime: bool = False, speed: float = 1.0, busy_wait: bool = False) -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from bus import buslog
+from bus.contract import TICK_S
 from bus.receiver import total_rejects
 from tools.analysis import plots
 from tools.composition.plant_system import SENSOR_FRAMES, PlantSystem
@@ -26,7 +27,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         busy_wait: bool = False, bus_log: str = "gz") -> dict:
     frames = [f for s, names in SENSOR_FRAMES.items() if s in scn.sections and scn[s]["enabled"] for f in names]
     system = PlantSystem(scn, interface, channel, log_path=buslog.log_path(out, bus_log), frame_log=frames)
-    every = round(TRUTH_EVERY_S / scn.tick_s)
+    every = round(TRUTH_EVERY_S / TICK_S)
     truth_rows: list[list[float]] = []
 
     def on_tick(tick: int) -> None:
@@ -75,7 +76,7 @@ def run(scn: Scenario, out: Path, interface: str | None, channel: str | None, pr
         t, s = log.array("STR_STAR1")
         stats["star_tracker"] = {"samples": len(t), "valid_fraction": round(float((s["VALID"] > 0).mean()), 4)}
     plots.sensors(out / "sensors.png", log, truth, frames)
-    sim_s = scn.n_ticks * scn.tick_s
+    sim_s = scn.n_ticks * TICK_S
     return {"scenario": scn.name, "seed": scn["scenario"]["seed"], "simulated_s": sim_s,
             "sensors": stats, "bus_load_pct": round(system.recorder.load.load_pct(sim_s), 3),
             "frames": system.recorder.frames, "frames_rejected": total_rejects(system.rejects()),

@@ -63,7 +63,6 @@ class WheelEngineSystem:
                  record_truth: bool = True, channel: str | None = None) -> None:
         self.scn = scn
         cat = catalogue or default_catalogue()
-        tick_s = scn.tick_s
         library = wheel_slice_library()
         self.run_ = EngineRun(library, cat, scn["bus"], log_path, channel)
         e = self.run_.engine
@@ -89,7 +88,7 @@ class WheelEngineSystem:
         self.recorder = self.run_.recorder
         self.record_truth = record_truth
         n = scn.n_ticks
-        self.run_data = WheelRun(tick_s, {a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
+        self.run_data = WheelRun({a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
                                  {a: np.zeros(n) for a in AXES})
 
     @property

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from bus.catalogue import Catalogue, default_catalogue
-from bus.contract import TICKS_PER_S
+from bus.contract import TICK_S, TICKS_PER_S
 from bus.nodes import AXES
 from bus.transport import model_options
 from flightsw.drivers.wheel import WheelDriver
@@ -26,8 +26,7 @@ _run_ids = itertools.count()
 
 @dataclass
 class WheelRun:
-    """What a run leaves: truth per tick, counters, timing."""
-    tick_s: float
+    """What a run leaves: truth per tick (bus/contract.py's TICK_S), counters, timing."""
     speed_rad_s: dict[str, np.ndarray]
     duty: dict[str, np.ndarray]
     tlm_rpm: dict[str, np.ndarray]
@@ -54,7 +53,6 @@ class WheelSystem(Composition):
         channel = log_channel = channel or scn["bus"]["channel"]
         if interface in ("lockstep", "virtual"):      # in-process: a private channel per run
             channel = f"{channel}-{next(_run_ids)}"
-        tick_s = scn.tick_s
         super().__init__(cat, interface, channel, ["master", "plant", "flightsw", "recorder"],
                          model_options(interface, scn["bus"]), log_channel)
         wp = scn.params("wheel")
@@ -76,7 +74,7 @@ class WheelSystem(Composition):
         self.plant, self.fsw = self.hosts["plant"], self.hosts["flightsw"]
         self.record_truth = record_truth
         n = scn.n_ticks
-        self.run_data = WheelRun(tick_s, {a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
+        self.run_data = WheelRun({a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
                                  {a: np.zeros(n) for a in AXES})
 
     def _sample(self, tick: int) -> None:
@@ -97,6 +95,6 @@ class WheelSystem(Composition):
         d.realtime = self.realtime
         d.frames = self.recorder.frames
         model = self.bus_model()        # the arbitration model's load, when the bus models it
-        d.bus_load_pct = model["bus_load_pct"] if model is not None else self.recorder.load.load_pct(n * self.scn.tick_s)
+        d.bus_load_pct = model["bus_load_pct"] if model is not None else self.recorder.load.load_pct(n * TICK_S)
         d.rejects = self.rejects()
         return d

@@ -19,7 +19,7 @@ import secrets
 from typing import Any, Callable
 
 from bus.catalogue import default_catalogue
-from bus.contract import MAGNETIC_PERIOD_TICKS
+from bus.contract import MAGNETIC_PERIOD_TICKS, TICK_S, TICKS_PER_S
 from flightsw.tmtc.link import MavlinkLink
 from tools import scenario
 from tools.composition.flight_system import build_flight
@@ -50,7 +50,7 @@ class FlightTestApi:
 
     @property
     def t_s(self) -> float:
-        return self.tick * self.scn.tick_s
+        return self.tick * TICK_S
 
     def close(self) -> None:
         self.ground.close()
@@ -65,7 +65,7 @@ class FlightTestApi:
                 raise AssertionError(f"the scenario ended at {self.t_s:g} s")
             self.system.master.lockstep_tick(self.tick, self.system.pump)
             self.tick += 1
-            if self.tick % round(1.0 / self.scn.tick_s) == 0:
+            if self.tick % TICKS_PER_S == 0:
                 self.ground.heartbeat()
             for m in self.ground.drain():
                 self.history.append(m)
@@ -85,7 +85,7 @@ class FlightTestApi:
         """Step until a message carries ``field`` satisfying ``predicate``; its value."""
         name = field.split(".", 1)[0]
         last = None
-        end = self.tick + round(timeout_s / self.scn.tick_s)
+        end = self.tick + round(timeout_s / TICK_S)
         while self.tick < end:
             for m in self.step():
                 if m.get_type() == name:
@@ -98,13 +98,13 @@ class FlightTestApi:
     def assert_telemetry_sequence(self, steps: list[tuple[str, Callable[[Any], bool]]], timeout_s: float = 10.0):
         """Each (field, predicate) in turn, all within ``timeout_s`` of simulation time."""
         end_t = self.t_s + timeout_s
-        return [self.await_telemetry(f, p, max(end_t - self.t_s, self.scn.tick_s)) for f, p in steps]
+        return [self.await_telemetry(f, p, max(end_t - self.t_s, TICK_S)) for f, p in steps]
 
     def set_param(self, name: str, value: float, timeout_s: float = 1.0) -> float:
         """PARAM_SET (signed) by MAVLink id; the value the flight software answered with."""
         g = self.ground
         g.send(g.mod.MAVLink_param_set_message(1, 1, name.encode("ascii"), float(value), g.mod.MAV_PARAM_TYPE_REAL32))
-        end = self.tick + round(timeout_s / self.scn.tick_s)
+        end = self.tick + round(timeout_s / TICK_S)
         while self.tick < end:
             for m in self.step():
                 if m.get_type() == "PARAM_VALUE" and str(m.param_id) == name:
@@ -125,7 +125,7 @@ class FlightTestApi:
         from flightsw.tmtc.commands import COMMAND_IDS
         self.send_command(name, *args)
         want = getattr(self.ground.mod, f"MAV_RESULT_{result}")
-        end = self.tick + round(timeout_s / self.scn.tick_s)
+        end = self.tick + round(timeout_s / TICK_S)
         while self.tick < end:
             for m in self.step():
                 if m.get_type() == "COMMAND_ACK" and m.command == COMMAND_IDS[name]:
