@@ -12,10 +12,10 @@ controller's acceptance filter, so a listener that wants two frames never sees t
 
 Arbitration (bus/arbitration.py): opened with ``arbitration=True`` and ``bitrate`` (python-can's own
 argument), every bus of the channel shares one Arbiter, in bus/contract.py's ticks. Frames sent in
-a tick are then held and delivered when the time master ends the tick (``send_sync``: the next SYNC), the ones that won
-arbitration within the tick's bits, in the order they were sent (so a run whose ticks never
-overflow gives every listener the frames in the same order as without the model, and the same bus
-log); the rest wait. A TICK_DONE reaches the time master's bus (``time_master``) at once, which
+a tick are then held and delivered when the time master ends the tick (``send_sync``: the next
+SYNC), the ones that won arbitration within the tick's bits, in the order they were sent (so a
+run whose ticks never overflow gives every listener the frames in the same order as without the
+model, and the same bus log); the rest wait. A TICK_DONE reaches the time master's bus (``time_master``) at once, which
 lockstep needs to end the tick, and every other listener in its place. What a bus sends to its own
 host's nodes goes through the model too: ``set_echo`` hands each of its frames back as it is
 delivered (bus/host.py). Without ``arbitration`` the bus delivers at once, as before.

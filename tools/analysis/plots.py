@@ -19,9 +19,10 @@ AXIS_STYLES = {"X": {"lw": 4.0, "alpha": 0.6}, "Y": {"lw": 1.5}, "Z": {"lw": 1.8
 
 def wheel_steps(path: Path, open_loop: list[dict], closed_loop: list[dict],
                 speed_rad_s: dict[str, np.ndarray], window_s: float = 60.0) -> None:
-    """Speeds sampled every tick (bus/contract.py TICK_S). Left: open-loop duty steps (the thesis' Fig. 4.5). Right: closed-loop speed steps as a fraction
-    of each step; steps of the same size on different axes coincide there, so each axis has its own
-    line style (X solid and wide, Y solid, Z dashed on top) and every one stays visible."""
+    """Speeds sampled every tick (bus/contract.py TICK_S). Left: open-loop duty steps (the thesis'
+    Fig. 4.5). Right: closed-loop speed steps as a fraction of each step; steps of the same size on
+    different axes coincide there, so each axis has its own line style (X solid and wide, Y solid,
+    Z dashed on top) and every one stays visible."""
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
     for s in open_loop:
         i0 = int(round(s["start_s"] / TICK_S))
