@@ -37,7 +37,7 @@ class HubTicks:
 
     def __init__(self, model_args: tuple, cat: Catalogue, max_held_frames: int, deliver: Deliver, stats: HubStats,
                  log: Callable[[str], None]) -> None:
-        """``model_args``: the :class:`Arbiter` arguments ``(bitrate, tick_s, backlog_frames)``; ``cat``
+        """``model_args``: the :class:`Arbiter` arguments ``(bitrate, backlog_frames)``; ``cat``
         names the time frames and checks the SYNCs."""
         self._model_args = model_args
         self.max_held_frames = max_held_frames
@@ -114,7 +114,7 @@ class HubTicks:
         if check(Frame(SYNC_ID, payload)) is None:
             return False
         if channel not in self.arbiters:
-            self.arbiters[channel] = Arbiter(*self._model_args[:2], self._handshake, self._model_args[2])
+            self.arbiters[channel] = Arbiter(self._model_args[0], self._handshake, self._model_args[1])
         return True
 
     def _idle_check(self, channel: str) -> None:

@@ -45,7 +45,7 @@ Bound to loopback only.
 
 Arbitration (bus/arbitration.py, on unless ``arbitration=False`` / ``adcs bus hub --no-arbitration``):
 once a channel carries a valid SYNC (length, CRC, the next tick: the receivers' check), it is
-modelled at ``bitrate`` with ``tick_s`` ticks. Each valid SYNC ends the tick: the frames of the
+modelled at ``bitrate`` in bus/contract.py's ticks. Each valid SYNC ends the tick: the frames of the
 tick that won arbitration go out, grouped by sender (``HOST_ORDER``) and in the order they came
 within a sender, then the SYNC itself. TICK_DONE frames go to the time master at once (the lockstep
 master needs them before it can end the tick), to the others in their place, and are charged in
@@ -75,7 +75,6 @@ import time
 
 from bus.arbitration import Arbiter
 from bus.catalogue import default_catalogue
-from bus.contract import TICK_S
 from bus.hub_admission import MAX_PENDING_PER_ADDRESS, HubAdmission  # noqa: F401 (a bound named above)
 from bus.hub_channels import HubChannels
 from bus.hub_session import MAX_COMMAND_BYTES, HubClient, HubSession
@@ -126,7 +125,7 @@ class SocketcandHub:
 
     def __init__(self, host: str = LOOPBACK, port: int = 0, verbose: bool = False,
                  max_clients: int = DEFAULT_MAX_CLIENTS, max_backlog_bytes: int = MAX_BACKLOG_BYTES,
-                 arbitration: bool = True, bitrate: int = NOMINAL_BITRATE, tick_s: float = TICK_S,
+                 arbitration: bool = True, bitrate: int = NOMINAL_BITRATE,
                  tx_backlog_frames: int = HUB_BACKLOG_FRAMES, max_per_address: int = DEFAULT_MAX_PER_ADDRESS,
                  handshake_timeout_s: float = HANDSHAKE_TIMEOUT_S, max_held_frames: int = MAX_HELD_FRAMES) -> None:
         if host not in (LOOPBACK, "localhost"):
@@ -144,8 +143,8 @@ class SocketcandHub:
         self.max_held_frames = max_held_frames
         self.stats = HubStats()
         self.arbitration = arbitration
-        Arbiter(bitrate, tick_s, frozenset(), tx_backlog_frames)          # checks the arguments
-        self._model_args = (bitrate, tick_s, tx_backlog_frames)
+        Arbiter(bitrate, frozenset(), tx_backlog_frames)          # checks the arguments
+        self._model_args = (bitrate, tx_backlog_frames)
         cat = default_catalogue()
         self.admission = HubAdmission(max_clients, max_per_address, self.stats, self._log)
         self.channels = HubChannels(max_backlog_bytes, self.stats, self._log)

@@ -83,7 +83,7 @@ def test_sync_and_tick_done_are_read_by_name(tmp_path):
     host = NodeHost(bus, cat, [])
     host.handle(cat["SYNC"].message(9, 41))
     assert host.tick == 41
-    master = TimeMaster(bus, cat, ["TICK_DONE_OBC"], tick_s=0.005)
+    master = TimeMaster(bus, cat, ["TICK_DONE_OBC"])
     master.tick = 41
     bus.queue = [cat["TICK_DONE_OBC"].message(200, 41)]
     master.collect()
@@ -114,8 +114,8 @@ def _heartbeat_senders():
     rng = np.random.default_rng(0)
     return {
         "RWC_X": lambda cat: WheelController(cat, "X"),
-        "RW_X": lambda cat: WheelNode(cat, "X", WheelParams(), 0.005),
-        "MTQ": lambda cat: TorquerNode(cat, TorquerParams(), 0.005),
+        "RW_X": lambda cat: WheelNode(cat, "X", WheelParams()),
+        "MTQ": lambda cat: TorquerNode(cat, TorquerParams()),
         "MAG": lambda cat: MagnetometerNode(cat, MagnetometerParams(), None, rng, 20),
         "CSS": lambda cat: CssNode(cat, CssParams(), None, rng, 20),
         "FSS": lambda cat: FssNode(cat, FssParams(), None, rng, 20),

@@ -50,17 +50,17 @@ class MissionEngineSystem:
         for bus in built.buses.values():
             bus.shutdown()
         self.scn = scn
-        cat, tick_s = built.catalogue, scn.tick_s
+        cat = built.catalogue
         self.truth, self.world, self.torquer = built.truth, built.world, built.torquer
         self.spacecraft, self.wheels, self.sensors = built.spacecraft, built.wheels, built.sensors
         gyro = self.spacecraft.gyro
         if gyro._c is None:
             raise ValueError("the tick engine needs the spacecraft gyrostat's C twin (step-mean wheel forcing)")
         library = wheel_slice_library()
-        run = self.run_ = EngineRun(library, cat, tick_s, scn["bus"], log_path, channel)
+        run = self.run_ = EngineRun(library, cat, scn["bus"], log_path, channel)
         e = run.engine
         gyro._c.io[0:STATE_LEN] = gyro_state(gyro)          # the wheels read it before the first step
-        self.wheels_c = WheelStandC(library, cat, None, self.wheels, 0, tick_s, gyro._c._io_addr)
+        self.wheels_c = WheelStandC(library, cat, None, self.wheels, 0, gyro._c._io_addr)
         self.wheels_c.attach_motors(self.wheels)
         plant_python, slot = [], 1
         wheel_nodes = set(map(id, self.wheels.values()))

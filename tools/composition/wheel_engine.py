@@ -63,13 +63,12 @@ class WheelEngineSystem:
                  record_truth: bool = True, channel: str | None = None) -> None:
         self.scn = scn
         cat = catalogue or default_catalogue()
-        tick_s = scn.tick_s
         library = wheel_slice_library()
-        self.run_ = EngineRun(library, cat, tick_s, scn["bus"], log_path, channel)
+        self.run_ = EngineRun(library, cat, scn["bus"], log_path, channel)
         e = self.run_.engine
         wp = scn.params("wheel")
-        self.wheels = {a: WheelNode(cat, a, wp, tick_s) for a in AXES}
-        self.stand = WheelStandC(library, cat, WheelStandNode(self.wheels, tick_s), self.wheels, scn.n_ticks)
+        self.wheels = {a: WheelNode(cat, a, wp) for a in AXES}
+        self.stand = WheelStandC(library, cat, WheelStandNode(self.wheels), self.wheels, scn.n_ticks)
         plant_checks = self.run_.c_checks["plant"] = RxChecks(cat, library)
         node = e.add_c_node(PLANT, 1, 0, self.stand.receive, self.stand.step, self.stand.address)
         e.set_checks(node, plant_checks.address)
@@ -89,7 +88,7 @@ class WheelEngineSystem:
         self.recorder = self.run_.recorder
         self.record_truth = record_truth
         n = scn.n_ticks
-        self.run_data = WheelRun(tick_s, {a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
+        self.run_data = WheelRun({a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
                                  {a: np.zeros(n) for a in AXES})
 
     @property

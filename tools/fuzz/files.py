@@ -71,8 +71,8 @@ def scenario(h: Harness, rng: random.Random, n: int) -> None:
 
         def load(path=path):
             scn = scenario.load(str(path))
-            if not (scn.n_ticks >= 1 and scn.tick_s > 0):
-                raise Crash(f"loaded a scenario of {scn.n_ticks} ticks of {scn.tick_s} s")
+            if not scn.n_ticks >= 1:
+                raise Crash(f"loaded a scenario of {scn.n_ticks} ticks")
         h.guarded("scenario", text, load, (ValueError, FileNotFoundError))
 
 
