@@ -31,7 +31,7 @@ import can
 
 from bus import secoc
 from bus.catalogue import Catalogue
-from bus.contract import TICK_S
+from bus.contract import TICK_S, TICKS_PER_S
 from bus.integrity import RESYNC_FRAMES
 from bus.lockstep_bus import LockstepBus
 from bus.nodes import SYNC_ID
@@ -41,7 +41,7 @@ Pump = Callable[[], int]
 Wait = Callable[[float], None]
 REMOTE_WAIT_SLICE_S = 0.05      # longest single wait for input from another process
 MAX_OVERRUN_EVENTS = 100        # overrun events kept in a report (the count has them all)
-GC_EVERY_TICKS = 200            # real time: a young-generation collection about once a second...
+GC_EVERY_TICKS = TICKS_PER_S    # real time: a young-generation collection once a second...
 GC_SLACK_FRACTION = 0.5         # ...run in a tick's slack, when at least this share of the period is left
 POLL_SLEEP_S = 0.0005           # real time: longest sleep between polls of the bus before a SYNC...
 SPIN_S = 0.0003                 # ...and the last stretch before it, polled without sleeping (sleep-then-spin),
