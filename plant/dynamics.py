@@ -69,7 +69,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 from bus.checks import is_finite_real
 from plant.gyrostat_coefficients import GyrostatCoefficients
@@ -78,6 +78,9 @@ from plant.quaternion import Mat3, Vec3, mat_t_vec, mat_vec, quat_normalise, qua
 from plant.rotor_segment import RotorSegment
 from plant.wheel_disturbances import ROTOR_INERTIA_KG_M2, WHEEL_LEVER_ARM_M, WheelDisturbanceConfig
 from plant.wheel_forcing import resolved_substeps, step_mean_forcing
+
+if TYPE_CHECKING:
+    from plant.c import GyrostatC
 
 
 # Body inertia, docs/reference.md: diag(0.40, 0.45, 0.30) kg m^2 (Izz from the thesis' jitter numbers,
@@ -229,6 +232,12 @@ class Gyrostat:
     def compiled(self) -> bool:
         """True when :meth:`step` runs the C twin (for calls without ``torque_ext_fn``)."""
         return self._c is not None
+
+    @property
+    def twin(self) -> GyrostatC | None:
+        """The C twin (plant/c ``GyrostatC``) that steps this gyrostat, or None: the tick engine shares
+        its state block (tools/composition/mission_engine.py)."""
+        return self._c
 
     # --------------------------------------------------------------- derived quantities
     def wheel_axial_momentum_nms(self) -> Vec3:

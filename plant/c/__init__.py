@@ -107,6 +107,11 @@ class GyrostatC:
         g.t_s, seg.t0, seg.h = s[13], s[14], s[15]
         seg.th0, seg.om0, seg.dth, seg.om1 = s[16:19], s[19:22], s[22:25], s[25:28]
 
+    @property
+    def io_address(self) -> int:
+        """Address of the state block (state, then tau_m, tau_e, h) that C code beside it may read."""
+        return self._io_addr
+
     def wheel_angle_at(self, i: int, t_s: float) -> float:
         """``Gyrostat.wheel_angle_at`` in C, on the state of the last :meth:`step`."""
         return self.lib.gyro_wheel_angle_at(self._io_addr, i, t_s)

@@ -54,13 +54,14 @@ class MissionEngineSystem:
         self.truth, self.world, self.torquer = built.truth, built.world, built.torquer
         self.spacecraft, self.wheels, self.sensors = built.spacecraft, built.wheels, built.sensors
         gyro = self.spacecraft.gyro
-        if gyro._c is None:
+        twin = gyro.twin
+        if twin is None:
             raise ValueError("the tick engine needs the spacecraft gyrostat's C twin (step-mean wheel forcing)")
         library = wheel_slice_library()
         run = self.run_ = EngineRun(library, cat, scn["bus"], log_path, channel)
         e = run.engine
-        gyro._c.io[0:STATE_LEN] = gyro_state(gyro)          # the wheels read it before the first step
-        self.wheels_c = WheelStandC(library, cat, None, self.wheels, 0, gyro._c._io_addr)
+        twin.io[0:STATE_LEN] = gyro_state(gyro)             # the wheels read it before the first step
+        self.wheels_c = WheelStandC(library, cat, None, self.wheels, 0, twin.io_address)
         self.wheels_c.attach_motors(self.wheels)
         plant_python, slot = [], 1
         wheel_nodes = set(map(id, self.wheels.values()))
