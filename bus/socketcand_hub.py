@@ -63,8 +63,8 @@ a controller's 3: such a burst is delayed, in order, never lost.
 
 The parts: bus/hub_session.py (a connection's record and its conversation), bus/hub_admission.py
 (the connection limits), bus/hub_channels.py (who is on a channel, delivery within the flood limits),
-bus/hub_ticks.py (the ticks on the arbitration model); this module checks each ``send``, wires the
-parts and runs them (in a thread or the caller's).
+bus/hub_ticks.py (the ticks on the arbitration model), bus/hub_stats.py (the counters); this module
+checks each ``send``, wires the parts and runs them (in a thread or the caller's).
 """
 from __future__ import annotations
 
