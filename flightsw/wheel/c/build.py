@@ -210,6 +210,7 @@ def board_image(axis: str, cc: str = ARM_CC) -> Path:
     target = root / h.hexdigest()[:16] / f"rwc_board_{axis}.elf"
     if target.is_file():
         return target
+    check_newlib(cc, flags)
     tmp = Path(tempfile.mkdtemp(prefix="board-", dir=root))
     try:
         for name in BOARD_FILES:
@@ -230,6 +231,15 @@ def board_image(axis: str, cc: str = ARM_CC) -> Path:
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return target
+
+
+def check_newlib(cc: str, flags: tuple[str, ...]) -> None:
+    """FirmwareBuildError unless ``cc`` finds newlib's C library for ``flags``: the board takes its
+    ``memset`` from there (the compiler names a library it has by its full path, else by its bare name)."""
+    found = subprocess.run([cc, *flags, "-print-file-name=libc.a"], capture_output=True, text=True).stdout.strip()
+    if not (os.path.isabs(found) and os.path.isfile(found)):
+        raise FirmwareBuildError(f"{cc}: newlib's libc.a for {' '.join(ARM_FLAGS[:2])} not found (the board takes "
+                                 "memset from it): install libnewlib-arm-none-eabi")
 
 
 def map_sizes(map_path: Path) -> dict[str, dict[str, int]]:

@@ -226,3 +226,13 @@ def test_board_images_carry_the_same_rwc_c_with_only_memset_of_the_c_library_and
     assert "rwc_step" in nm and "malloc" not in nm and "__aeabi_d" not in nm
     with pytest.raises(ValueError, match="expected X, Y or Z"):
         build.board_image("W")
+
+
+def test_a_cross_compiler_without_newlib_is_named_with_the_package_to_install(tmp_path):
+    fake = tmp_path / "arm-none-eabi-gcc"
+    fake.write_text("#!/bin/sh\necho libc.a\n")                # what gcc prints for a library it lacks
+    fake.chmod(0o755)
+    with pytest.raises(build.FirmwareBuildError, match="install libnewlib-arm-none-eabi"):
+        build.check_newlib(str(fake), build.ARM_FLAGS)
+    if shutil.which(build.ARM_CC):
+        build.check_newlib(build.ARM_CC, build.ARM_FLAGS)        # the real one here has it
