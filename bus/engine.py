@@ -1,11 +1,11 @@
 """The tick engine (bus/c/engine.c) through ctypes: frame rows, routing, the schedule, time frames.
 
 :class:`TickEngine` wraps one engine in a library that a composition built with its C nodes linked
-in (tools/composition/engine_build.py; the engine alone: :func:`engine_library`). C nodes are added
-by the addresses of their receive and step functions and their state; Python nodes by slot, period
-and phase. :meth:`TickEngine.run` runs until a tick limit or until a Python node is due or has
-frames (``PYTHON``: then :meth:`rows` gives what was sent, :meth:`push` takes what the Python nodes
-send, and ``run`` goes on). The delivery model and the row order are engine.h's.
+in (tools/composition/engine_build.py). C nodes are added by the addresses of their receive and
+step functions and their state; Python nodes by slot, period and phase. :meth:`TickEngine.run`
+runs until a tick limit or until a Python node is due or has frames (``PYTHON``: then :meth:`rows`
+gives what was sent, :meth:`push` takes what the Python nodes send, and ``run`` goes on). The
+delivery model and the row order are engine.h's.
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import ctypes
 import functools
 from pathlib import Path
 
-from bus.cbuild import CBuildError, shared_library
+from bus.cbuild import CBuildError
 
 C_DIR = Path(__file__).with_name("c")
 SOURCES = (C_DIR / "engine.c", C_DIR / "checks.c")
@@ -32,11 +32,6 @@ class Row(ctypes.Structure):
 class FrameC(ctypes.Structure):
     """eng_frame_t."""
     _fields_ = [("id", _u16), ("len", _u8), ("data", _u8 * 8)]
-
-
-def engine_library() -> Path:
-    """The engine alone (no C node linked in), built if needed."""
-    return shared_library("tickengine", SOURCES, HEADERS)
 
 
 @functools.cache
