@@ -29,12 +29,22 @@ uint32_t chk_spec_size(void)
     return (uint32_t)sizeof(chk_spec_t);
 }
 
-void chk_init(chk_rx_t *rx, uint32_t resync_frames)
+uint8_t chk_crc8(uint16_t id, const uint8_t *data, uint8_t n)
 {
-    unsigned i;
+    unsigned crc, i;
     if (!crc8_ready) {
         crc8_init();
     }
+    crc = crc8_table[crc8_table[0xFFu ^ (id & 0xFFu)] ^ (unsigned)(id >> 8)];
+    for (i = 0; i < n; i++) {
+        crc = crc8_table[crc ^ data[i]];
+    }
+    return (uint8_t)(crc ^ 0xFFu);
+}
+
+void chk_init(chk_rx_t *rx, uint32_t resync_frames)
+{
+    unsigned i;
     memset(rx, 0, sizeof *rx);
     for (i = 0; i < CHK_N_IDS; i++) {
         rx->last_counter[i] = -1;
@@ -90,14 +100,8 @@ int chk_check(chk_rx_t *rx, uint16_t id, const uint8_t *data, uint8_t len)
     if (len != s->length) {
         return reject(rx, CHK_WRONG_LENGTH);
     }
-    if (s->has_crc) {
-        unsigned crc = crc8_table[crc8_table[0xFFu ^ (id & 0xFFu)] ^ (unsigned)(id >> 8)];
-        for (i = 0; i + 1u < len; i++) {
-            crc = crc8_table[crc ^ data[i]];
-        }
-        if ((crc ^ 0xFFu) != data[len - 1u]) {
-            return reject(rx, CHK_BAD_CRC);
-        }
+    if (s->has_crc && chk_crc8(id, data, (uint8_t)(len - 1u)) != data[len - 1u]) {
+        return reject(rx, CHK_BAD_CRC);
     }
     for (i = 0; i < len; i++) {
         v |= (uint64_t)data[i] << (8u * i);

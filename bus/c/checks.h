@@ -54,6 +54,9 @@ void chk_init(chk_rx_t *rx, uint32_t resync_frames);   /* resync_frames: bus/int
 int chk_set_spec(chk_rx_t *rx, uint16_t id, const chk_spec_t *spec);
 /* out[0] = frames accepted, out[r] = frames rejected for reason r (1 .. CHK_N_REASONS - 1). */
 void chk_counts(const chk_rx_t *rx, uint32_t out[CHK_N_REASONS]);
+/* CRC-8 SAE J1850 (AUTOSAR E2E profile 1 style, bus/integrity.py frame_crc) over the CAN id (2 bytes,
+ * little endian) and n data bytes: the one CRC of the C parts here (the engine's frames too). */
+uint8_t chk_crc8(uint16_t id, const uint8_t *data, uint8_t n);
 /* Check one classic 11-bit data frame; CHK_OK or the reason (counted). */
 int chk_check(chk_rx_t *rx, uint16_t id, const uint8_t *data, uint8_t len);
 

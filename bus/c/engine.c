@@ -39,25 +39,6 @@ struct eng {
     uint64_t last_start, last_end;   /* ring rows of the last closed tick (delivered at the next SYNC) */
 };
 
-uint8_t eng_crc8(uint16_t id, const uint8_t *data, uint8_t n)
-{
-    uint8_t bytes[10];
-    uint32_t crc = 0xFFu;
-    uint8_t i, k;
-    bytes[0] = (uint8_t)(id & 0xFFu);
-    bytes[1] = (uint8_t)(id >> 8);
-    for (i = 0; i < n && i < 8u; i++) {
-        bytes[2 + i] = data[i];
-    }
-    for (i = 0; i < (uint8_t)(n + 2u) && i < 10u; i++) {
-        crc ^= bytes[i];
-        for (k = 0; k < 8u; k++) {
-            crc = (crc & 0x80u) ? ((crc << 1) ^ 0x1Du) & 0xFFu : (crc << 1) & 0xFFu;
-        }
-    }
-    return (uint8_t)(crc ^ 0xFFu);
-}
-
 void eng_pack(const eng_codec_t *c, const int64_t *fields, eng_frame_t *out)
 {
     uint64_t v = 0;
@@ -73,7 +54,7 @@ void eng_pack(const eng_codec_t *c, const int64_t *fields, eng_frame_t *out)
         out->data[i] = (uint8_t)((v >> (8u * i)) & 0xFFu);
     }
     if (c->has_crc && n < 8u) {
-        out->data[n] = eng_crc8(c->id, out->data, n);
+        out->data[n] = chk_crc8(c->id, out->data, n);
     }
 }
 
@@ -233,7 +214,7 @@ static void tick_frame(uint16_t id, uint32_t tick, uint8_t out[5])
     out[1] = (uint8_t)((tick >> 8) & 0xFFu);
     out[2] = (uint8_t)((tick >> 16) & 0xFFu);
     out[3] = (uint8_t)(tick >> 24);
-    out[4] = eng_crc8(id, out, 4u);
+    out[4] = chk_crc8(id, out, 4u);
 }
 
 static void to_ring(eng_t *e, const eng_row_t *r)

@@ -78,9 +78,6 @@ int eng_push(eng_t *e, uint16_t slot, uint16_t id, const uint8_t *data, uint8_t 
 /* Rows not read yet, oldest first, at most max; returns how many were copied. Rows of the open
  * tick are not given until it is closed, but its SYNC is. */
 uint32_t eng_rows(eng_t *e, eng_row_t *out, uint32_t max);
-/* CRC-8 SAE J1850 (AUTOSAR E2E profile 1 style, bus/integrity.py) over the CAN id (2 bytes, little
- * endian) and data. */
-uint8_t eng_crc8(uint16_t id, const uint8_t *data, uint8_t n);
 
 /* A frame layout from the DBC (bus/catalogue.py FrameSpec, filled by bus/engine.py codec_of): the
  * signals' bit positions, the alive counter's index, a CRC-8 in the last byte or not. */
@@ -91,7 +88,8 @@ typedef struct {
     uint8_t start[ENG_MAX_SIGNALS], bits[ENG_MAX_SIGNALS];
 } eng_codec_t;
 
-/* Pack fields (the counter at counter_index) little endian, CRC appended: bus/catalogue.py pack. */
+/* Pack fields (the counter at counter_index) little endian, CRC appended (checks.h chk_crc8):
+ * bus/catalogue.py pack. */
 void eng_pack(const eng_codec_t *c, const int64_t *fields, eng_frame_t *out);
 /* Signal i's raw value (unsigned) of a frame of this layout: bus/catalogue.py unpack. */
 uint64_t eng_field(const eng_codec_t *c, const uint8_t *data, uint8_t i);
