@@ -126,22 +126,17 @@ class BusRecorder:
         drain = getattr(self.bus, "drain", None)
         if drain is not None and self.bus._filters is None:       # the lockstep bus: take all at once
             frames = drain()
-            self._pending += frames
-            n = len(frames)
         else:
-            n = 0
+            frames = []
             recv = self.bus.recv
-            pending = self._pending
             while (msg := recv(0)) is not None:
-                pending.append(msg)
-                n += 1
-        self.frames += n
-        if len(self._pending) >= self.batch_frames:
-            self._process()
-        return n
+                frames.append(msg)
+        self.add(frames)
+        return len(frames)
 
     def add(self, frames: list) -> None:
-        """Frames the recorder did not receive on its bus (the tick engine's rows), in bus order."""
+        """Frames in bus order: those :meth:`poll` took, or ones the recorder did not receive on its bus
+        (the tick engine's rows)."""
         self._pending += frames
         self.frames += len(frames)
         if len(self._pending) >= self.batch_frames:
