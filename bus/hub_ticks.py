@@ -35,11 +35,11 @@ Deliver = Callable[..., None]
 class HubTicks:
     """The tick state of every channel of one hub, and the frames it holds."""
 
-    def __init__(self, model_args: tuple, cat: Catalogue, max_held_frames: int, deliver: Deliver, stats: HubStats,
-                 log: Callable[[str], None]) -> None:
-        """``model_args``: the :class:`Arbiter` arguments ``(bitrate, backlog_frames)``; ``cat``
-        names the time frames and checks the SYNCs."""
-        self._model_args = model_args
+    def __init__(self, bitrate: int, backlog_frames: int, cat: Catalogue, max_held_frames: int, deliver: Deliver,
+                 stats: HubStats, log: Callable[[str], None]) -> None:
+        """``bitrate``, ``backlog_frames``: each channel's :class:`Arbiter`; ``cat`` names the time
+        frames and checks the SYNCs."""
+        self._bitrate, self._backlog_frames = bitrate, backlog_frames
         self.max_held_frames = max_held_frames
         self._deliver, self._stats, self._log = deliver, stats, log
         self._cat = cat
@@ -114,7 +114,7 @@ class HubTicks:
         if check(Frame(SYNC_ID, payload)) is None:
             return False
         if channel not in self.arbiters:
-            self.arbiters[channel] = Arbiter(self._model_args[0], self._handshake, self._model_args[1])
+            self.arbiters[channel] = Arbiter(self._bitrate, self._handshake, self._backlog_frames)
         return True
 
     def _idle_check(self, channel: str) -> None:

@@ -144,11 +144,11 @@ class SocketcandHub:
         self.stats = HubStats()
         self.arbitration = arbitration
         Arbiter(bitrate, frozenset(), tx_backlog_frames)          # checks the arguments
-        self._model_args = (bitrate, tx_backlog_frames)
         cat = default_catalogue()
         self.admission = HubAdmission(max_clients, max_per_address, self.stats, self._log)
         self.channels = HubChannels(max_backlog_bytes, self.stats, self._log)
-        self.ticks = HubTicks(self._model_args, cat, max_held_frames, self.channels.deliver, self.stats, self._log)
+        self.ticks = HubTicks(bitrate, tx_backlog_frames, cat, max_held_frames, self.channels.deliver, self.stats,
+                              self._log)
         self.arbiters, self.retired = self.ticks.arbiters, self.ticks.retired   # channel -> model, summary
         self._loop: asyncio.AbstractEventLoop | None = None
         self._server: asyncio.base_events.Server | None = None
