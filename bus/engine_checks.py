@@ -14,13 +14,13 @@ from pathlib import Path
 from bus.catalogue import Catalogue, FrameSpec
 from bus.cbuild import CBuildError, shared_library
 from bus.integrity import RESYNC_FRAMES
+from bus.receiver import REASONS as RECEIVER_REASONS
 
 C_DIR = Path(__file__).with_name("c")
 SOURCES = (C_DIR / "checks.c",)
 HEADERS = (C_DIR / "checks.h",)
-# chk_check results 1.. as bus/receiver.py names them
-REASONS = ("not_classic", "unknown_id", "wrong_length", "bad_crc", "counter_repeated", "counter_skipped",
-           "tick_out_of_window", "out_of_range")
+# chk_check results 1.. (checks.h CHK_*): bus/receiver.py's reasons up to out_of_range, in its order
+REASONS = RECEIVER_REASONS[:RECEIVER_REASONS.index("out_of_range") + 1]
 MAX_SIGNALS = 16
 _u8, _u32, _i64 = ctypes.c_uint8, ctypes.c_uint32, ctypes.c_int64
 
