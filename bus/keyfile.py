@@ -20,7 +20,6 @@ from typing import Callable, TypeVar
 T = TypeVar("T")
 
 MAX_KEY_FILE_BYTES = 4096
-PRIVATE_MODE = 0o600
 
 
 def _mode_problem(mode: int, path: Path) -> str | None:
