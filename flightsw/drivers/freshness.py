@@ -14,6 +14,8 @@ of them is a frozen output (FDIR: ``FROZEN_SAMPLES``).
 
 ``keep`` stores a new valid sample: the newest as ``sample``, and the newest ``RECENT_SAMPLES`` for
 ``samples_since`` (the estimator fuses every sample of a cycle at its own time, not just the last).
+``accept`` is what a driver calls with a new valid sample: ``note_sample``, ``keep`` and its arrival
+tick as ``last_tick``.
 """
 from __future__ import annotations
 
@@ -64,6 +66,13 @@ class Freshness:
         if recent is None:
             recent = self._recent = deque(maxlen=RECENT_SAMPLES)
         recent.append(sample)
+
+    def accept(self, raw: tuple, sample, arrival: int) -> None:
+        """A new valid sample, arrived at tick ``arrival``: ``note_sample(raw)``, ``keep(sample)`` and
+        ``last_tick``."""
+        self.note_sample(raw)
+        self.keep(sample)
+        self.last_tick = arrival
 
     def samples_since(self, tick: int) -> list:
         """The kept valid samples taken after ``tick``, oldest first."""

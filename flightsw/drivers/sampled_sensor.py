@@ -5,7 +5,7 @@ frame, ``FRAME``, with its measurement fields and a VALID flag. ``start_sampled`
 starts the freshness state (flightsw/drivers/freshness.py) and reads the fields' DBC scales once,
 checking their unit where the driver needs one; ``subscriptions`` hands the frame to the driver's
 ``_on_frame``, which takes ``measured(fields)`` (the raw fields and raw * scale, the physical values)
-and stores a valid sample with ``accept``.
+and stores a valid sample with ``accept`` (flightsw/drivers/freshness.py).
 """
 from __future__ import annotations
 
@@ -45,9 +45,3 @@ class SampledSensorDriver(Freshness):
         """(raw measurement fields, their physical values raw * DBC scale)."""
         raw = self._measured(fields)
         return raw, [r * s for r, s in zip(raw, self._scale)]
-
-    def accept(self, raw: tuple, sample, arrival: int) -> None:
-        """A new valid sample, arrived at tick ``arrival``, with its raw fields for the frozen-output count."""
-        self.note_sample(raw)
-        self.keep(sample)
-        self.last_tick = arrival

@@ -123,14 +123,13 @@ class StarTrackerDriver(Freshness):
         if len(set(ids)) != 3 or max(ids) >= len(self.stars):
             self.bad_ids += 1
             return
-        self.note_sample(tuple(v for star_id, _v, x, y, _c in group for v in (star_id, x, y)))
         f = self.focal_length_mm
         v = np.array([[x * self._sx, y * self._sy, f] for _id, _v, x, y, _c in group])
         v /= np.linalg.norm(v, axis=1, keepdims=True)
-        self.keep(StarSample(ids, v @ self.m_sb, self.stars.directions_eci[list(ids)].copy(),
-                             arrival - 1, arrival))
+        self.accept(tuple(n for star_id, _v, x, y, _c in group for n in (star_id, x, y)),
+                    StarSample(ids, v @ self.m_sb, self.stars.directions_eci[list(ids)].copy(), arrival - 1, arrival),
+                    arrival)
         self.latest_valid = True
-        self.last_tick = arrival
 
 
 
