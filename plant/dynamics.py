@@ -312,20 +312,14 @@ class Gyrostat:
         elif not p.wheel_disturbances.imbalance_enabled:
             step_free(self, k, motor_torque_nm, torque_ext_sbc_nm, h, torque_ext_fn)
         elif not p.resolve_wheel_forcing:
-            tau_m, tau_e = self.step_mean_forcing(motor_torque_nm, torque_ext_sbc_nm, h)
+            tau_m, tau_e = step_mean_forcing(p.wheel_disturbances, k, self.wheel_speed_rad_s, self.wheel_angle_rad,
+                                             motor_torque_nm, torque_ext_sbc_nm, h)
             step_free(self, k, tau_m, tau_e, h, torque_ext_fn)
         else:
             hs = h / n
             for _ in range(n):
                 step_forced(self, k, p.wheel_disturbances, motor_torque_nm, torque_ext_sbc_nm, hs, torque_ext_fn)
         self.segment.record(t0, h, th0, om0, self.wheel_angle_rad, self.wheel_speed_rad_s)
-
-    def step_mean_forcing(self, motor_torque_nm: Sequence[float], torque_ext_sbc_nm: Sequence[float],
-                          h: float) -> tuple[list[float], list[float]]:
-        """Motor and external torques with the wheel forcing added at its step mean over ``h``, N m
-        (:func:`plant.wheel_forcing.step_mean_forcing` at the current state)."""
-        return step_mean_forcing(self.params.wheel_disturbances, self.coefficients, self.wheel_speed_rad_s,
-                                 self.wheel_angle_rad, motor_torque_nm, torque_ext_sbc_nm, h)
 
     def run(self, duration_s: float, motor_torque_nm: Sequence[float] = (0.0, 0.0, 0.0),
             torque_ext_sbc_nm: Sequence[float] = (0.0, 0.0, 0.0),
