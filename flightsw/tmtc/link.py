@@ -57,14 +57,13 @@ from collections import Counter
 import flightsw.tmtc  # noqa: F401  (MAVLINK20 before pymavlink)
 from bus.contract import TICKS_PER_S
 from flightsw.tmtc import dialect, endpoint as ep
-from flightsw.tmtc.command_protocol import (MAV_CMD_DO_SET_MODE, MAV_CMD_DO_SET_STANDARD_MODE,  # noqa: F401
-                                            MAV_CMD_REQUEST_MESSAGE, UNSIGNED_COMMANDS, CommandProtocol)
+from flightsw.tmtc.command_protocol import UNSIGNED_COMMANDS, CommandProtocol
 from flightsw.tmtc.commands import SEVERITY
 from flightsw.tmtc.param_protocol import ParamProtocol
-from flightsw.tmtc.peers import MAX_PEERS, Peers, bind_socket  # noqa: F401  (re-exported)
+from flightsw.tmtc.peers import Peers, bind_socket
 from flightsw.tmtc.signing import make_parser, reset_parser, wall_timestamp
 from flightsw.tmtc.statustext import StatusTexts
-from flightsw.tmtc.streams import STREAMS, LinkParams, Streams  # noqa: F401  (re-exported)
+from flightsw.tmtc.streams import Streams
 from flightsw.tmtc.telemetry import Telemetry
 
 SYSTEM_ID = 1

@@ -5,7 +5,8 @@ import math
 from bus.contract import TICKS_PER_S
 from flightsw.adcs.app import AdcsApp
 from flightsw.component import Component
-from flightsw.tmtc.link import STREAMS, MavlinkLink
+from flightsw.tmtc.link import MavlinkLink
+from flightsw.tmtc.streams import STREAMS
 from tools.composition import mission_run
 from tools import scenario
 

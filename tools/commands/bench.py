@@ -197,7 +197,8 @@ def link_run(seconds: float, case: str, tmp: Path) -> dict:
     (one recorder in another process, default stream rates) or all50 (every stream at 50 Hz)."""
     from bus.catalogue import default_catalogue
     from flightsw.tmtc import keys
-    from flightsw.tmtc.link import STREAMS, MavlinkLink
+    from flightsw.tmtc.link import MavlinkLink
+    from flightsw.tmtc.streams import STREAMS
     from tools.composition.flight_system import build_flight
     from tools.composition.plant_system import PlantSystem
     scn = scenario.load("mission", {"scenario": {"duration_s": seconds}})

@@ -10,7 +10,7 @@ import pytest
 
 from flightsw.adcs.modes import MODE_IDS
 from flightsw.tmtc import dialect, dialect_install
-from flightsw.tmtc.link import MAV_CMD_DO_SET_MODE, MAV_CMD_DO_SET_STANDARD_MODE, MAV_CMD_REQUEST_MESSAGE
+from flightsw.tmtc.command_protocol import MAV_CMD_DO_SET_MODE, MAV_CMD_DO_SET_STANDARD_MODE, MAV_CMD_REQUEST_MESSAGE
 
 
 def command(c, cmd, *params):

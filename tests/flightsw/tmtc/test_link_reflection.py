@@ -4,7 +4,7 @@ and crowd the signed ground station out."""
 import select
 import socket
 
-from flightsw.tmtc.link import MAX_PEERS
+from flightsw.tmtc.peers import MAX_PEERS
 
 REFLECTORS = 10
 

@@ -8,7 +8,8 @@ import pytest
 
 from flightsw.tmtc import dialect
 from flightsw.tmtc.commands import COMMAND_IDS
-from flightsw.tmtc.link import MAX_PEERS, MavlinkLink
+from flightsw.tmtc.link import MavlinkLink
+from flightsw.tmtc.peers import MAX_PEERS
 from flightsw.tmtc.signing import TIMESTAMP_UNITS_PER_S, make_parser, reset_parser, wall_timestamp
 
 
