@@ -40,6 +40,7 @@ import cantools
 
 from bus import contract
 from bus.cbuild import build_root
+from bus.nodes import AXES
 from flightsw.wheel import controller
 
 HERE = Path(__file__).resolve().parent
@@ -190,14 +191,14 @@ def arm_objects(dst: Path, cc: str = ARM_CC) -> dict[str, dict[str, int]]:
 
 def _board_defines(axis: str) -> tuple[str, ...]:
     from bus.slcan_board import BOARD_DONE_ID, BOARD_STATUS_ID
-    return (f"-DBOARD_AXIS={'XYZ'.index(axis)}", f"-DBOARD_DONE_ID=0x{BOARD_DONE_ID:03X}",
+    return (f"-DBOARD_AXIS={AXES.index(axis)}", f"-DBOARD_DONE_ID=0x{BOARD_DONE_ID:03X}",
             f"-DBOARD_STATUS_ID=0x{BOARD_STATUS_ID:03X}")
 
 
 def board_image(axis: str, cc: str = ARM_CC) -> Path:
     """The board's ELF image for wheel ``axis`` ("X", "Y", "Z"), built first if this source state has
     none yet; its link map is beside it (``.map``)."""
-    if axis not in ("X", "Y", "Z"):
+    if axis not in AXES:
         raise ValueError(f"board axis {axis!r}, expected X, Y or Z")
     if not shutil.which(cc):
         raise FirmwareBuildError(f"{cc} not found: install the cross compiler (apt-get install gcc-arm-none-eabi), "
@@ -297,7 +298,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name}: text {s['text']} data {s['data']} bss {s['bss']} bytes (cortex-m0, -Os)")
     if args.board:
         try:
-            for axis in "XYZ":
+            for axis in AXES:
                 elf = board_image(axis)
             print(f"wheel firmware board images: {elf.parent}")
             if not shutil.which("qemu-system-arm"):
