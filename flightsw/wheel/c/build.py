@@ -39,7 +39,8 @@ from pathlib import Path
 import cantools
 
 from bus import contract
-from bus.cbuild import build_root
+from bus import cbuild
+from bus.cbuild import WARNINGS, build_root
 from bus.nodes import AXES
 from flightsw.wheel import controller
 
@@ -47,7 +48,6 @@ HERE = Path(__file__).resolve().parent
 DBC = HERE.parents[2] / "bus" / "adcs.dbc"
 SOURCES = ("rwc.c", "rwc.h", "rwc_host.c")
 FIRMWARE_C = ("rwc.c", "adcs.c")         # what goes on the MCU (rwc_host.c is the wrapper's)
-WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-Wconversion", "-Wshadow", "-pedantic", "-Werror")
 HOST_FLAGS = ("-O2", "-fPIC", "-shared")
 SANITIZE_FLAGS = ("-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
                   "-fno-sanitize-recover=all")
@@ -83,12 +83,11 @@ def check_axis_layouts(dbc: Path = DBC) -> None:
 
 
 def compiler() -> str:
-    """The host C compiler: $CC, else cc, else gcc."""
-    for cc in (os.environ.get("CC"), "cc", "gcc"):
-        if cc and shutil.which(cc):
-            return cc
-    raise FirmwareBuildError('no C compiler found (looked for $CC, cc, gcc): install gcc, or run the '
-                             'Python firmware ([wheel] firmware = "python")')
+    """The host C compiler (bus/cbuild.py's choice: $CC, else cc, else gcc)."""
+    try:
+        return cbuild.compiler()
+    except cbuild.CBuildError as exc:
+        raise FirmwareBuildError(f'{exc}, or run the Python firmware ([wheel] firmware = "python")') from None
 
 
 def contract_header() -> str:
