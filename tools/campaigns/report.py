@@ -5,6 +5,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from tools.campaigns.stats import not_evaluated
 from tools.campaigns.store import number
 
 
@@ -34,7 +35,7 @@ def plots(out: Path, rows: list[dict[str, str]], stats: dict[str, Any]) -> list[
     for req in stats["requirements"]:
         m = req["metric"]
         vals = sorted(v for v in (number(r.get(m, "")) for r in ok) if v is not None)
-        if not vals or not req["evaluated"]:            # no CDF of nothing
+        if not vals:            # no CDF of nothing (a requirement NOT EVALUATED has no values)
             continue
         top = _top(stats["spearman"], m, 2)
         fig, axes = plt.subplots(1, 1 + len(top), figsize=(4.5 * (1 + len(top)), 3.6), squeeze=False)
@@ -101,7 +102,7 @@ def markdown(header: dict[str, Any], rows: list[dict[str, str]], stats: dict[str
         verdict = "fails" if d["worst_run"] in q["failing_runs"] else "passes"
         lines.append(f"- **{q['metric']}**: run {d['worst_run']}, seed {r['seed']}, value {_fmt(d['worst_value'])} "
                      f"({verdict} {q['requirement']}); dispersed: {values}")
-    unjudged = [q["requirement"] for q in stats["requirements"] if not q["evaluated"]]
+    unjudged = not_evaluated(stats)
     if not any(q["failing_runs"] for q in stats["requirements"]):
         lines.append("No run fails a requirement." if not unjudged else
                      f"No run fails an evaluated requirement; {len(unjudged)} of {len(stats['requirements'])} "
