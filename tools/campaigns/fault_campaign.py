@@ -8,6 +8,7 @@ import tomllib
 from pathlib import Path
 
 from bus.catalogue import default_catalogue
+from bus.checks import is_finite_real
 from bus.fault_injector import KINDS
 from plant.devices.sensor_fault import SensorFaultParams
 from tools import scenario
@@ -58,10 +59,6 @@ FAULT_KEYS = {"bus": {"name", "kind", "fault", "frames", "probability", "hold", 
               "device": {"name", "kind", "overrides", "why_not"}}
 
 
-def _number(value, lo: float, hi: float) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and lo <= value <= hi
-
-
 def _integer(value, lo: int, hi: int) -> bool:
     return isinstance(value, int) and not isinstance(value, bool) and lo <= value <= hi
 
@@ -103,7 +100,7 @@ def check_fault(where: str, f, scn_name: str = "mission") -> None:
         missing = [n for n in frames if n not in cat.by_name]
         if missing:
             raise ValueError(f"{where}: no frame named {', '.join(missing)} in the catalogue")
-        if not _number(f.get("probability"), 0.0, 1.0) or not _integer(f.get("hold", 8), 1, 1000):
+        if not is_finite_real(f.get("probability"), 0.0, 1.0) or not _integer(f.get("hold", 8), 1, 1000):
             raise ValueError(f"{where}: probability must be 0 .. 1 and hold an integer 1 .. 1000")
     elif kind == "babble" and not (_integer(f.get("id"), 0, 0x7FF) and _integer(f.get("per_tick"), 1, 50)):
         raise ValueError(f"{where}: babble needs id 0..0x7FF and per_tick 1..50")
@@ -126,7 +123,7 @@ def check_fault(where: str, f, scn_name: str = "mission") -> None:
             scenario.load(scn_name, {k: dict(v) for k, v in over.items()})
         except ValueError as exc:
             raise ValueError(f"{where}: overrides: {exc}") from None
-    if kind in ("silence", "sensor") and not _number(f.get("at_s", 0.0), 0.0, 1e7):
+    if kind in ("silence", "sensor") and not is_finite_real(f.get("at_s", 0.0), 0.0, 1e7):
         raise ValueError(f"{where}: at_s {f.get('at_s')!r}, expected a time of 0 .. 1e7 s")
 
 
