@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from bus.checks import is_finite_real
 from tools.campaigns.params import Param
 
 KEYS = {"normal": {"mean", "sigma", "scale"}, "uniform": {"low", "high", "scale"}, "choice": {"values"},
@@ -108,17 +109,13 @@ def _rotation(rng: np.random.Generator, base, max_deg: float | None) -> tuple[fl
     return tuple(float(x) for x in q)
 
 
-def _number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
 def _per_element(where: str, name: str, value: Any, n: int, problems: list[str]) -> list[float] | None:
     if isinstance(value, list):
-        if len(value) != n or not all(_number(v) for v in value):
+        if len(value) != n or not all(is_finite_real(v) for v in value):
             problems.append(f"{where}: {name} must be a number or a list of {n} numbers, got {value!r}")
             return None
         return [float(v) for v in value]
-    if not _number(value):
+    if not is_finite_real(value):
         problems.append(f"{where}: {name} must be a finite number, got {value!r}")
         return None
     return [float(value)] * n
@@ -135,7 +132,7 @@ def _whole(where: str, p: Param, value: Any, problems: list[str]) -> Any:
         items = [value]
     for v in items:
         ok = isinstance(v, p.kind) and not (isinstance(v, bool) and p.kind is not bool)
-        if p.kind is float and _number(v):
+        if p.kind is float and is_finite_real(v):
             ok = True
         if not ok:
             problems.append(f"{where}: expected {p.kind.__name__}, got {v!r}")
@@ -199,7 +196,7 @@ def parse(where: str, p: Param, spec: Any, problems: list[str]) -> Dispersion | 
         if p.size != 4 or p.kind is not float:
             problems.append(f"{where}: rotation is for a quaternion (4 numbers); {p.path} is not one")
         if "max_deg" in spec:
-            if not _number(spec["max_deg"]) or not 0 <= spec["max_deg"] <= 180:
+            if not is_finite_real(spec["max_deg"]) or not 0 <= spec["max_deg"] <= 180:
                 problems.append(f"{where}: max_deg must be 0 .. 180, got {spec['max_deg']!r}")
             else:
                 args["max_deg"] = float(spec["max_deg"])
@@ -218,7 +215,7 @@ def _largest(p: Param, dist: str, args: dict[str, Any]) -> float:
     if dist in ("fixed", "choice"):
         values = [args["value"]] if dist == "fixed" else args["values"]
         flat = [x for v in values for x in (v if isinstance(v, tuple) else (v,))]
-        return max((abs(float(x)) for x in flat if _number(x)), default=0.0)
+        return max((abs(float(x)) for x in flat if is_finite_real(x)), default=0.0)
     if dist == "rotation":
         return 1.0
     n = p.size or 1
