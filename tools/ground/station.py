@@ -266,7 +266,7 @@ class GroundLink:
     def param_list(self, timeout: float) -> dict[str, float] | None:
         mod = self.mod
         deadline = time.monotonic() + timeout
-        timeout = self.await_vehicle(timeout)
+        self.await_vehicle(timeout)                 # the loop below keeps to the whole deadline
         self.heartbeat()
         self.send(mod.MAVLink_param_request_list_message(FLIGHT_SYSTEM_ID, FLIGHT_COMPONENT_ID))
         values: dict[int, tuple[str, float]] = {}
