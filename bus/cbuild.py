@@ -13,6 +13,7 @@ callers then keep their pure-Python path.
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shutil
@@ -27,6 +28,13 @@ HOST_FLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 
 class CBuildError(RuntimeError):
     """A host C library cannot be built here (no compiler, a compile error)."""
+
+
+def exported_layout(lib: ctypes.CDLL, name: str) -> list[int]:
+    """The ``uint16_t name[]`` of ``name_len`` entries a C library exports: the struct sizes (and
+    offsets) it was built with, for its Python wrapper to compare with its own before any call."""
+    n = ctypes.c_uint16.in_dll(lib, f"{name}_len").value
+    return list((ctypes.c_uint16 * n).in_dll(lib, name))
 
 
 def compiler() -> str:

@@ -13,7 +13,7 @@ import ctypes
 import functools
 from pathlib import Path
 
-from bus.cbuild import CBuildError
+from bus.cbuild import CBuildError, exported_layout
 
 C_DIR = Path(__file__).with_name("c")
 SOURCES = (C_DIR / "engine.c", C_DIR / "checks.c")
@@ -50,8 +50,7 @@ def load(path: str) -> ctypes.CDLL:
     lib.eng_due.argtypes = [_vp, ctypes.c_int]
     lib.eng_push.argtypes = [_vp, _u16, _u16, ctypes.c_char_p, _u8]
     lib.eng_rows.argtypes, lib.eng_rows.restype = [_vp, _vp, _u32], _u32
-    n = _u16.in_dll(lib, "eng_layout_len").value
-    layout = list((_u16 * n).in_dll(lib, "eng_layout"))
+    layout = exported_layout(lib, "eng_layout")
     if layout != [ctypes.sizeof(FrameC), ctypes.sizeof(Row)]:
         raise CBuildError(f"bus/c/engine.h layout {layout} differs from the wrapper's "
                           f"{[ctypes.sizeof(FrameC), ctypes.sizeof(Row)]}")

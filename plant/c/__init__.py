@@ -14,7 +14,7 @@ import functools
 from pathlib import Path
 from typing import Sequence
 
-from bus.cbuild import CBuildError, shared_library
+from bus.cbuild import CBuildError, exported_layout, shared_library
 
 HERE = Path(__file__).resolve().parent
 STATE_LEN = 28          # GYRO_STATE_LEN, gyro_state_t: q 4, w 3, om 3, th 3, t, seg_t0, seg_h, 4 x 3 segment values
@@ -39,8 +39,7 @@ def load() -> ctypes.CDLL:
     lib.gyro_step_io.restype = None
     lib.gyro_wheel_angle_at.argtypes = [ctypes.c_void_p, ctypes.c_int, _d]
     lib.gyro_wheel_angle_at.restype = _d
-    n = ctypes.c_uint16.in_dll(lib, "gyro_layout_len").value
-    layout = list((ctypes.c_uint16 * n).in_dll(lib, "gyro_layout"))
+    layout = exported_layout(lib, "gyro_layout")
     size = STATE_LEN * ctypes.sizeof(_d)
     if layout != [ctypes.sizeof(Params), size, size]:
         raise CBuildError(f"plant/c/gyrostat.h layout {layout} differs from the wrapper's "

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bus.cbuild import CBuildError
+from bus.cbuild import CBuildError, exported_layout
 from bus.contract import HB_OPERATIONAL, HEARTBEAT_TICKS, PWM_FULL_SCALE
 from bus.engine import Codec, codec_of
 from bus.nodes import AXES
@@ -71,8 +71,7 @@ class WheelStandC:
         lib = self.lib = ctypes.CDLL(str(library))
         lib.ws_motor_torque.argtypes = [ctypes.c_void_p, _d, _d]
         lib.ws_motor_torque.restype = _d
-        n = ctypes.c_uint16.in_dll(lib, "ws_layout_len").value
-        layout = list((ctypes.c_uint16 * n).in_dll(lib, "ws_layout"))
+        layout = exported_layout(lib, "ws_layout")
         mine = [ctypes.sizeof(Stand), Stand.motor.offset, Stand.enc.offset, Stand.counts_per_rad.offset,
                 Stand.speed_log.offset]
         if layout != mine:

@@ -14,6 +14,7 @@ import functools
 from typing import Callable
 
 from bus.catalogue import Catalogue
+from bus.cbuild import exported_layout
 from bus.frame import Frame
 from bus.slcan_board import RX_REASONS, RX_SYNC
 from flightsw.wheel.controller import ROTOR_INERTIA_NKGM2, WheelController
@@ -62,8 +63,7 @@ def load() -> ctypes.CDLL:
     lib.rwc_receive.restype = ctypes.c_int
     lib.rwc_frame_crc.argtypes = [_u16, ctypes.c_char_p, _u8]
     lib.rwc_frame_crc.restype = _u8
-    n = _u16.in_dll(lib, "rwc_layout_len").value
-    layout = list((_u16 * n).in_dll(lib, "rwc_layout"))
+    layout = exported_layout(lib, "rwc_layout")
     mine = [ctypes.sizeof(State), ctypes.sizeof(FrameC), *(getattr(State, f).offset for f, _ in State._fields_)]
     if layout != mine:
         raise FirmwareBuildError(f"rwc_state_t layout {layout} differs from the wrapper's State {mine}")
