@@ -173,11 +173,6 @@ def _state(r_eci_m: Sequence[float], v_eci_m_s: Sequence[float]) -> tuple[Vec3, 
     return r, v
 
 
-def frame_quaternion(x: Sequence[float], y: Sequence[float], z: Sequence[float]) -> np.ndarray:
-    """Quaternion ``q_ti`` of the frame whose axes are the ECI unit vectors x, y, z (rows of A)."""
-    return np.array(quat.from_axes_f(*(quat.as_floats(a) for a in (x, y, z))))
-
-
 def _rate_from_attitudes(q_before: Sequence[float], q_after: Sequence[float], dt_s: float) -> Vec3:
     dq = quat.normalise_f(quat.multiply_f(q_after, quat.conjugate_f(q_before)))
     s = quat.norm_f(dq[:3])

@@ -38,22 +38,12 @@ class MomentumPropagator:
     def set_inertia(self, inertia_kgm2: np.ndarray) -> None:
         """The mass model (kg m^2, 3x3); call it before :meth:`seed` (the held momentum is J w + h_w)."""
         self.j = np.asarray(inertia_kgm2, dtype=float)
-        self.j_inv = np.linalg.inv(self.j)
         self._jf = tuple(self.j.ravel().tolist())
-        self._jinvf = tuple(self.j_inv.ravel().tolist())
+        self._jinvf = tuple(np.linalg.inv(self.j).ravel().tolist())
 
     @property
     def seeded(self) -> bool:
         return self.t_s is not None
-
-    @property
-    def q(self) -> np.ndarray:
-        return np.array(self._q)
-
-    @property
-    def h_i(self) -> np.ndarray:
-        """The held total momentum in inertial axes at ``t_s`` (N m s)."""
-        return np.array(self._h_i)
 
     @property
     def torque_i(self) -> np.ndarray:
@@ -73,15 +63,12 @@ class MomentumPropagator:
         self._torque_i = quat.mat_t_vec_f(a, quat.as_floats(np.asarray(known_torque_sbc, dtype=float)))
 
     def _rate(self, q, t_s: float, h_w_at: Callable[[float], np.ndarray]) -> tuple[float, float, float]:
+        """w at attitude ``q`` and time ``t_s`` (rad/s, body axes)."""
         dt = t_s - self.t_s
         (h0, h1, h2), (n0, n1, n2) = self._h_i, self._torque_i
         l0, l1, l2 = quat.mat_vec_blas(quat.to_dcm_f(q), (h0 + n0 * dt, h1 + n1 * dt, h2 + n2 * dt))
         w0, w1, w2 = quat.as_floats(h_w_at(t_s))
         return quat.mat_vec_f(self._jinvf, (l0 - w0, l1 - w1, l2 - w2))
-
-    def rate(self, t_s: float, h_w_at: Callable[[float], np.ndarray]) -> np.ndarray:
-        """w at the current attitude, at time ``t_s`` (rad/s, body axes)."""
-        return np.array(self._rate(self._q, t_s, h_w_at))
 
     def advance(self, t_s: float, h_w_at: Callable[[float], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Attitude and rate at ``t_s`` (>= the last time), with ``h_w_at(t)`` the wheel momentum."""
