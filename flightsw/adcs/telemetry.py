@@ -28,10 +28,9 @@ import numpy as np
 
 from bus.nodes import AXES
 from flightsw.adcs.modes import COARSE, MODE_IDS
+from flightsw.adcs.stages.inputs import SENSOR_DRIVERS
 from flightsw.adcs.stages.records import ControlOutput, CycleInputs, ModeDecision
 from flightsw.component import Channel
-
-SENSORS = (("MAG", "mag"), ("CSS", "css"), ("FSS", "fss"), ("STR", "str"))
 
 DERIVED_CHANNELS = (
     Channel("ADCS_MODE", "", "the mode id now", "i32", "_tlm_mode"),
@@ -125,7 +124,7 @@ class AdcsTelemetry:
         return None if s is None else s.body_sbc[0].tolist()
 
     def _tlm_sensors_valid(self) -> str:
-        return "+".join(name for name, key in SENSORS if self.d[key].valid)
+        return "+".join(name for key, name in SENSOR_DRIVERS if self.d[key].valid)
 
     def _tlm_ekf_init(self) -> bool:
         return bool(self.ekf.initialised)
