@@ -374,9 +374,7 @@ def geodetic_to_ecef(lat_rad: float, lon_rad: float, height_m: float,
 def _target_frame(r: Vec3, v: Vec3, r_tgt: Sequence[float]) -> tuple[float, float, float, float]:
     t0, t1, t2 = r_tgt
     z = _unit("line of sight", (t0 - r[0], t1 - r[1], t2 - r[2]))
-    c0, c1, c2 = quat.cross_f(r, v)
-    n = quat.norm_f((-c0, -c1, -c2))
-    y_o = (-c0 / n, -c1 / n, -c2 / n)
+    y_o = _neg_unit(quat.cross_f(r, v))
     c = quat.dot_f(y_o, z)
     yp = (y_o[0] - c * z[0], y_o[1] - c * z[1], y_o[2] - c * z[2])
     if quat.norm_f(yp) < 1e-9:       # target along the orbit normal: keep X near the velocity
