@@ -51,7 +51,7 @@ class MagneticControl:
     def _clean_b_tesla(tick: int, mag, excluded: set[str]) -> np.ndarray | None:
         if mag is None or "MAG" in excluded or mag.sample_tick <= tick - MAGNETIC_PERIOD_TICKS:
             return None
-        return mag.b_sbc_nt * 1e-9
+        return field_body_t(mag)
 
     def _dump(self, t: float, h_w: np.ndarray, requested: bool, mag) -> np.ndarray:
         p = self._params
