@@ -145,11 +145,6 @@ class AttitudeCommand:
     speed_saturated: tuple[bool, bool, bool]
 
 
-def attitude_error(q_bi: Sequence[float], q_ti: Sequence[float]) -> np.ndarray:
-    """``q_bt = q_bi (x) q_ti^-1`` with a non-negative scalar part."""
-    return np.array(quat.error_f(check_quaternion_f("q_ti", q_ti), check_quaternion_f("q_bi", q_bi)))
-
-
 # The control step works on plain floats (flightsw/adcs/quaternion.py: numpy's per-call cost
 # dominates at 3 elements); the public functions return arrays.  The operations are numpy's, in
 # its order, so the same bits: the DCM products stay numpy's (``quat.mat_vec_blas``: OpenBLAS
