@@ -217,7 +217,7 @@ class AdcsApp(AdcsTelemetry, Component):
         gated = yield from est.run(x, self.modes.mode, self.coils.dipole_eff)
         if gated is not None:
             self.tlm["GATED"] = gated
-        self.tlm["EKF_HEALTH"] = est.ekf.health_reason if est.ekf.initialised else "not_initialised"
+        self.tlm["EKF_HEALTH"] = est.ekf.health_reason
         d = self.mode_stage.decide(x, est)
         yield
         dipole = self.magnetic.dipole(x, d, self.fdir.state.excluded)

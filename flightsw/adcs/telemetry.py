@@ -130,7 +130,7 @@ class AdcsTelemetry:
         return bool(self.ekf.initialised)
 
     def _tlm_ekf_healthy(self) -> bool:
-        return bool(self.ekf.initialised and self.ekf.healthy)
+        return self.ekf.healthy
 
     def _tlm_ekf_cov(self):
         return [float(self.ekf.P[i, i]) for i in range(6)] if self.ekf.initialised else None
