@@ -6,6 +6,7 @@ caller computes with, or raises ValueError naming the argument and saying what w
     check_vector3     three finite numbers, as a float array
     check_quaternion  a finite non-zero 4-vector, normalised
     check_matrix3     a finite 3x3 matrix, as a float array
+    check_vector3_f, check_quaternion_f   check_vector3 and check_quaternion without numpy: tuples of floats
 
 The scalar checks are bus/checks.py's (the one finite-number test every side uses); the array
 checks are the flight side's own (the plant and the tools check their inputs on their own side).
