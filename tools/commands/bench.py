@@ -45,12 +45,12 @@ import can
 
 from tools import realtime_priority, scenario
 from tools.commands.bench_engine import engine_bench, print_engine
+from tools.commands.parsers import command_parser
 from tools.composition.wheel_system import WheelSystem
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="measure lockstep speed (real-time factor, cost per frame)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "bench", "measure lockstep speed (real-time factor, cost per frame)", __doc__)
     p.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per wheel-loop run")
     p.add_argument("--plant-seconds", type=float, default=None,
                    help="simulated seconds of the plant-alone run (default: one orbit)")

@@ -45,6 +45,7 @@ from bus.contract import TICK_S
 from bus.fault_injector import FaultRule
 from bus.receiver import total_rejects
 from tools import scenario
+from tools.commands.parsers import command_parser
 from tools.composition import mission_run
 from tools.campaigns.fault_campaign import DEFAULT_CAMPAIGN, load_campaign
 from tools.campaigns.progress import CampaignProgress
@@ -57,8 +58,7 @@ FDIR_EVENTS = ("SENSOR_EXCLUDED", "SENSOR_FROZEN", "NODE_SILENT", "WHEEL_SATURAT
 QUICK_AT_S = 15.0            # --quick: when the timed faults start; the quiet start is in fine sun tracking by ~10 s
 QUICK_DURATION_S = 30.0      # --quick: 15 s after the onset (detection takes 2-6 s: STALE_S, HB_TIMEOUT_S)
 def register(sub) -> None:
-    p = sub.add_parser("faults", help="run a fault campaign against the mission", description=__doc__,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "faults", "run a fault campaign against the mission", __doc__)
     p.add_argument("--campaign", type=Path, default=None,
                    help=f"TOML file with [[fault]] tables (default: the built-in campaign of {len(DEFAULT_CAMPAIGN)} faults)")
     p.add_argument("--out", type=Path, default=Path("out/faults"), help="output folder (default out/faults)")

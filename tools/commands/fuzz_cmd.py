@@ -40,6 +40,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from tools.commands.parsers import command_parser
 from tools.fuzz import files, frames, hub, mavlink
 from tools.fuzz.harness import Harness
 
@@ -54,8 +55,7 @@ SHARES = {name: share for name, (_target, share) in TARGETS.items()}
 
 
 def register(sub) -> None:
-    p = sub.add_parser("fuzz", help="fuzz every parser of outside input with a stated budget",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "fuzz", "fuzz every parser of outside input with a stated budget", __doc__)
     from tools.commands.cli import positive_int
     p.add_argument("--budget", type=positive_int, default=1_000_000, help="inputs in all (default 1000000)")
     p.add_argument("--seed", type=int, default=1, help="seed of the input generator (default 1)")

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from tools.commands.cli import finite_positive, index_list, positive_int
+from tools.commands.parsers import command_parser
 
 PROG = "adcs montecarlo"
 
@@ -43,8 +44,7 @@ def add_engine_args(p: argparse.ArgumentParser) -> None:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("montecarlo", help="run a Monte Carlo campaign of the mission on Dask",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "montecarlo", "run a Monte Carlo campaign of the mission on Dask", __doc__)
     p.add_argument("--campaign", type=Path, default=None, help="campaign TOML file (default: the default campaign)")
     p.add_argument("--runs", type=positive_int, default=None, help="number of runs (default: the campaign's)")
     p.add_argument("--duration", type=finite_positive, default=None,

@@ -36,6 +36,7 @@ from flightsw.tmtc import keys
 from tools import realtime_priority, scenario
 from tools.analysis import outdir, progress
 from tools.commands.cli import finite_positive, port_number
+from tools.commands.parsers import command_parser
 from tools.composition.flight_system import build_flight
 from tools.composition.plant_system import PlantSystem
 
@@ -65,8 +66,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def register_fsw(sub) -> None:
-    f = sub.add_parser("fsw", help="run the flight software host alone on a bus (separate process)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    f = command_parser(sub, "fsw", "run the flight software host alone on a bus (separate process)", __doc__)
     _common(f)
     f.add_argument("--start-timeout", type=finite_positive, default=START_TIMEOUT_S,
                    help=f"seconds to wait for the first SYNC (default {START_TIMEOUT_S:g})")
@@ -80,8 +80,7 @@ def register_fsw(sub) -> None:
 
 
 def register_plant(sub) -> None:
-    p = sub.add_parser("plant", help="run the plant, time master and bus recorder alone on a bus",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "plant", "run the plant, time master and bus recorder alone on a bus", __doc__)
     _common(p)
     p.add_argument("--out", type=Path, default=None, help="folder for bus.log and plant.json (default: none)")
     p.add_argument("--bus-log", choices=tuple(buslog.LOG_FILES), default="text",

@@ -23,6 +23,7 @@ import numpy as np
 
 from tools.commands.cli import finite_positive
 from tools.commands.montecarlo_cmd import add_engine_args, run_list
+from tools.commands.parsers import command_parser
 
 PROG = "adcs seeds"
 # the figures of the table, per window: (metric suffix, column title, requirement limit or None)
@@ -47,8 +48,7 @@ def override(text: str) -> tuple[str, str, Any]:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("seeds", help="the mission over seeds 1-10: the per-seed pointing table",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "seeds", "the mission over seeds 1-10: the per-seed pointing table", __doc__)
     p.add_argument("--scenario", default="mission", help="scenario name or .toml path (default mission)")
     p.add_argument("--seeds", type=run_list, default=list(range(1, 11)), help="seeds, e.g. 1-10 (default) or 1,4,7")
     p.add_argument("--set", type=override, action="append", default=[], metavar="SECTION.KEY=VALUE",

@@ -19,14 +19,14 @@ from bus.buslog import LOG_FILES
 from flightsw.tmtc import keys
 from tools import api, scenario
 from tools.commands.cli import finite_positive
+from tools.commands.parsers import command_parser
 from tools import realtime_priority
 
 DEFAULT_SCENARIO = "mission"
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sim", help="run a scenario (flight software against the plant)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "sim", "run a scenario (flight software against the plant)", __doc__)
     p.add_argument("--scenario", default=DEFAULT_SCENARIO,
                    help=f"scenario name in tools/scenarios or a .toml path (default {DEFAULT_SCENARIO})")
     p.add_argument("--out", type=Path, default=None, help="output folder (default out/<scenario>-<time>)")

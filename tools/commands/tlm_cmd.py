@@ -29,16 +29,15 @@ import time
 from collections import Counter
 from pathlib import Path
 
+from tools.commands.parsers import actions, command_parser
 from tools.commands.tlm_serve_cmd import register_serve
 from tools.ground.station import (EXIT_OK, EXIT_TIMEOUT, GroundLink, TlogWriter, add_link_args, args_key, default_link,
                           read_tlog, seconds)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("tlm", help="record and export MAVLink telemetry (.tlog)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ts = p.add_subparsers(dest="tlm_command", metavar="ACTION")
-    ts.required = True
+    p = command_parser(sub, "tlm", "record and export MAVLink telemetry (.tlog)", __doc__)
+    ts = actions(p, "tlm_command")
     a = ts.add_parser("record", help="record the link's telemetry to a .tlog")
     a.add_argument("file", type=Path)
     a.add_argument("--duration", type=float, default=60.0, help="stop after S wall seconds (default 60)")

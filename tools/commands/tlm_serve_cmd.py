@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from tools.commands.cli import port_number
+from tools.commands.parsers import command_parser
 from tools.ground.station import EXIT_OK, EXIT_TIMEOUT, add_link_args, args_key, default_link, seconds
 
 POLL_S = 0.2
@@ -27,8 +28,7 @@ POLL_S = 0.2
 
 def register_serve(ts) -> None:
     """Add `serve` to `adcs tlm`'s actions."""
-    a = ts.add_parser("serve", help="the telemetry page in the browser (live, or a replayed run)",
-                      description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    a = command_parser(ts, "serve", "the telemetry page in the browser (live, or a replayed run)", __doc__)
     a.add_argument("--replay", type=Path, default=None, metavar="RUN_OR_TLOG",
                    help="replay a run folder (adcs sim --out) or a .tlog instead of the live link")
     a.add_argument("--tlog", type=Path, default=None, help="live: also record what the page receives to this .tlog")
