@@ -13,8 +13,7 @@ from __future__ import annotations
 
 from bus.contract import TICK_S
 from tools import scenario
-
-ENGINES = ("python", "c")
+from tools.scenario import ENGINES       # [engine] kind: python, c
 
 
 def wheel_system(kind: str, seconds: float):
