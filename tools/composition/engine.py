@@ -6,7 +6,7 @@ of both sides (docs/tick-engine.md: the same bits) and the plant's gyrostat twin
 stderr; an explicit ``"c"`` that cannot build is bad input (ValueError naming why).
 :func:`engine_kind` writes the resolved kind back into the scenario. A run whose boundaries need
 python-can (real time, another interface, SecOC, faults) takes python-can whatever the kind
-(wheel_engine.py, mission_engine.py ``on_engine``).
+(:func:`on_engine`; mission_engine.py adds the mission's own conditions).
 """
 from __future__ import annotations
 
@@ -45,3 +45,11 @@ def engine_kind(scn: Scenario) -> str:
         kind = "python" if reason else "c"
     engine["kind"] = kind
     return kind
+
+
+def on_engine(scn: Scenario, interface: str | None, realtime: bool = False) -> bool:
+    """Whether a run's 5 ms path goes on the tick engine: kind c, lockstep on the in-process
+    ``lockstep`` interface with the arbitration model, a firmware the engine carries and no SecOC
+    (else python-can: wheel_system.py, plant_system.py)."""
+    return (engine_kind(scn) == "c" and not realtime and scn["wheel"]["firmware"] in ENGINE_FIRMWARES and scn.secoc is None
+            and (interface or scn["bus"]["interface"]) == "lockstep" and scn["bus"]["arbitration"])

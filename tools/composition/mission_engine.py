@@ -17,7 +17,7 @@ from bus.engine_checks import RxChecks
 from bus.nodes import AXES
 from plant.c import STATE_LEN, gyro_state
 from plant.c.wheel_stand import WheelStandC
-from tools.composition.engine import ENGINE_FIRMWARES, engine_kind
+from tools.composition import engine
 from tools.composition.engine_build import wheel_slice_library
 from tools.composition.engine_run import EngineRun
 from tools.composition.plant_system import PlantSystem
@@ -26,9 +26,9 @@ from tools.scenario import Scenario
 
 
 def on_engine(scn: Scenario, interface: str | None, realtime: bool, python_can_only: bool) -> bool:
-    """Whether this mission run goes on the tick engine."""
-    return (engine_kind(scn) == "c" and not realtime and scn["wheel"]["firmware"] in ENGINE_FIRMWARES and not python_can_only and scn.secoc is None
-            and (interface or scn["bus"]["interface"]) == "lockstep" and scn["bus"]["arbitration"]
+    """Whether this mission run goes on the tick engine: engine.py's ``on_engine``, no link or set-up
+    hook (``python_can_only``) and the step-mean wheel forcing the gyrostat's C twin has."""
+    return (engine.on_engine(scn, interface, realtime) and not python_can_only
             and not scn.params("spacecraft").resolve_wheel_forcing)
 
 

@@ -31,19 +31,13 @@ from flightsw.wheel.controller import ROTOR_INERTIA_NKGM2
 from flightsw.wheel_command_timeline import WheelCommand, WheelCommandTimeline
 from plant.c.wheel_stand import WheelStandC
 from plant.devices.wheel import WheelNode, WheelStandNode
-from tools.composition.engine import ENGINE_FIRMWARES, engine_kind
+from tools.composition.engine import on_engine
 from tools.composition.engine_build import wheel_slice_library
 from tools.composition.engine_run import EngineRun
 from tools.composition.wheel_system import WheelRun, WheelSystem
 from tools.scenario import Scenario
 
 PLANT, TICK_DONE_PLANT, SEQUENCE, DRIVER, CONTROLLERS, TICK_DONE_OBC = 1, 5, 6, 7, 8, 11
-
-
-def on_engine(scn: Scenario, interface: str | None, realtime: bool = False) -> bool:
-    """Whether this wheel-step run goes on the tick engine (else python-can, wheel_system.py)."""
-    return (engine_kind(scn) == "c" and not realtime and scn["wheel"]["firmware"] in ENGINE_FIRMWARES and scn.secoc is None
-            and (interface or scn["bus"]["interface"]) == "lockstep" and scn["bus"]["arbitration"])
 
 
 def wheel_system(scn: Scenario, interface: str | None = None, channel: str | None = None,
