@@ -42,7 +42,7 @@ class EngineRun:
         self.recorder = BusRecorder(None, log_path, channel=channel or bus["channel"], bitrate=bus["bitrate"])
         self.hosts: dict[str, NodeHost] = {}
         self.c_checks: dict[str, object] = {}        # host name -> its C nodes' RxChecks
-        self._python: list[tuple[int, int, object]] = []    # (slot, engine index, node)
+        self._python: list[tuple[int, object]] = []    # (slot, node)
         self._routes: dict[int, list[NodeHost]] = {}
         self.wall_s = 0.0
 
@@ -56,7 +56,7 @@ class EngineRun:
             index = self.engine.add_python(slot)
             for frame_name in node.subscriptions():
                 self.engine.subscribe(index, self.catalogue[frame_name].frame_id)
-            self._python.append((slot, index, node))
+            self._python.append((slot, node))
         self._python.sort(key=lambda p: p[0])
         return host
 
@@ -83,8 +83,7 @@ class EngineRun:
     def run(self, n_ticks: int, on_tick: Callable[[int], None] | None = None, progress=None) -> None:
         """Ticks 0 .. n_ticks - 1; ``on_tick(tick)`` after the Python nodes of each tick ran."""
         e = self.engine
-        sends = [(node, index, lambda f, slot=slot: e.push(slot, f.arbitration_id, f.data))
-                 for slot, index, node in self._python]
+        sends = [(node, lambda f, slot=slot: e.push(slot, f.arbitration_id, f.data)) for slot, node in self._python]
         start = time.perf_counter()
         try:
             while (status := e.run(n_ticks)) != DONE:
@@ -92,7 +91,7 @@ class EngineRun:
                 if status == RING_FULL:
                     continue
                 tick = e.tick
-                for node, index, send in sends:
+                for node, send in sends:
                     node.on_sync(tick, send)
                 if on_tick is not None:
                     on_tick(tick)
