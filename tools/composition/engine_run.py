@@ -27,6 +27,7 @@ from tools.composition.system import PROGRESS_TICKS
 
 OVERFLOW = ("{n} tick(s) overflowed the bus: the tick engine delivers every tick's frames in it; run this "
             "scenario with --engine python")
+LOCKSTEP_ONLY = "the tick engine runs lockstep only: real time runs on python-can (--engine python)"
 
 
 class EngineRun:
@@ -116,3 +117,27 @@ class EngineRun:
             out.setdefault(name, checks.rejects)
         out["time_master"] = {}
         return out
+
+
+class EngineSystem:
+    """What the compositions on the engine share (wheel_engine.py, mission_engine.py): their EngineRun
+    ``run_``, its wall time, bus model and reject counters, and the refusal of real time."""
+
+    engine_name = "c"
+    run_: EngineRun
+
+    @property
+    def wall_s(self) -> float:
+        return self.run_.wall_s
+
+    def bus_model(self) -> dict:
+        return self.run_.bus_model()
+
+    def rejects(self) -> dict[str, dict[str, int]]:
+        return self.run_.rejects()
+
+    @staticmethod
+    def lockstep_only(realtime: bool) -> None:
+        """ValueError for a real-time run: the engine paces nothing by the wall clock."""
+        if realtime:
+            raise ValueError(LOCKSTEP_ONLY)

@@ -19,7 +19,7 @@ from plant.c import STATE_LEN, gyro_state
 from plant.c.wheel_stand import WheelStandC
 from tools.composition import engine
 from tools.composition.engine_build import wheel_slice_library
-from tools.composition.engine_run import EngineRun
+from tools.composition.engine_run import EngineRun, EngineSystem
 from tools.composition.plant_system import PlantSystem
 from tools.composition.wheel_engine import add_c_controllers
 from tools.scenario import Scenario
@@ -40,10 +40,8 @@ def mission_system(scn: Scenario, interface: str | None, channel: str | None, lo
     return PlantSystem(scn, interface, channel, log_path=log_path, flight_nodes=flight_nodes)
 
 
-class MissionEngineSystem:
+class MissionEngineSystem(EngineSystem):
     """PlantSystem's attributes and run on the tick engine."""
-
-    engine_name = "c"
 
     def __init__(self, scn: Scenario, log_path: Path | None, flight_nodes: list, channel: str | None = None) -> None:
         built = PlantSystem(scn, "lockstep", flight_nodes=flight_nodes)   # the nodes, as python-can would run them
@@ -96,19 +94,7 @@ class MissionEngineSystem:
         self.recorder = run.recorder
         self.realtime = None
 
-    @property
-    def wall_s(self) -> float:
-        return self.run_.wall_s
-
     def run(self, n_ticks: int | None = None, on_tick=None, progress=None, realtime: bool = False,
             speed: float = 1.0, busy_wait: bool = False) -> None:
-        if realtime:
-            raise ValueError("the tick engine runs lockstep only: real time runs on python-can (--engine python)")
+        self.lockstep_only(realtime)
         self.run_.run(self.scn.n_ticks if n_ticks is None else n_ticks, on_tick, progress)
-
-    def bus_model(self) -> dict:
-        return self.run_.bus_model()
-
-    def rejects(self) -> dict[str, dict[str, int]]:
-        return self.run_.rejects()
-

@@ -33,7 +33,7 @@ from plant.c.wheel_stand import WheelStandC
 from plant.devices.wheel import WheelNode, WheelStandNode
 from tools.composition.engine import on_engine
 from tools.composition.engine_build import wheel_slice_library
-from tools.composition.engine_run import EngineRun
+from tools.composition.engine_run import EngineRun, EngineSystem
 from tools.composition.wheel_system import WheelRun, WheelSystem
 from tools.scenario import Scenario
 
@@ -48,10 +48,8 @@ def wheel_system(scn: Scenario, interface: str | None = None, channel: str | Non
     return WheelSystem(scn, interface, channel, log_path=log_path, record_truth=record_truth)
 
 
-class WheelEngineSystem:
+class WheelEngineSystem(EngineSystem):
     """The wheel slice on the tick engine; ``run`` returns the WheelSystem's WheelRun."""
-
-    engine_name = "c"
 
     def __init__(self, scn: Scenario, log_path: Path | None = None, catalogue: Catalogue | None = None,
                  record_truth: bool = True, channel: str | None = None) -> None:
@@ -85,18 +83,13 @@ class WheelEngineSystem:
         self.run_data = WheelRun({a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
                                  {a: np.zeros(n) for a in AXES})
 
-    @property
-    def wall_s(self) -> float:
-        return self.run_.wall_s
-
     def _sample(self, tick: int) -> None:
         for a in AXES:
             self.run_data.tlm_rpm[a][tick] = self.driver.telemetry[a].speed_rpm
 
     def run(self, n_ticks: int | None = None, realtime: bool = False, speed: float = 1.0,
             progress=None, busy_wait: bool = False) -> WheelRun:
-        if realtime:
-            raise ValueError("the tick engine runs lockstep only: real time runs on python-can (--engine python)")
+        self.lockstep_only(realtime)
         n = self.scn.n_ticks if n_ticks is None else n_ticks
         d = self.run_data
         self.run_.run(n, self._sample if self.record_truth else None, progress)
