@@ -33,7 +33,7 @@ from bus.host import NodeHost
 from bus.socketcand_hub import DEFAULT_PORT, LOOPBACK
 from bus.transport import open_bus
 from flightsw.tmtc import keys
-from tools import realtime_priority, scenario
+from tools import api, realtime_priority, scenario
 from tools.analysis import outdir, progress
 from tools.commands.cli import finite_positive, port_number
 from tools.commands.parsers import command_parser
@@ -94,17 +94,10 @@ def register_plant(sub) -> None:
 
 
 def _scenario(args: argparse.Namespace) -> scenario.Scenario:
-    overrides: dict = {"scenario": {}}
-    if args.seed is not None:
-        overrides["scenario"]["seed"] = args.seed
-    if args.duration is not None:
-        overrides["scenario"]["duration_s"] = args.duration
-    scn = scenario.load(args.scenario, overrides)
+    scn = api.load(args.scenario, duration=args.duration, seed=args.seed)
     if scn["scenario"]["kind"] != "mission":
         raise ValueError(f"adcs {args.command}: scenario {scn.name} is of kind {scn['scenario']['kind']}; "
                          "the flight/plant split needs kind mission")
-    if args.realtime and not args.speed > 0:
-        raise ValueError(f"--speed {args.speed}: expected > 0")
     realtime_priority.apply_from_args(args, f"adcs {args.command}", needs_realtime=False)
     return scn
 
