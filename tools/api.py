@@ -25,6 +25,7 @@ What each kind of scenario leaves in its tables:
 """
 from __future__ import annotations
 
+import contextlib
 import tempfile
 import time
 from collections.abc import Callable, Mapping
@@ -241,18 +242,12 @@ def run(scenario: str | Path = "mission", *, duration: float | None = None, seed
     scn = load(scenario, duration=duration, seed=seed, overrides=overrides, firmware=options.pop("firmware", None),
                engine=options.pop("engine", None))
     kind = scn["scenario"]["kind"]
-    if out is not None:
-        summary = simulate(scn, out=out, bus_log=bus_log, progress=progress, **options)
-        folder = Path(out)
+    with contextlib.nullcontext(out) if out is not None else tempfile.TemporaryDirectory(prefix="adcs-api-") as where:
+        folder = Path(where)
+        summary = simulate(scn, out=folder, bus_log=bus_log, progress=progress, **options)
         telemetry, truth = tables(folder, kind)
         files = sorted(p.name for p in folder.iterdir() if p.is_file())
-    else:
-        with tempfile.TemporaryDirectory(prefix="adcs-api-") as tmp:
-            summary = simulate(scn, out=Path(tmp), bus_log=bus_log, progress=progress, **options)
-            telemetry, truth = tables(Path(tmp), kind)
-            files = sorted(p.name for p in Path(tmp).iterdir() if p.is_file())
-        folder = None
     wall, setup = summary.pop("wall_s"), summary.pop("setup_s")
     summary.pop("out")
-    return Run(summary, telemetry, truth, folder, wall, setup, files)
+    return Run(summary, telemetry, truth, folder if out is not None else None, wall, setup, files)
 
