@@ -47,7 +47,7 @@ class WheelSystem(Composition):
                  log_path: Path | None = None, catalogue: Catalogue | None = None,
                  record_truth: bool = True) -> None:
         self.scn = scn
-        self.engine = engine_kind(scn)
+        engine_kind(scn)        # [engine] kind resolved (a note, or ValueError for a "c" that cannot build)
         cat = catalogue or default_catalogue()
         interface = interface or scn["bus"]["interface"]
         channel = log_channel = channel or scn["bus"]["channel"]
