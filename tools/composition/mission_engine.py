@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bus.engine_checks import RxChecks
 from bus.nodes import AXES
 from plant.c import STATE_LEN, gyro_state
 from plant.c.wheel_stand import WheelStandC
@@ -21,7 +20,7 @@ from tools.composition import engine
 from tools.composition.engine_build import wheel_slice_library
 from tools.composition.engine_run import EngineRun, EngineSystem
 from tools.composition.plant_system import PlantSystem
-from tools.composition.wheel_engine import add_c_controllers
+from tools.composition.wheel_engine import add_c_controllers, add_c_stand
 from tools.scenario import Scenario
 
 
@@ -67,11 +66,7 @@ class MissionEngineSystem(EngineSystem):
             if id(node) not in wheel_nodes:
                 plant_python.append((slot, node))
             elif node is self.wheels["X"]:
-                checks = run.c_checks["plant"] = RxChecks(cat, library)
-                n = e.add_c_node(slot, 1, 0, self.wheels_c.receive, self.wheels_c.step, self.wheels_c.address)
-                e.set_checks(n, checks.address)
-                for fid in self.wheels_c.pwm_ids:
-                    e.subscribe(n, fid)
+                add_c_stand(run, library, cat, self.wheels_c, slot)
             else:
                 continue                                  # Y and Z: the same C node
             slot += 1

@@ -61,11 +61,7 @@ class WheelEngineSystem(EngineSystem):
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp) for a in AXES}
         self.stand = WheelStandC(library, cat, WheelStandNode(self.wheels), self.wheels, scn.n_ticks)
-        plant_checks = self.run_.c_checks["plant"] = RxChecks(cat, library)
-        node = e.add_c_node(PLANT, 1, 0, self.stand.receive, self.stand.step, self.stand.address)
-        e.set_checks(node, plant_checks.address)
-        for fid in self.stand.pwm_ids:
-            e.subscribe(node, fid)
+        add_c_stand(self.run_, library, cat, self.stand, PLANT)
         e.add_tick_frame(TICK_DONE_PLANT, cat["TICK_DONE_PLANT"].frame_id)
         self.driver = WheelDriver(cat)
         timeline = [WheelCommand(round(e_["t_s"] * TICKS_PER_S), e_["axis"], e_["mode"], e_["value"])
@@ -101,6 +97,16 @@ class WheelEngineSystem(EngineSystem):
         d.bus_load_pct = self.run_.bus_model()["bus_load_pct"]
         d.rejects = self.run_.rejects()
         return d
+
+
+def add_c_stand(run: EngineRun, library: Path, cat: Catalogue, stand: WheelStandC, slot: int) -> None:
+    """The wheels as one C node (plant/c/wheel_stand.c) in ``slot``, taking their PWM commands under
+    the plant host's C checks."""
+    checks = run.c_checks["plant"] = RxChecks(cat, library)
+    node = run.engine.add_c_node(slot, 1, 0, stand.receive, stand.step, stand.address)
+    run.engine.set_checks(node, checks.address)
+    for fid in stand.pwm_ids:
+        run.engine.subscribe(node, fid)
 
 
 def add_c_controllers(run: EngineRun, library: Path, cat: Catalogue, first_slot: int) -> dict[str, State]:
