@@ -19,8 +19,6 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-import numpy as np
-
 from bus.catalogue import Catalogue, default_catalogue
 from bus.contract import TICKS_PER_S
 from bus.engine_checks import RxChecks
@@ -75,9 +73,7 @@ class WheelEngineSystem(EngineSystem):
         self.fsw = self.run_.add_python_host("flightsw", python_nodes)
         self.recorder = self.run_.recorder
         self.record_truth = record_truth
-        n = scn.n_ticks
-        self.run_data = WheelRun({a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
-                                 {a: np.zeros(n) for a in AXES})
+        self.run_data = WheelRun.zeros(scn.n_ticks)
 
     def _sample(self, tick: int) -> None:
         for a in AXES:

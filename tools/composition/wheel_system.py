@@ -36,6 +36,11 @@ class WheelRun:
     wall_s: float = 0.0
     realtime: dict | None = None
 
+    @classmethod
+    def zeros(cls, n: int) -> "WheelRun":
+        """``n`` ticks of zeros per axis, to be filled by the run."""
+        return cls({a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES})
+
 
 class WheelSystem(Composition):
     """The wheel slice on named buses (tools/composition/system.py): the plant host (wheels on a stand)
@@ -73,9 +78,7 @@ class WheelSystem(Composition):
         self.compose(hosts, scn["bus"]["bitrate"], log_path, secoc_config=scn.secoc)
         self.plant, self.fsw = self.hosts["plant"], self.hosts["flightsw"]
         self.record_truth = record_truth
-        n = scn.n_ticks
-        self.run_data = WheelRun({a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
-                                 {a: np.zeros(n) for a in AXES})
+        self.run_data = WheelRun.zeros(scn.n_ticks)
 
     def _sample(self, tick: int) -> None:
         d = self.run_data
