@@ -81,6 +81,13 @@ def _device_sections() -> dict[str, tuple[type, dict[str, tuple]]]:
         sections[name] = (getattr(mod, cls), dict(sensor_extra, rate_hz=(float, 0.1, 200.0,
                                                                            2.0 if name == "star_tracker" else 10.0)))
     return sections
+
+
+def board_channels(text: str) -> list[str]:
+    """[wheel] board_channels as its serial ports, in the order of firmware_axes."""
+    return [c.strip() for c in text.split(",") if c.strip()]
+
+
 def _device_section(where: str, given: dict[str, Any], cls: type, extra: dict[str, tuple]) -> dict[str, Any]:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(given) - set(fields) - set(extra))
@@ -92,7 +99,7 @@ def _device_section(where: str, given: dict[str, Any], cls: type, extra: dict[st
     axes = out.get("firmware_axes", "XYZ")
     if not axes or set(axes) - set(AXES) or len(set(axes)) != len(axes):
         raise ValueError(f"{where}.firmware_axes: {axes!r}, expected some of X, Y, Z once each (\"XYZ\", \"X\", \"YZ\")")
-    channels = [c for c in out.get("board_channels", "").split(",") if c.strip()]
+    channels = board_channels(out.get("board_channels", ""))
     if out.get("firmware") == "slcan" and len(channels) != len(axes):
         raise ValueError(f"{where}.board_channels: {out['board_channels']!r}, expected one serial port per axis of "
                          f"firmware_axes {axes!r}, comma separated (\"/dev/ttyUSB0@921600\", \"socket://host:port\")")

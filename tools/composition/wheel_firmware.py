@@ -18,7 +18,7 @@ import can
 from bus.slcan_board import SlcanBoardNode, open_link
 from flightsw.wheel.c import wheel_controller
 from tools.composition.qemu_board import INSTRUCTIONS_PER_COUNT, START_TIMEOUT_S, BoardStartError, QemuBoard
-from tools.scenario import Scenario
+from tools.scenario import Scenario, board_channels
 
 BOARD_FRAMES = ("SYNC", "RW_ENC_{}", "RW_CMD_{}")     # what a wheel board listens to (its filter)
 M0_CLOCK_HZ = 48_000_000                              # the budget's core: a 48 MHz Cortex-M0
@@ -55,7 +55,7 @@ def serial_board_node(axis: str, channel: str) -> SlcanBoardNode:
 def wheel_controllers(catalogue: Catalogue, scn: Scenario) -> list:
     """The controllers of X, Y, Z in order; boards already started are closed if one fails."""
     wheel = scn["wheel"]
-    channels = dict(zip(wheel["firmware_axes"], (c.strip() for c in wheel["board_channels"].split(",") if c.strip())))
+    channels = dict(zip(wheel["firmware_axes"], board_channels(wheel["board_channels"])))
     out = []
     try:
         for axis in AXES:
