@@ -27,6 +27,7 @@ from tools.composition.system import PROGRESS_TICKS
 
 OVERFLOW = ("{n} tick(s) overflowed the bus: the tick engine delivers every tick's frames in it; run this "
             "scenario with --engine python")
+LOCKSTEP_ONLY = "the tick engine runs lockstep only: real time runs on python-can (--engine python)"
 
 
 class EngineRun:
@@ -42,7 +43,7 @@ class EngineRun:
         self.recorder = BusRecorder(None, log_path, channel=channel or bus["channel"], bitrate=bus["bitrate"])
         self.hosts: dict[str, NodeHost] = {}
         self.c_checks: dict[str, object] = {}        # host name -> its C nodes' RxChecks
-        self._python: list[tuple[int, int, object]] = []    # (slot, engine index, node)
+        self._python: list[tuple[int, object]] = []    # (slot, node)
         self._routes: dict[int, list[NodeHost]] = {}
         self.wall_s = 0.0
 
@@ -56,7 +57,7 @@ class EngineRun:
             index = self.engine.add_python(slot)
             for frame_name in node.subscriptions():
                 self.engine.subscribe(index, self.catalogue[frame_name].frame_id)
-            self._python.append((slot, index, node))
+            self._python.append((slot, node))
         self._python.sort(key=lambda p: p[0])
         return host
 
@@ -83,8 +84,7 @@ class EngineRun:
     def run(self, n_ticks: int, on_tick: Callable[[int], None] | None = None, progress=None) -> None:
         """Ticks 0 .. n_ticks - 1; ``on_tick(tick)`` after the Python nodes of each tick ran."""
         e = self.engine
-        sends = [(node, index, lambda f, slot=slot: e.push(slot, f.arbitration_id, f.data))
-                 for slot, index, node in self._python]
+        sends = [(node, lambda f, slot=slot: e.push(slot, f.arbitration_id, f.data)) for slot, node in self._python]
         start = time.perf_counter()
         try:
             while (status := e.run(n_ticks)) != DONE:
@@ -92,7 +92,7 @@ class EngineRun:
                 if status == RING_FULL:
                     continue
                 tick = e.tick
-                for node, index, send in sends:
+                for node, send in sends:
                     node.on_sync(tick, send)
                 if on_tick is not None:
                     on_tick(tick)
@@ -117,3 +117,27 @@ class EngineRun:
             out.setdefault(name, checks.rejects)
         out["time_master"] = {}
         return out
+
+
+class EngineSystem:
+    """What the compositions on the engine share (wheel_engine.py, mission_engine.py): their EngineRun
+    ``run_``, its wall time, bus model and reject counters, and the refusal of real time."""
+
+    engine_name = "c"
+    run_: EngineRun
+
+    @property
+    def wall_s(self) -> float:
+        return self.run_.wall_s
+
+    def bus_model(self) -> dict:
+        return self.run_.bus_model()
+
+    def rejects(self) -> dict[str, dict[str, int]]:
+        return self.run_.rejects()
+
+    @staticmethod
+    def lockstep_only(realtime: bool) -> None:
+        """ValueError for a real-time run: the engine paces nothing by the wall clock."""
+        if realtime:
+            raise ValueError(LOCKSTEP_ONLY)

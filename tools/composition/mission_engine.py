@@ -13,22 +13,21 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bus.engine_checks import RxChecks
 from bus.nodes import AXES
 from plant.c import STATE_LEN, gyro_state
 from plant.c.wheel_stand import WheelStandC
-from tools.composition.engine import ENGINE_FIRMWARES, engine_kind
+from tools.composition import engine
 from tools.composition.engine_build import wheel_slice_library
-from tools.composition.engine_run import EngineRun
+from tools.composition.engine_run import EngineRun, EngineSystem
 from tools.composition.plant_system import PlantSystem
-from tools.composition.wheel_engine import add_c_controllers
+from tools.composition.wheel_engine import add_c_controllers, add_c_stand
 from tools.scenario import Scenario
 
 
 def on_engine(scn: Scenario, interface: str | None, realtime: bool, python_can_only: bool) -> bool:
-    """Whether this mission run goes on the tick engine."""
-    return (engine_kind(scn) == "c" and not realtime and scn["wheel"]["firmware"] in ENGINE_FIRMWARES and not python_can_only and scn.secoc is None
-            and (interface or scn["bus"]["interface"]) == "lockstep" and scn["bus"]["arbitration"]
+    """Whether this mission run goes on the tick engine: engine.py's ``on_engine``, no link or set-up
+    hook (``python_can_only``) and the step-mean wheel forcing the gyrostat's C twin has."""
+    return (engine.on_engine(scn, interface, realtime) and not python_can_only
             and not scn.params("spacecraft").resolve_wheel_forcing)
 
 
@@ -40,10 +39,8 @@ def mission_system(scn: Scenario, interface: str | None, channel: str | None, lo
     return PlantSystem(scn, interface, channel, log_path=log_path, flight_nodes=flight_nodes)
 
 
-class MissionEngineSystem:
+class MissionEngineSystem(EngineSystem):
     """PlantSystem's attributes and run on the tick engine."""
-
-    engine_name = "c"
 
     def __init__(self, scn: Scenario, log_path: Path | None, flight_nodes: list, channel: str | None = None) -> None:
         built = PlantSystem(scn, "lockstep", flight_nodes=flight_nodes)   # the nodes, as python-can would run them
@@ -69,11 +66,7 @@ class MissionEngineSystem:
             if id(node) not in wheel_nodes:
                 plant_python.append((slot, node))
             elif node is self.wheels["X"]:
-                checks = run.c_checks["plant"] = RxChecks(cat, library)
-                n = e.add_c_node(slot, 1, 0, self.wheels_c.receive, self.wheels_c.step, self.wheels_c.address)
-                e.set_checks(n, checks.address)
-                for fid in self.wheels_c.pwm_ids:
-                    e.subscribe(n, fid)
+                add_c_stand(run, library, cat, self.wheels_c, slot)
             else:
                 continue                                  # Y and Z: the same C node
             slot += 1
@@ -96,19 +89,7 @@ class MissionEngineSystem:
         self.recorder = run.recorder
         self.realtime = None
 
-    @property
-    def wall_s(self) -> float:
-        return self.run_.wall_s
-
     def run(self, n_ticks: int | None = None, on_tick=None, progress=None, realtime: bool = False,
             speed: float = 1.0, busy_wait: bool = False) -> None:
-        if realtime:
-            raise ValueError("the tick engine runs lockstep only: real time runs on python-can (--engine python)")
+        self.lockstep_only(realtime)
         self.run_.run(self.scn.n_ticks if n_ticks is None else n_ticks, on_tick, progress)
-
-    def bus_model(self) -> dict:
-        return self.run_.bus_model()
-
-    def rejects(self) -> dict[str, dict[str, int]]:
-        return self.run_.rejects()
-

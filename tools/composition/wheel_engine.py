@@ -19,8 +19,6 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-import numpy as np
-
 from bus.catalogue import Catalogue, default_catalogue
 from bus.contract import TICKS_PER_S
 from bus.engine_checks import RxChecks
@@ -31,19 +29,13 @@ from flightsw.wheel.controller import ROTOR_INERTIA_NKGM2
 from flightsw.wheel_command_timeline import WheelCommand, WheelCommandTimeline
 from plant.c.wheel_stand import WheelStandC
 from plant.devices.wheel import WheelNode, WheelStandNode
-from tools.composition.engine import ENGINE_FIRMWARES, engine_kind
+from tools.composition.engine import on_engine
 from tools.composition.engine_build import wheel_slice_library
-from tools.composition.engine_run import EngineRun
+from tools.composition.engine_run import EngineRun, EngineSystem
 from tools.composition.wheel_system import WheelRun, WheelSystem
 from tools.scenario import Scenario
 
 PLANT, TICK_DONE_PLANT, SEQUENCE, DRIVER, CONTROLLERS, TICK_DONE_OBC = 1, 5, 6, 7, 8, 11
-
-
-def on_engine(scn: Scenario, interface: str | None, realtime: bool = False) -> bool:
-    """Whether this wheel-step run goes on the tick engine (else python-can, wheel_system.py)."""
-    return (engine_kind(scn) == "c" and not realtime and scn["wheel"]["firmware"] in ENGINE_FIRMWARES and scn.secoc is None
-            and (interface or scn["bus"]["interface"]) == "lockstep" and scn["bus"]["arbitration"])
 
 
 def wheel_system(scn: Scenario, interface: str | None = None, channel: str | None = None,
@@ -54,10 +46,8 @@ def wheel_system(scn: Scenario, interface: str | None = None, channel: str | Non
     return WheelSystem(scn, interface, channel, log_path=log_path, record_truth=record_truth)
 
 
-class WheelEngineSystem:
+class WheelEngineSystem(EngineSystem):
     """The wheel slice on the tick engine; ``run`` returns the WheelSystem's WheelRun."""
-
-    engine_name = "c"
 
     def __init__(self, scn: Scenario, log_path: Path | None = None, catalogue: Catalogue | None = None,
                  record_truth: bool = True, channel: str | None = None) -> None:
@@ -69,11 +59,7 @@ class WheelEngineSystem:
         wp = scn.params("wheel")
         self.wheels = {a: WheelNode(cat, a, wp) for a in AXES}
         self.stand = WheelStandC(library, cat, WheelStandNode(self.wheels), self.wheels, scn.n_ticks)
-        plant_checks = self.run_.c_checks["plant"] = RxChecks(cat, library)
-        node = e.add_c_node(PLANT, 1, 0, self.stand.receive, self.stand.step, self.stand.address)
-        e.set_checks(node, plant_checks.address)
-        for fid in self.stand.pwm_ids:
-            e.subscribe(node, fid)
+        add_c_stand(self.run_, library, cat, self.stand, PLANT)
         e.add_tick_frame(TICK_DONE_PLANT, cat["TICK_DONE_PLANT"].frame_id)
         self.driver = WheelDriver(cat)
         timeline = [WheelCommand(round(e_["t_s"] * TICKS_PER_S), e_["axis"], e_["mode"], e_["value"])
@@ -87,13 +73,7 @@ class WheelEngineSystem:
         self.fsw = self.run_.add_python_host("flightsw", python_nodes)
         self.recorder = self.run_.recorder
         self.record_truth = record_truth
-        n = scn.n_ticks
-        self.run_data = WheelRun({a: np.zeros(n) for a in AXES}, {a: np.zeros(n) for a in AXES},
-                                 {a: np.zeros(n) for a in AXES})
-
-    @property
-    def wall_s(self) -> float:
-        return self.run_.wall_s
+        self.run_data = WheelRun.zeros(scn.n_ticks)
 
     def _sample(self, tick: int) -> None:
         for a in AXES:
@@ -101,8 +81,7 @@ class WheelEngineSystem:
 
     def run(self, n_ticks: int | None = None, realtime: bool = False, speed: float = 1.0,
             progress=None, busy_wait: bool = False) -> WheelRun:
-        if realtime:
-            raise ValueError("the tick engine runs lockstep only: real time runs on python-can (--engine python)")
+        self.lockstep_only(realtime)
         n = self.scn.n_ticks if n_ticks is None else n_ticks
         d = self.run_data
         self.run_.run(n, self._sample if self.record_truth else None, progress)
@@ -114,6 +93,16 @@ class WheelEngineSystem:
         d.bus_load_pct = self.run_.bus_model()["bus_load_pct"]
         d.rejects = self.run_.rejects()
         return d
+
+
+def add_c_stand(run: EngineRun, library: Path, cat: Catalogue, stand: WheelStandC, slot: int) -> None:
+    """The wheels as one C node (plant/c/wheel_stand.c) in ``slot``, taking their PWM commands under
+    the plant host's C checks."""
+    checks = run.c_checks["plant"] = RxChecks(cat, library)
+    node = run.engine.add_c_node(slot, 1, 0, stand.receive, stand.step, stand.address)
+    run.engine.set_checks(node, checks.address)
+    for fid in stand.pwm_ids:
+        run.engine.subscribe(node, fid)
 
 
 def add_c_controllers(run: EngineRun, library: Path, cat: Catalogue, first_slot: int) -> dict[str, State]:
