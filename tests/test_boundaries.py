@@ -53,7 +53,8 @@ def test_no_import_crosses_a_boundary(module):
 # Inside tools/: each part stands on a floor and imports only parts on lower floors (docs/layout.md), so
 # no import runs back up: the commands (the CLI) on top, nothing imports them.
 TOOLS_FLOORS = {"commands": 4, "fuzz": 3, "api": 3, "peer": 3, "campaigns": 2, "ground": 2, "composition": 1,
-                "analysis": 0, "scenario": 0, "realtime_priority": 0, "scenarios": 0}
+                "analysis": 0, "scenario": 0, "realtime_priority": 0, "loopback": 0,
+                "parent_death": 0, "scenarios": 0}
 TOOLS_MODULES = sorted(p.relative_to(ROOT) for p in (ROOT / "tools").rglob("*.py") if p.name != "__init__.py"
                        or p.parent != ROOT / "tools")
 

@@ -16,14 +16,9 @@ import pytest
 from tools import scenario
 from tools.analysis import outdir
 from tools.commands.cli import main
+from tools.loopback import free_port
 
 WHEEL = ["sim", "--scenario", "wheel-step", "--duration", "1"]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _read_only_dir(tmp: Path, request) -> Path:
@@ -70,7 +65,7 @@ def _locked(tmp: Path, request) -> None:
 
 
 def _no_server(tmp: Path, request) -> None:
-    (tmp / "port").write_text(str(_free_port()))
+    (tmp / "port").write_text(str(free_port()))
 
 
 CASES = [

@@ -10,16 +10,9 @@ import pytest
 
 from flightsw.tmtc.keys import write_new_key
 from tools.commands import cli
+from tools.loopback import free_port
 
 RETURN_WITHIN_S = 20.0
-
-
-def free_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def run_cli(capsys, argv):
@@ -91,7 +84,7 @@ CASES = [
 
 @pytest.mark.parametrize("argv, code, text", CASES, ids=[" ".join(c[0][:3]) + f" -> {c[1]}" for c in CASES])
 def test_ground_tool_bad_input(files, capsys, argv, code, text):
-    port = free_port()
+    port = free_port(socket.SOCK_DGRAM)
     argv = [a.format(d=files, port=port) for a in argv]
     got, _out, err = run_cli(capsys, argv)
     assert got == code, err

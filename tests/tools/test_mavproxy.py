@@ -27,6 +27,7 @@ import flightsw.tmtc  # noqa: F401
 from flightsw.tmtc import dialect, dialect_install
 from flightsw.tmtc.keys import key_from_passphrase
 from tools.commands.tlm_cmd import record
+from tools.loopback import free_port
 
 try:
     import MAVProxy  # noqa: F401
@@ -187,15 +188,9 @@ def test_mavproxy_names_modes_shows_and_sets_a_parameter_signed_and_commands(mav
         assert link.malformed == {}
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_vehicle_initiated_link_to_a_listening_mavproxy(mavproxy, served_link):
     """MAVProxy listens (`--master udpin:`, as on 14550); the flight side sends to it."""
-    port = _free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     mp = mavproxy(f"udpin:127.0.0.1:{port}")
     mp.expect(r"Waiting for heartbeat")
     with served_link(f"udpout:127.0.0.1:{port}", key_from_passphrase(PASSPHRASE)) as (app, link):

@@ -6,7 +6,6 @@ import csv
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -18,6 +17,7 @@ import pytest
 from tools.commands.cli import main
 from tools.campaigns import campaign, stats, task
 from tools.campaigns.metrics import Requirement
+from tools.loopback import free_port
 
 RUNS, DURATION = 4, "20"
 ADCS = [sys.executable, "-m", "tools.commands.cli"]
@@ -193,12 +193,6 @@ def test_run_k_in_this_process_gives_the_cluster_s_row(local_run):
         assert row[k] == ("" if v is None else repr(v) if isinstance(v, float) else str(v)), k
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _dask(*args: str) -> subprocess.Popen:
     exe = Path(sys.executable).with_name("dask")
     return subprocess.Popen([str(exe), *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -206,7 +200,7 @@ def _dask(*args: str) -> subprocess.Popen:
 
 
 def test_an_existing_scheduler_with_two_workers_gives_the_local_per_run_results(local_run, tmp_path):
-    port = _free_port()
+    port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard")]
     try:

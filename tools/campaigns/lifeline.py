@@ -8,29 +8,18 @@ ours and get neither.
 """
 from __future__ import annotations
 
-import ctypes
 import os
 import signal
-import sys
 import threading
 
+from tools.parent_death import die_with_parent
+
 PARENT_ENV = "ADCS_MC_PARENT_PID"
-PR_SET_PDEATHSIG = 1
 WATCH_PERIOD_S = 0.5
 
 
 def _die() -> None:
     os.kill(os.getpid(), signal.SIGKILL)
-
-
-def _set_pdeathsig() -> bool:
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        return False
 
 
 def _watch(parent: int) -> None:
@@ -42,7 +31,7 @@ def _watch(parent: int) -> None:
 
 def arm(parent: int) -> None:
     """Die when ``parent`` (this process's parent) dies."""
-    _set_pdeathsig()
+    die_with_parent()
     if os.getppid() != parent:      # it died before the death signal was armed
         _die()
     threading.Thread(target=_watch, args=(parent,), name="adcs-lifeline", daemon=True).start()

@@ -47,6 +47,7 @@ from tools import realtime_priority, scenario
 from tools.commands.bench_engine import engine_bench, print_engine
 from tools.commands.parsers import command_parser
 from tools.composition.wheel_system import WheelSystem
+from tools.loopback import free_port
 
 
 def register(sub) -> None:
@@ -177,12 +178,6 @@ def user_mission_bench(seconds: float) -> dict:
             "bus_log_gz_mb": round(log_mb, 2)}
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _bound(port: int) -> bool:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         try:
@@ -208,7 +203,7 @@ def link_run(seconds: float, case: str, tmp: Path) -> dict:
     if case != "none":
         key_file = tmp / f"{case}.key"
         key = keys.write_new_key(key_file)
-        port = _free_udp_port()
+        port = free_port(socket.SOCK_DGRAM)
         if case != "idle":                            # the ground station listens; the vehicle sends to it
             recorder = subprocess.Popen(
                 [sys.executable, "-m", "tools.commands.cli", "tlm", "record", str(tmp / f"{case}.tlog"), "--json",

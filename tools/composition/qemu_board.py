@@ -9,17 +9,15 @@ its SysTick (25 MHz, the AN385 system clock) counts one per 40 instructions, wha
 load, and the guest sleeps (WFI) between frames instead of spinning a host core.
 
 No process is left behind: QEMU runs in its own process group, the kernel kills it when this
-process dies (``prctl(PR_SET_PDEATHSIG)``, tools/campaigns/lifeline.py), and :meth:`close` (also
+process dies (``prctl(PR_SET_PDEATHSIG)``, tools/parent_death.py), and :meth:`close` (also
 run at exit) kills the group.
 """
 from __future__ import annotations
 
 import atexit
-import ctypes
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -29,6 +27,8 @@ from pathlib import Path
 import can
 
 from bus.slcan_board import open_link
+from tools.loopback import free_port
+from tools.parent_death import die_with_parent
 
 QEMU = "qemu-system-arm"
 MACHINE = "mps2-an385"
@@ -39,24 +39,10 @@ START_TIMEOUT_S = 20.0              # QEMU listening and the board answering V
 PORT_ATTEMPTS = 3                   # a port taken between our probe and QEMU's bind: try another
 QEMU_MISSING = (f"{QEMU} not found: install it (apt-get install qemu-system-arm), or run the Python or C "
                 "firmware ([wheel] firmware = \"python\" | \"c\")")
-PR_SET_PDEATHSIG = 1
 
 
 class BoardStartError(ValueError):
     """The board could not be started here (no QEMU, no cross compiler, QEMU failed): one line."""
-
-
-def _die_with_parent() -> None:     # in the child, before exec
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def qemu_command(elf: Path, port: int) -> list[str]:
@@ -76,10 +62,10 @@ class QemuBoard:
         self._log = tempfile.TemporaryFile()
         atexit.register(self.close)
         for _ in range(PORT_ATTEMPTS):
-            self.port = _free_port()
+            self.port = free_port()
             self.proc = subprocess.Popen(qemu_command(elf, self.port), stdin=subprocess.DEVNULL,
                                          stdout=self._log, stderr=self._log, start_new_session=True,
-                                         preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
+                                         preexec_fn=die_with_parent if sys.platform.startswith("linux") else None)
             self.bus = self._connect(time.monotonic() + start_timeout_s)
             if self.bus is not None:
                 return

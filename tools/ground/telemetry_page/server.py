@@ -7,7 +7,6 @@ page needs no internet and no JavaScript build step. Sessions not connected for
 from __future__ import annotations
 
 import asyncio
-import socket
 import threading
 
 from bokeh.application import Application
@@ -17,17 +16,10 @@ from tornado.ioloop import IOLoop
 
 from tools.ground.telemetry_page.page import make_document
 from tools.ground.telemetry_page.store import TelemetryStore
+from tools.loopback import HOST, free_port
 
-HOST = "127.0.0.1"
 SESSION_CHECK_MS = 1000
 SESSION_LIFETIME_MS = 3000
-
-
-def _free_port() -> int:
-    """A port the system has free on 127.0.0.1 now (Bokeh's origin check needs the number up front)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((HOST, 0))
-        return s.getsockname()[1]
 
 
 class PageServer:
@@ -53,7 +45,7 @@ class PageServer:
         try:
             self._loop = IOLoop.current()
             app = Application(FunctionHandler(make_document(self.store, self.replay)))
-            port = self.requested_port or _free_port()
+            port = self.requested_port or free_port()        # Bokeh's origin check needs the number up front
             self._server = Server({"/": app}, io_loop=self._loop, address=HOST, port=port,
                                   allow_websocket_origin=[f"{HOST}:{port}", f"localhost:{port}"],
                                   check_unused_sessions_milliseconds=SESSION_CHECK_MS,

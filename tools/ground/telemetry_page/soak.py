@@ -22,6 +22,7 @@ from flightsw.tmtc import dialect
 from tools.ground.telemetry_page.server import PageServer
 from tools.ground.telemetry_page.sources import LiveFeed
 from tools.ground.telemetry_page.store import TelemetryStore
+from tools.loopback import free_port
 
 HZ = 50
 
@@ -54,10 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     mod = dialect.load()
     store = TelemetryStore(mode_names=dialect.mode_names())
-    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    rx.bind(("127.0.0.1", 0))
-    port = rx.getsockname()[1]
-    rx.close()
+    port = free_port(socket.SOCK_DGRAM)
     feed = LiveFeed(store, f"udpin:127.0.0.1:{port}")
     server = PageServer(store, replay=False)
     url = server.start()
