@@ -87,6 +87,7 @@ def _link(args: argparse.Namespace, out: Path) -> tuple[str, bytes]:
     before the pointer of the run that holds it is overwritten."""
     from flightsw.tmtc import endpoint
     from flightsw.tmtc.link import bind_socket
+    from tools.ground.station import POINTER_FILE     # the file the ground tools read
     end = endpoint.parse(args.mavlink, "udpin")
     if end.port == 0:
         raise ValueError(f"--mavlink {args.mavlink}: expected a named port: udpin:127.0.0.1:PORT (listen) or "
@@ -99,7 +100,6 @@ def _link(args: argparse.Namespace, out: Path) -> tuple[str, bytes]:
         key_path = out / "mavlink.key"
         key_path.unlink(missing_ok=True)
         key = keys.write_new_key(key_path)
-    pointer = Path("out") / "mavlink-link.json"
-    pointer.parent.mkdir(parents=True, exist_ok=True)
-    pointer.write_text(json.dumps({"endpoint": str(end), "key": str(key_path.resolve()) if key_path else None}) + "\n")
+    POINTER_FILE.parent.mkdir(parents=True, exist_ok=True)
+    POINTER_FILE.write_text(json.dumps({"endpoint": str(end), "key": str(key_path.resolve()) if key_path else None}) + "\n")
     return str(end), key
